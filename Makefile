@@ -1,0 +1,41 @@
+# sebic developer tasks. Every target creates the venv and installs (pinned) on first use.
+VENV ?= .venv
+PY = $(VENV)/bin/python
+STAMP = $(VENV)/.installed
+PYTEST_ARGS ?=
+
+.DEFAULT_GOAL := help
+.PHONY: help install test lint derive report bench clean
+
+help: ## List the targets
+	@echo "Targets (VENV=$(VENV)):"
+	@grep -E '^[a-zA-Z_-]+:.*## ' $(MAKEFILE_LIST) | awk 'BEGIN {FS = ":.*## "} {printf "  %-8s %s\n", $$1, $$2}'
+
+$(STAMP): pyproject.toml constraints.txt
+	python3 -m venv $(VENV)
+	$(PY) -m pip install -U pip
+	$(PY) -m pip install -c constraints.txt -e ".[dev]"
+	touch $@
+
+install: $(STAMP) ## Create the venv and install sebic[dev] from constraints.txt
+
+test: $(STAMP) ## Lint, check generated code is current, run pytest (extra args: PYTEST_ARGS=...)
+	$(VENV)/bin/ruff check sebic tests bench
+	$(VENV)/bin/sebic derive --check
+	$(PY) -m pytest -q -n 2 $(PYTEST_ARGS)
+
+lint: $(STAMP) ## ruff check
+	$(VENV)/bin/ruff check sebic tests bench
+
+derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
+	$(VENV)/bin/sebic derive
+
+report: $(STAMP) ## Build the report into report/
+	$(VENV)/bin/sebic report --out report
+
+bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
+	$(PY) -m bench
+
+clean: ## Remove the venv, caches and report/
+	rm -rf $(VENV) report build .pytest_cache .ruff_cache .hypothesis *.egg-info
+	find . -name __pycache__ -type d -prune -exec rm -rf {} +

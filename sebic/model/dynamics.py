@@ -1,0 +1,98 @@
+"""The leg's continuous dynamics as CasADi expressions, assembled from the generated equations.
+
+``D(q) v' + C(q, v) + G(q) = E^T (F_ag + F_pg) + tau_passive + [0, 0, F_dist, f_v]`` for the
+paper's external actuation; with ``joint_torque`` actuation ``E^T F_ag`` becomes
+``[-J_q^T F_ag, 0, 0]``. All functions take the packed state and parameters of
+:mod:`sebic.model.layout` and return SX expressions.
+"""
+
+from __future__ import annotations
+
+import casadi as ca
+
+from sebic.model.actuation import gaussian_force
+from sebic.model.generated import leg_equations as eqs
+from sebic.model.ground import horizontal_force, vertical_force
+from sebic.model.hip_surface import hip_surface_force
+from sebic.model.layout import NX, P, S, Z
+from sebic.model.passive import passive_torque
+
+
+def disturbance_force(t_mid, P_):  # noqa: ANN001, ANN201
+    """Horizontal hip push (N) at time ``t_mid``; pulses switch only at step boundaries."""
+    dv = P_[P["disturbance"]]
+    force = dv[0]
+    for i in range((dv.shape[0] - 1) // 3):
+        amp, start, end = dv[1 + 3 * i], dv[2 + 3 * i], dv[3 + 3 * i]
+        force = force + ca.if_else(ca.logic_and(t_mid >= start, t_mid < end), amp, 0)
+    return force
+
+
+def forces(x, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
+    """Forces on the leg for state ``x`` (8,) and discrete state ``d`` (the full ``z``).
+
+    Returns a dict of SX: ``ground`` (2,) F_pg, ``actuation`` (2,) gated F_ag, ``f_v``,
+    ``disturbance`` (N), ``tau`` (4,) the total generalised force, ``foot`` and ``foot_vel`` (2,).
+    """
+    q, v = x[0:4], x[4:8]
+    leg = P_[P["leg"]]
+    gp = P_[P["ground"]]
+    ap = P_[P["actuation"]]
+    foot = eqs.foot_position(q, leg)
+    foot_vel = eqs.foot_velocity(q, v, leg)
+    E = eqs.contact_jacobian(q, leg)
+
+    on_ground = ca.logic_and(d[Z["phase"]] < 0.5, P_[S["ground_on"]] > 0.5)
+    f_y = ca.if_else(on_ground, vertical_force(foot[1], foot_vel[1], gp), 0)
+    f_x = horizontal_force(foot[0], foot_vel[0], f_y, d[Z["stick"]], d[Z["anchor"]], d[Z["direction"]], gp)
+    f_x = ca.if_else(on_ground, f_x, 0)
+    ground = ca.vertcat(f_x, f_y)
+
+    tau_clock = t - d[Z["t_touchdown"]]
+    window_gate = ap[1] > 0.5
+    in_window = ca.logic_and(t_mid - d[Z["t_touchdown"]] < ap[2], d[Z["lifted"]] < 0.5)
+    contact_on = ca.logic_and(d[Z["contact"]] > 0.5, d[Z["lifted"]] < 0.5)
+    gate = ca.if_else(window_gate, in_window, contact_on)
+    actuation = ca.if_else(gate, gaussian_force(tau_clock, theta), ca.DM.zeros(2))
+
+    joint_torque = ap[0] > 0.5
+    tau_act = ca.if_else(
+        joint_torque, ca.vertcat(-(E[:, 0:2].T @ actuation), 0, 0), E.T @ actuation
+    )
+    f_v = hip_surface_force(q[3], v[3], P_[P["surface"]])
+    f_dist = disturbance_force(t_mid, P_)
+    tau = E.T @ ground + tau_act + passive_torque(q, v, P_[P["passive"]]) + ca.vertcat(0, 0, f_dist, f_v)
+    return {
+        "ground": ground,
+        "actuation": actuation,
+        "f_v": f_v,
+        "disturbance": f_dist,
+        "tau": tau,
+        "tau_actuation": tau_act,
+        "foot": foot,
+        "foot_vel": foot_vel,
+    }
+
+
+def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
+    """Time derivative (11,) of ``[x, int |F_ag|, int f_v, actuator work]`` with ``d`` held fixed."""
+    x = xc[0:NX]
+    q, v = x[0:4], x[4:8]
+    leg = P_[P["leg"]]
+    f = forces(x, d, theta, P_, t, t_mid)
+    D = eqs.mass_matrix(q, leg)
+    rhs = f["tau"] - eqs.coriolis(q, v, leg) - eqs.gravity(q, leg)
+    accel = ca.solve(D, rhs)
+    power = ca.dot(f["tau_actuation"], v)
+    return ca.vertcat(v, accel, ca.norm_2(f["actuation"]), f["f_v"], power)
+
+
+def energy(x, P_):  # noqa: ANN001, ANN201
+    """``(kinetic, potential)`` (J): potential is gravity plus both springs."""
+    from sebic.model.passive import spring_energy
+
+    q, v = x[0:4], x[4:8]
+    leg = P_[P["leg"]]
+    kinetic = eqs.kinetic_energy(q, v, leg)
+    potential = eqs.gravity_energy(q, leg) + spring_energy(q, P_[P["passive"]])
+    return kinetic, potential

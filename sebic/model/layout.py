@@ -1,0 +1,91 @@
+"""Index layout of the simulator's packed vectors (one definition for every compiled function).
+
+``z`` (``NZ``,): the hybrid state of one simulation: the continuous state ``x = [q, v]`` (8), three
+running integrals, then the discrete state. ``P`` (``NP``,): every model parameter and simulation
+setting, so that one compiled function serves all parameter values.
+"""
+
+from __future__ import annotations
+
+from enum import IntEnum
+
+from sebic.model.actuation import ACTUATION_VECTOR_SIZE
+from sebic.model.disturbance import DISTURBANCE_VECTOR_SIZE
+from sebic.model.ground import GROUND_VECTOR_SIZE
+from sebic.model.passive import PASSIVE_VECTOR_SIZE
+
+
+def _index(names: tuple[str, ...]) -> dict[str, int]:
+    return {n: i for i, n in enumerate(names)}
+
+
+#: Continuous state and integrals, then discrete state.
+Z_NAMES: tuple[str, ...] = (
+    "theta_hip", "theta_knee", "x", "y", "omega_hip", "omega_knee", "v_x", "v_y",
+    "int_actuation",   # integral of |F_ag| dt (N s)
+    "int_hip_surface",  # integral of f_v dt (N s)
+    "actuation_work",  # integral of actuator power (J)
+    "t",               # time (s)
+    "t_touchdown",     # time of the touchdown that started the current actuation clock (s)
+    "phase",           # 0 ground phase (ground forces on, small steps), 1 air phase
+    "contact",         # 1 while the foot is in contact (located events)
+    "stick",           # 1 stick, 0 slide
+    "anchor",          # stick anchor x0 (m)
+    "direction",       # sliding direction (+1 / -1)
+    "armed",           # 1 once sliding faster than v_limit in the sliding direction
+    "lifted",          # 1 once the foot has cleared the ground after the stride's stance
+    "status",          # Status code; non-zero freezes the simulation
+    "t_contact_end",   # time the foot last left the ground (s)
+    "peak_friction",   # max |F_x| / F_y over contact with F_y above 10 % BW
+    "peak_grf",        # max vertical force on the foot from below (N)
+    "peak_actuation",  # max |F_ag| (N)
+    "events",          # number of located events (diagnostic)
+)  # fmt: skip
+Z = _index(Z_NAMES)
+NZ = len(Z_NAMES)
+NX = 8
+N_CONTINUOUS = 11  # x plus the three integrals, integrated together
+
+SETTING_NAMES: tuple[str, ...] = (
+    "h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height",
+    "stride_mode", "t_stop", "ground_on", "grf_floor",
+)  # fmt: skip
+
+P_BLOCKS: tuple[tuple[str, int], ...] = (
+    ("leg", 6),
+    ("passive", PASSIVE_VECTOR_SIZE),
+    ("ground", GROUND_VECTOR_SIZE),
+    ("surface", 3),
+    ("actuation", ACTUATION_VECTOR_SIZE),
+    ("disturbance", DISTURBANCE_VECTOR_SIZE),
+    ("settings", len(SETTING_NAMES)),
+)
+
+
+def _blocks() -> dict[str, slice]:
+    out, start = {}, 0
+    for name, size in P_BLOCKS:
+        out[name] = slice(start, start + size)
+        start += size
+    return out
+
+
+P = _blocks()
+NP = sum(size for _, size in P_BLOCKS)
+S = {n: P["settings"].start + i for i, n in enumerate(SETTING_NAMES)}
+
+
+class Status(IntEnum):
+    """Outcome of a stride or rollout (the ``status`` entry of ``z``)."""
+
+    RUNNING = 0
+    OK = 1  # stride: reached the next touchdown
+    FELL = 2  # hip below the fall height, or knee below the ground
+    NO_LIFTOFF = 3  # stance longer than t_stance_max
+    TIMEOUT = 4  # no touchdown before t_max
+    DIVERGED = 5  # non-finite or unbounded state
+    FINISHED = 6  # rollout: reached its duration
+
+    @property
+    def label(self) -> str:
+        return self.name.lower()

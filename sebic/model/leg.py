@@ -1,0 +1,324 @@
+"""``Leg``: the public numerical model, its kinematics, and the stride and rollout simulators."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from functools import lru_cache
+
+import casadi as ca
+import numpy as np
+
+from sebic.model import validation as check
+from sebic.model.actuation import ActuationParams
+from sebic.model.body import LegParams
+from sebic.model.compiled import BACKENDS, chunk_functions
+from sebic.model.disturbance import HipDisturbance
+from sebic.model.dynamics import energy as energy_expr
+from sebic.model.dynamics import forces as forces_expr
+from sebic.model.generated import leg_equations as eqs
+from sebic.model.ground import GroundParams
+from sebic.model.hip_surface import HipSurfaceParams
+from sebic.model.layout import NP, NX, NZ, P, Status, Z
+from sebic.model.passive import PassiveParams
+from sebic.model.results import Rollout, StrideResult, Trajectory
+from sebic.model.settings import SimulationSettings
+
+#: Index of the impact observation's entries in the full state ``x``.
+IMPACT_INDEX = np.array([0, 1, 4, 5, 6, 7])
+
+
+@lru_cache(maxsize=1)
+def _kinematics() -> dict[str, ca.Function]:
+    q, v, p = ca.SX.sym("q", 4), ca.SX.sym("v", 4), ca.SX.sym("p", 6)
+    return {
+        "mass_matrix": ca.Function("D", [q, p], [eqs.mass_matrix(q, p)]),
+        "coriolis": ca.Function("C", [q, v, p], [eqs.coriolis(q, v, p)]),
+        "coriolis_matrix": ca.Function("Cmat", [q, v, p], [eqs.coriolis_matrix(q, v, p)]),
+        "gravity": ca.Function("G", [q, p], [eqs.gravity(q, p)]),
+        "contact_jacobian": ca.Function("E", [q, p], [eqs.contact_jacobian(q, p)]),
+        "foot_position": ca.Function("foot", [q, p], [eqs.foot_position(q, p)]),
+        "foot_velocity": ca.Function("foot_vel", [q, v, p], [eqs.foot_velocity(q, v, p)]),
+        "knee_position": ca.Function("knee", [q, p], [eqs.knee_position(q, p)]),
+        "com_position": ca.Function("com", [q, p], [eqs.com_position(q, p)]),
+    }
+
+
+@lru_cache(maxsize=1)
+def _state_functions() -> dict[str, ca.Function]:
+    z, theta, params = ca.SX.sym("z", NZ), ca.SX.sym("theta", 6), ca.SX.sym("P", NP)
+    x = z[0:NX]
+    f = forces_expr(x, z, theta, params, z[Z["t"]], z[Z["t"]])
+    kinetic, potential = energy_expr(x, params)
+    out = ca.vertcat(f["ground"], f["actuation"], f["f_v"], f["disturbance"], f["foot"])
+    return {
+        "outputs": ca.Function("outputs", [z, theta, params], [out]),
+        "energy": ca.Function("energy", [x, params], [ca.vertcat(kinetic, potential)]),
+    }
+
+
+@dataclass(frozen=True)
+class Leg:
+    """The planar leg: parameters, kinematics and simulators (paper defaults).
+
+    ``backend`` selects the simulator's compiled functions: ``"auto"`` (C via the system compiler,
+    falling back to CasADi's VM), ``"compiled"`` or ``"vm"``.
+    """
+
+    leg: LegParams = field(default_factory=LegParams)
+    passive: PassiveParams = field(default_factory=PassiveParams)
+    ground: GroundParams = field(default_factory=GroundParams)
+    surface: HipSurfaceParams = field(default_factory=HipSurfaceParams)
+    actuation: ActuationParams = field(default_factory=ActuationParams)
+    settings: SimulationSettings = field(default_factory=SimulationSettings)
+    backend: str = "auto"
+
+    def __post_init__(self) -> None:
+        for name, cls in (("leg", LegParams), ("passive", PassiveParams), ("ground", GroundParams),
+                          ("surface", HipSurfaceParams), ("actuation", ActuationParams),
+                          ("settings", SimulationSettings)):  # fmt: skip
+            if not isinstance(getattr(self, name), cls):
+                raise ValueError(f"Leg.{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}")
+        check.choice("Leg", "backend", self.backend, BACKENDS)
+
+    def with_(self, **changes: object) -> Leg:
+        """A copy with some components replaced, e.g. ``leg.with_(passive=PassiveParams(k_hip=80))``."""
+        return replace(self, **changes)
+
+    @property
+    def body_weight(self) -> float:
+        return self.leg.body_weight
+
+    # ---- packed parameters ---------------------------------------------------------------------
+
+    def param_vector(
+        self,
+        *,
+        stride_mode: bool,
+        disturbance: HipDisturbance | None = None,
+        t_stop: float = 0.0,
+        ground: bool = True,
+        passive: bool = True,
+    ) -> np.ndarray:
+        """All parameters and settings packed as the compiled functions expect, shape (NP,)."""
+        out = np.zeros(NP)
+        out[P["leg"]] = self.leg.vector()
+        out[P["passive"]] = self.passive.vector() if passive else 0.0
+        out[P["ground"]] = self.ground.vector(self.body_weight)
+        out[P["surface"]] = self.surface.vector()
+        out[P["actuation"]] = self.actuation.vector()
+        out[P["disturbance"]] = (disturbance or HipDisturbance()).vector()
+        out[P["settings"]] = self.settings.vector(stride_mode=stride_mode, t_stop=t_stop, ground=ground)
+        return out
+
+    # ---- kinematics and dynamics terms ---------------------------------------------------------
+
+    def _q(self, q: object) -> np.ndarray:
+        return check.vector("q", q, 4)
+
+    def mass_matrix(self, q: np.ndarray) -> np.ndarray:
+        """``D(q)``, shape (4, 4), kg and kg m^2."""
+        return np.asarray(_kinematics()["mass_matrix"](self._q(q), self.leg.vector()))
+
+    def coriolis(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """The vector ``C(q, v)``, shape (4,)."""
+        return np.asarray(_kinematics()["coriolis"](self._q(q), check.vector("v", v, 4), self.leg.vector())).ravel()
+
+    def coriolis_matrix(self, q: np.ndarray, v: np.ndarray) -> np.ndarray:
+        """Christoffel form ``Cmat(q, v)`` with ``C = Cmat v``, shape (4, 4)."""
+        return np.asarray(_kinematics()["coriolis_matrix"](self._q(q), check.vector("v", v, 4), self.leg.vector()))
+
+    def gravity(self, q: np.ndarray) -> np.ndarray:
+        """``G(q)``, shape (4,), N and N m."""
+        return np.asarray(_kinematics()["gravity"](self._q(q), self.leg.vector())).ravel()
+
+    def contact_jacobian(self, q: np.ndarray) -> np.ndarray:
+        """Foot Jacobian ``B = E``, shape (2, 4)."""
+        return np.asarray(_kinematics()["contact_jacobian"](self._q(q), self.leg.vector()))
+
+    def foot_position(self, q: np.ndarray) -> np.ndarray:
+        """Foot point ``(x, y)`` (m), shape (2,)."""
+        return np.asarray(_kinematics()["foot_position"](self._q(q), self.leg.vector())).ravel()
+
+    def knee_position(self, q: np.ndarray) -> np.ndarray:
+        return np.asarray(_kinematics()["knee_position"](self._q(q), self.leg.vector())).ravel()
+
+    def com_position(self, q: np.ndarray) -> np.ndarray:
+        """Centre of mass of the two links (m), shape (2,)."""
+        return np.asarray(_kinematics()["com_position"](self._q(q), self.leg.vector())).ravel()
+
+    def energy(self, x: np.ndarray, *, passive: bool = True) -> tuple[float, float]:
+        """``(kinetic, potential)`` (J) of full state ``x`` (8,); potential is gravity plus springs."""
+        params = self.param_vector(stride_mode=False, passive=passive)
+        e = np.asarray(_state_functions()["energy"](check.vector("x", x, 8), params)).ravel()
+        return float(e[0]), float(e[1])
+
+    # ---- states ------------------------------------------------------------------------------
+
+    def full_state(self, impact_state: np.ndarray) -> np.ndarray:
+        """Full state (8,) of an impact state (6,) with the foot placed at the origin."""
+        s = check.vector("impact_state", impact_state, 6)
+        q = np.array([s[0], s[1], 0.0, 0.0])
+        foot = self.foot_position(q)
+        return np.array([s[0], s[1], -foot[0], -foot[1], *s[2:]])
+
+    # ---- simulation ------------------------------------------------------------------------------
+
+    def _initial_z(self, x0: np.ndarray, t0: float, *, in_stride: bool, ground: bool) -> np.ndarray:
+        z = np.zeros(NZ)
+        z[0:NX] = x0
+        z[Z["t"]] = t0
+        z[Z["t_touchdown"]] = t0
+        q, v = x0[0:4], x0[4:8]
+        foot = self.foot_position(q)
+        foot_vel = np.asarray(_kinematics()["foot_velocity"](q, v, self.leg.vector())).ravel()
+        touching = ground and (in_stride or foot[1] <= 0.0)
+        near = ground and foot[1] <= self.settings.clearance
+        z[Z["phase"]] = 0.0 if (touching or near) else 1.0
+        z[Z["lifted"]] = 0.0
+        if touching:
+            z[Z["contact"]] = 1.0
+            slow = abs(foot_vel[0]) < self.ground.v_limit
+            z[Z["stick"]] = float(slow)
+            z[Z["anchor"]] = foot[0]
+            z[Z["direction"]] = 1.0 if foot_vel[0] >= 0 else -1.0
+            z[Z["armed"]] = float(not slow)
+        return z
+
+    def _advance(self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int,
+                 trajectory: bool) -> tuple[np.ndarray, list[np.ndarray]]:  # fmt: skip
+        """Run chunks until every column's status is non-zero. ``z`` (NZ, n)."""
+        k = self.settings.chunk
+        fold, accum = chunk_functions(k, self.backend)
+        n = z.shape[1]
+        fn = (accum if trajectory else fold) if n == 1 else (accum if trajectory else fold).map(n)
+        samples: list[np.ndarray] = [z.copy()] if trajectory else []
+        for _ in range(max(1, max_steps // k + 2)):
+            if trajectory:
+                out = np.asarray(fn(z, theta, params))
+                samples.append(out)
+                z = out[:, -1:]
+            else:
+                z = np.asarray(fn(z, theta, params))
+            if np.all(z[Z["status"]] != Status.RUNNING):
+                break
+        return z, samples
+
+    def _trajectory(self, samples: list[np.ndarray], theta: np.ndarray, params: np.ndarray) -> Trajectory:
+        zs = np.hstack(samples)
+        t = zs[Z["t"]]
+        changed = np.diff(t) > 0
+        changed |= zs[Z["events"], 1:] != zs[Z["events"], :-1]
+        keep = np.concatenate([[True], changed])
+        zs = zs[:, keep]
+        n = zs.shape[1]
+        out = np.asarray(_state_functions()["outputs"].map(n)(zs, np.repeat(theta, n, axis=1),
+                                                             np.repeat(params, n, axis=1)))
+        return Trajectory(
+            t=zs[Z["t"]].copy(), x=zs[0:NX].T.copy(), ground=out[0:2].T, actuation=out[2:4].T, f_v=out[4],
+            disturbance=out[5], contact=zs[Z["contact"]] > 0.5, stick=zs[Z["stick"]] > 0.5, foot=out[6:8].T,
+        )  # fmt: skip
+
+    def rollout(
+        self,
+        x0: np.ndarray,
+        duration: float,
+        theta: np.ndarray | None = None,
+        ground: bool = True,
+        passive: bool = True,
+        disturbance: HipDisturbance | None = None,
+    ) -> Rollout:
+        """Simulate from full state ``x0`` (8,) for ``duration`` (s).
+
+        ``theta`` (6,) fires the Gaussian pulses at every touchdown (clock from that touchdown;
+        pulses start at t = 0 if the foot starts in contact). ``ground=False`` removes the ground,
+        ``passive=False`` the springs and dampers. The trajectory holds every step's end.
+        """
+        x0 = check.vector("x0", x0, 8)
+        duration = check.positive("rollout", "duration", duration)
+        th = np.zeros(6) if theta is None else check.vector("theta", theta, 6)
+        params = self.param_vector(stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground,
+                                   passive=passive)  # fmt: skip
+        z0 = self._initial_z(x0, 0.0, in_stride=False, ground=ground)
+        max_steps = int(duration / self.settings.h_ground) + 1000
+        z, samples = self._advance(z0[:, None], th[:, None], params[:, None], max_steps, trajectory=True)
+        traj = self._trajectory(samples, th[:, None], params[:, None])
+        zf = z[:, 0]
+        status = Status(int(zf[Z["status"]]))
+        return Rollout(status, traj, float(zf[Z["int_actuation"]]), float(zf[Z["int_hip_surface"]]),
+                       float(zf[Z["actuation_work"]]))  # fmt: skip
+
+    def strides(
+        self,
+        impact_states: np.ndarray,
+        thetas: np.ndarray,
+        *,
+        disturbance: HipDisturbance | None = None,
+        t0: float | np.ndarray = 0.0,
+        trajectory: bool = False,
+    ) -> list[StrideResult]:
+        """Batched strides: ``impact_states`` and ``thetas`` of shape (n, 6) (or (6,)) in one compiled call.
+
+        Each stride starts at a touchdown with its foot at the origin and ends at the next
+        touchdown. ``t0`` is the start time (s) used by ``disturbance``.
+        """
+        s = check.batch("impact_states", impact_states, 6)
+        th = check.batch("thetas", thetas, 6)
+        if th.shape[0] == 1 and s.shape[0] > 1:
+            th = np.repeat(th, s.shape[0], axis=0)
+        if th.shape[0] != s.shape[0]:
+            raise ValueError(f"thetas has {th.shape[0]} rows but impact_states has {s.shape[0]}")
+        n = s.shape[0]
+        t0s = np.broadcast_to(np.asarray(t0, dtype=float), (n,))
+        params = self.param_vector(stride_mode=True, disturbance=disturbance)
+        z0 = np.column_stack([self._initial_z(self.full_state(si), t, in_stride=True, ground=True)
+                              for si, t in zip(s, t0s, strict=True)])  # fmt: skip
+        max_steps = int(self.settings.t_max / self.settings.h_ground) + 1000
+        pm = np.repeat(params[:, None], n, axis=1)
+        if trajectory:
+            results = []
+            for i in range(n):
+                z, samples = self._advance(z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, True)
+                traj = self._trajectory(samples, th[i][:, None], pm[:, i : i + 1])
+                results.append(self._stride_result(z0[:, i], z[:, 0], traj))
+            return results
+        z, _ = self._advance(z0, th.T.copy(), pm, max_steps, trajectory=False)
+        return [self._stride_result(z0[:, i], z[:, i], None) for i in range(n)]
+
+    def stride(
+        self,
+        impact_state: np.ndarray,
+        theta: np.ndarray,
+        *,
+        disturbance: HipDisturbance | None = None,
+        t0: float = 0.0,
+        trajectory: bool = False,
+    ) -> StrideResult:
+        """One stride from ``impact_state`` (6,) with action ``theta`` (6,)."""
+        return self.strides(impact_state, theta, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
+
+    def _stride_result(self, z0: np.ndarray, z: np.ndarray, traj: Trajectory | None) -> StrideResult:
+        status = Status(int(z[Z["status"]]))
+        x = z[0:NX].copy()
+        t_start = z0[Z["t"]]
+        t_end = z[Z["t"]]
+        stride_time = t_end - t_start
+        foot = self.foot_position(x[0:4])
+        lifted = z[Z["lifted"]] > 0.5
+        stance_time = (z[Z["t_contact_end"]] - t_start) if lifted else stride_time
+        return StrideResult(
+            status=status,
+            impact_state=x[IMPACT_INDEX],
+            state=x,
+            stride_time=float(stride_time),
+            stance_time=float(stance_time),
+            stride_length=float(foot[0]),
+            mean_velocity=float((x[2] - z0[2]) / stride_time) if stride_time > 0 else float("nan"),
+            int_actuation=float(z[Z["int_actuation"]]),
+            int_hip_surface=float(z[Z["int_hip_surface"]]),
+            actuation_work=float(z[Z["actuation_work"]]),
+            peak_friction=float(z[Z["peak_friction"]]),
+            peak_grf=float(z[Z["peak_grf"]]),
+            peak_actuation=float(z[Z["peak_actuation"]]),
+            events=int(z[Z["events"]]),
+            trajectory=traj,
+        )

@@ -1,0 +1,61 @@
+"""Simulation settings: step sizes, the liftoff rule and the limits that end a stride."""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from sebic.model import validation as check
+from sebic.model.layout import SETTING_NAMES
+
+
+@dataclass(frozen=True)
+class SimulationSettings:
+    """Fixed RK4 step sizes per phase (s) and stride limits.
+
+    - ``h_ground`` (s): step while the foot is on or near the ground. The soft ground is stiff (its
+      damping reaches ``k_y delta / v_y_max``, about 2 kN s/m, against an effective foot mass near
+      1 kg), so this step is small. The default meets 1e-4 agreement with the scipy reference.
+    - ``h_air`` (s): step in flight, which is not stiff.
+    - ``clearance`` (m): the foot must rise this high out of contact for the stance to end.
+    - ``t_stance_max`` (s): a stance longer than this is ``no_liftoff``.
+    - ``t_max`` (s): a stride longer than this is ``timeout``.
+    - ``fall_height`` (m): a hip below this is ``fell`` (so is a knee below the ground).
+    - ``grf_floor``: friction demand counts only where the vertical force exceeds this share of BW.
+    - ``chunk``: steps per compiled call; affects speed only.
+    """
+
+    h_ground: float = 1.0e-4
+    h_air: float = 2.0e-3
+    clearance: float = 0.002
+    t_stance_max: float = 1.5
+    t_max: float = 3.0
+    fall_height: float = 0.25
+    grf_floor: float = 0.1
+    chunk: int = 256
+
+    def __post_init__(self) -> None:
+        for name in ("h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height"):
+            check.positive("SimulationSettings", name, getattr(self, name))
+        check.non_negative("SimulationSettings", "grf_floor", self.grf_floor)
+        if not isinstance(self.chunk, int) or self.chunk < 1:
+            raise ValueError(f"SimulationSettings.chunk must be a positive integer, got {self.chunk!r}")
+        if self.h_ground > self.h_air:
+            raise ValueError("SimulationSettings.h_ground must not exceed h_air")
+
+    def vector(self, *, stride_mode: bool, t_stop: float, ground: bool) -> np.ndarray:
+        """Packed settings in ``SETTING_NAMES`` order, shape (10,)."""
+        values = {
+            "h_ground": self.h_ground,
+            "h_air": self.h_air,
+            "clearance": self.clearance,
+            "t_stance_max": self.t_stance_max,
+            "t_max": self.t_max,
+            "fall_height": self.fall_height,
+            "stride_mode": float(stride_mode),
+            "t_stop": t_stop,
+            "ground_on": float(ground),
+            "grf_floor": self.grf_floor,
+        }
+        return np.array([values[n] for n in SETTING_NAMES], dtype=float)

@@ -1,0 +1,67 @@
+"""Checks shared by the parameter dataclasses: each raises ``ValueError`` naming the field."""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+
+import numpy as np
+
+
+def finite(owner: str, name: str, value: float) -> float:
+    """``value`` as a float; ``ValueError`` if it is not a finite number."""
+    try:
+        x = float(value)
+    except (TypeError, ValueError):
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r}") from None
+    if not math.isfinite(x):
+        raise ValueError(f"{owner}.{name} must be finite, got {value!r}")
+    return x
+
+
+def positive(owner: str, name: str, value: float) -> float:
+    x = finite(owner, name, value)
+    if x <= 0:
+        raise ValueError(f"{owner}.{name} must be positive, got {value!r}")
+    return x
+
+
+def non_negative(owner: str, name: str, value: float) -> float:
+    x = finite(owner, name, value)
+    if x < 0:
+        raise ValueError(f"{owner}.{name} must be non-negative, got {value!r}")
+    return x
+
+
+def choice(owner: str, name: str, value: str, allowed: Sequence[str]) -> str:
+    if value not in allowed:
+        raise ValueError(f"{owner}.{name} must be one of {list(allowed)}, got {value!r}")
+    return value
+
+
+def vector(name: str, value: object, size: int) -> np.ndarray:
+    """``value`` as a finite float array of shape ``(size,)``; ``ValueError`` naming ``name`` otherwise."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, got {value!r}") from None
+    if arr.shape != (size,):
+        raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def batch(name: str, value: object, size: int) -> np.ndarray:
+    """``value`` as a finite float array of shape ``(n, size)`` (a single ``(size,)`` becomes ``(1, size)``)."""
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be numeric, got {value!r}") from None
+    if arr.ndim == 1:
+        arr = arr[None, :]
+    if arr.ndim != 2 or arr.shape[1] != size:
+        raise ValueError(f"{name} must have shape ({size},) or (n, {size}), got {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise ValueError(f"{name} must be finite")
+    return arr
