@@ -7,6 +7,11 @@ import typer
 app = typer.Typer(help="sebic: event-based impulsive control of a planar hopping leg.", no_args_is_help=True)
 
 
+@app.callback()
+def main() -> None:
+    """sebic: event-based impulsive control of a planar hopping leg."""
+
+
 @app.command()
 def derive(check: bool = typer.Option(False, "--check", help="Exit non-zero if generated files are stale.")) -> None:
     """Regenerate the CasADi functions and the equations document from the symbolic source."""

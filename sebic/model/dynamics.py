@@ -74,6 +74,26 @@ def forces(x, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     }
 
 
+def _inv2(M):  # noqa: ANN001, ANN202
+    det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
+    return ca.vertcat(ca.horzcat(M[1, 1], -M[0, 1]), ca.horzcat(-M[1, 0], M[0, 0])) / det
+
+
+def solve_inertia(D, b):  # noqa: ANN001, ANN201
+    """``D^-1 b`` for the 4x4 inertia by 2x2 blocks (joints, hip), via the Schur complement.
+
+    Exact for any invertible D with an invertible hip block (here ``(m1 + m2) I``); a quarter of
+    the operations of a general symbolic 4x4 solve.
+    """
+    A, B, Cb, Dd = D[0:2, 0:2], D[0:2, 2:4], D[2:4, 0:2], D[2:4, 2:4]
+    Dd_inv = _inv2(Dd)
+    schur = A - B @ Dd_inv @ Cb
+    b1, b2 = b[0:2, :], b[2:4, :]
+    a1 = _inv2(schur) @ (b1 - B @ (Dd_inv @ b2))
+    a2 = Dd_inv @ (b2 - Cb @ a1)
+    return ca.vertcat(a1, a2)
+
+
 def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     """Time derivative (11,) of ``[x, int |F_ag|, int f_v, actuator work]`` with ``d`` held fixed."""
     x = xc[0:NX]
@@ -82,7 +102,7 @@ def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     f = forces(x, d, theta, P_, t, t_mid)
     D = eqs.mass_matrix(q, leg)
     rhs = f["tau"] - eqs.coriolis(q, v, leg) - eqs.gravity(q, leg)
-    accel = ca.solve(D, rhs)
+    accel = solve_inertia(D, rhs)
     power = ca.dot(f["tau_actuation"], v)
     return ca.vertcat(v, accel, ca.norm_2(f["actuation"]), f["f_v"], power)
 

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from sebic.model.dynamics import continuous_rhs, forces
+from sebic.model.dynamics import continuous_rhs, forces, solve_inertia
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, S, Status, Z
 
@@ -137,10 +137,29 @@ def _symbols():  # noqa: ANN202
     return ca.SX.sym("z", NZ), ca.SX.sym("theta", 6), ca.SX.sym("P", NP)
 
 
+def _stiffness_rate(z, P_):  # noqa: ANN001, ANN202
+    """Largest decay rate (1/s) of the ground's dampers at the foot: ``c_y M_yy + c_x M_xx``.
+
+    ``c_y = k_y delta / v_y_max`` and ``c_x = k_x |dx| / v_x_max`` (sticking) are the ground's damping
+    coefficients, ``M = E D^-1 E^T`` the foot's inverse operational-space inertia.
+    """
+    q = z[0:4]
+    leg, gp = P_[P["leg"]], P_[P["ground"]]
+    foot = eqs.foot_position(q, leg)
+    E = eqs.contact_jacobian(q, leg)
+    M = E @ solve_inertia(eqs.mass_matrix(q, leg), E.T)
+    c_y = gp[0] * ca.fmax(-foot[1], 0) / gp[2]
+    c_x = ca.if_else(z[Z["stick"]] > 0.5, gp[1] * ca.fabs(foot[0] - z[Z["anchor"]]) / gp[3], 0)
+    return c_y * M[1, 1] + c_x * M[0, 0]
+
+
 def _step_size(z, P_):  # noqa: ANN001, ANN202
-    """``(h, t_mid)``: the phase's step size, cut at the next time event, and the step's midpoint."""
+    """``(h, t_mid)``: the phase's step size, capped for RK4 stability on the stiff ground
+    (``h <= stiff_factor / rate``), cut at the next time event; and the step's midpoint."""
     t = z[Z["t"]]
-    h = ca.if_else(z[Z["phase"]] < 0.5, P_[S["h_ground"]], P_[S["h_air"]])
+    rate = _stiffness_rate(z, P_)
+    h_ground = ca.fmin(P_[S["h_ground"]], P_[S["stiff_factor"]] / ca.fmax(rate, 1e-9))
+    h = ca.if_else(z[Z["phase"]] < 0.5, h_ground, P_[S["h_air"]])
     dv = P_[P["disturbance"]]
     edges = [dv[1 + 3 * i + j] for i in range((dv.shape[0] - 1) // 3) for j in (1, 2)]
     ap = P_[P["actuation"]]
@@ -150,6 +169,11 @@ def _step_size(z, P_):  # noqa: ANN001, ANN202
         ahead = e - t
         h = ca.if_else(ca.logic_and(ahead > 1e-12, ahead < h), ahead, h)
     return h, t + h / 2
+
+
+def _fn(name, inputs, outputs, *names):  # noqa: ANN001, ANN202
+    """An SX function with common subexpressions eliminated (the equations share many terms)."""
+    return ca.Function(name, inputs, ca.cse(list(outputs)), *names)
 
 
 def build_step_parts() -> dict[str, ca.Function]:
@@ -167,7 +191,7 @@ def build_step_parts() -> dict[str, ca.Function]:
     violated = ca.vertcat(*[ca.if_else(g0[i] < 0, i, N_EVENTS) for i in range(N_EVENTS)])
     _, k_now = _first(violated)
     any_violated = ca.mmin(violated) < N_EVENTS
-    trial = ca.Function(
+    trial = _fn(
         "trial",
         [z, theta, P_],
         [ca.vertcat(x1, t + h), a_min < 1.5, k, any_violated, ca.mmin(violated)],
@@ -177,7 +201,7 @@ def build_step_parts() -> dict[str, ca.Function]:
 
     # Immediate transition (zero-length step).
     kk = ca.SX.sym("k")
-    immediate = ca.Function("immediate", [z, theta, P_, kk], [_transition(z, xc, kk, theta, P_, t_mid)])
+    immediate = _fn("immediate", [z, theta, P_, kk], [_transition(z, xc, kk, theta, P_, t_mid)])
 
     # Located event: Illinois iterations on the guard of event kk.
     onehot = ca.vertcat(*[ca.if_else(kk == i, 1, 0) for i in range(N_EVENTS)])
@@ -197,7 +221,7 @@ def build_step_parts() -> dict[str, ca.Function]:
     x_b = _rk4(xc, z, theta, P_, t, b * h, t_mid)
     z_b = ca.vertcat(x_b, z[N_CONTINUOUS:])
     z_b = _set(z_b, "t", t + b * h)
-    event = ca.Function("event", [z, theta, P_, kk], [_transition(z_b, x_b, kk, theta, P_, t_mid)])
+    event = _fn("event", [z, theta, P_, kk], [_transition(z_b, x_b, kk, theta, P_, t_mid)])
 
     # Finish a step: liftoff confirmation, peaks, status checks.
     zn = ca.SX.sym("zn", NZ)
@@ -235,7 +259,7 @@ def build_step_parts() -> dict[str, ca.Function]:
         status = ca.if_else(ca.logic_and(status < 0.5, cond), float(code), status)
     zf = _set(zf, "status", status)
     diverged = _set(z, "status", float(Status.DIVERGED))
-    finish = ca.Function("finish", [zn, theta, P_, z], [ca.if_else(finite, zf, diverged)])
+    finish = _fn("finish", [zn, theta, P_, z], [ca.if_else(finite, zf, diverged)])
     return {"trial": trial, "immediate": immediate, "event": event, "finish": finish}
 
 

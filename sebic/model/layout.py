@@ -48,7 +48,7 @@ N_CONTINUOUS = 11  # x plus the three integrals, integrated together
 
 SETTING_NAMES: tuple[str, ...] = (
     "h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height",
-    "stride_mode", "t_stop", "ground_on", "grf_floor",
+    "stride_mode", "t_stop", "ground_on", "grf_floor", "stiff_factor",
 )  # fmt: skip
 
 P_BLOCKS: tuple[tuple[str, int], ...] = (

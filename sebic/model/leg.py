@@ -156,33 +156,39 @@ class Leg:
 
     def full_state(self, impact_state: np.ndarray) -> np.ndarray:
         """Full state (8,) of an impact state (6,) with the foot placed at the origin."""
-        s = check.vector("impact_state", impact_state, 6)
-        q = np.array([s[0], s[1], 0.0, 0.0])
-        foot = self.foot_position(q)
-        return np.array([s[0], s[1], -foot[0], -foot[1], *s[2:]])
+        return self.full_states(check.vector("impact_state", impact_state, 6)[None, :])[0]
 
     # ---- simulation ------------------------------------------------------------------------------
 
-    def _initial_z(self, x0: np.ndarray, t0: float, *, in_stride: bool, ground: bool) -> np.ndarray:
-        z = np.zeros(NZ)
-        z[0:NX] = x0
+    def _initial_z(self, x0: np.ndarray, t0: np.ndarray, *, in_stride: bool, ground: bool) -> np.ndarray:
+        """Packed hybrid states (NZ, n) for full states ``x0`` (n, 8) starting at times ``t0`` (n,)."""
+        n = x0.shape[0]
+        z = np.zeros((NZ, n))
+        z[0:NX] = x0.T
         z[Z["t"]] = t0
         z[Z["t_touchdown"]] = t0
-        q, v = x0[0:4], x0[4:8]
-        foot = self.foot_position(q)
-        foot_vel = np.asarray(_kinematics()["foot_velocity"](q, v, self.leg.vector())).ravel()
-        touching = ground and (in_stride or foot[1] <= 0.0)
-        near = ground and foot[1] <= self.settings.clearance
-        z[Z["phase"]] = 0.0 if (touching or near) else 1.0
-        z[Z["lifted"]] = 0.0
-        if touching:
-            z[Z["contact"]] = 1.0
-            slow = abs(foot_vel[0]) < self.ground.v_limit
-            z[Z["stick"]] = float(slow)
-            z[Z["anchor"]] = foot[0]
-            z[Z["direction"]] = 1.0 if foot_vel[0] >= 0 else -1.0
-            z[Z["armed"]] = float(not slow)
+        kin = _kinematics()
+        p = np.repeat(self.leg.vector()[:, None], n, axis=1)
+        foot = np.asarray(kin["foot_position"].map(n)(x0[:, 0:4].T, p))
+        foot_vel = np.asarray(kin["foot_velocity"].map(n)(x0[:, 0:4].T, x0[:, 4:8].T, p))
+        touching = ground & (in_stride | (foot[1] <= 0.0))
+        near = ground & (foot[1] <= self.settings.clearance)
+        z[Z["phase"]] = np.where(touching | near, 0.0, 1.0)
+        slow = np.abs(foot_vel[0]) < self.ground.v_limit
+        z[Z["contact"]] = touching
+        z[Z["stick"]] = touching & slow
+        z[Z["anchor"]] = np.where(touching, foot[0], 0.0)
+        z[Z["direction"]] = np.where(foot_vel[0] >= 0, 1.0, -1.0)
+        z[Z["armed"]] = touching & ~slow
         return z
+
+    def full_states(self, impact_states: np.ndarray) -> np.ndarray:
+        """Full states (n, 8) of impact states (n, 6), each with its foot at the origin."""
+        s = np.asarray(impact_states, dtype=float)
+        n = s.shape[0]
+        q = np.vstack([s[:, 0], s[:, 1], np.zeros(n), np.zeros(n)])
+        foot = np.asarray(_kinematics()["foot_position"].map(n)(q, np.repeat(self.leg.vector()[:, None], n, axis=1)))
+        return np.column_stack([s[:, 0], s[:, 1], -foot[0], -foot[1], s[:, 2:]])
 
     def _advance(self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int,
                  trajectory: bool) -> tuple[np.ndarray, list[np.ndarray]]:  # fmt: skip
@@ -238,9 +244,9 @@ class Leg:
         th = np.zeros(6) if theta is None else check.vector("theta", theta, 6)
         params = self.param_vector(stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground,
                                    passive=passive)  # fmt: skip
-        z0 = self._initial_z(x0, 0.0, in_stride=False, ground=ground)
+        z0 = self._initial_z(x0[None, :], np.zeros(1), in_stride=False, ground=ground)
         max_steps = int(duration / self.settings.h_ground) + 1000
-        z, samples = self._advance(z0[:, None], th[:, None], params[:, None], max_steps, trajectory=True)
+        z, samples = self._advance(z0, th[:, None], params[:, None], max_steps, trajectory=True)
         traj = self._trajectory(samples, th[:, None], params[:, None])
         zf = z[:, 0]
         status = Status(int(zf[Z["status"]]))
@@ -270,8 +276,7 @@ class Leg:
         n = s.shape[0]
         t0s = np.broadcast_to(np.asarray(t0, dtype=float), (n,))
         params = self.param_vector(stride_mode=True, disturbance=disturbance)
-        z0 = np.column_stack([self._initial_z(self.full_state(si), t, in_stride=True, ground=True)
-                              for si, t in zip(s, t0s, strict=True)])  # fmt: skip
+        z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
         max_steps = int(self.settings.t_max / self.settings.h_ground) + 1000
         pm = np.repeat(params[:, None], n, axis=1)
         if trajectory:
@@ -279,10 +284,12 @@ class Leg:
             for i in range(n):
                 z, samples = self._advance(z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, True)
                 traj = self._trajectory(samples, th[i][:, None], pm[:, i : i + 1])
-                results.append(self._stride_result(z0[:, i], z[:, 0], traj))
+                results.append(self._stride_result(z0[:, i], z[:, 0], self.foot_position(z[0:4, 0])[0], traj))
             return results
         z, _ = self._advance(z0, th.T.copy(), pm, max_steps, trajectory=False)
-        return [self._stride_result(z0[:, i], z[:, i], None) for i in range(n)]
+        p = np.repeat(self.leg.vector()[:, None], n, axis=1)
+        feet = np.asarray(_kinematics()["foot_position"].map(n)(z[0:4], p))
+        return [self._stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]
 
     def stride(
         self,
@@ -296,13 +303,12 @@ class Leg:
         """One stride from ``impact_state`` (6,) with action ``theta`` (6,)."""
         return self.strides(impact_state, theta, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
 
-    def _stride_result(self, z0: np.ndarray, z: np.ndarray, traj: Trajectory | None) -> StrideResult:
+    def _stride_result(self, z0: np.ndarray, z: np.ndarray, foot_x: float, traj: Trajectory | None) -> StrideResult:
         status = Status(int(z[Z["status"]]))
         x = z[0:NX].copy()
         t_start = z0[Z["t"]]
         t_end = z[Z["t"]]
         stride_time = t_end - t_start
-        foot = self.foot_position(x[0:4])
         lifted = z[Z["lifted"]] > 0.5
         stance_time = (z[Z["t_contact_end"]] - t_start) if lifted else stride_time
         return StrideResult(
@@ -311,7 +317,7 @@ class Leg:
             state=x,
             stride_time=float(stride_time),
             stance_time=float(stance_time),
-            stride_length=float(foot[0]),
+            stride_length=float(foot_x),
             mean_velocity=float((x[2] - z0[2]) / stride_time) if stride_time > 0 else float("nan"),
             int_actuation=float(z[Z["int_actuation"]]),
             int_hip_surface=float(z[Z["int_hip_surface"]]),

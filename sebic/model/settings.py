@@ -23,29 +23,33 @@ class SimulationSettings:
     - ``t_max`` (s): a stride longer than this is ``timeout``.
     - ``fall_height`` (m): a hip below this is ``fell`` (so is a knee below the ground).
     - ``grf_floor``: friction demand counts only where the vertical force exceeds this share of BW.
+    - ``stiff_factor``: on the ground a step is also capped at ``stiff_factor / rate``, ``rate`` the
+      ground dampers' decay rate at the foot (RK4 is stable on the negative real axis to 2.78).
     - ``chunk``: steps per compiled call; affects speed only.
     """
 
-    h_ground: float = 1.0e-4
-    h_air: float = 2.0e-3
+    h_ground: float = 2.0e-4
+    h_air: float = 1.5e-3
     clearance: float = 0.002
     t_stance_max: float = 1.5
     t_max: float = 3.0
     fall_height: float = 0.25
     grf_floor: float = 0.1
+    stiff_factor: float = 1.5
     chunk: int = 256
 
     def __post_init__(self) -> None:
         for name in ("h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height"):
             check.positive("SimulationSettings", name, getattr(self, name))
         check.non_negative("SimulationSettings", "grf_floor", self.grf_floor)
+        check.positive("SimulationSettings", "stiff_factor", self.stiff_factor)
         if not isinstance(self.chunk, int) or self.chunk < 1:
             raise ValueError(f"SimulationSettings.chunk must be a positive integer, got {self.chunk!r}")
         if self.h_ground > self.h_air:
             raise ValueError("SimulationSettings.h_ground must not exceed h_air")
 
     def vector(self, *, stride_mode: bool, t_stop: float, ground: bool) -> np.ndarray:
-        """Packed settings in ``SETTING_NAMES`` order, shape (10,)."""
+        """Packed settings in ``SETTING_NAMES`` order, shape (11,)."""
         values = {
             "h_ground": self.h_ground,
             "h_air": self.h_air,
@@ -57,5 +61,6 @@ class SimulationSettings:
             "t_stop": t_stop,
             "ground_on": float(ground),
             "grf_floor": self.grf_floor,
+            "stiff_factor": self.stiff_factor,
         }
         return np.array([values[n] for n in SETTING_NAMES], dtype=float)
