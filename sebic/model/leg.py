@@ -328,3 +328,9 @@ class Leg:
             events=int(z[Z["events"]]),
             trajectory=traj,
         )
+
+    def stride_jacobian(self, impact_state: np.ndarray, theta: np.ndarray, *, rel_step: float = 1e-5):  # noqa: ANN201
+        """Jacobians of the stride map (see :func:`sebic.model.sensitivity.stride_jacobian`)."""
+        from sebic.model.sensitivity import stride_jacobian
+
+        return stride_jacobian(self, impact_state, theta, rel_step=rel_step)

@@ -1,0 +1,1 @@
+"""sebic benchmarks (``make bench``): ratios against references measured in the same run."""
