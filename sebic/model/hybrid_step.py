@@ -18,7 +18,7 @@ some discrete states:
  4    stick -> slide   mu_st F_y - |F_x|    slide in the direction the anchor spring was held
 ====  ===============  ===================  =============================================
 
-When a guard changes sign over the trial step, the crossing is located by three Illinois
+When a guard changes sign over the trial step, the crossing is located by five Illinois
 (regula falsi) iterations of partial RK4 steps and the step ends just past it, where the
 transition is applied. A guard already violated at a step's start is applied at once (zero-length
 step). Contact starts sliding, or sticking at once when ``|xdot| < v_limit``.
@@ -37,7 +37,7 @@ from sebic.model.generated import leg_equations as eqs
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, S, Status, Z
 
 N_EVENTS = 5
-_ILLINOIS_ITERATIONS = 3
+_ILLINOIS_ITERATIONS = 5
 _BIG = 1e9
 
 

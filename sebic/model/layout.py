@@ -83,7 +83,7 @@ class Status(IntEnum):
     FELL = 2  # hip below the fall height, or knee below the ground
     NO_LIFTOFF = 3  # stance longer than t_stance_max
     TIMEOUT = 4  # no touchdown before t_max
-    DIVERGED = 5  # non-finite or unbounded state
+    DIVERGED = 5  # non-finite or unbounded state, or out of step budget
     FINISHED = 6  # rollout: reached its duration
 
     @property

@@ -18,7 +18,7 @@ from sebic.model.dynamics import forces as forces_expr
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
-from sebic.model.layout import NP, NX, NZ, P, Status, Z
+from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, Status, Z
 from sebic.model.passive import PassiveParams
 from sebic.model.results import Rollout, StrideResult, Trajectory
 from sebic.model.settings import SimulationSettings
@@ -207,6 +207,8 @@ class Leg:
                 z = np.asarray(fn(z, theta, params))
             if np.all(z[Z["status"]] != Status.RUNNING):
                 break
+        # Out of step budget (steps shrink without bound only when the stiffness cap keeps cutting them).
+        z[Z["status"], z[Z["status"]] == Status.RUNNING] = Status.DIVERGED
         return z, samples
 
     def _trajectory(self, samples: list[np.ndarray], theta: np.ndarray, params: np.ndarray) -> Trajectory:
@@ -216,6 +218,13 @@ class Leg:
         changed |= zs[Z["events"], 1:] != zs[Z["events"], :-1]
         keep = np.concatenate([[True], changed])
         zs = zs[:, keep]
+        # At a located event, add the left limit (the state with the pre-event discrete state) so
+        # forces that switch there (ground, gated actuation) show their jump at one time.
+        ev = np.flatnonzero(zs[Z["events"], 1:] != zs[Z["events"], :-1]) + 1
+        pre = zs[:, ev].copy()
+        pre[N_CONTINUOUS:] = zs[N_CONTINUOUS:, ev - 1]
+        pre[Z["t"]] = zs[Z["t"], ev]
+        zs = np.insert(zs, ev, pre, axis=1)
         n = zs.shape[1]
         out = np.asarray(_state_functions()["outputs"].map(n)(zs, np.repeat(theta, n, axis=1),
                                                              np.repeat(params, n, axis=1)))
@@ -245,7 +254,7 @@ class Leg:
         params = self.param_vector(stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground,
                                    passive=passive)  # fmt: skip
         z0 = self._initial_z(x0[None, :], np.zeros(1), in_stride=False, ground=ground)
-        max_steps = int(duration / self.settings.h_ground) + 1000
+        max_steps = 20 * int(duration / self.settings.h_ground) + 10_000
         z, samples = self._advance(z0, th[:, None], params[:, None], max_steps, trajectory=True)
         traj = self._trajectory(samples, th[:, None], params[:, None])
         zf = z[:, 0]
@@ -277,7 +286,7 @@ class Leg:
         t0s = np.broadcast_to(np.asarray(t0, dtype=float), (n,))
         params = self.param_vector(stride_mode=True, disturbance=disturbance)
         z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
-        max_steps = int(self.settings.t_max / self.settings.h_ground) + 1000
+        max_steps = 20 * int(self.settings.t_max / self.settings.h_ground) + 10_000
         pm = np.repeat(params[:, None], n, axis=1)
         if trajectory:
             results = []

@@ -1,0 +1,141 @@
+"""Stride simulator behaviour: statuses, determinism, batching, metrics against the trajectory."""
+
+import numpy as np
+import pytest
+
+from sebic.model import (
+    ActuationParams,
+    HipDisturbance,
+    HipSurfaceParams,
+    Leg,
+    PassiveParams,
+    SimulationSettings,
+    SquarePulse,
+    Status,
+    sigma_for_width,
+)
+
+S0 = np.array([-np.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
+THETA = np.array([100.0, 900.0, sigma_for_width(0.05), sigma_for_width(0.05), 0.05, 0.05])
+NO_ACTION = np.array([0.0, 0.0, 100.0, 100.0, 0.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def leg():
+    return Leg()
+
+
+@pytest.fixture(scope="module")
+def hop(leg):
+    return leg.stride(S0, THETA, trajectory=True)
+
+
+def test_hop_reaches_the_next_touchdown_on_the_ground(leg, hop):
+    assert hop.status == Status.OK
+    foot = leg.foot_position(hop.state[0:4])
+    assert abs(foot[1]) < 1e-9  # located touchdown: foot on y = 0
+    assert foot[0] == pytest.approx(hop.stride_length, abs=1e-12)
+    assert 0 < hop.stance_time < hop.stride_time
+    assert hop.mean_velocity == pytest.approx((hop.state[2] - leg.full_state(S0)[2]) / hop.stride_time)
+
+
+def test_metrics_agree_with_the_trajectory(leg):
+    # Pulses that end before liftoff, so sampling the gated force at step ends loses nothing.
+    theta = np.array([60.0, 1200.0, sigma_for_width(0.012), sigma_for_width(0.012), 0.012, 0.014])
+    hop = leg.stride(S0, theta, trajectory=True)
+    assert hop.ok
+    tr = hop.trajectory
+    np.testing.assert_allclose(tr.t[[0, -1]], [0.0, hop.stride_time], atol=1e-12)
+    force = np.linalg.norm(tr.actuation, axis=1)
+    assert np.trapezoid(force, tr.t) == pytest.approx(hop.int_actuation, rel=1e-4)
+    assert hop.effort == pytest.approx(hop.int_actuation / abs(hop.stride_length))
+    assert np.max(force) == pytest.approx(hop.peak_actuation, rel=1e-9)
+    # Actuation only while in contact during the stance.
+    assert np.all(force[~tr.contact] == 0.0)
+    assert np.all(force[tr.t > hop.stance_time + 1e-12] == 0.0)
+    # The stance ends when contact last ends; no contact after it until the touchdown sample.
+    after = (tr.t > hop.stance_time + 1e-12) & (tr.t < hop.stride_time - 1e-12)
+    assert not np.any(tr.contact[after])
+    assert np.max(tr.foot[after, 1]) > leg.settings.clearance
+    grf = tr.ground + tr.actuation
+    loaded = grf[:, 1] > 0.1 * leg.body_weight
+    assert np.max(np.abs(grf[loaded, 0]) / grf[loaded, 1]) == pytest.approx(hop.peak_friction, rel=1e-9)
+    assert np.max(grf[:, 1]) == pytest.approx(hop.peak_grf, rel=1e-9)
+
+
+def test_same_input_same_result_and_batch_equals_single(leg):
+    rng = np.random.default_rng(0)
+    s = S0 + rng.normal(scale=0.01, size=(5, 6))
+    th = THETA * (1 + rng.normal(scale=0.02, size=(5, 6)))
+    batch = leg.strides(s, th)
+    again = leg.strides(s, th)
+    for i in range(5):
+        one = leg.stride(s[i], th[i])
+        assert batch[i].status == one.status == Status.OK
+        np.testing.assert_array_equal(batch[i].impact_state, again[i].impact_state)
+        np.testing.assert_allclose(batch[i].impact_state, one.impact_state, rtol=0, atol=1e-12)
+        assert batch[i].stride_time == pytest.approx(one.stride_time, abs=1e-12)
+
+
+def test_no_actuation_means_no_liftoff():
+    leg = Leg(settings=SimulationSettings(t_stance_max=0.4))
+    r = leg.stride(S0, NO_ACTION)
+    assert r.status == Status.NO_LIFTOFF
+    assert r.int_actuation == 0.0
+
+
+def test_a_leg_without_springs_or_hip_surface_falls():
+    leg = Leg(passive=PassiveParams(k_hip=0, k_knee=0, b_hip=0, b_knee=0), surface=HipSurfaceParams(stiffness=0))
+    assert leg.stride(S0, NO_ACTION).status == Status.FELL
+
+
+def test_long_flight_times_out():
+    leg = Leg(settings=SimulationSettings(t_max=0.05))
+    assert leg.stride(S0, np.array([0.0, 4000.0, 1e4, 1e4, 0.01, 0.01])).status == Status.TIMEOUT
+
+
+@pytest.mark.parametrize("model", ["external", "joint_torque"])
+def test_absurd_forces_give_a_diverged_status_not_an_exception(model):
+    leg = Leg(actuation=ActuationParams(model=model))
+    r = leg.stride(S0, np.array([1e12, 1e12, 100.0, 100.0, 0.01, 0.01]))
+    assert r.status == Status.DIVERGED
+    assert np.all(np.isfinite(r.state))
+
+
+def test_hip_surface_integral_counts_only_below_its_height():
+    high = Leg(surface=HipSurfaceParams(height=2.0, stiffness=100.0))
+    r = high.stride(S0, THETA, trajectory=True)
+    tr = r.trajectory
+    assert np.all(tr.f_v >= 0)
+    np.testing.assert_allclose(tr.f_v, np.maximum(100.0 * (2.0 - tr.x[:, 3]), 0), rtol=1e-9, atol=1e-9)
+    assert r.int_hip_surface == pytest.approx(np.trapezoid(tr.f_v, tr.t), rel=1e-4)
+    assert Leg().stride(S0, THETA).int_hip_surface == 0.0
+
+
+def test_disturbance_edges_are_hit_exactly(leg):
+    dist = HipDisturbance(pulses=(SquarePulse(amplitude=30.0, width=0.0333, onset=0.0123),))
+    r = leg.stride(S0, THETA, disturbance=dist, trajectory=True)
+    tr = r.trajectory
+    for edge in (0.0123, 0.0123 + 0.0333):
+        assert np.min(np.abs(tr.t - edge)) < 1e-12
+    np.testing.assert_array_equal(tr.disturbance, dist.force(tr.t))
+    # A forward push makes the stride end further forward than without it.
+    assert r.state[2] > leg.stride(S0, THETA).state[2]
+
+
+def test_window_gate_applies_pulses_for_the_window_only():
+    leg = Leg(actuation=ActuationParams(gate="window", window=0.02))
+    r = leg.stride(S0, THETA, trajectory=True)
+    tr = r.trajectory
+    on = np.linalg.norm(tr.actuation, axis=1) > 0
+    assert np.any(on)
+    assert np.max(tr.t[on]) <= 0.02 + 1e-12
+    assert np.min(np.abs(tr.t - 0.02)) < 1e-12
+
+
+def test_joint_torque_actuation_does_work_on_a_planted_foot():
+    """The same pulses do far more work as joint torques than as an external force at the contact."""
+    theta = np.array([0.0, 300.0, sigma_for_width(0.05), sigma_for_width(0.05), 0.03, 0.03])
+    external = Leg().stride(S0, theta)
+    torque = Leg(actuation=ActuationParams(model="joint_torque")).stride(S0, theta)
+    assert torque.actuation_work > 5 * abs(external.actuation_work)
