@@ -17,7 +17,7 @@ Actuation models (``ActuationParams.model``):
 Gating (``ActuationParams.gate``): ``"contact"`` (default) applies the pulses only while the foot
 is in contact with the ground during the stride's stance (a discrete flag switched at located
 contact events, so a bounce of the foot switches it off); ``"window"`` applies them from
-touchdown for ``window`` seconds regardless of contact.
+touchdown for ``window`` seconds regardless of contact (in flight too).
 """
 
 from __future__ import annotations

@@ -50,7 +50,7 @@ def forces(x, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
 
     tau_clock = t - d[Z["t_touchdown"]]
     window_gate = ap[1] > 0.5
-    in_window = ca.logic_and(t_mid - d[Z["t_touchdown"]] < ap[2], d[Z["lifted"]] < 0.5)
+    in_window = t_mid - d[Z["t_touchdown"]] < ap[2]
     contact_on = ca.logic_and(d[Z["contact"]] > 0.5, d[Z["lifted"]] < 0.5)
     gate = ca.if_else(window_gate, in_window, contact_on)
     actuation = ca.if_else(gate, gaussian_force(tau_clock, theta), ca.DM.zeros(2))

@@ -115,9 +115,12 @@ def _transition(z, xc, k, theta, P_, t_mid):  # noqa: ANN001, ANN201
     z2 = _start_contact(z, xc, P_)
     # 3: slide -> stick
     z3 = _set(_set(z, "stick", 1), "anchor", foot[0])
-    # 4: stick -> slide, in the direction the anchor spring was stretched
+    # 4: stick -> slide, in the direction the anchor spring was stretched; with no stretch (a stick
+    # that ended at once, e.g. an unloaded foot) the way the foot moves, so the modes cannot chatter.
     dx = foot[0] - z[Z["anchor"]]
-    z4 = _set(_set(_set(z, "stick", 0), "direction", ca.if_else(dx >= 0, 1, -1)), "armed", 0)
+    xd = eqs.foot_velocity(xc[0:4], xc[4:8], leg)[0]
+    way = ca.if_else(dx != 0, dx, ca.if_else(xd != 0, xd, -z[Z["direction"]]))
+    z4 = _set(_set(_set(z, "stick", 0), "direction", ca.if_else(way >= 0, 1, -1)), "armed", 0)
 
     out = ca.if_else(k < 0.5, z0, ca.if_else(k < 1.5, z1, ca.if_else(k < 2.5, z2, ca.if_else(k < 3.5, z3, z4))))
     return _set(out, "events", z[Z["events"]] + 1)

@@ -1,0 +1,184 @@
+"""The fast fixed-step RK4 stride simulator against the scipy reference (:mod:`sebic.model.reference`).
+
+The reference integrates the same generated model with an adaptive implicit method and located
+events, and implements the discrete logic in plain Python. At the DEFAULT ``SimulationSettings()``
+the fast path must agree with it within 1e-4 per component of the next impact state and 1e-5 s in
+stride time, with the same status, the same number of events and of stick/slip transitions.
+
+Run with ``-s`` to see the agreement table (worst difference per case, and run times).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+
+import numpy as np
+import pytest
+
+from sebic.model import (
+    ActuationParams,
+    HipDisturbance,
+    Leg,
+    SimulationSettings,
+    SquarePulse,
+    Status,
+    sigma_for_width,
+)
+from sebic.model.reference import SLIDE_TO_STICK, STICK_TO_SLIDE, ReferenceLog, reference_rollout, reference_stride
+from sebic.model.results import StrideResult, Trajectory
+
+W = sigma_for_width
+S0 = np.array([-math.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
+TH0 = np.array([100.0, 900.0, W(0.05), W(0.05), 0.05, 0.05])
+BW = Leg().body_weight
+
+STATE_TOL = 1e-4  # per component of the impact state (rad, rad/s, m/s)
+TIME_TOL = 1e-5  # stride time (s)
+
+#: id -> (leg, impact state, action, disturbance, t0)
+CASES = {
+    "nominal": (Leg(), S0, TH0, None, 0.0),
+    "other_state": (Leg(), np.array([-math.pi / 2 + 0.3, -0.45, -1.0, 0.5, 1.3, -0.7]),
+                    np.array([-50.0, 700.0, W(0.04), W(0.06), 0.04, 0.06]), None, 0.0),
+    "passive_bounce": (Leg(), np.array([-math.pi / 2 + 0.5, -0.9, 0.0, 0.0, 1.0, -1.0]), np.zeros(6), None, 0.0),
+    "joint_torque": (Leg(actuation=ActuationParams(model="joint_torque")), S0,
+                     np.array([50.0, 300.0, W(0.05), W(0.05), 0.03, 0.03]), None, 0.0),
+    # The window (25 ms) ends inside the stance (about 35 ms): a time event in both simulators.
+    "window_in_stance": (Leg(actuation=ActuationParams(gate="window", window=0.025)), S0, TH0, None, 0.0),
+    # A 3 kN, 3 ms vertical kick: slide, stick, slip again, lift off.
+    "kick": (Leg(), S0, np.array([0.0, 3000.0, W(0.05), W(0.003), 0.05, 0.01]), None, 0.0),
+    # One body weight forward at the hip from 10 ms into the stride for 100 ms (both edges are time
+    # events, one in the stance, one in flight); the stride starts at t0 = 0.5 s. The foot unloads
+    # while still below the surface and sticks for zero time (the reference's dx = 0 tie-break).
+    "hip_pulse": (Leg(), S0, TH0, HipDisturbance(pulses=(SquarePulse(BW, 0.1, 0.51),)), 0.5),
+}  # fmt: skip
+
+_REPORT: list[str] = []
+
+
+def _fast_stick_slip(traj: Trajectory) -> int:
+    """Stick/slip transitions of a fast-path trajectory: stick flag changes within a contact."""
+    within = traj.contact[1:] & traj.contact[:-1]
+    return int(np.sum((traj.stick[1:] != traj.stick[:-1]) & within))
+
+
+def _run(case: str) -> tuple[StrideResult, StrideResult, StrideResult, ReferenceLog, float, float]:
+    leg, s, th, dist, t0 = CASES[case]
+    fast_traj = leg.stride(s, th, disturbance=dist, t0=t0, trajectory=True)
+    start = time.perf_counter()
+    fast = leg.stride(s, th, disturbance=dist, t0=t0)
+    t_fast = time.perf_counter() - start
+    logs: list[ReferenceLog] = []
+    start = time.perf_counter()
+    ref = reference_stride(leg, s, th, disturbance=dist, t0=t0, log=logs)
+    t_ref = time.perf_counter() - start
+    return fast, fast_traj, ref, logs[0], t_fast, t_ref
+
+
+@pytest.fixture(scope="module", autouse=True)
+def _report():  # noqa: ANN202
+    yield
+    if _REPORT:
+        s = SimulationSettings()
+        print(f"\nfast path vs reference at h_ground={s.h_ground}, h_air={s.h_air}:")
+        print("\n".join(_REPORT))
+
+
+@pytest.mark.parametrize("case", list(CASES))
+def test_fast_path_agrees_with_reference(case: str, record_property) -> None:  # noqa: ANN001
+    fast, fast_traj, ref, log, t_fast, t_ref = _run(case)
+    diff = np.abs(fast.impact_state - ref.impact_state)
+    dt = abs(fast.stride_time - ref.stride_time)
+    record_property("max_state_diff", float(diff.max()))
+    record_property("stride_time_diff", dt)
+    _REPORT.append(
+        f"  {case:17s} status {fast.status.label}/{ref.status.label}  max|d state| {diff.max():.2e} "
+        f"(per component {np.array2string(diff, precision=1)})  |d T| {dt:.1e}  events {fast.events}/{ref.events}"
+        f"  fast {1e3 * t_fast:.1f} ms, reference {t_ref:.2f} s"
+    )
+    assert ref.status == Status.OK, "every case is a complete stride"
+    assert fast.status == ref.status
+    # The trajectory run and the plain run are the same simulation.
+    np.testing.assert_array_equal(fast_traj.impact_state, fast.impact_state)
+    assert np.all(diff <= STATE_TOL), f"impact states differ by {diff} (tolerance {STATE_TOL})"
+    assert dt <= TIME_TOL
+    assert abs(fast.stance_time - ref.stance_time) <= TIME_TOL
+    assert abs(fast.int_actuation - ref.int_actuation) <= 1e-3 * max(1.0, ref.int_actuation)
+    assert fast.events == ref.events
+    assert _fast_stick_slip(fast_traj.trajectory) == len(log.stick_slip)
+
+
+def test_cases_exercise_stick_and_slip() -> None:
+    """The case set really contains stick/slip transitions and a zero-length stick."""
+    _, _, _, log, _, _ = _run("kick")
+    kinds = [k for _, k in log.stick_slip]
+    assert SLIDE_TO_STICK in kinds and STICK_TO_SLIDE in kinds
+    _, _, _, log, _, _ = _run("hip_pulse")
+    times = [t for t, _ in log.stick_slip]
+    assert len(times) == 4 and times[3] - times[2] < 1e-9  # stick and slip at the same instant
+
+
+def test_status_agrees_when_the_leg_does_not_lift_off() -> None:
+    leg = Leg()
+    fast = leg.stride(S0, np.zeros(6))
+    ref = reference_stride(leg, S0, np.zeros(6), method="DOP853")
+    assert fast.status == ref.status == Status.NO_LIFTOFF
+    assert ref.stride_time == pytest.approx(leg.settings.t_stance_max)
+
+
+def test_window_gate_longer_than_the_stance() -> None:
+    """The default 0.3 s window outlasts the stance; the gate is time-based only (no liftoff edge)."""
+    leg = Leg(actuation=ActuationParams(gate="window"))
+    fast, ref = leg.stride(S0, TH0), reference_stride(leg, S0, TH0)
+    assert np.all(np.abs(fast.impact_state - ref.impact_state) <= STATE_TOL)
+
+
+def test_reference_is_converged() -> None:
+    """Two independent integrators (implicit Radau, explicit DOP853) give the same stride."""
+    leg = Leg()
+    a = reference_stride(leg, S0, TH0)
+    b = reference_stride(leg, S0, TH0, method="DOP853", rtol=1e-12, atol=1e-14)
+    assert np.abs(a.impact_state - b.impact_state).max() < 1e-8
+    assert abs(a.stride_time - b.stride_time) < 1e-10
+    assert a.events == b.events
+
+
+def test_reference_stride_ends_on_the_ground() -> None:
+    leg = Leg()
+    r = reference_stride(leg, S0, TH0)
+    foot = leg.foot_position(r.state[0:4])
+    assert abs(foot[1]) < 1e-9
+    assert r.stride_length == pytest.approx(foot[0])
+    assert 0 < r.stance_time < r.stride_time
+    assert r.mean_velocity == pytest.approx((r.state[2] - leg.full_state(S0)[2]) / r.stride_time)
+
+
+def test_reference_conserves_energy_in_free_flight() -> None:
+    """Without ground and passive elements the generated dynamics conserve the generated energy."""
+    leg = Leg()
+    x0 = leg.full_state(S0)
+    x0[3] += 0.3
+    x0[4:8] = [2.0, -3.0, 1.0, 2.0]
+    roll = reference_rollout(leg, x0, 0.3, ground=False, passive=False)
+    assert roll.status == Status.FINISHED
+    e = np.array([sum(leg.energy(x, passive=False)) for x in roll.x])
+    assert np.abs(e - e[0]).max() < 1e-8
+    fast = leg.rollout(x0, 0.3, ground=False, passive=False)
+    np.testing.assert_allclose(fast.x[-1], roll.x[-1], atol=1e-8)
+
+
+def test_rollout_agrees_with_reference() -> None:
+    """A drop from 5 cm, a stance with pulses, a flight and a second landing (0.3 s)."""
+    leg = Leg()
+    x0 = leg.full_state(S0)
+    x0[3] += 0.05
+    fast = leg.rollout(x0, 0.3, TH0)
+    ref = reference_rollout(leg, x0, 0.3, TH0)
+    assert fast.status == ref.status == Status.FINISHED
+    assert fast.t[-1] == pytest.approx(0.3) and ref.t[-1] == pytest.approx(0.3)
+    assert np.abs(fast.x[-1] - ref.x[-1]).max() <= STATE_TOL
+    assert fast.int_actuation == pytest.approx(ref.int_actuation, rel=1e-4)
+    n_fast = np.count_nonzero(np.diff(fast.trajectory.contact.astype(int)))
+    n_ref = np.count_nonzero(np.diff(ref.trajectory.contact.astype(int)))
+    assert n_fast == n_ref >= 4
