@@ -2,6 +2,9 @@
 
 from __future__ import annotations
 
+from pathlib import Path
+from typing import Annotated
+
 import typer
 
 app = typer.Typer(help="sebic: event-based impulsive control of a planar hopping leg.", no_args_is_help=True)
@@ -28,5 +31,90 @@ def derive(check: bool = typer.Option(False, "--check", help="Exit non-zero if g
         typer.echo(f"wrote {path}")
 
 
+@app.command()
+def simulate(
+    config: Annotated[Path, typer.Argument(help="Scenario file (.toml or .json): kind 'drop' or 'strides'.")],
+    out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/simulate"),
+    fmt: Annotated[str, typer.Option("--format", help="Data format: npz or csv.")] = "npz",
+    animate: Annotated[bool, typer.Option("--animate/--no-animate", help="Also write animation.gif.")] = False,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Simulate a scenario; write its data, figures (frames, states, forces) and a summary.
+
+    Exit codes: 0 done, 1 the simulation stopped early (a fall, no liftoff, ...; what was simulated
+    is still written), 2 a bad config file or option (nothing written).
+    """
+    from sebic.model.scenario import FORMATS, load_scenario, run_scenario, save_data
+
+    if fmt not in FORMATS:
+        typer.echo(f"error: --format must be one of {list(FORMATS)}, got {fmt!r}", err=True)
+        raise typer.Exit(2)
+    try:
+        scenario = load_scenario(config)
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+
+    from sebic.report import leg_figures
+
+    result = run_scenario(scenario, progress=not quiet)
+    leg = scenario.leg_model()
+    paths = save_data(result, out, fmt=fmt)
+    traj = result.trajectory
+    figures = {
+        "frames.png": leg_figures.frame_strip(leg, traj),
+        "states.png": leg_figures.states_figure(traj),
+        "grf.png": leg_figures.grf_figure(traj, leg.body_weight),
+    }
+    for name, fig in figures.items():
+        fig.savefig(out / name, dpi=110)
+        paths.append(out / name)
+    if animate:
+        leg_figures.animation(leg, traj, out / "animation.gif")
+        paths.append(out / "animation.gif")
+
+    for line in _simulate_summary(result):
+        typer.echo(line)
+    typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(p.name for p in paths)}")
+    if not result.ok:
+        raise typer.Exit(1)
+
+
+def _simulate_summary(result) -> list[str]:  # noqa: ANN001 - a sebic.model.scenario.ScenarioResult
+    scenario = result.scenario
+    if scenario.kind == "drop":
+        x = result.trajectory.x[-1]
+        t = result.trajectory.t[-1]
+        head = "finished" if result.ok else f"STOPPED EARLY: {result.status.label}"
+        return [
+            f"drop: status {result.status.label} at t = {t:.3f} s of {scenario.drop.duration:g} s ({head})",
+            "final state: theta_hip {:.4f} rad, theta_knee {:.4f} rad, x {:.4f} m, y {:.4f} m, "
+            "omega_hip {:.4f} rad/s, omega_knee {:.4f} rad/s, v_x {:.4f} m/s, v_y {:.4f} m/s".format(*x),
+        ]
+    done = len(result.ok_strides)
+    lines = [
+        f"strides: status {result.status.label}, {done}/{scenario.strides.count} strides completed"
+        + ("" if result.ok else f"  <-- STOPPED: stride {len(result.strides)} ended with '{result.status.label}'"),
+        f"mean speed {result.mean_speed:.3f} m/s (distance / time of the completed strides)",
+        "stride  status      time [s]  length [m]  stance fraction",
+    ]
+    for i, s in enumerate(result.strides, start=1):
+        lines.append(f"{i:6d}  {s.status.label:<10}  {s.stride_time:8.4f}  {s.stride_length:10.4f}  "
+                     f"{s.stance_fraction:15.3f}")
+    return lines
+
+
 if __name__ == "__main__":
     app()
+
+
+@app.command()
+def report(
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("report"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+) -> None:
+    """Write the report: report/index.html (self-contained) and report/report.md with figures."""
+    from sebic.report.build import build_report
+
+    paths = build_report(out, progress=not quiet)
+    typer.echo(f"wrote {paths[1]} and {paths[0]} ({len(paths) - 2} figures)")

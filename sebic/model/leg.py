@@ -283,7 +283,10 @@ class Leg:
         if th.shape[0] != s.shape[0]:
             raise ValueError(f"thetas has {th.shape[0]} rows but impact_states has {s.shape[0]}")
         n = s.shape[0]
-        t0s = np.broadcast_to(np.asarray(t0, dtype=float), (n,))
+        t0_arr = np.asarray(t0, dtype=float)
+        if t0_arr.shape not in ((), (n,)) or not np.all(np.isfinite(t0_arr)):
+            raise ValueError(f"t0 must be a finite number or an array of shape ({n},), got {t0!r}")
+        t0s = np.broadcast_to(t0_arr, (n,))
         params = self.param_vector(stride_mode=True, disturbance=disturbance)
         z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
         max_steps = 20 * int(self.settings.t_max / self.settings.h_ground) + 10_000
@@ -310,7 +313,10 @@ class Leg:
         trajectory: bool = False,
     ) -> StrideResult:
         """One stride from ``impact_state`` (6,) with action ``theta`` (6,)."""
-        return self.strides(impact_state, theta, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
+        s = check.vector("impact_state", impact_state, 6)
+        th = check.vector("theta", theta, 6)
+        t0 = check.finite("stride", "t0", t0)
+        return self.strides(s, th, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
 
     def _stride_result(self, z0: np.ndarray, z: np.ndarray, foot_x: float, traj: Trajectory | None) -> StrideResult:
         status = Status(int(z[Z["status"]]))
@@ -338,8 +344,9 @@ class Leg:
             trajectory=traj,
         )
 
-    def stride_jacobian(self, impact_state: np.ndarray, theta: np.ndarray, *, rel_step: float = 1e-5):  # noqa: ANN201
+    def stride_jacobian(self, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad",
+                        rel_step: float = 1e-4):  # noqa: ANN201  # fmt: skip
         """Jacobians of the stride map (see :func:`sebic.model.sensitivity.stride_jacobian`)."""
         from sebic.model.sensitivity import stride_jacobian
 
-        return stride_jacobian(self, impact_state, theta, rel_step=rel_step)
+        return stride_jacobian(self, impact_state, theta, method=method, rel_step=rel_step)

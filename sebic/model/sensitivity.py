@@ -1,30 +1,41 @@
-"""Sensitivities of the stride map ``s_next = S(s, theta)`` by central finite differences.
+"""Sensitivities of the stride map ``s_next = S(s, theta)``.
 
-The stride map's numerical version is smooth between discrete changes (events are located
-continuously inside steps, so event times move smoothly with the inputs); central differences
-over one batched call of ``2 * (6 + 6) + 1`` strides give its Jacobians. Steps are relative to each
-input's scale (angles and rates for ``s``, the action bounds' span for ``theta``).
+Default ``method="ad"``: forward-mode automatic differentiation (CasADi) through the simulator's
+own hybrid steps, 12 directions (6 impact-state + 6 action) carried through every chunk, evaluated
+on CasADi's virtual machine (generating C for the derivative would take minutes to compile). It is
+the exact derivative of the numerical stride map with the discrete decisions held, including the
+moving event times (the located crossings are differentiated too), so it is smooth where finite
+differences of a fixed-step integrator are not: the number of steps before an event changes
+discretely and finite differences then see jumps at the level of the local truncation error.
+
+``method="fd"``: central differences over one batched call of ``2 * 12 + 1`` strides, for checks.
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass
+from functools import lru_cache
 
+import casadi as ca
 import numpy as np
 
 from sebic.model import validation as check
-from sebic.model.leg import Leg
+from sebic.model.compiled import _vm_functions
+from sebic.model.layout import NP, NZ, Status, Z
+from sebic.model.leg import IMPACT_INDEX, Leg
 from sebic.model.results import StrideResult
 
 #: Stride metrics whose derivatives are returned beside the state's, in this order.
 METRIC_NAMES = ("stride_time", "stride_length", "mean_velocity", "int_actuation", "int_hip_surface")
+METHODS = ("ad", "fd")
+_N_DIR = 12
 
 
 @dataclass(frozen=True)
 class StrideJacobian:
     """Jacobians at ``(s, theta)``: ``A = dS/ds`` (6, 6), ``B = dS/dtheta`` (6, 6), and the metrics'
     (``len(METRIC_NAMES)``, 6) each; ``nominal`` is the stride at the point itself; ``ok`` is
-    False when any perturbed stride did not end ``ok`` (the Jacobians are then not valid)."""
+    False when the stride (or, for ``fd``, any perturbed stride) did not end ``ok``."""
 
     A: np.ndarray
     B: np.ndarray
@@ -34,36 +45,88 @@ class StrideJacobian:
     ok: bool
 
 
+@lru_cache(maxsize=4)
+def _forward_chunk(chunk: int) -> ca.Function:
+    """``(z, theta, P, dz (NZ, 12), dtheta (6, 12)) -> (z_next, dz_next)`` over ``chunk`` steps."""
+    fold, _ = _vm_functions(chunk)
+    z, theta, params = fold.mx_in()
+    dz, dth = ca.MX.sym("dz", NZ, _N_DIR), ca.MX.sym("dtheta", 6, _N_DIR)
+    zn = fold(z, theta, params)
+    dzn = fold.forward(_N_DIR)(z, theta, params, zn, dz, dth, ca.MX.zeros(NP, _N_DIR))
+    return ca.Function("stride_forward", [z, theta, params, dz, dth], [zn, dzn])
+
+
 def _metrics(r: StrideResult) -> np.ndarray:
     return np.array([getattr(r, n) for n in METRIC_NAMES])
 
 
-def stride_jacobian(
-    leg: Leg, impact_state: np.ndarray, theta: np.ndarray, *, rel_step: float = 1e-5
-) -> StrideJacobian:
-    """Central-difference Jacobians of the stride map and its metrics at ``(impact_state, theta)``."""
-    s = check.vector("impact_state", impact_state, 6)
-    th = check.vector("theta", theta, 6)
+def _ad(leg: Leg, s: np.ndarray, th: np.ndarray) -> StrideJacobian:
+    chunk = leg.settings.chunk
+    fwd = _forward_chunk(chunk)
+    x0 = leg.full_states(s[None, :])
+    z0 = leg._initial_z(x0, np.zeros(1), in_stride=True, ground=True)[:, 0]
+    params = leg.param_vector(stride_mode=True)
+    E0 = leg.contact_jacobian(x0[0, 0:4])
+    dz = np.zeros((NZ, _N_DIR))
+    dz[0:2, 0:2] = np.eye(2)
+    dz[2:4, 0:2] = -E0[:, 0:2]  # the hip sits where the foot at the origin puts it
+    dz[4:8, 2:6] = np.eye(4)
+    dth = np.hstack([np.zeros((6, 6)), np.eye(6)])
+    z = z0.copy()
+    max_chunks = 20 * int(leg.settings.t_max / leg.settings.h_ground) // chunk + 10
+    for _ in range(max_chunks):
+        zn, dzn = fwd(z, th, params, dz, dth)
+        z, dz = np.asarray(zn).ravel(), np.asarray(dzn)
+        if z[Z["status"]] != Status.RUNNING:
+            break
+    else:
+        z[Z["status"]] = Status.DIVERGED
+    foot_x = leg.foot_position(z[0:4])[0]
+    nominal = leg._stride_result(z0, z, foot_x, None)
+    J = dz[IMPACT_INDEX]
+    T = nominal.stride_time
+    d_time = dz[Z["t"]]
+    d_length = leg.contact_jacobian(z[0:4])[0] @ dz[0:4]
+    dx0 = np.zeros(_N_DIR)
+    dx0[0:2] = -E0[0, 0:2]
+    d_velocity = (dz[2] - dx0) / T - (z[2] - z0[2]) / T**2 * d_time
+    M = np.vstack([d_time, d_length, d_velocity, dz[Z["int_actuation"]], dz[Z["int_hip_surface"]]])
+    return StrideJacobian(A=J[:, :6], B=J[:, 6:], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:], nominal=nominal,
+                          ok=nominal.ok)  # fmt: skip
+
+
+def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacobian:
     step_s = rel_step * np.maximum(np.abs(s), 1.0)
     span = leg.actuation.bounds.high - leg.actuation.bounds.low
     step_t = rel_step * np.maximum(np.where(span > 0, span, 1.0), np.abs(th))
     steps = np.concatenate([step_s, step_t])
     base = np.concatenate([s, th])
     pts = [base]
-    for i in range(12):
+    for i in range(_N_DIR):
         for sign in (1.0, -1.0):
             p = base.copy()
             p[i] += sign * steps[i]
             pts.append(p)
     pts_arr = np.array(pts)
     results = leg.strides(pts_arr[:, :6], pts_arr[:, 6:])
-    nominal = results[0]
-    ok = all(r.ok for r in results)
     cols, mcols = [], []
-    for i in range(12):
+    for i in range(_N_DIR):
         rp, rm = results[1 + 2 * i], results[2 + 2 * i]
         cols.append((rp.impact_state - rm.impact_state) / (2 * steps[i]))
         mcols.append((_metrics(rp) - _metrics(rm)) / (2 * steps[i]))
-    J = np.column_stack(cols)
-    M = np.column_stack(mcols)
-    return StrideJacobian(A=J[:, :6], B=J[:, 6:], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:], nominal=nominal, ok=ok)
+    J, M = np.column_stack(cols), np.column_stack(mcols)
+    return StrideJacobian(A=J[:, :6], B=J[:, 6:], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:], nominal=results[0],
+                          ok=all(r.ok for r in results))  # fmt: skip
+
+
+def stride_jacobian(
+    leg: Leg, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad", rel_step: float = 1e-4
+) -> StrideJacobian:
+    """Jacobians of the stride map and its metrics at ``(impact_state, theta)``.
+
+    ``rel_step`` is the relative difference step of ``method="fd"`` (ignored by ``"ad"``).
+    """
+    s = check.vector("impact_state", impact_state, 6)
+    th = check.vector("theta", theta, 6)
+    check.choice("stride_jacobian", "method", method, METHODS)
+    return _ad(leg, s, th) if method == "ad" else _fd(leg, s, th, rel_step)

@@ -41,6 +41,11 @@ def from_dict(cls: type[T], data: dict[str, Any]) -> T:
     unknown = sorted(set(data) - names)
     if unknown:
         raise ValueError(f"{cls.__name__}: unknown field(s) {unknown}; known: {sorted(names)}")
+    required = [f.name for f in dataclasses.fields(cls)
+                if f.default is dataclasses.MISSING and f.default_factory is dataclasses.MISSING]  # fmt: skip
+    missing = [n for n in required if n not in data]
+    if missing:
+        raise ValueError(f"{cls.__name__}: missing required field(s) {missing}")
     kwargs = {}
     for key, value in data.items():
         kwargs[key] = _convert(hints[key], value, f"{cls.__name__}.{key}")
@@ -51,7 +56,10 @@ def _convert(hint: Any, value: Any, where: str) -> Any:
     origin = typing.get_origin(hint)
     args = typing.get_args(hint)
     if dataclasses.is_dataclass(hint):
-        return from_dict(hint, value)
+        try:
+            return from_dict(hint, value)
+        except ValueError as exc:
+            raise ValueError(f"{where}: {exc}") from None
     if origin is tuple:
         if not isinstance(value, list | tuple):
             raise ValueError(f"{where}: expected a list, got {value!r}")

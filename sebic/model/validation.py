@@ -9,7 +9,9 @@ import numpy as np
 
 
 def finite(owner: str, name: str, value: float) -> float:
-    """``value`` as a float; ``ValueError`` if it is not a finite number."""
+    """``value`` as a float; ``ValueError`` if it is not a finite number (strings and booleans are not)."""
+    if isinstance(value, str | bool):
+        raise ValueError(f"{owner}.{name} must be a number, got {value!r}")
     try:
         x = float(value)
     except (TypeError, ValueError):

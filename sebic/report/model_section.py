@@ -8,7 +8,7 @@ import time
 
 import numpy as np
 
-from sebic.model import Leg, Status, sigma_for_width
+from sebic.model import Leg, Status
 from sebic.model.codegen import EQUATIONS_DOC, GENERATED_DIR
 from sebic.report.document import Document
 
@@ -30,9 +30,9 @@ SOURCES: dict[str, str] = {
     "settings.h_ground": "sebic: meets 1e-4 agreement with the scipy reference",
 }  # fmt: skip
 
-#: The drop-and-hop demonstration: a hop from this impact state with 50 ms pulses.
+#: The drop-and-hop demonstration: hops from this impact state with a fixed pair of pulses.
 HOP_STATE = np.array([-np.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
-HOP_THETA = np.array([100.0, 900.0, sigma_for_width(0.05), sigma_for_width(0.05), 0.05, 0.05])
+HOP_THETA = np.array([180.0, 1400.0, 2000.0, 3000.0, 0.05, 0.1])
 
 
 def parameter_table(leg: Leg) -> str:
@@ -52,7 +52,7 @@ def parameter_table(leg: Leg) -> str:
     return "\n".join(rows)
 
 
-def drop_test(leg: Leg, height: float = 0.05, duration: float = 3.0):  # noqa: ANN201
+def drop_test(leg: Leg, height: float = 0.05, duration: float = 8.0):  # noqa: ANN201
     """Drop the leg (foot ``height`` above ground, knee at its rest angle) and let it settle."""
     q = np.array([-np.pi / 2, leg.passive.rest_knee, 0.0, 0.0])
     foot = leg.foot_position(q)

@@ -1,0 +1,1 @@
+"""sebic.report: figures and reports built on the model, optimiser and learner (matplotlib, Agg)."""
