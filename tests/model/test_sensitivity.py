@@ -1,4 +1,4 @@
-"""Stride-map Jacobians: stable under the difference step, and a second-order accurate linearisation."""
+"""Stride-map Jacobians: AD agrees with finite differences and is a second-order linearisation."""
 
 import numpy as np
 import pytest
@@ -14,11 +14,19 @@ def jac():
     return Leg().stride_jacobian(S0, THETA)
 
 
-def test_jacobian_does_not_depend_on_the_difference_step(jac):
-    other = Leg().stride_jacobian(S0, THETA, rel_step=1e-6)
-    assert jac.ok and other.ok
-    np.testing.assert_allclose(other.A, jac.A, rtol=2e-3, atol=1e-5)
-    np.testing.assert_allclose(other.B, jac.B, rtol=2e-3, atol=1e-9)
+def test_ad_nominal_is_the_simulated_stride(jac):
+    r = Leg().stride(S0, THETA)
+    assert jac.ok
+    np.testing.assert_allclose(jac.nominal.impact_state, r.impact_state, atol=1e-12)
+
+
+def test_ad_agrees_with_central_differences(jac):
+    fd = Leg().stride_jacobian(S0, THETA, method="fd", rel_step=1e-4)
+    # Finite differences of a fixed-step integrator carry noise of about 1e-2 here (see the module).
+    np.testing.assert_allclose(jac.A, fd.A, atol=2e-2)
+    scale = np.abs(fd.B).max(axis=0)
+    np.testing.assert_allclose(jac.B / scale, fd.B / scale, atol=2e-2)
+    np.testing.assert_allclose(jac.metrics_ds, fd.metrics_ds, atol=2e-2)
 
 
 def test_linearisation_error_is_second_order(jac):
@@ -32,15 +40,13 @@ def test_linearisation_error_is_second_order(jac):
         r = leg.stride(S0 + ds, THETA + dt)
         predicted = jac.nominal.impact_state + jac.A @ ds + jac.B @ dt
         errors.append(np.max(np.abs(r.impact_state - predicted)))
-        change = np.max(np.abs(r.impact_state - jac.nominal.impact_state))
-        assert errors[-1] < 0.1 * change
-    # Quartering the perturbation divides a second-order remainder by about 16.
-    assert errors[0] / errors[1] > 8
+        assert errors[-1] < 0.05 * np.max(np.abs(r.impact_state - jac.nominal.impact_state))
+    assert errors[0] / errors[1] > 8  # quartering the step divides a second-order remainder by ~16
 
 
-def test_metric_jacobian_matches_a_one_sided_difference(jac):
-    leg = Leg()
-    h = 1e-4
-    r = leg.stride(S0 + np.array([0, 0, 0, 0, h, 0]), THETA)
-    slope = (r.stride_time - jac.nominal.stride_time) / h
-    assert slope == pytest.approx(jac.metrics_ds[0, 4], rel=2e-2, abs=1e-6)
+def test_stride_time_derivative_matches_a_secant(jac):
+    h = 1e-3
+    e = np.zeros(6)
+    e[4] = h
+    rp, rm = Leg().stride(S0 + e, THETA), Leg().stride(S0 - e, THETA)
+    assert (rp.stride_time - rm.stride_time) / (2 * h) == pytest.approx(jac.metrics_ds[0, 4], rel=2e-2)
