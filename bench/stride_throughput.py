@@ -1,31 +1,49 @@
 """Strides per second: compiled C, CasADi's VM and the scipy reference, on the same strides.
 
-Representative strides: a hop from the impact state ``S0`` with 50 ms vertical and horizontal
-pulses (stride about 0.21 s, stance about 30 ms, 8.5 BW peak), and a short "kick" (44 BW, 3 ms
-pulses, stance about 7 ms), perturbed slightly so no two are identical. One core (no threads).
+Three families of representative strides, each jittered so no two are identical (one core):
+
+- ``hop``: 50 ms pulses from a fast touchdown (stride about 0.21 s, stance about 30 ms);
+- ``kick``: a 3 ms, 44 BW vertical kick (stride about 0.17 s, stance about 7 ms), the short
+  "kick-bounce" stride the paper's literal actuation needs for speed;
+- ``long stance``: the steady part of ``examples/hop.toml`` (stride about 0.13 s, stance 55 to 67 %).
 """
 
 from __future__ import annotations
 
-import os
 import time
 
 import numpy as np
 
 from sebic.model import Leg, sigma_for_width
 
-S0 = np.array([-np.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
-THETA_HOP = np.array([100.0, 900.0, sigma_for_width(0.05), sigma_for_width(0.05), 0.05, 0.05])
-S_KICK = np.array([-np.pi / 2 + 0.2, -0.4, -1.0, 0.5, 1.5, -0.8])
-THETA_KICK = np.array([-200.0, 3000.0, sigma_for_width(0.003), sigma_for_width(0.003), 0.004, 0.005])
+FAMILIES: dict[str, tuple[np.ndarray, np.ndarray]] = {
+    "hop": (
+        np.array([-np.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5]),
+        np.array([100.0, 900.0, sigma_for_width(0.05), sigma_for_width(0.05), 0.05, 0.05]),
+    ),
+    "kick": (
+        np.array([-np.pi / 2 + 0.2, -0.4, -1.0, 0.5, 1.5, -0.8]),
+        np.array([-200.0, 3000.0, sigma_for_width(0.003), sigma_for_width(0.003), 0.004, 0.005]),
+    ),
+    "long stance": (None, np.array([180.0, 1400.0, 2000.0, 3000.0, 0.05, 0.1])),
+}
 
 
-def workload(n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
-    """``n`` impact states and actions (n, 6) each: half hops, half kicks, jittered."""
+def _long_stance_state(leg: Leg) -> np.ndarray:
+    """The impact state after three strides of ``examples/hop.toml`` (a steady-looking stride)."""
+    s = np.array([-np.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
+    for _ in range(3):
+        s = leg.stride(s, FAMILIES["long stance"][1]).impact_state
+    return s
+
+
+def workload(leg: Leg, family: str, n: int, seed: int = 0) -> tuple[np.ndarray, np.ndarray]:
+    """``n`` jittered impact states and actions, (n, 6) each."""
     rng = np.random.default_rng(seed)
-    s = np.where(np.arange(n)[:, None] % 2 == 0, S0, S_KICK) + rng.normal(scale=0.01, size=(n, 6))
-    th = np.where(np.arange(n)[:, None] % 2 == 0, THETA_HOP, THETA_KICK) * (1 + rng.normal(scale=0.01, size=(n, 6)))
-    return s, th
+    s, th = FAMILIES[family]
+    if s is None:
+        s = _long_stance_state(leg)
+    return s + rng.normal(scale=0.005, size=(n, 6)), th * (1 + rng.normal(scale=0.005, size=(n, 6)))
 
 
 def _rate(fn, count: int, repeat: int = 3) -> float:  # noqa: ANN001
@@ -38,36 +56,32 @@ def _rate(fn, count: int, repeat: int = 3) -> float:  # noqa: ANN001
 
 
 def main() -> None:
-    os.environ.setdefault("OMP_NUM_THREADS", "1")
     from sebic.model.reference import reference_stride
 
-    s, th = workload(200)
     compiled, vm = Leg(backend="compiled"), Leg(backend="vm")
-    compiled.stride(s[0], th[0])  # compile / load once
-    vm.stride(s[0], th[0])
-
-    results = compiled.strides(s, th)
-    ok = sum(r.ok for r in results)
-    mean_t = np.mean([r.stride_time for r in results])
-    mean_stance = np.mean([r.stance_time for r in results])
-    batched = _rate(lambda: compiled.strides(s, th), len(s))
-    single = _rate(lambda: [compiled.stride(a, b) for a, b in zip(s[:50], th[:50], strict=True)], 50)
-    vm_rate = _rate(lambda: [vm.stride(a, b) for a, b in zip(s[:4], th[:4], strict=True)], 4, repeat=1)
-    n_ref = 4
-    t = time.perf_counter()
-    ref = [reference_stride(compiled, a, b) for a, b in zip(s[:n_ref], th[:n_ref], strict=True)]
-    ref_rate = n_ref / (time.perf_counter() - t)
-    err = max(np.max(np.abs(r.impact_state - q.impact_state)) for r, q in zip(ref, results[:n_ref], strict=True))
-
     print("== stride throughput (one core) ==")
-    print(f"workload: {len(s)} strides, {ok} ok, mean stride {mean_t * 1e3:.0f} ms, "
-          f"mean stance {mean_stance * 1e3:.1f} ms")
-    print(f"settings: h_ground {compiled.settings.h_ground:g} s, h_air {compiled.settings.h_air:g} s")
-    print(f"compiled, batched   {batched:9.0f} strides/s")
-    print(f"compiled, one call  {single:9.0f} strides/s")
-    print(f"CasADi VM           {vm_rate:9.1f} strides/s")
-    print(f"scipy reference     {ref_rate:9.2f} strides/s (Radau, rtol 1e-10, located events)")
-    print(f"ratio compiled(batched)/reference {batched / ref_rate:9.0f}x   (target >= 100x)")
-    print(f"ratio compiled(one call)/reference {single / ref_rate:8.0f}x")
-    print(f"ratio compiled(batched)/VM        {batched / vm_rate:9.0f}x")
-    print(f"max |fast - reference| next impact state over {n_ref} strides: {err:.2e} (target 1e-4)")
+    print(f"settings: h_ground {compiled.settings.h_ground:g} s, h_air {compiled.settings.h_air:g} s; "
+          "reference: scipy Radau, rtol 1e-10, located events")  # fmt: skip
+    header = (f"{'family':<12} {'stride':>7} {'stance':>7} {'batched/s':>10} {'single/s':>9} {'VM/s':>7} "
+              f"{'ref/s':>6} {'batched/ref':>11} {'single/ref':>10} {'max|fast-ref|':>13}")  # fmt: skip
+    print(header)
+    worst = 0.0
+    for family in FAMILIES:
+        s, th = workload(compiled, family, 200)
+        compiled.stride(s[0], th[0])
+        vm.stride(s[0], th[0])
+        results = compiled.strides(s, th)
+        ok = [r for r in results if r.ok]
+        batched = _rate(lambda s=s, th=th: compiled.strides(s, th), len(s))
+        single = _rate(lambda s=s, th=th: [compiled.stride(a, b) for a, b in zip(s[:50], th[:50], strict=True)], 50)
+        vm_rate = _rate(lambda s=s, th=th: [vm.stride(a, b) for a, b in zip(s[:5], th[:5], strict=True)], 5, 1)
+        t = time.perf_counter()
+        ref = [reference_stride(compiled, a, b) for a, b in zip(s[:3], th[:3], strict=True)]
+        ref_rate = 3 / (time.perf_counter() - t)
+        err = max(float(np.max(np.abs(r.impact_state - q.impact_state))) for r, q in zip(ref, results, strict=False))
+        worst = max(worst, err)
+        print(f"{family:<12} {np.mean([r.stride_time for r in ok]) * 1e3:5.0f}ms "
+              f"{np.mean([r.stance_fraction for r in ok]) * 100:6.0f}% {batched:10.0f} {single:9.0f} {vm_rate:7.0f} "
+              f"{ref_rate:6.2f} {batched / ref_rate:10.0f}x {single / ref_rate:9.0f}x {err:13.1e}"
+              + ("" if len(ok) == len(results) else f"  ({len(results) - len(ok)} not ok)"))  # fmt: skip
+    print(f"targets: >= 1000 strides/s, >= 100x the reference, agreement 1e-4 (worst here {worst:.1e})")

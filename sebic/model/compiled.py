@@ -24,7 +24,7 @@ import casadi as ca
 from sebic.model.hybrid_step import build_step
 
 BACKENDS = ("auto", "compiled", "vm")
-CFLAGS = ("-O2", "-fPIC", "-shared", "-fno-math-errno")
+CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno")
 
 
 def cache_dir() -> Path:

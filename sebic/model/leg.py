@@ -43,6 +43,12 @@ def _kinematics() -> dict[str, ca.Function]:
     }
 
 
+@lru_cache(maxsize=64)
+def _mapped(fn: ca.Function, n: int) -> ca.Function:
+    """``fn`` evaluated column-wise over ``n`` columns (cached: building a map is not free)."""
+    return fn if n == 1 else fn.map(n)
+
+
 @lru_cache(maxsize=1)
 def _state_functions() -> dict[str, ca.Function]:
     z, theta, params = ca.SX.sym("z", NZ), ca.SX.sym("theta", 6), ca.SX.sym("P", NP)
@@ -169,8 +175,8 @@ class Leg:
         z[Z["t_touchdown"]] = t0
         kin = _kinematics()
         p = np.repeat(self.leg.vector()[:, None], n, axis=1)
-        foot = np.asarray(kin["foot_position"].map(n)(x0[:, 0:4].T, p))
-        foot_vel = np.asarray(kin["foot_velocity"].map(n)(x0[:, 0:4].T, x0[:, 4:8].T, p))
+        foot = np.asarray(_mapped(kin["foot_position"], n)(x0[:, 0:4].T, p))
+        foot_vel = np.asarray(_mapped(kin["foot_velocity"], n)(x0[:, 0:4].T, x0[:, 4:8].T, p))
         touching = ground & (in_stride | (foot[1] <= 0.0))
         near = ground & (foot[1] <= self.settings.clearance)
         z[Z["phase"]] = np.where(touching | near, 0.0, 1.0)
@@ -187,7 +193,8 @@ class Leg:
         s = np.asarray(impact_states, dtype=float)
         n = s.shape[0]
         q = np.vstack([s[:, 0], s[:, 1], np.zeros(n), np.zeros(n)])
-        foot = np.asarray(_kinematics()["foot_position"].map(n)(q, np.repeat(self.leg.vector()[:, None], n, axis=1)))
+        p = np.repeat(self.leg.vector()[:, None], n, axis=1)
+        foot = np.asarray(_mapped(_kinematics()["foot_position"], n)(q, p))
         return np.column_stack([s[:, 0], s[:, 1], -foot[0], -foot[1], s[:, 2:]])
 
     def _advance(self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int,
@@ -196,7 +203,7 @@ class Leg:
         k = self.settings.chunk
         fold, accum = chunk_functions(k, self.backend)
         n = z.shape[1]
-        fn = (accum if trajectory else fold) if n == 1 else (accum if trajectory else fold).map(n)
+        fn = _mapped(accum if trajectory else fold, n)
         samples: list[np.ndarray] = [z.copy()] if trajectory else []
         for _ in range(max(1, max_steps // k + 2)):
             if trajectory:
@@ -226,7 +233,7 @@ class Leg:
         pre[Z["t"]] = zs[Z["t"], ev]
         zs = np.insert(zs, ev, pre, axis=1)
         n = zs.shape[1]
-        out = np.asarray(_state_functions()["outputs"].map(n)(zs, np.repeat(theta, n, axis=1),
+        out = np.asarray(_mapped(_state_functions()["outputs"], n)(zs, np.repeat(theta, n, axis=1),
                                                              np.repeat(params, n, axis=1)))
         return Trajectory(
             t=zs[Z["t"]].copy(), x=zs[0:NX].T.copy(), ground=out[0:2].T, actuation=out[2:4].T, f_v=out[4],
@@ -300,7 +307,7 @@ class Leg:
             return results
         z, _ = self._advance(z0, th.T.copy(), pm, max_steps, trajectory=False)
         p = np.repeat(self.leg.vector()[:, None], n, axis=1)
-        feet = np.asarray(_kinematics()["foot_position"].map(n)(z[0:4], p))
+        feet = np.asarray(_mapped(_kinematics()["foot_position"], n)(z[0:4], p))
         return [self._stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]
 
     def stride(
