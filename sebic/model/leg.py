@@ -106,6 +106,8 @@ class Leg:
         passive: bool = True,
     ) -> np.ndarray:
         """All parameters and settings packed as the compiled functions expect, shape (NP,)."""
+        if disturbance is not None and not isinstance(disturbance, HipDisturbance):
+            raise ValueError(f"disturbance must be a HipDisturbance, got {type(disturbance).__name__}")
         out = np.zeros(NP)
         out[P["leg"]] = self.leg.vector()
         out[P["passive"]] = self.passive.vector() if passive else 0.0

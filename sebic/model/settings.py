@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import numbers
 from dataclasses import dataclass
 
 import numpy as np
@@ -43,8 +44,9 @@ class SimulationSettings:
             check.positive("SimulationSettings", name, getattr(self, name))
         check.non_negative("SimulationSettings", "grf_floor", self.grf_floor)
         check.positive("SimulationSettings", "stiff_factor", self.stiff_factor)
-        if not isinstance(self.chunk, int) or self.chunk < 1:
+        if isinstance(self.chunk, bool) or not isinstance(self.chunk, numbers.Integral) or self.chunk < 1:
             raise ValueError(f"SimulationSettings.chunk must be a positive integer, got {self.chunk!r}")
+        object.__setattr__(self, "chunk", int(self.chunk))
         if self.h_ground > self.h_air:
             raise ValueError("SimulationSettings.h_ground must not exceed h_air")
 
