@@ -86,3 +86,26 @@ def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):  # noq
     f_stick = -k_x * dx * (1 + sign(dx) * vx_foot / v_x_max)
     f_slide = -direction * mu_slide * f_y
     return if_else(stick > 0.5, f_stick, f_slide)
+
+
+def smooth_max0(a, eps):  # noqa: ANN001, ANN201
+    """A smooth ``max(a, 0)``: ``(a + sqrt(a^2 + eps^2)) / 2`` (within ``eps / 2`` of it)."""
+    from casadi import sqrt
+
+    return (a + sqrt(a**2 + eps**2)) / 2
+
+
+def vertical_force_smooth(y_foot, vy_foot, gp, eps=1e-3):  # noqa: ANN001, ANN201
+    """Smoothed :func:`vertical_force` for gradient-based optimisation (the clip of
+    ``1 - ydot / v_y_max`` at zero becomes :func:`smooth_max0` with width ``eps``); exact otherwise.
+    Valid while the foot is in the ground (``y_foot <= 0``), as in a collocated stance."""
+    k_y, v_y_max = gp[0], gp[2]
+    return k_y * (-y_foot) * smooth_max0(1 - vy_foot / v_y_max, eps)
+
+
+def stick_force_smooth(dx, vx_foot, gp, eps=1e-4):  # noqa: ANN001, ANN201
+    """Smoothed sticking force: ``sign(dx)`` becomes ``dx / sqrt(dx^2 + eps^2)`` (``eps`` in m)."""
+    from casadi import sqrt
+
+    k_x, v_x_max = gp[1], gp[3]
+    return -k_x * dx * (1 + dx / sqrt(dx**2 + eps**2) * vx_foot / v_x_max)

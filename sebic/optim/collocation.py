@@ -1,0 +1,490 @@
+"""Periodic impulsive gaits by direct collocation (CasADi ``Opti``, IPOPT with the exact Hessian).
+
+Formulation: one stride from touchdown to the next touchdown as two phases with free durations,
+**stance** (foot in the soft ground, the Gaussian pulses on) then **flight** (no ground, no pulses),
+each on its own mesh of Legendre or Radau collocation intervals. Decision variables: the impact
+state ``s`` (6), the action ``theta`` (6), the phase durations, the states at every collocation
+point, and optionally passive-element parameters (rest angles, stiffnesses, dampings: co-design).
+
+Why two phases suit the soft ground: the Geyer–Herr vertical force is continuous in the state, so
+inside the stance it is a smooth function (its clip at zero is smoothed, see
+:func:`sebic.model.ground.vertical_force_smooth`), and the phase boundaries are exactly the
+simulator's events: the stance starts at touchdown (foot at the origin, moving down) and ends when
+the foot leaves the ground (``y_foot = 0``, rising), which closes the contact gate of the actuation.
+Friction is the discontinuous part of the law. In the stance it is smoothed as an elasto-plastic
+contact: the sticking spring-damper acts on the foot's distance from a friction anchor, and the
+anchor, a ninth stance state starting at the touchdown point, is dragged with the foot once the
+force reaches the sliding cone (see :func:`_phase_dynamics`). That reproduces stick, slip and
+re-stick without discrete modes; the stick/slide hysteresis (``mu_stick`` against ``mu_slide``) is
+left to the polish. The foot stays in the ground all stance (no bounce). The flight clears
+``clearance`` (the simulator's liftoff rule) and ends at the next touchdown.
+
+Constraints: periodic impact state; mean forward speed ``v_ref``; hip above the virtual surface at
+every node (so ``R_s = 2``); the action within ``leg.actuation.bounds`` (the same bounds as the RL
+environment's). Optional: stance-fraction bounds, peak force, minimum pulse width, friction
+demand. Objectives: ``"effort"`` (the paper's ``E_t``), ``"force_squared"`` (integral of
+``|F_ag|^2``), ``"peak_force"`` (the larger amplitude).
+
+The collocated stride is close to, not exactly, a simulated one (smoothing, and the simulator's
+own slide at liftoff when the ground unloads); :mod:`sebic.optim.fixed_point` then polishes it on
+the simulator's stride map.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import time
+from dataclasses import dataclass, field
+
+import casadi as ca
+import numpy as np
+
+from sebic.model import Leg, PassiveParams
+from sebic.model import validation as check
+from sebic.model.actuation import gaussian_force
+from sebic.model.dynamics import solve_inertia
+from sebic.model.generated import leg_equations as eqs
+from sebic.model.ground import stick_force_smooth, vertical_force_smooth
+from sebic.model.leg import IMPACT_INDEX
+from sebic.model.passive import passive_torque
+from sebic.model.results import StrideResult
+
+SCHEMES = ("radau", "legendre")
+OBJECTIVES = ("effort", "force_squared", "peak_force")
+PASSIVE_NAMES = ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee", "cubic_hip", "cubic_knee")
+
+#: Default bounds for passive parameters that are decision variables.
+PASSIVE_BOUNDS: dict[str, tuple[float, float]] = {
+    "k_hip": (10.0, 400.0), "k_knee": (5.0, 300.0), "b_hip": (0.0, 20.0), "b_knee": (0.0, 20.0),
+    "rest_hip": (-np.pi / 2 - 0.8, -np.pi / 2 + 0.8), "rest_knee": (-1.5, 0.3),
+    "cubic_hip": (0.0, 20.0), "cubic_knee": (0.0, 20.0),
+}  # fmt: skip
+
+
+@dataclass(frozen=True)
+class CollocationOptions:
+    """Settings of the periodic-gait NLP. Times in s, forces in N, speeds in m/s."""
+
+    v_ref: float = 1.5
+    scheme: str = "radau"
+    degree: int = 3
+    n_stance: int = 30
+    n_flight: int = 20
+    objective: str = "effort"
+    stance_fraction: tuple[float, float] | None = None
+    max_force: float | None = None
+    min_width: float | None = None
+    friction: float | None = None
+    free_passive: tuple[str, ...] = ()
+    passive_bounds: tuple[tuple[str, float, float], ...] = ()
+    clearance: float = 0.005
+    periodic: bool = True
+    stance_time: tuple[float, float] = (0.002, 0.6)
+    flight_time: tuple[float, float] = (0.02, 0.8)
+    max_iter: int = 500
+    tol: float = 1e-8
+    print_level: int = 0
+
+    def __post_init__(self) -> None:
+        check.positive("CollocationOptions", "v_ref", self.v_ref)
+        check.choice("CollocationOptions", "scheme", self.scheme, SCHEMES)
+        check.choice("CollocationOptions", "objective", self.objective, OBJECTIVES)
+        for name in ("degree", "n_stance", "n_flight", "max_iter"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
+                raise ValueError(f"CollocationOptions.{name} must be a positive integer, got {value!r}")
+        for name in ("max_force", "min_width", "friction"):
+            if getattr(self, name) is not None:
+                check.positive("CollocationOptions", name, getattr(self, name))
+        for name in ("stance_fraction", "stance_time", "flight_time"):
+            pair = getattr(self, name)
+            if pair is not None and (len(pair) != 2 or not 0 <= pair[0] < pair[1]):
+                raise ValueError(f"CollocationOptions.{name} must be (low, high) with 0 <= low < high, got {pair!r}")
+        for name in self.free_passive:
+            check.choice("CollocationOptions", "free_passive", name, PASSIVE_NAMES)
+        check.positive("CollocationOptions", "clearance", self.clearance)
+
+    def passive_range(self, name: str) -> tuple[float, float]:
+        for n, lo, hi in self.passive_bounds:
+            if n == name:
+                return lo, hi
+        return PASSIVE_BOUNDS[name]
+
+
+@dataclass(frozen=True)
+class CollocationResult:
+    """The NLP's outcome. ``ok`` is IPOPT's success; arrays are None when the solve failed.
+
+    ``t`` (n,) s and ``x`` (n, 8) are the collocated trajectory at the interval ends (stance then
+    flight); ``ground`` and ``actuation`` (n, 2) N; ``passive`` the (possibly optimised) passive
+    parameters.
+    """
+
+    ok: bool
+    message: str
+    iterations: int
+    solve_time: float
+    impact_state: np.ndarray | None
+    theta: np.ndarray | None
+    stance_time: float
+    flight_time: float
+    objective: float
+    passive: PassiveParams
+    t: np.ndarray | None = field(default=None, repr=False)
+    x: np.ndarray | None = field(default=None, repr=False)
+    ground: np.ndarray | None = field(default=None, repr=False)
+    actuation: np.ndarray | None = field(default=None, repr=False)
+    warm: dict | None = field(default=None, repr=False)
+
+
+def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
+    """``f(x, t, theta, pp) -> (xdot, ground (2,), actuation (2,))`` for one phase (SX).
+
+    Flight: ``x`` is the leg state (8,). Stance: ``x`` is the leg state plus the friction anchor
+    ``a`` (9,), an elasto-plastic smoothing of the stick/slip law: the ground's horizontal force is
+    the sticking spring-damper on ``dx = x_foot - a``; the anchor is dragged with the foot, smoothly,
+    once that force reaches the cone ``mu_slide F_y`` while the foot moves outwards (sliding).
+    """
+    n = 9 if stance else 8
+    x, t, theta, pp = ca.SX.sym("x", n), ca.SX.sym("t"), ca.SX.sym("theta", 6), ca.SX.sym("pp", 8)
+    q, v = x[0:4], x[4:8]
+    lp = ca.DM(leg.leg.vector())
+    gp = ca.DM(leg.ground.vector(leg.body_weight))
+    E = eqs.contact_jacobian(q, lp)
+    foot = eqs.foot_position(q, lp)
+    foot_vel = eqs.foot_velocity(q, v, lp)
+    tau = passive_torque(q, v, pp)
+    extra = []
+    if stance:
+        f_y = vertical_force_smooth(foot[1], foot_vel[1], gp)
+        dx = foot[0] - x[8]
+        k_x, mu = gp[1], leg.ground.mu_slide
+        ratio = k_x * ca.fabs(dx) / (mu * f_y + 1.0)
+        outward = 0.5 * (1 + ca.tanh(dx * foot_vel[0] / 1e-6))
+        drag = 0.5 * (1 + ca.tanh((ratio - 1) / 0.02)) * outward
+        anchor_rate = drag * foot_vel[0]
+        f_x = stick_force_smooth(dx, foot_vel[0] - anchor_rate, gp)
+        ground = ca.vertcat(f_x, f_y)
+        act = gaussian_force(t, theta)
+        tau_act = ca.vertcat(-(E[:, 0:2].T @ act), 0, 0) if leg.actuation.model == "joint_torque" else E.T @ act
+        tau = tau + E.T @ ground + tau_act
+        extra = [anchor_rate]
+    else:
+        ground = ca.DM.zeros(2)
+        act = ca.DM.zeros(2)
+    rhs = tau - eqs.coriolis(q, v, lp) - eqs.gravity(q, lp)
+    xdot = ca.vertcat(v, solve_inertia(eqs.mass_matrix(q, lp), rhs), *extra)
+    return ca.Function("f_stance" if stance else "f_flight", [x, t, theta, pp], [ca.cse(xdot), ground, act])
+
+
+class GaitNLP:
+    """The NLP, built once for a leg and options; :meth:`solve` may be called many times (warm starts).
+
+    ``v_ref`` is an NLP parameter, so re-solving at another speed reuses the problem.
+    """
+
+    def __init__(self, leg: Leg, options: CollocationOptions | None = None) -> None:
+        self.leg = leg
+        self.options = opt = options or CollocationOptions()
+        self.opti = opti = ca.Opti()
+        lp = ca.DM(leg.leg.vector())
+        leg.ground.vector(leg.body_weight)
+        bounds = leg.actuation.bounds
+        bw = leg.body_weight
+        tau_pts = [0.0, *ca.collocation_points(opt.degree, opt.scheme)]
+        C, D, B = _collocation_coefficients(tau_pts)
+
+        self.v_ref = opti.parameter()
+        opti.set_value(self.v_ref, opt.v_ref)
+        # Periodicity gap (homotopy from a simulated, non-periodic stride): 0 for a periodic gait.
+        self.gap = opti.parameter(6)
+        opti.set_value(self.gap, np.zeros(6))
+        self.s = opti.variable(6)
+        # The action in O(1) units: amplitudes in kN, pulse widths (FWHM) and centres in 10 ms.
+        self.u = opti.variable(6)
+        width = _WIDTH_SCALE * self.u[2:4]
+        self.theta = ca.vertcat(_FORCE_SCALE * self.u[0:2], 4 * np.log(2) / width**2, _TIME_SCALE * self.u[4:6])
+        self._ts, self._tf = opti.variable(), opti.variable()
+        self.T_s = _TIME_SCALE * self._ts
+        self.T_f = 10 * _TIME_SCALE * self._tf
+        base = leg.passive.vector()
+        self.free = {name: opti.variable() for name in opt.free_passive}
+        pp = ca.vertcat(*[self.free.get(n, base[i]) for i, n in enumerate(PASSIVE_NAMES)])
+        self.pp = pp
+
+        q0 = ca.vertcat(self.s[0], self.s[1], 0, 0)
+        foot0 = eqs.foot_position(q0, lp)
+        x0 = ca.vertcat(self.s[0], self.s[1], -foot0[0], -foot0[1], self.s[2:6])
+
+        self.phases = {}
+        effort = 0
+        force_sq = 0
+        x_start = ca.vertcat(x0, 0)  # the friction anchor starts at the touchdown point
+        for name, n, T in (("stance", opt.n_stance, self.T_s), ("flight", opt.n_flight, self.T_f)):
+            f = _phase_dynamics(leg, name == "stance")
+            nx = 9 if name == "stance" else 8
+            h = T / n
+            X = [opti.variable(nx) for _ in range(n + 1)]
+            opti.subject_to(X[0] == x_start)
+            nodes = []
+            for k in range(n):
+                Xc = [opti.variable(nx) for _ in range(opt.degree)]
+                x_end = D[0] * X[k]
+                for j in range(1, opt.degree + 1):
+                    xp = C[0, j] * X[k] + sum(C[r, j] * Xc[r - 1] for r in range(1, opt.degree + 1))
+                    t_j = h * (k + tau_pts[j])
+                    xdot, ground, act = f(Xc[j - 1], t_j, self.theta, pp)
+                    opti.subject_to(h * xdot == xp)
+                    x_end = x_end + D[j] * Xc[j - 1]
+                    if name == "stance":
+                        effort = effort + B[j] * h * ca.sqrt(ca.sumsqr(act) + 1e-6)
+                        force_sq = force_sq + B[j] * h * ca.sumsqr(act)
+                    nodes.append((Xc[j - 1], ground, act))
+                opti.subject_to(X[k + 1] == x_end)
+            self.phases[name] = {"X": X, "nodes": nodes, "n": n, "f": f}
+            x_start = X[n][0:8]
+
+        # Node constraints.
+        h_v = leg.surface.height
+        for xc, ground, act in self.phases["stance"]["nodes"]:
+            foot = eqs.foot_position(xc[0:4], lp)
+            opti.subject_to(foot[1] <= 0)
+            opti.subject_to(xc[3] >= h_v)
+            if opt.friction is not None:
+                total = ground + (act if leg.actuation.model == "external" else 0)
+                opti.subject_to(ca.fabs(total[0]) <= opt.friction * total[1] + 0.1 * bw * opt.friction)
+        flight_nodes = self.phases["flight"]["nodes"]
+        for xc, _, _ in flight_nodes:
+            opti.subject_to(eqs.foot_position(xc[0:4], lp)[1] >= 0)
+            opti.subject_to(xc[3] >= h_v)
+        mid = flight_nodes[len(flight_nodes) // 2][0]
+        opti.subject_to(eqs.foot_position(mid[0:4], lp)[1] >= opt.clearance)
+
+        # Events, periodicity, speed.
+        x_lo = self.phases["stance"]["X"][-1]
+        foot_lo = eqs.foot_position(x_lo[0:4], lp)
+        opti.subject_to(foot_lo[1] == 0)
+        opti.subject_to(eqs.foot_velocity(x_lo[0:4], x_lo[4:8], lp)[1] >= 0)
+        x_td = self.phases["flight"]["X"][-1]
+        opti.subject_to(eqs.foot_position(x_td[0:4], lp)[1] == 0)
+        opti.subject_to(eqs.foot_velocity(x_td[0:4], x_td[4:8], lp)[1] <= -0.05)
+        T = self.T_s + self.T_f
+        if opt.periodic:
+            opti.subject_to(x_td[IMPACT_INDEX] - self.s == self.gap)
+            opti.subject_to(x_td[2] - x0[2] == self.v_ref * T)
+        self.x_td, self.x0 = x_td, x0
+        opti.subject_to(eqs.foot_velocity(q0, self.s[2:6], lp)[1] <= -0.05)
+
+        # Bounds.
+        lo, hi = _unit_bounds(bounds.low, bounds.high)
+        opti.subject_to(opti.bounded(lo, self.u, hi))
+        opti.subject_to(opti.bounded(opt.stance_time[0], self.T_s, opt.stance_time[1]))
+        opti.subject_to(opti.bounded(opt.flight_time[0], self.T_f, opt.flight_time[1]))
+        for n_, var in self.free.items():
+            lo, hi = opt.passive_range(n_)
+            opti.subject_to(opti.bounded(lo, var, hi))
+        if opt.stance_fraction is not None:
+            opti.subject_to(opti.bounded(opt.stance_fraction[0] * T, self.T_s, opt.stance_fraction[1] * T))
+        if opt.max_force is not None:
+            opti.subject_to(opti.bounded(-opt.max_force, self.theta[0:2], opt.max_force))
+        if opt.min_width is not None:
+            opti.subject_to(width >= opt.min_width)
+        opti.subject_to(opti.bounded(-0.5 * np.pi, self.s[1] - 0, 0.5))  # knee within a sane range
+
+        objectives = {
+            "effort": effort / (self.v_ref * T),
+            "force_squared": force_sq,
+            "peak_force": ca.fmax(ca.fabs(self.theta[0]), ca.fabs(self.theta[1])),
+        }
+        self.effort = effort / (self.v_ref * T)
+        scale = {"effort": 1.0, "force_squared": 1e-3, "peak_force": 1e-3}[opt.objective]
+        # Proximal term for continuation: (weight, reference) are parameters; weight 0 when solving.
+        self.w_obj, self.w_prox = opti.parameter(), opti.parameter()
+        self.prox_ref = opti.parameter(12)
+        opti.set_value(self.w_obj, 1.0)
+        opti.set_value(self.w_prox, 0.0)
+        opti.set_value(self.prox_ref, np.zeros(12))
+        prox = ca.sumsqr(ca.vertcat(self.s, self.u) - self.prox_ref)
+        opti.minimize(self.w_obj * scale * objectives[opt.objective] + self.w_prox * prox)
+        opti.solver(
+            "ipopt",
+            {"print_time": False, "expand": True},
+            {
+                "max_iter": opt.max_iter, "tol": opt.tol, "print_level": opt.print_level,
+                "hessian_approximation": "exact", "linear_solver": "mumps", "mu_strategy": "adaptive",
+                "nlp_scaling_method": "gradient-based",
+            },
+        )  # fmt: skip
+
+    # ---- initial guesses -------------------------------------------------------------------------
+
+    def guess_from_stride(self, stride: StrideResult, theta: np.ndarray) -> None:
+        """Initialise every variable from a simulated stride (its trajectory) and its action."""
+        if stride.trajectory is None:
+            raise ValueError("guess_from_stride needs a stride simulated with trajectory=True")
+        tr = stride.trajectory
+        t_lo = stride.stance_time
+        opti = self.opti
+        opti.set_initial(self.s, tr.x[0][IMPACT_INDEX])
+        opti.set_initial(self.u, _to_unit(np.asarray(theta, dtype=float)))
+        opti.set_initial(self._ts, t_lo / _TIME_SCALE)
+        opti.set_initial(self._tf, (stride.stride_time - t_lo) / (10 * _TIME_SCALE))
+        for name, (t0, t1) in (("stance", (0.0, t_lo)), ("flight", (t_lo, stride.stride_time))):
+            ph = self.phases[name]
+            n = ph["n"]
+            grid = np.linspace(t0, t1, n + 1)
+            pad = [0.0] * (ph["X"][0].shape[0] - 8)  # the anchor: at the touchdown point
+            for k, X in enumerate(ph["X"]):
+                opti.set_initial(X, [*_interp(tr.t, tr.x, grid[k]), *pad])
+            tau = np.asarray(ca.collocation_points(self.options.degree, self.options.scheme))
+            for idx, (xc, _, _) in enumerate(ph["nodes"]):
+                k, j = divmod(idx, self.options.degree)
+                opti.set_initial(xc, [*_interp(tr.t, tr.x, t0 + (t1 - t0) * (k + tau[j]) / n), *pad])
+        base = self.leg.passive.vector()
+        for n_, var in self.free.items():
+            opti.set_initial(var, base[PASSIVE_NAMES.index(n_)])
+
+    # ---- solve -----------------------------------------------------------------------------------
+
+    def solve(self, v_ref: float | None = None, warm: dict | None = None, gap: np.ndarray | None = None,
+              proximal: np.ndarray | None = None) -> CollocationResult:  # fmt: skip
+        """Solve (from the current initial guess, or ``warm``, a previous result's ``warm``).
+
+        Continuation aids: ``gap`` (6,) relaxes periodicity to ``s_next - s = gap`` (default 0);
+        ``proximal`` (12,), the scaled ``[s, u]`` to stay near, replaces the objective by the
+        squared distance to it (default: the real objective).
+        """
+        opti = self.opti
+        opti.set_value(self.gap, np.zeros(6) if gap is None else gap)
+        opti.set_value(self.w_obj, 1.0 if proximal is None else 0.0)
+        opti.set_value(self.w_prox, 0.0 if proximal is None else 1.0)
+        if proximal is not None:
+            opti.set_value(self.prox_ref, proximal)
+        if v_ref is not None:
+            opti.set_value(self.v_ref, check.positive("solve", "v_ref", v_ref))
+        if warm is not None:
+            opti.set_initial(opti.x, warm["x"])
+            opti.set_initial(opti.lam_g, warm["lam_g"])
+        t = time.perf_counter()
+        try:
+            sol = opti.solve()
+            ok, message = True, "solved"
+        except RuntimeError as exc:
+            sol, ok = opti.debug, False
+            message = f"IPOPT failed: {opti.stats().get('return_status', str(exc).splitlines()[-1])}"
+        elapsed = time.perf_counter() - t
+        stats = opti.stats()
+        iterations = int(stats.get("iter_count", -1))
+        passive = dataclasses.replace(
+            self.leg.passive, **{n_: float(sol.value(v)) for n_, v in self.free.items()}
+        ) if ok else self.leg.passive  # fmt: skip
+        if not ok:
+            return CollocationResult(False, message, iterations, elapsed, None, None, float("nan"), float("nan"),
+                                     float("nan"), passive)  # fmt: skip
+        ts, xs, gs, acts = [], [], [], []
+        t0 = 0.0
+        for name, T in (("stance", self.T_s), ("flight", self.T_f)):
+            ph = self.phases[name]
+            Tv = float(sol.value(T))
+            for k, X in enumerate(ph["X"]):
+                if name == "flight" and k == 0:
+                    continue
+                xv = np.asarray(sol.value(X)).ravel()
+                tk = t0 + Tv * k / ph["n"]
+                _, g, a = ph["f"](xv, tk, sol.value(self.theta), sol.value(self.pp))
+                ts.append(tk)
+                xs.append(xv[0:8])
+                gs.append(np.asarray(g).ravel())
+                acts.append(np.asarray(a).ravel())
+            t0 += Tv
+        warm_start = {"x": sol.value(opti.x), "lam_g": sol.value(opti.lam_g)}
+        return CollocationResult(
+            ok=True, message=message, iterations=iterations, solve_time=elapsed,
+            impact_state=np.asarray(sol.value(self.s)).ravel(), theta=np.asarray(sol.value(self.theta)).ravel(),
+            stance_time=float(sol.value(self.T_s)), flight_time=float(sol.value(self.T_f)),
+            objective=float(sol.value(self.effort)), passive=passive, t=np.array(ts), x=np.array(xs),
+            ground=np.array(gs), actuation=np.array(acts), warm=warm_start,
+        )  # fmt: skip
+
+
+_FORCE_SCALE = 1000.0  # N
+_TIME_SCALE = 0.01  # s
+_WIDTH_SCALE = 0.01  # s
+
+
+def _to_unit(theta: np.ndarray) -> np.ndarray:
+    """Physical action to the NLP's scaled variables ``[A / kN, FWHM / 10 ms, mu / 10 ms]``."""
+    width = 2 * np.sqrt(np.log(2) / theta[2:4])
+    return np.concatenate([theta[0:2] / _FORCE_SCALE, width / _WIDTH_SCALE, theta[4:6] / _TIME_SCALE])
+
+
+def _unit_bounds(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    a, b = _to_unit(low), _to_unit(high)
+    return np.minimum(a, b), np.maximum(a, b)  # a larger sigma is a narrower pulse
+
+
+def _interp(t: np.ndarray, x: np.ndarray, ti: float) -> np.ndarray:
+    return np.array([np.interp(ti, t, x[:, j]) for j in range(x.shape[1])])
+
+
+def _collocation_coefficients(tau: list[float]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Lagrange collocation matrices: ``C[r, j]`` derivative of basis r at point j, ``D[r]`` basis at
+    1 (continuity), ``B[r]`` quadrature weights (CasADi's direct-collocation example)."""
+    d = len(tau) - 1
+    C, D, B = np.zeros((d + 1, d + 1)), np.zeros(d + 1), np.zeros(d + 1)
+    for j in range(d + 1):
+        p = np.poly1d([1.0])
+        for r in range(d + 1):
+            if r != j:
+                p *= np.poly1d([1.0, -tau[r]]) / (tau[j] - tau[r])
+        D[j] = p(1.0)
+        dp = np.polyder(p)
+        for r in range(d + 1):
+            C[j, r] = dp(tau[r])
+        B[j] = np.polyint(p)(1.0)
+    return C, D, B
+
+
+def solve_from_stride(
+    nlp: GaitNLP, stride: StrideResult, theta: np.ndarray, *, steps: int = 4, progress: bool = False
+) -> CollocationResult:
+    """Periodic gait by continuation from a simulated stride (which need not be periodic).
+
+    1. collocate the stride as it is: its own periodicity gap and speed, staying near its ``s`` and
+       ``theta`` (a proximal objective), which converges like a boundary-value problem;
+    2. close the gap and move the speed to ``options.v_ref`` in ``steps`` warm-started proximal
+       solves, each staying near the previous solution (a failed step is halved, up to five times);
+    3. solve the real problem (the chosen objective) from there.
+    """
+    target = nlp.options.v_ref
+    gap0 = stride.impact_state - stride.trajectory.x[0][IMPACT_INDEX]
+    v0 = stride.mean_velocity
+    nlp.guess_from_stride(stride, theta)
+    ref = np.concatenate([stride.trajectory.x[0][IMPACT_INDEX], _to_unit(np.asarray(theta, dtype=float))])
+    res = nlp.solve(v_ref=v0, gap=gap0, proximal=ref)
+    if not res.ok:
+        return dataclasses.replace(res, message=f"collocating the initial stride: {res.message}")
+    total_iter, total_time = res.iterations, res.solve_time
+    lam, step, halvings = 0.0, 1.0 / steps, 0
+    while lam < 1.0 - 1e-12:
+        trial = min(1.0, lam + step)
+        ref = np.concatenate([res.impact_state, _to_unit(res.theta)])
+        nxt = nlp.solve(v_ref=v0 + trial * (target - v0), gap=(1 - trial) * gap0, warm=res.warm, proximal=ref)
+        total_iter += max(nxt.iterations, 0)
+        total_time += nxt.solve_time
+        if progress:
+            print(f"  continuation {trial:5.3f}: {nxt.message} ({nxt.iterations} it)", flush=True)
+        if nxt.ok:
+            res, lam = nxt, trial
+        else:
+            halvings += 1
+            step /= 2
+            if halvings > 5:
+                return dataclasses.replace(nxt, message=f"continuation stalled at {lam:.3f}: {nxt.message}",
+                                           iterations=total_iter, solve_time=total_time)  # fmt: skip
+    nlp.last_feasible = res
+    final = nlp.solve(v_ref=target, warm=res.warm)
+    if progress:
+        print(f"  optimise: {final.message} ({final.iterations} it)", flush=True)
+    return dataclasses.replace(final, iterations=total_iter + max(final.iterations, 0),
+                               solve_time=total_time + final.solve_time)  # fmt: skip
