@@ -188,7 +188,6 @@ class GaitNLP:
         self.options = opt = options or CollocationOptions()
         self.opti = opti = ca.Opti()
         lp = ca.DM(leg.leg.vector())
-        leg.ground.vector(leg.body_weight)
         bounds = leg.actuation.bounds
         bw = leg.body_weight
         tau_pts = [0.0, *ca.collocation_points(opt.degree, opt.scheme)]
