@@ -221,6 +221,12 @@ def build_step_parts() -> dict[str, ca.Function]:
         side = ca.if_else(right, -1, 1)
         a, b = ca.if_else(right, a, c), ca.if_else(right, c, b)
         ga, gb = ga_new, gb_new
+    # End just past the last (most accurate) root estimate when that is already across the guard, so
+    # that the event time is a smooth function of the inputs; else at the bracket's crossed end.
+    c_end = ca.fmin(c + 1e-9, 1)
+    x_c = _rk4(xc, z, theta, P_, t, c_end * h, t_mid)
+    crossed_c = ca.dot(onehot, _guards(x_c, z, theta, P_, t + c_end * h, t_mid)) <= 0
+    b = ca.if_else(crossed_c, c_end, b)
     x_b = _rk4(xc, z, theta, P_, t, b * h, t_mid)
     z_b = ca.vertcat(x_b, z[N_CONTINUOUS:])
     z_b = _set(z_b, "t", t + b * h)

@@ -4,11 +4,11 @@ Default ``method="ad"``: forward-mode automatic differentiation (CasADi) through
 own hybrid steps, 12 directions (6 impact-state + 6 action) carried through every chunk, evaluated
 on CasADi's virtual machine (generating C for the derivative would take minutes to compile). It is
 the exact derivative of the numerical stride map with the discrete decisions held, including the
-moving event times (the located crossings are differentiated too), so it is smooth where finite
-differences of a fixed-step integrator are not: the number of steps before an event changes
-discretely and finite differences then see jumps at the level of the local truncation error.
+moving event times (the located crossings are differentiated too).
 
 ``method="fd"``: central differences over one batched call of ``2 * 12 + 1`` strides, for checks.
+The numerical stride map is smooth enough for them: event times are located to round-off and
+steps restart at each event, so the map is smooth between changes of the event sequence.
 """
 
 from __future__ import annotations

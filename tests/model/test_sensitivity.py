@@ -22,11 +22,10 @@ def test_ad_nominal_is_the_simulated_stride(jac):
 
 def test_ad_agrees_with_central_differences(jac):
     fd = Leg().stride_jacobian(S0, THETA, method="fd", rel_step=1e-4)
-    # Finite differences of a fixed-step integrator carry noise of about 1e-2 here (see the module).
-    np.testing.assert_allclose(jac.A, fd.A, atol=2e-2)
+    np.testing.assert_allclose(jac.A, fd.A, atol=1e-4)
     scale = np.abs(fd.B).max(axis=0)
-    np.testing.assert_allclose(jac.B / scale, fd.B / scale, atol=2e-2)
-    np.testing.assert_allclose(jac.metrics_ds, fd.metrics_ds, atol=2e-2)
+    np.testing.assert_allclose(jac.B / scale, fd.B / scale, atol=1e-3)
+    np.testing.assert_allclose(jac.metrics_ds, fd.metrics_ds, atol=1e-4)
 
 
 def test_linearisation_error_is_second_order(jac):
