@@ -98,7 +98,7 @@ def _ad(leg: Leg, s: np.ndarray, th: np.ndarray) -> StrideJacobian:
 def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacobian:
     step_s = rel_step * np.maximum(np.abs(s), 1.0)
     span = leg.actuation.bounds.high - leg.actuation.bounds.low
-    step_t = rel_step * np.maximum(np.where(span > 0, span, 1.0), np.abs(th))
+    step_t = rel_step * np.maximum(np.abs(th), 1e-3 * np.where(span > 0, span, 1.0))
     steps = np.concatenate([step_s, step_t])
     base = np.concatenate([s, th])
     pts = [base]

@@ -475,6 +475,7 @@ def solve_from_stride(
             print(f"  continuation {trial:5.3f}: {nxt.message} ({nxt.iterations} it)", flush=True)
         if nxt.ok:
             res, lam = nxt, trial
+            step = min(2 * step, 1.0 / steps)
         else:
             halvings += 1
             step /= 2
