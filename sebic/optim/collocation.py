@@ -305,11 +305,16 @@ class GaitNLP:
         opti.set_value(self.prox_ref, np.zeros(12))
         prox = ca.sumsqr(ca.vertcat(self.s, self.u) - self.prox_ref)
         opti.minimize(self.w_obj * scale * objectives[opt.objective] + self.w_prox * prox)
-        opti.solver(
+        self.set_max_iter(opt.max_iter)
+
+    def set_max_iter(self, max_iter: int) -> None:
+        """(Re)configure IPOPT: exact Hessian, MUMPS, adaptive barrier, at most ``max_iter`` iterations."""
+        opt = self.options
+        self.opti.solver(
             "ipopt",
             {"print_time": False, "expand": True},
             {
-                "max_iter": opt.max_iter, "tol": opt.tol, "print_level": opt.print_level,
+                "max_iter": max_iter, "tol": opt.tol, "print_level": opt.print_level,
                 "hessian_approximation": "exact", "linear_solver": "mumps", "mu_strategy": "adaptive",
                 "nlp_scaling_method": "gradient-based",
             },
@@ -483,7 +488,9 @@ def solve_from_stride(
                 return dataclasses.replace(nxt, message=f"continuation stalled at {lam:.3f}: {nxt.message}",
                                            iterations=total_iter, solve_time=total_time)  # fmt: skip
     nlp.last_feasible = res
+    nlp.set_max_iter(10 * nlp.options.max_iter)
     final = nlp.solve(v_ref=target, warm=res.warm)
+    nlp.set_max_iter(nlp.options.max_iter)
     if progress:
         print(f"  optimise: {final.message} ({final.iterations} it)", flush=True)
     return dataclasses.replace(final, iterations=total_iter + max(final.iterations, 0),

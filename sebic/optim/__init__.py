@@ -1,0 +1,25 @@
+"""sebic.optim: the model-based baseline: periodic impulsive gaits by collocation, polished into
+fixed points of the simulator, their Floquet multipliers, and LQR stride feedback."""
+
+from sebic.optim.baseline import DEFAULT_GUESS, Gait, optimise_gait
+from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
+from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
+from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
+from sebic.optim.stride_feedback import StrideFeedback, simulate_strides
+
+__all__ = [
+    "DEFAULT_GUESS",
+    "CollocationOptions",
+    "CollocationResult",
+    "FixedPointResult",
+    "Gait",
+    "GaitNLP",
+    "StrideFeedback",
+    "floquet_multipliers",
+    "max_multiplier",
+    "multipliers_of",
+    "optimise_gait",
+    "polish_fixed_point",
+    "simulate_strides",
+    "solve_from_stride",
+]
