@@ -94,6 +94,12 @@ def solve_inertia(D, b):  # noqa: ANN001, ANN201
     return ca.vertcat(a1, a2)
 
 
+def magnitude(force):  # noqa: ANN001, ANN201
+    """``|force|``, with derivative 0 (not 0/0) where the force vanishes (a gated-off actuator)."""
+    sq = ca.sumsqr(force)
+    return ca.if_else(sq > 0, ca.sqrt(sq), 0)
+
+
 def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     """Time derivative (11,) of ``[x, int |F_ag|, int f_v, actuator work]`` with ``d`` held fixed."""
     x = xc[0:NX]
@@ -104,7 +110,7 @@ def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     rhs = f["tau"] - eqs.coriolis(q, v, leg) - eqs.gravity(q, leg)
     accel = solve_inertia(D, rhs)
     power = ca.dot(f["tau_actuation"], v)
-    return ca.vertcat(v, accel, ca.norm_2(f["actuation"]), f["f_v"], power)
+    return ca.vertcat(v, accel, magnitude(f["actuation"]), f["f_v"], power)
 
 
 def energy(x, P_):  # noqa: ANN001, ANN201

@@ -32,7 +32,7 @@ from __future__ import annotations
 
 import casadi as ca
 
-from sebic.model.dynamics import continuous_rhs, forces, solve_inertia
+from sebic.model.dynamics import continuous_rhs, forces, magnitude, solve_inertia
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, S, Status, Z
 
@@ -249,7 +249,7 @@ def build_step_parts() -> dict[str, ca.Function]:
     zf = _set(zf, "lifted", ca.if_else(lift, 1, zn[Z["lifted"]]))
     zf = _set(zf, "peak_friction", ca.fmax(zn[Z["peak_friction"]], friction))
     zf = _set(zf, "peak_grf", ca.fmax(zn[Z["peak_grf"]], grf[1]))
-    zf = _set(zf, "peak_actuation", ca.fmax(zn[Z["peak_actuation"]], ca.norm_2(f["actuation"])))
+    zf = _set(zf, "peak_actuation", ca.fmax(zn[Z["peak_actuation"]], magnitude(f["actuation"])))
 
     knee = eqs.knee_position(x[0:4], leg)
     finite = ca.logic_and(ca.mmax(ca.fabs(zn[0:N_CONTINUOUS])) < 1e6, zn[Z["t"]] == zn[Z["t"]])

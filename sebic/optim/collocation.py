@@ -328,6 +328,12 @@ class GaitNLP:
             raise ValueError("guess_from_stride needs a stride simulated with trajectory=True")
         tr = stride.trajectory
         t_lo = stride.stance_time
+        # The friction anchor: the foot while it slides, the point where it stuck while it sticks.
+        anchor = tr.foot[:, 0].copy()
+        for i in range(1, len(anchor)):
+            if tr.stick[i] and tr.stick[i - 1]:
+                anchor[i] = anchor[i - 1]
+        xa = np.column_stack([tr.x, anchor])
         opti = self.opti
         opti.set_initial(self.s, tr.x[0][IMPACT_INDEX])
         opti.set_initial(self.u, _to_unit(np.asarray(theta, dtype=float)))
@@ -337,13 +343,13 @@ class GaitNLP:
             ph = self.phases[name]
             n = ph["n"]
             grid = np.linspace(t0, t1, n + 1)
-            pad = [0.0] * (ph["X"][0].shape[0] - 8)  # the anchor: at the touchdown point
+            nx = ph["X"][0].shape[0]
             for k, X in enumerate(ph["X"]):
-                opti.set_initial(X, [*_interp(tr.t, tr.x, grid[k]), *pad])
+                opti.set_initial(X, _interp(tr.t, xa[:, :nx], grid[k]))
             tau = np.asarray(ca.collocation_points(self.options.degree, self.options.scheme))
             for idx, (xc, _, _) in enumerate(ph["nodes"]):
                 k, j = divmod(idx, self.options.degree)
-                opti.set_initial(xc, [*_interp(tr.t, tr.x, t0 + (t1 - t0) * (k + tau[j]) / n), *pad])
+                opti.set_initial(xc, _interp(tr.t, xa[:, :nx], t0 + (t1 - t0) * (k + tau[j]) / n))
         base = self.leg.passive.vector()
         for n_, var in self.free.items():
             opti.set_initial(var, base[PASSIVE_NAMES.index(n_)])
