@@ -1,18 +1,22 @@
 """sebic.optim: the model-based baseline: periodic impulsive gaits by collocation, polished into
 fixed points of the simulator, their Floquet multipliers, and LQR stride feedback."""
 
-from sebic.optim.baseline import DEFAULT_GUESS, Gait, optimise_gait
+from sebic.optim.baseline import DEFAULT_GUESS, BaselineOptions, Gait, optimise_gait
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
+from sebic.optim.shooting import ShootingResult, optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback, simulate_strides
 
 __all__ = [
     "DEFAULT_GUESS",
+    "BaselineOptions",
     "CollocationOptions",
     "CollocationResult",
     "FixedPointResult",
     "Gait",
+    "ShootingResult",
+    "optimise_on_simulator",
     "GaitNLP",
     "StrideFeedback",
     "floquet_multipliers",

@@ -1,21 +1,23 @@
-"""The model-based baseline gait: collocation, then polish on the simulator, stability, feedback.
+"""The model-based baseline gait: an optimal periodic gait of the simulator, its stability and
+its stride feedback.
 
-:func:`optimise_gait` runs the whole pipeline for one leg and one speed:
+:func:`optimise_gait` runs the pipeline for one leg and one speed (``BaselineOptions``):
 
-1. simulate one stride from an initial impact state and action (:data:`DEFAULT_GUESS`, a short
-   vertical kick from a fast touchdown, unless given);
-2. collocate it and continue to a periodic gait at ``v_ref``, then minimise the objective
-   (:mod:`sebic.optim.collocation`);
-3. polish the optimum into a fixed point of the simulator's own stride map
-   (:mod:`sebic.optim.fixed_point`), and record how far the collocated stride was from it;
-4. Floquet multipliers of the stride map there, and the discrete-LQR stride feedback gain.
+- ``method="simulator"`` (default): polish the guess into a fixed point of the simulator's stride
+  map at ``v_ref`` (:mod:`sebic.optim.fixed_point`), then lower ``E_t`` along the family of fixed
+  points (:mod:`sebic.optim.shooting`). Every iterate is a gait of the simulator itself.
+- ``method="collocation"``: simulate one stride from the guess, collocate it and continue to a
+  periodic optimal gait at ``v_ref`` (:mod:`sebic.optim.collocation`, IPOPT, exact Hessian), then
+  polish that into a fixed point of the simulator, recording how far the collocated stride was.
 
-A failure at any step returns a :class:`Gait` with ``ok=False`` and the reason; it is never saved as
-a gait (:meth:`Gait.save` refuses).
+Then the Floquet multipliers of the stride map at the gait and the discrete-LQR stride feedback gain.
+A failure at any step returns a :class:`Gait` with ``ok=False`` and the reason; it is never saved
+as a gait (:meth:`Gait.save` refuses).
 """
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
@@ -31,13 +33,44 @@ from sebic.model.settings import SimulationSettings
 from sebic.optim.collocation import CollocationOptions, GaitNLP, solve_from_stride
 from sebic.optim.fixed_point import polish_fixed_point
 from sebic.optim.floquet import multipliers_of
+from sebic.optim.shooting import optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback
 
-#: Initial impact state and action: a 3 ms, 3 kN vertical kick from a 1.5 m/s touchdown.
+#: Default start: a 1.5 m/s gait of the default leg whose foot sticks for most of the stance, found
+#: by a random search over one-stride starts polished with :func:`polish_fixed_point` (from
+#: s = [-1.442, -0.284, 0.494, -0.641, 0.773, -1.808], theta = [-45.3, 2238.9, 125170, 163260, 0.052,
+#: 0.063]); 4.7 and 4.2 ms pulses, E_t 28.8 N s/m, open-loop unstable (max |lambda| 1.77).
 DEFAULT_GUESS = (
+    np.array([-1.5075822580576077, -0.42953027703348434, 2.540521166323234, 1.6808506197584543,
+              0.4801061596388417, -1.0402675169529934]),
+    np.array([613.9716712459714, 3657.3990315851743, 124835.64990886195, 157181.3931968578,
+              0.051893112666226454, 0.0625088913063251]),
+)  # fmt: skip
+#: A short vertical kick from a fast touchdown, the collocation method's default simulated stride.
+KICK_GUESS = (
     np.array([-np.pi / 2 + 0.2, -0.4, -1.0, 0.5, 1.5, -0.8]),
     np.array([-200.0, 3000.0, sigma_for_width(0.003), sigma_for_width(0.003), 0.004, 0.005]),
 )
+METHODS = ("simulator", "collocation")
+
+
+@dataclass(frozen=True)
+class BaselineOptions:
+    """What :func:`optimise_gait` solves: speed ``v_ref`` (m/s), ``method``, the collocation NLP's
+    options (its ``v_ref`` is replaced by this one) and the simulator method's iteration limit."""
+
+    v_ref: float = 1.5
+    method: str = "simulator"
+    collocation: CollocationOptions = CollocationOptions()
+    max_iter: int = 40
+
+    def __post_init__(self) -> None:
+        check.positive("BaselineOptions", "v_ref", self.v_ref)
+        check.choice("BaselineOptions", "method", self.method, METHODS)
+        if not isinstance(self.collocation, CollocationOptions):
+            raise ValueError("BaselineOptions.collocation must be a CollocationOptions")
+        if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 0:
+            raise ValueError(f"BaselineOptions.max_iter must be a non-negative integer, got {self.max_iter!r}")
 
 
 @dataclass(frozen=True)
@@ -53,7 +86,7 @@ class Gait:
     ok: bool
     message: str
     leg: Leg
-    options: CollocationOptions
+    options: BaselineOptions
     impact_state: np.ndarray | None = None
     theta: np.ndarray | None = None
     metrics: dict[str, float] = field(default_factory=dict)
@@ -112,7 +145,7 @@ class Gait:
         )  # fmt: skip
         mult = data.get("multipliers")
         return cls(
-            ok=data["ok"], message=data["message"], leg=leg, options=from_dict(CollocationOptions, data["options"]),
+            ok=data["ok"], message=data["message"], leg=leg, options=from_dict(BaselineOptions, data["options"]),
             impact_state=np.array(data["impact_state"]) if "impact_state" in data else None,
             theta=np.array(data["theta"]) if "theta" in data else None, metrics=data["metrics"],
             collocation=data["collocation"], polish=data["polish"],
@@ -129,57 +162,64 @@ def stride_metrics(leg: Leg, impact_state: np.ndarray, theta: np.ndarray) -> dic
         "stance_time": r.stance_time, "stance_fraction": r.stance_fraction, "stride_length": r.stride_length,
         "effort": r.effort, "int_actuation": r.int_actuation, "int_hip_surface": r.int_hip_surface,
         "peak_grf_bw": r.peak_grf / leg.body_weight, "peak_friction": r.peak_friction,
-        "peak_actuation": r.peak_actuation, "actuation_work": r.actuation_work,
+        "peak_actuation": r.peak_actuation, "actuation_work": r.actuation_work, "events": r.events,
     }  # fmt: skip
 
 
 def optimise_gait(
     leg: Leg | None = None,
-    options: CollocationOptions | None = None,
+    options: BaselineOptions | None = None,
     *,
     guess: tuple[np.ndarray, np.ndarray] | None = None,
     progress: bool = False,
 ) -> Gait:
     """The baseline gait of ``leg`` at ``options.v_ref`` (see the module docstring)."""
     leg = leg or Leg()
-    options = options or CollocationOptions()
-    s0, th0 = guess if guess is not None else DEFAULT_GUESS
-    s0, th0 = check.vector("guess impact state", s0, 6), leg.actuation.bounds.clip(check.vector("guess theta", th0, 6))
+    options = options or BaselineOptions()
+    default = DEFAULT_GUESS if options.method == "simulator" else KICK_GUESS
+    s0, th0 = guess if guess is not None else default
+    s0 = check.vector("guess impact state", s0, 6)
+    th0 = leg.actuation.bounds.clip(check.vector("guess theta", th0, 6))
     t_start = time.perf_counter()
 
     def failed(message: str, **records: dict) -> Gait:
         return Gait(ok=False, message=message, leg=leg, options=options, **records)
 
-    first = leg.stride(s0, th0, trajectory=True)
-    if not first.ok:
-        return failed(f"the initial stride did not end ok ({first.status.label}); choose another guess")
-    nlp = GaitNLP(leg, options)
-    col = solve_from_stride(nlp, first, th0, progress=progress)
-    col_rec = {"ok": col.ok, "message": col.message, "iterations": col.iterations, "solve_time": col.solve_time,
-               "objective": col.objective, "stance_time": col.stance_time, "flight_time": col.flight_time}  # fmt: skip
-    if not col.ok:
-        return failed(f"collocation failed: {col.message}", collocation=col_rec)
-    if progress:
-        print(f"[optimise] collocated E_t {col.objective:.3f} in {col.iterations} IPOPT iterations", flush=True)
-    sim = leg.stride(col.impact_state, col.theta)
-    mismatch = np.max(np.abs(sim.impact_state - col.impact_state)) if sim.ok else np.inf
-    col_rec["simulated_mismatch"] = float(mismatch)
-    pol_leg = leg.with_(passive=col.passive)
-    fp = polish_fixed_point(pol_leg, col.impact_state, col.theta, v_ref=options.v_ref)
-    pol_rec = {"ok": fp.ok, "message": fp.message, "iterations": fp.iterations, "residual": fp.residual,
-               "speed_error": fp.speed_error,
-               "change_impact_state": float(np.max(np.abs(fp.impact_state - col.impact_state))),
-               "change_theta_relative": float(np.max(np.abs(fp.theta - col.theta) / np.abs(col.theta)))}  # fmt: skip
-    if not fp.ok:
-        return failed(f"polish on the simulator failed: {fp.message}", collocation=col_rec, polish=pol_rec)
+    col_rec: dict = {}
+    if options.method == "collocation":
+        first = leg.stride(s0, th0, trajectory=True)
+        if not first.ok:
+            return failed(f"the initial stride did not end ok ({first.status.label}); choose another guess")
+        nlp = GaitNLP(leg, dataclasses.replace(options.collocation, v_ref=options.v_ref))
+        col = solve_from_stride(nlp, first, th0, progress=progress)
+        col_rec = {"ok": col.ok, "message": col.message, "iterations": col.iterations,
+                   "solve_time": col.solve_time, "objective": col.objective}  # fmt: skip
+        if not col.ok:
+            return failed(f"collocation failed: {col.message}", collocation=col_rec)
+        sim = leg.stride(col.impact_state, col.theta)
+        col_rec["simulated_mismatch"] = float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9
+        leg = leg.with_(passive=col.passive)
+        fp = polish_fixed_point(leg, col.impact_state, col.theta, v_ref=options.v_ref)
+        pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
+    else:
+        res = optimise_on_simulator(leg, s0, th0, v_ref=options.v_ref, max_iter=options.max_iter)
+        fp = res.gait
+        pol_rec = {"method": "projected gradient on the fixed-point family", "ok": res.ok, "message": res.message,
+                   "iterations": res.iterations, "solve_time": res.solve_time,
+                   "effort_history": list(res.history)}  # fmt: skip
+        if progress:
+            print(f"[optimise] E_t {' -> '.join(f'{e:.2f}' for e in res.history)} ({res.message})", flush=True)
+    pol_rec.update({"residual": fp.residual, "speed_error": fp.speed_error})
+    if not fp.ok or not pol_rec["ok"]:
+        return failed(f"no gait of the simulator: {pol_rec['message']}", collocation=col_rec, polish=pol_rec)
     mult = multipliers_of(fp.jacobian.A)
     try:
-        K = StrideFeedback.from_lqr(pol_leg, fp.impact_state, fp.theta, jacobian=fp.jacobian).K
+        K = StrideFeedback.from_lqr(leg, fp.impact_state, fp.theta, jacobian=fp.jacobian).K
     except ValueError as exc:
         return failed(f"LQR failed: {exc}", collocation=col_rec, polish=pol_rec)
     pol_rec["total_time"] = time.perf_counter() - t_start
     return Gait(
-        ok=True, message="ok", leg=pol_leg, options=options, impact_state=fp.impact_state, theta=fp.theta,
-        metrics=stride_metrics(pol_leg, fp.impact_state, fp.theta), collocation=col_rec, polish=pol_rec,
+        ok=True, message="ok", leg=leg, options=options, impact_state=fp.impact_state, theta=fp.theta,
+        metrics=stride_metrics(leg, fp.impact_state, fp.theta), collocation=col_rec, polish=pol_rec,
         multipliers=mult, lqr_gain=K,
     )  # fmt: skip
