@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint derive report bench clean
+.PHONY: help install test lint derive report bench baseline clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -32,6 +32,9 @@ derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 
 report: $(STAMP) ## Build the report into report/
 	$(VENV)/bin/sebic report --out report
+
+baseline: $(STAMP) ## Regenerate the shipped baseline gait (sebic/data/baseline.json)
+	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

@@ -118,3 +118,48 @@ def report(
 
     paths = build_report(out, progress=not quiet)
     typer.echo(f"wrote {paths[1]} and {paths[0]} ({len(paths) - 2} figures)")
+
+
+@app.command()
+def optimise(
+    vref: Annotated[float, typer.Option("--vref", help="Mean forward speed (m/s).")] = 1.5,
+    out: Annotated[Path, typer.Option("--out", help="Gait JSON to write (only on success).")] = Path("baseline.json"),
+    method: Annotated[str, typer.Option("--method", help="simulator | collocation")] = "simulator",
+    actuation: Annotated[str, typer.Option("--actuation", help="external | joint_torque")] = "external",
+    bounds: Annotated[str, typer.Option("--bounds", help="default | hardware (|A| <= 1.5 kN, >= 10 ms)")] = "default",
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures beside OUT.")] = True,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+) -> None:
+    """Find the baseline gait: an optimal periodic gait of the simulator, its multipliers and LQR gain."""
+    from sebic.model import ActionBounds, ActuationParams, Leg
+    from sebic.optim import BaselineOptions, optimise_gait
+
+    try:
+        if bounds not in ("default", "hardware"):
+            raise ValueError(f"--bounds must be default or hardware, got {bounds!r}")
+        box = ActionBounds.hardware() if bounds == "hardware" else ActionBounds()
+        leg = Leg(actuation=ActuationParams(model=actuation, bounds=box))
+        options = BaselineOptions(v_ref=vref, method=method)
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    gait = optimise_gait(leg, options, progress=not quiet)
+    if not gait.ok:
+        typer.echo(f"FAILED: {gait.message}", err=True)
+        raise typer.Exit(1)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    gait.save(out)
+    m = gait.metrics
+    typer.echo(
+        f"gait at {m['mean_velocity']:.4f} m/s: stride {m['stride_time'] * 1e3:.1f} ms, stance "
+        f"{100 * m['stance_fraction']:.1f} %, E_t {m['effort']:.3f} N s/m, peak GRF {m['peak_grf_bw']:.1f} BW, "
+        f"friction demand {m['peak_friction']:.2f}, max |lambda| {gait.max_multiplier:.3f} -> {out}"
+    )
+    if figures:
+        from sebic.report.gait_figures import gait_figures
+
+        fig_dir = out.with_name(out.stem + "_figures")
+        fig_dir.mkdir(exist_ok=True)
+        for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
+            fig.savefig(fig_dir / f"{name}.png", dpi=110, bbox_inches="tight")
+        typer.echo(f"figures in {fig_dir}")

@@ -1,0 +1,1 @@
+"""Package data: the shipped baseline gait (and, later, the trained policy)."""
