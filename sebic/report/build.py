@@ -35,6 +35,7 @@ def metadata_section(timings: dict[str, float]) -> str:
 
 def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True) -> list[Path]:
     """Write ``report.md``, ``index.html`` and ``figures/`` into ``out_dir``; returns the paths written."""
+    from sebic.report.baseline_section import add_baseline_section
     from sebic.report.model_section import add_model_section
 
     leg = leg or Leg()
@@ -44,7 +45,7 @@ def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True
         "and (in later sections) the trajectory-optimisation baseline and the TD3 policy."
     )
     t = time.perf_counter()
-    steps = [("model", lambda: add_model_section(doc, leg))]
+    steps = [("model", lambda: add_model_section(doc, leg)), ("baseline", lambda: add_baseline_section(doc))]
     timings: dict[str, float] = {}
     for name, step in steps:
         if progress:
