@@ -354,8 +354,8 @@ class Leg:
         )
 
     def stride_jacobian(self, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad",
-                        rel_step: float = 1e-4):  # noqa: ANN201  # fmt: skip
+                        rel_step: float = 1e-4, passive: bool = False):  # noqa: ANN201  # fmt: skip
         """Jacobians of the stride map (see :func:`sebic.model.sensitivity.stride_jacobian`)."""
         from sebic.model.sensitivity import stride_jacobian
 
-        return stride_jacobian(self, impact_state, theta, method=method, rel_step=rel_step)
+        return stride_jacobian(self, impact_state, theta, method=method, rel_step=rel_step, passive=passive)

@@ -21,8 +21,9 @@ import numpy as np
 
 from sebic.model import validation as check
 from sebic.model.compiled import _vm_functions
-from sebic.model.layout import NP, NZ, Status, Z
+from sebic.model.layout import NP, NZ, P, Status, Z
 from sebic.model.leg import IMPACT_INDEX, Leg
+from sebic.model.passive import PASSIVE_VECTOR_SIZE
 from sebic.model.results import StrideResult
 
 #: Stride metrics whose derivatives are returned beside the state's, in this order.
@@ -35,7 +36,9 @@ _N_DIR = 12
 class StrideJacobian:
     """Jacobians at ``(s, theta)``: ``A = dS/ds`` (6, 6), ``B = dS/dtheta`` (6, 6), and the metrics'
     (``len(METRIC_NAMES)``, 6) each; ``nominal`` is the stride at the point itself; ``ok`` is
-    False when the stride (or, for ``fd``, any perturbed stride) did not end ``ok``."""
+    False when the stride (or, for ``fd``, any perturbed stride) did not end ``ok``. With
+    ``passive=True`` (AD only) also ``C = dS/dp`` (6, 8) and the metrics' (5, 8), ``p`` the
+    passive parameters in ``PassiveParams.vector()`` order."""
 
     A: np.ndarray
     B: np.ndarray
@@ -43,39 +46,46 @@ class StrideJacobian:
     metrics_dtheta: np.ndarray
     nominal: StrideResult
     ok: bool
+    C: np.ndarray | None = None
+    metrics_dpassive: np.ndarray | None = None
 
 
-@lru_cache(maxsize=4)
-def _forward_chunk(chunk: int) -> ca.Function:
-    """``(z, theta, P, dz (NZ, 12), dtheta (6, 12)) -> (z_next, dz_next)`` over ``chunk`` steps."""
+@lru_cache(maxsize=8)
+def _forward_chunk(chunk: int, n_dir: int) -> ca.Function:
+    """``(z, theta, P, dz (NZ, n), dtheta (6, n), dP (NP, n)) -> (z_next, dz_next)`` over ``chunk`` steps."""
     fold, _ = _vm_functions(chunk)
     z, theta, params = fold.mx_in()
-    dz, dth = ca.MX.sym("dz", NZ, _N_DIR), ca.MX.sym("dtheta", 6, _N_DIR)
+    dz, dth, dp = ca.MX.sym("dz", NZ, n_dir), ca.MX.sym("dtheta", 6, n_dir), ca.MX.sym("dP", NP, n_dir)
     zn = fold(z, theta, params)
-    dzn = fold.forward(_N_DIR)(z, theta, params, zn, dz, dth, ca.MX.zeros(NP, _N_DIR))
-    return ca.Function("stride_forward", [z, theta, params, dz, dth], [zn, dzn])
+    dzn = fold.forward(n_dir)(z, theta, params, zn, dz, dth, dp)
+    return ca.Function("stride_forward", [z, theta, params, dz, dth, dp], [zn, dzn])
 
 
 def _metrics(r: StrideResult) -> np.ndarray:
     return np.array([getattr(r, n) for n in METRIC_NAMES])
 
 
-def _ad(leg: Leg, s: np.ndarray, th: np.ndarray) -> StrideJacobian:
+def _ad(leg: Leg, s: np.ndarray, th: np.ndarray, passive: bool = False) -> StrideJacobian:
     chunk = leg.settings.chunk
-    fwd = _forward_chunk(chunk)
+    n_dir = _N_DIR + (PASSIVE_VECTOR_SIZE if passive else 0)
+    fwd = _forward_chunk(chunk, n_dir)
     x0 = leg.full_states(s[None, :])
     z0 = leg._initial_z(x0, np.zeros(1), in_stride=True, ground=True)[:, 0]
     params = leg.param_vector(stride_mode=True)
     E0 = leg.contact_jacobian(x0[0, 0:4])
-    dz = np.zeros((NZ, _N_DIR))
+    dz = np.zeros((NZ, n_dir))
     dz[0:2, 0:2] = np.eye(2)
     dz[2:4, 0:2] = -E0[:, 0:2]  # the hip sits where the foot at the origin puts it
     dz[4:8, 2:6] = np.eye(4)
-    dth = np.hstack([np.zeros((6, 6)), np.eye(6)])
+    dth = np.zeros((6, n_dir))
+    dth[:, 6:12] = np.eye(6)
+    dp = np.zeros((NP, n_dir))
+    if passive:
+        dp[P["passive"], 12:] = np.eye(PASSIVE_VECTOR_SIZE)
     z = z0.copy()
     max_chunks = 20 * int(leg.settings.t_max / leg.settings.h_ground) // chunk + 10
     for _ in range(max_chunks):
-        zn, dzn = fwd(z, th, params, dz, dth)
+        zn, dzn = fwd(z, th, params, dz, dth, dp)
         z, dz = np.asarray(zn).ravel(), np.asarray(dzn)
         if z[Z["status"]] != Status.RUNNING:
             break
@@ -87,12 +97,13 @@ def _ad(leg: Leg, s: np.ndarray, th: np.ndarray) -> StrideJacobian:
     T = nominal.stride_time
     d_time = dz[Z["t"]]
     d_length = leg.contact_jacobian(z[0:4])[0] @ dz[0:4]
-    dx0 = np.zeros(_N_DIR)
+    dx0 = np.zeros(n_dir)
     dx0[0:2] = -E0[0, 0:2]
     d_velocity = (dz[2] - dx0) / T - (z[2] - z0[2]) / T**2 * d_time
     M = np.vstack([d_time, d_length, d_velocity, dz[Z["int_actuation"]], dz[Z["int_hip_surface"]]])
-    return StrideJacobian(A=J[:, :6], B=J[:, 6:], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:], nominal=nominal,
-                          ok=nominal.ok)  # fmt: skip
+    return StrideJacobian(A=J[:, :6], B=J[:, 6:12], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:12], nominal=nominal,
+                          ok=nominal.ok, C=J[:, 12:] if passive else None,
+                          metrics_dpassive=M[:, 12:] if passive else None)  # fmt: skip
 
 
 def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacobian:
@@ -120,13 +131,17 @@ def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacob
 
 
 def stride_jacobian(
-    leg: Leg, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad", rel_step: float = 1e-4
+    leg: Leg, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad", rel_step: float = 1e-4,
+    passive: bool = False,
 ) -> StrideJacobian:
     """Jacobians of the stride map and its metrics at ``(impact_state, theta)``.
 
-    ``rel_step`` is the relative difference step of ``method="fd"`` (ignored by ``"ad"``).
+    ``rel_step`` is the relative difference step of ``method="fd"`` (ignored by ``"ad"``);
+    ``passive`` adds the derivatives with respect to the passive parameters (AD only).
     """
     s = check.vector("impact_state", impact_state, 6)
     th = check.vector("theta", theta, 6)
     check.choice("stride_jacobian", "method", method, METHODS)
-    return _ad(leg, s, th) if method == "ad" else _fd(leg, s, th, rel_step)
+    if passive and method != "ad":
+        raise ValueError("stride_jacobian: passive=True needs method='ad'")
+    return _ad(leg, s, th, passive) if method == "ad" else _fd(leg, s, th, rel_step)

@@ -49,3 +49,17 @@ def test_stride_time_derivative_matches_a_secant(jac):
     e[4] = h
     rp, rm = Leg().stride(S0 + e, THETA), Leg().stride(S0 - e, THETA)
     assert (rp.stride_time - rm.stride_time) / (2 * h) == pytest.approx(jac.metrics_ds[0, 4], rel=2e-2)
+
+
+def test_passive_parameter_derivatives_match_central_differences(jac):
+    from dataclasses import replace
+
+    leg = Leg()
+    full = leg.stride_jacobian(S0, THETA, passive=True)
+    np.testing.assert_allclose(full.A, jac.A, atol=1e-12)
+    for i, name in enumerate(("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee")):
+        h = 1e-4 * max(1.0, abs(getattr(leg.passive, name)))
+        plus = leg.with_(passive=replace(leg.passive, **{name: getattr(leg.passive, name) + h})).stride(S0, THETA)
+        minus = leg.with_(passive=replace(leg.passive, **{name: getattr(leg.passive, name) - h})).stride(S0, THETA)
+        fd = (plus.impact_state - minus.impact_state) / (2 * h)
+        np.testing.assert_allclose(full.C[:, i], fd, atol=1e-4 * max(1.0, np.abs(fd).max()))
