@@ -30,7 +30,7 @@ from sebic.model import validation as check
 from sebic.model.actuation import sigma_for_width
 from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
-from sebic.optim.collocation import CollocationOptions, GaitNLP, solve_from_stride
+from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, GaitNLP, solve_from_stride
 from sebic.optim.fixed_point import polish_fixed_point
 from sebic.optim.floquet import multipliers_of
 from sebic.optim.shooting import optimise_on_simulator
@@ -59,18 +59,22 @@ BASELINE_RESOURCE = "baseline.json"
 @dataclass(frozen=True)
 class BaselineOptions:
     """What :func:`optimise_gait` solves: speed ``v_ref`` (m/s), ``method``, the collocation NLP's
-    options (its ``v_ref`` is replaced by this one) and the simulator method's iteration limit."""
+    options (its ``v_ref`` and ``free_passive`` are replaced by these), the simulator method's
+    iteration limit, and ``free_passive``: passive parameters to co-design with the gait."""
 
     v_ref: float = 1.5
     method: str = "simulator"
     collocation: CollocationOptions = CollocationOptions()
     max_iter: int = 40
+    free_passive: tuple[str, ...] = ()
 
     def __post_init__(self) -> None:
         check.positive("BaselineOptions", "v_ref", self.v_ref)
         check.choice("BaselineOptions", "method", self.method, METHODS)
         if not isinstance(self.collocation, CollocationOptions):
             raise ValueError("BaselineOptions.collocation must be a CollocationOptions")
+        for name in self.free_passive:
+            check.choice("BaselineOptions", "free_passive", name, PASSIVE_NAMES)
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 0:
             raise ValueError(f"BaselineOptions.max_iter must be a non-negative integer, got {self.max_iter!r}")
 
@@ -192,7 +196,8 @@ def optimise_gait(
         first = leg.stride(s0, th0, trajectory=True)
         if not first.ok:
             return failed(f"the initial stride did not end ok ({first.status.label}); choose another guess")
-        nlp = GaitNLP(leg, dataclasses.replace(options.collocation, v_ref=options.v_ref))
+        nlp = GaitNLP(leg, dataclasses.replace(options.collocation, v_ref=options.v_ref,
+                                               free_passive=options.free_passive))  # fmt: skip
         col = solve_from_stride(nlp, first, th0, progress=progress)
         col_rec = {"ok": col.ok, "message": col.message, "iterations": col.iterations,
                    "solve_time": col.solve_time, "objective": col.objective}  # fmt: skip
@@ -204,8 +209,9 @@ def optimise_gait(
         fp = polish_fixed_point(leg, col.impact_state, col.theta, v_ref=options.v_ref)
         pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
     else:
-        res = optimise_on_simulator(leg, s0, th0, v_ref=options.v_ref, max_iter=options.max_iter)
-        fp = res.gait
+        res = optimise_on_simulator(leg, s0, th0, v_ref=options.v_ref, max_iter=options.max_iter,
+                                    free_passive=options.free_passive)  # fmt: skip
+        fp, leg = res.gait, res.leg
         pol_rec = {"method": "projected gradient on the fixed-point family", "ok": res.ok, "message": res.message,
                    "iterations": res.iterations, "solve_time": res.solve_time,
                    "effort_history": list(res.history)}  # fmt: skip

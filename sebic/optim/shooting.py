@@ -10,10 +10,16 @@ point's ``E_t`` is lower (backtracking otherwise). Every iterate is a gait of th
 with its exact event semantics, so this is the method whose result needs no correction; the
 collocation NLP is faster per iteration but its smoothed friction only approximates the ground.
 Action bounds are kept by projecting steps onto the box.
+
+Co-design: with ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields), those
+parameters join the unknowns (their AD sensitivities come from the same forward pass), bounded by
+:data:`sebic.optim.collocation.PASSIVE_BOUNDS`; each step moves them too, then the polish returns
+``(s, theta)`` to the fixed-point family of the leg with the new springs and dampers.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass
 
@@ -22,6 +28,7 @@ import numpy as np
 from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.model.sensitivity import METRIC_NAMES
+from sebic.optim.collocation import PASSIVE_BOUNDS, PASSIVE_NAMES
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 
 _ROW = {name: i for i, name in enumerate(METRIC_NAMES)}
@@ -32,7 +39,8 @@ class ShootingResult:
     """Outcome of :func:`optimise_on_simulator`: ``ok`` (a gait was found and the iteration
     stopped on a small projected gradient or step), ``message``, the gait (a
     :class:`~sebic.optim.fixed_point.FixedPointResult`), its ``effort`` E_t (N s/m) per iteration in
-    ``history``, the ``iterations`` and wall time (s)."""
+    ``history``, the ``iterations`` and wall time (s); ``leg`` the model of the gait (with the
+    co-designed passive parameters, if any)."""
 
     ok: bool
     message: str
@@ -40,18 +48,24 @@ class ShootingResult:
     history: tuple[float, ...]
     iterations: int
     solve_time: float
+    leg: Leg | None = None
 
     @property
     def effort(self) -> float:
         return self.gait.stride.effort
 
 
-def _effort_gradient(fp: FixedPointResult) -> np.ndarray:
+def _effort_gradient(fp: FixedPointResult, dp: np.ndarray | None) -> np.ndarray:
     j, r = fp.jacobian, fp.stride
-    d_int = np.concatenate([j.metrics_ds[_ROW["int_actuation"]], j.metrics_dtheta[_ROW["int_actuation"]]])
-    d_len = np.concatenate([j.metrics_ds[_ROW["stride_length"]], j.metrics_dtheta[_ROW["stride_length"]]])
+    rows = {name: np.concatenate([j.metrics_ds[_ROW[name]], j.metrics_dtheta[_ROW[name]],
+                                  [] if dp is None else dp[_ROW[name]]])
+            for name in ("int_actuation", "stride_length")}  # fmt: skip
     length = r.stride_length
-    return d_int / abs(length) - r.int_actuation * np.sign(length) * d_len / length**2
+    return rows["int_actuation"] / abs(length) - r.int_actuation * np.sign(length) * rows["stride_length"] / length**2
+
+
+def _passive_scale(name: str, value: float) -> float:
+    return 0.1 if name.startswith("rest") else max(abs(value), 1.0)
 
 
 def optimise_on_simulator(
@@ -63,30 +77,46 @@ def optimise_on_simulator(
     max_iter: int = 40,
     step: float = 0.05,
     tol: float = 1e-4,
+    free_passive: tuple[str, ...] = (),
 ) -> ShootingResult:
     """Lower-``E_t`` fixed point of ``leg``'s stride map at ``v_ref``, from a nearby start.
 
     ``step`` is the first trial step's length in scaled variables; ``tol`` stops the iteration when
-    the relative decrease of ``E_t`` over an accepted step falls below it.
+    the relative decrease of ``E_t`` over an accepted step falls below it; ``free_passive`` names the
+    passive parameters to co-design.
     """
     check.vector("impact_state", impact_state, 6)
     check.vector("theta", theta, 6)
     check.positive("optimise_on_simulator", "v_ref", v_ref)
+    for name in free_passive:
+        check.choice("optimise_on_simulator", "free_passive", name, PASSIVE_NAMES)
+    idx = [PASSIVE_NAMES.index(n) for n in free_passive]
     t_start = time.perf_counter()
     fp = polish_fixed_point(leg, impact_state, theta, v_ref=v_ref)
     if not fp.ok:
-        return ShootingResult(False, f"no gait near the start: {fp.message}", fp, (), 0, time.perf_counter() - t_start)
+        return ShootingResult(False, f"no gait near the start: {fp.message}", fp, (), 0, time.perf_counter() - t_start,
+                              leg)  # fmt: skip
     b = leg.actuation.bounds
     history = [fp.stride.effort]
     message = f"stopped after {max_iter} iterations"
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
-        scale = variable_scales(leg, fp.theta)
+        p_now = leg.passive.vector()[idx]
+        scale = np.concatenate([variable_scales(leg, fp.theta), [_passive_scale(n, v) for n, v in
+                                                                   zip(free_passive, p_now, strict=True)]])  # fmt: skip
         j = fp.jacobian
-        C = np.vstack([np.hstack([j.A - np.eye(6), j.B]),
-                       np.concatenate([j.metrics_ds[_ROW["mean_velocity"]], j.metrics_dtheta[_ROW["mean_velocity"]]])])
+        dpm = None
+        Cp = np.zeros((6, 0))
+        dvp = np.zeros(0)
+        if free_passive:
+            j = leg.stride_jacobian(fp.impact_state, fp.theta, passive=True)
+            Cp, dpm = j.C[:, idx], j.metrics_dpassive[:, idx]
+            dvp = dpm[_ROW["mean_velocity"]]
+        C = np.vstack([np.hstack([j.A - np.eye(6), j.B, Cp]),
+                       np.concatenate([j.metrics_ds[_ROW["mean_velocity"]], j.metrics_dtheta[_ROW["mean_velocity"]],
+                                       dvp])])  # fmt: skip
         C = C * scale
-        g = _effort_gradient(fp) * scale
+        g = _effort_gradient(dataclasses.replace(fp, jacobian=j), dpm) * scale
         if not (np.all(np.isfinite(C)) and np.all(np.isfinite(g))):
             message = "non-finite sensitivities at the current gait"
             break
@@ -97,12 +127,14 @@ def optimise_on_simulator(
             message = "projected gradient vanished"
             break
         d /= np.linalg.norm(d)
-        z = np.concatenate([fp.impact_state, fp.theta]) / scale
+        z = np.concatenate([fp.impact_state, fp.theta, p_now]) / scale
         accepted = False
         for trial_step in step * 0.5 ** np.arange(6):
             x = (z + trial_step * d) * scale
-            th = b.clip(x[6:])
-            cand = polish_fixed_point(leg, x[:6], th, v_ref=v_ref)
+            th = b.clip(x[6:12])
+            changes = {n: float(np.clip(v, *PASSIVE_BOUNDS[n])) for n, v in zip(free_passive, x[12:], strict=True)}
+            trial_leg = leg.with_(passive=dataclasses.replace(leg.passive, **changes)) if changes else leg
+            cand = polish_fixed_point(trial_leg, x[:6], th, v_ref=v_ref)
             if cand.ok and cand.stride.effort < fp.stride.effort and cand.stride.int_hip_surface == 0.0:
                 accepted = True
                 break
@@ -110,10 +142,10 @@ def optimise_on_simulator(
             message = "no descent step (a local minimum on the fixed-point family, at this resolution)"
             break
         gain = (fp.stride.effort - cand.stride.effort) / fp.stride.effort
-        fp = cand
+        fp, leg = cand, trial_leg
         history.append(fp.stride.effort)
         if gain < tol:
             message = f"relative decrease {gain:.1e} below {tol:g}"
             break
         step = min(2 * trial_step, 0.5)
-    return ShootingResult(True, message, fp, tuple(history), it, time.perf_counter() - t_start)
+    return ShootingResult(True, message, fp, tuple(history), it, time.perf_counter() - t_start, leg)
