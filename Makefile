@@ -33,8 +33,10 @@ derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 report: $(STAMP) ## Build the report into report/
 	$(VENV)/bin/sebic report --out report
 
-baseline: $(STAMP) ## Regenerate the shipped baseline gait (sebic/data/baseline.json)
+baseline: $(STAMP) ## Regenerate the shipped baseline and co-designed gaits (sebic/data/*.json)
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
+	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
+		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

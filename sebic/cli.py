@@ -127,6 +127,9 @@ def optimise(
     method: Annotated[str, typer.Option("--method", help="simulator | collocation")] = "simulator",
     actuation: Annotated[str, typer.Option("--actuation", help="external | joint_torque")] = "external",
     bounds: Annotated[str, typer.Option("--bounds", help="default | hardware (|A| <= 1.5 kN, >= 10 ms)")] = "default",
+    codesign: Annotated[str, typer.Option("--codesign", help="Passive parameters to co-design, e.g. "
+                                          "k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee")] = "",
+    max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures beside OUT.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
@@ -139,7 +142,8 @@ def optimise(
             raise ValueError(f"--bounds must be default or hardware, got {bounds!r}")
         box = ActionBounds.hardware() if bounds == "hardware" else ActionBounds()
         leg = Leg(actuation=ActuationParams(model=actuation, bounds=box))
-        options = BaselineOptions(v_ref=vref, method=method)
+        free = tuple(n.strip() for n in codesign.split(",") if n.strip())
+        options = BaselineOptions(v_ref=vref, method=method, free_passive=free, max_iter=max_iter)
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None

@@ -74,4 +74,30 @@ def add_baseline_section(doc: Document, gait: Gait | None = None) -> dict[str, f
         f"stride map. Max abs deviation of the impact state from the gait after {N_STRIDES} strides:\n\n"
         + feedback_table(gait)
     )
+    add_codesign(doc, gait)
     return {"baseline": time.perf_counter() - t}
+
+
+def add_codesign(doc: Document, baseline: Gait) -> None:
+    """The shipped co-designed gait (``sebic/data/codesign.json``) beside the baseline."""
+    from importlib.resources import files
+
+    path = files("sebic.data").joinpath("codesign.json")
+    if not path.is_file():
+        return
+    co = Gait.load(path)
+    r = co.leg.stride(co.impact_state, co.theta)
+    rows = ["| | paper's passive elements | co-designed |", "|---|---|---|"]
+    for name in ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee"):
+        rows.append(f"| `{name}` | {getattr(baseline.leg.passive, name):.4g} | {getattr(co.leg.passive, name):.4g} |")
+    for label, key, fmt in (("E_t (N s/m)", "effort", ".3f"), ("stance fraction", "stance_fraction", ".3f"),
+                            ("peak GRF / BW", "peak_grf_bw", ".1f"), ("friction demand", "peak_friction", ".2f")):
+        rows.append(f"| {label} | {baseline.metrics[key]:{fmt}} | {co.metrics[key]:{fmt}} |")
+    rows.append(f"| max abs multiplier | {baseline.max_multiplier:.3f} | {co.max_multiplier:.3f} |")
+    doc.add(
+        "### Co-designed springs and dampers\n\n"
+        f"The same search with {', '.join(f'`{n}`' for n in co.options.free_passive)} as unknowns too "
+        f"(`sebic optimise --codesign ...`, shipped as `sebic/data/codesign.json`; re-simulated residual "
+        f"{np.max(np.abs(r.impact_state - co.impact_state)):.1e}). It starts from the same guess as the baseline, at the same "
+        "speed; friction demand is not constrained by this search.\n\n" + "\n".join(rows)
+    )
