@@ -98,6 +98,6 @@ def add_codesign(doc: Document, baseline: Gait) -> None:
         "### Co-designed springs and dampers\n\n"
         f"The same search with {', '.join(f'`{n}`' for n in co.options.free_passive)} as unknowns too "
         f"(`sebic optimise --codesign ...`, shipped as `sebic/data/codesign.json`; re-simulated residual "
-        f"{np.max(np.abs(r.impact_state - co.impact_state)):.1e}). It starts from the same guess as the baseline, at the same "
-        "speed; friction demand is not constrained by this search.\n\n" + "\n".join(rows)
+        f"{np.max(np.abs(r.impact_state - co.impact_state)):.1e}). It starts from the same guess as the "
+        "baseline, at the same speed; friction demand is not constrained by this search.\n\n" + "\n".join(rows)
     )
