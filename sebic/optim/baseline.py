@@ -136,7 +136,7 @@ class Gait:
         if not self.ok:
             raise ValueError(f"refusing to save a failed gait: {self.message}")
         path = Path(path)
-        path.write_text(json.dumps(self.to_dict(), indent=2) + "\n")
+        path.write_text(json.dumps(self.to_dict(), indent=2, default=_plain) + "\n")
         return path
 
     @classmethod
@@ -158,6 +158,15 @@ class Gait:
             multipliers=np.array(mult["real"]) + 1j * np.array(mult["imag"]) if mult else None,
             lqr_gain=np.array(data["lqr_gain"]) if "lqr_gain" in data else None,
         )  # fmt: skip
+
+
+def _plain(value: object) -> object:
+    """JSON fallback for NumPy scalars and arrays in the solver records."""
+    if isinstance(value, np.generic):
+        return value.item()
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    raise TypeError(f"not JSON serialisable: {type(value).__name__}")
 
 
 def stride_metrics(leg: Leg, impact_state: np.ndarray, theta: np.ndarray) -> dict[str, float]:

@@ -95,3 +95,11 @@ def test_bad_options_are_refused():
         BaselineOptions(method="magic")
     result = CliRunner().invoke(app, ["optimise", "--bounds", "tight"])
     assert result.exit_code == 2 and "bounds" in result.output
+
+
+def test_gait_with_numpy_scalars_in_its_records_saves(shipped, tmp_path):
+    from dataclasses import replace
+
+    g = replace(shipped, polish={**shipped.polish, "ok": np.True_, "residual": np.float64(1e-12)})
+    again = Gait.load(g.save(tmp_path / "np.json"))
+    assert again.polish["ok"] is True and again.polish["residual"] == 1e-12
