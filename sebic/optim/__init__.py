@@ -5,6 +5,7 @@ from sebic.optim.baseline import DEFAULT_GUESS, BaselineOptions, Gait, load_base
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
+from sebic.optim.gait_search import GaitConstraints, continue_in_speed, screen_starts
 from sebic.optim.shooting import ShootingResult, optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback, simulate_strides
 
@@ -14,17 +15,20 @@ __all__ = [
     "CollocationOptions",
     "CollocationResult",
     "FixedPointResult",
+    "GaitConstraints",
     "Gait",
     "ShootingResult",
     "optimise_on_simulator",
     "GaitNLP",
     "StrideFeedback",
+    "continue_in_speed",
     "floquet_multipliers",
     "load_baseline",
     "max_multiplier",
     "multipliers_of",
     "optimise_gait",
     "polish_fixed_point",
+    "screen_starts",
     "simulate_strides",
     "solve_from_stride",
 ]
