@@ -37,6 +37,7 @@ def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True
     """Write ``report.md``, ``index.html`` and ``figures/`` into ``out_dir``; returns the paths written."""
     from sebic.report.baseline_section import add_baseline_section
     from sebic.report.model_section import add_model_section
+    from sebic.report.survey_section import add_survey_section
 
     leg = leg or Leg()
     doc = Document(out_dir=Path(out_dir), title="sebic report")
@@ -45,7 +46,8 @@ def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True
         "and (in later sections) the trajectory-optimisation baseline and the TD3 policy."
     )
     t = time.perf_counter()
-    steps = [("model", lambda: add_model_section(doc, leg)), ("baseline", lambda: add_baseline_section(doc))]
+    steps = [("model", lambda: add_model_section(doc, leg)), ("baseline", lambda: add_baseline_section(doc)),
+             ("survey", lambda: add_survey_section(doc))]
     timings: dict[str, float] = {}
     for name, step in steps:
         if progress:
