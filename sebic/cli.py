@@ -167,3 +167,38 @@ def optimise(
         for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
             fig.savefig(fig_dir / f"{name}.png", dpi=110, bbox_inches="tight")
         typer.echo(f"figures in {fig_dir}")
+
+
+@app.command()
+def passive(
+    grid: Annotated[Path | None, typer.Option("--grid", help="Design grid (.toml or .json, see examples/"
+                    "passive_grid.toml); default: K_knee x K_hip, linear and stiffening (30 designs).")] = None,
+    vref: Annotated[float, typer.Option("--vref", help="Gait speed v_ref (m/s).")] = 1.5,
+    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address "
+                         "(e.g. tcp://host:8786): run the sweep on that cluster.")] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/passive"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+) -> None:
+    """Passive-element designs: the optimal gait's E_t, peak GRF, stance, friction demand and stability
+    per design; writes designs.csv, designs.json and figures.
+
+    Exit codes: 0 done, 1 no design feasible (files still written), 2 a bad grid file or option
+    (nothing written).
+    """
+    from sebic.optim.passive_designs import DEFAULT_GRID, evaluate_designs, load_grid, summary_lines
+
+    try:
+        design_grid = DEFAULT_GRID if grid is None else load_grid(grid)
+        table = evaluate_designs(design_grid, v_ref=vref, n_jobs=jobs, scheduler=scheduler, progress=not quiet)
+    except (ValueError, OSError, TimeoutError) as exc:  # a bad file or option, an unreachable scheduler
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    from sebic.report.passive_figures import write_sweep
+
+    paths = write_sweep(table, out)
+    for line in summary_lines(table):
+        typer.echo(line)
+    typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(p.name for p in paths)}")
+    if not table.ok_rows():
+        raise typer.Exit(1)
