@@ -104,9 +104,6 @@ def _simulate_summary(result) -> list[str]:  # noqa: ANN001 - a sebic.model.scen
     return lines
 
 
-if __name__ == "__main__":
-    app()
-
 
 @app.command()
 def report(
@@ -202,3 +199,7 @@ def passive(
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(p.name for p in paths)}")
     if not table.ok_rows():
         raise typer.Exit(1)
+
+
+if __name__ == "__main__":
+    app()
