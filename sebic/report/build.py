@@ -37,6 +37,7 @@ def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True
     """Write ``report.md``, ``index.html`` and ``figures/`` into ``out_dir``; returns the paths written."""
     from sebic.report.baseline_section import add_baseline_section
     from sebic.report.model_section import add_model_section
+    from sebic.report.passive_section import add_passive_section
     from sebic.report.survey_section import add_survey_section
 
     leg = leg or Leg()
@@ -47,7 +48,7 @@ def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True
     )
     t = time.perf_counter()
     steps = [("model", lambda: add_model_section(doc, leg)), ("baseline", lambda: add_baseline_section(doc)),
-             ("survey", lambda: add_survey_section(doc))]
+             ("survey", lambda: add_survey_section(doc)), ("passive", lambda: add_passive_section(doc))]
     timings: dict[str, float] = {}
     for name, step in steps:
         if progress:
