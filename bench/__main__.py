@@ -4,9 +4,9 @@ from __future__ import annotations
 
 import sys
 
-from bench import optimiser, stride_throughput
+from bench import optimiser, passive, stride_throughput
 
-BENCHMARKS = {"strides": stride_throughput.main, "optimiser": optimiser.main}
+BENCHMARKS = {"strides": stride_throughput.main, "optimiser": optimiser.main, "passive": passive.main}
 
 
 def main(argv: list[str]) -> int:
