@@ -131,12 +131,3 @@ def gaussian_force(t, theta):  # noqa: ANN001, ANN201 - CasADi in and out
 
     a_x, a_y, s_x, s_y, m_x, m_y = (theta[i] for i in range(6))
     return vertcat(a_x * exp(-s_x * (t - m_x) ** 2), a_y * exp(-s_y * (t - m_y) ** 2))
-
-
-def gaussian_force_np(t: np.ndarray, theta: np.ndarray) -> np.ndarray:
-    """NumPy twin of :func:`gaussian_force`: shape ``(len(t), 2)``."""
-    t = np.asarray(t, dtype=float)[:, None]
-    a = np.asarray(theta, dtype=float)
-    return np.hstack(
-        [a[0] * np.exp(-a[2] * (t - a[4]) ** 2), a[1] * np.exp(-a[3] * (t - a[5]) ** 2)]
-    )

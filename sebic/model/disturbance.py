@@ -56,11 +56,6 @@ class HipDisturbance:
             f = f + p.amplitude * ((t >= p.onset) & (t < p.onset + p.width))
         return f
 
-    def shifted(self, dt: float) -> HipDisturbance:
-        """The same disturbance with every onset moved by ``-dt`` (time origin moved to ``dt``)."""
-        pulses = tuple(SquarePulse(p.amplitude, p.width, p.onset - dt) for p in self.pulses)
-        return HipDisturbance(self.constant, pulses)
-
     def vector(self) -> np.ndarray:
         """``[constant, (amplitude, onset, end) * MAX_PULSES]``, unused pulses zero, shape (1 + 3 MAX_PULSES,)."""
         out = np.zeros(1 + 3 * MAX_PULSES)
@@ -68,10 +63,6 @@ class HipDisturbance:
         for i, p in enumerate(self.pulses):
             out[1 + 3 * i : 4 + 3 * i] = (p.amplitude, p.onset, p.onset + p.width)
         return out
-
-
-def pulse_step(amplitude: float, width: float, onset: float) -> HipDisturbance:
-    return HipDisturbance(pulses=(SquarePulse(amplitude, width, onset),))
 
 
 DISTURBANCE_VECTOR_SIZE = 1 + 3 * MAX_PULSES

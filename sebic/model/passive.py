@@ -58,9 +58,6 @@ class PassiveParams:
             [self.k_hip, self.k_knee, self.b_hip, self.b_knee, self.rest_hip, self.rest_knee, *cubic], dtype=float
         )
 
-    def without_dampers(self) -> PassiveParams:
-        return PassiveParams(**{**self.__dict__, "b_hip": 0.0, "b_knee": 0.0})
-
 
 PASSIVE_VECTOR_SIZE = 8
 

@@ -186,6 +186,8 @@ class GaitNLP:
     def __init__(self, leg: Leg, options: CollocationOptions | None = None) -> None:
         self.leg = leg
         self.options = opt = options or CollocationOptions()
+        #: The last periodic (proximal) solution of a continuation, before the final optimisation.
+        self.last_feasible: CollocationResult | None = None
         self.opti = opti = ca.Opti()
         lp = ca.DM(leg.leg.vector())
         bounds = leg.actuation.bounds
