@@ -1,0 +1,35 @@
+"""sebic.rl: the hopper as a reinforcement-learning problem, one decision per stride.
+
+- :mod:`sebic.rl.rewards`: the paper's per-stride reward terms (R_s, R_f, R_v, R_e) and the
+  three training phases' weights (Table 2).
+- :mod:`sebic.rl.env`: :class:`SebicEnv`, a Gymnasium env whose step is one stride (observation:
+  the 6-D impact state; action: the six pulse parameters scaled to ``[-1, 1]``).
+- :mod:`sebic.rl.vec_env`: :class:`SebicVecEnv`, an SB3 ``VecEnv`` of ``n`` envs simulated in one
+  batched call per step.
+
+>>> from sebic.rl import SebicEnv
+>>> env = SebicEnv()
+>>> obs, info = env.reset(seed=0)
+>>> obs, reward, terminated, truncated, info = env.step(env.baseline_action)
+>>> info["status"]
+'ok'
+"""
+
+from sebic.rl.env import DEFAULT_RESET_NOISE, OBSERVATION_HIGH, OBSERVATION_NAMES, EnvConfig, SebicEnv
+from sebic.rl.rewards import PHASES, SWITCH_DISTANCE, TERMS, RewardWeights, reward_terms, total
+from sebic.rl.vec_env import SebicVecEnv
+
+__all__ = [
+    "DEFAULT_RESET_NOISE",
+    "OBSERVATION_HIGH",
+    "OBSERVATION_NAMES",
+    "PHASES",
+    "SWITCH_DISTANCE",
+    "TERMS",
+    "EnvConfig",
+    "RewardWeights",
+    "SebicEnv",
+    "SebicVecEnv",
+    "reward_terms",
+    "total",
+]

@@ -1,0 +1,340 @@
+"""``SebicEnv``: the one-legged hopper as a Gymnasium environment, one step per stride.
+
+The agent acts once per stride, at touchdown: it reads the impact state and chooses the two
+Gaussian foot-force pulses of the coming stance (paper sections 2-2 to 2-4). The simulator
+(:meth:`sebic.model.Leg.stride`) then runs to the next touchdown, where the reward is computed
+(:mod:`sebic.rl.rewards`) and the next decision is due.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import gymnasium as gym
+import numpy as np
+from gymnasium import spaces
+
+from sebic.model import ACTION_NAMES, HipDisturbance, Leg, StrideResult
+from sebic.model import validation as check
+from sebic.optim import Gait, load_baseline
+from sebic.optim.stride_feedback import STATE_SCALE
+from sebic.rl.rewards import RewardWeights, reward_terms, total
+
+#: Names of the observation's entries (the impact state, DESIGN.md conventions).
+OBSERVATION_NAMES: tuple[str, ...] = ("theta_hip", "theta_knee", "omega_hip", "omega_knee", "v_x", "v_y")
+#: Observation box half-widths: angles (rad), joint rates (rad/s), hip velocity (m/s).
+OBSERVATION_HIGH = np.array([2 * np.pi, 2 * np.pi, 200.0, 200.0, 50.0, 50.0], dtype=np.float32)
+#: Default reset noise (standard deviations, rad, rad, rad/s, rad/s, m/s, m/s): half the stride
+#: feedback's "acceptable" deviations (``sebic.optim.stride_feedback.STATE_SCALE``).
+DEFAULT_RESET_NOISE: tuple[float, ...] = tuple(float(x) for x in 0.5 * STATE_SCALE)
+RESET_MODES = ("baseline", "visited")
+OBSERVATIONS = ("impact",)
+
+
+@dataclass(frozen=True)
+class EnvConfig:
+    """Settings of :class:`SebicEnv`.
+
+    - ``v_ref`` (m/s): reference speed of the speed term R_v.
+    - ``phase``: training phase 1, 2 or 3, whose Table-2 weights set the reward; ``weights``
+      (a :class:`RewardWeights` or four numbers), when given, overrides it.
+    - ``max_strides``: the episode is truncated after this many strides. The paper ends a stable
+      episode after a fixed number of strides ``d`` without giving it; 30 strides of the baseline
+      gait are about 18 m and 12 s (the foot passes 1 m in the second stride).
+    - ``reset_mode``: ``"baseline"`` starts at the shipped baseline's fixed point plus Gaussian
+      noise; ``"visited"`` starts at a uniformly drawn impact state of an earlier ok stride
+      (falling back to ``"baseline"`` while none is stored), as the paper does.
+    - ``reset_noise``: standard deviations (6,) of the start-state noise, in observation order
+      (rad, rad, rad/s, rad/s, m/s, m/s); zeros start exactly at the fixed point.
+    - ``f_v_limit`` (N s): an episode terminates when a stride's ``int f_v dt`` (the virtual hip
+      surface's push, the stability penalty) exceeds this; ``math.inf`` disables the check. The
+      default, 5 N s, is about 70 ms of the full body weight (69 N) resting on the surface
+      (``R_s`` = 0.33 there): the leg has collapsed.
+    - ``visited_capacity``: the number of most recent visited impact states kept for
+      ``reset_mode="visited"`` (a ring buffer).
+    - ``observation``: ``"impact"``, the 6-D impact state (the only kind so far).
+    - ``disturbance``: an optional horizontal push at the hip; its times are seconds since the
+      episode's first touchdown.
+    """
+
+    v_ref: float = 1.5
+    phase: int = 1
+    weights: RewardWeights | None = None
+    max_strides: int = 30
+    reset_mode: str = "baseline"
+    reset_noise: tuple[float, ...] = DEFAULT_RESET_NOISE
+    f_v_limit: float = 5.0
+    visited_capacity: int = 10_000
+    observation: str = "impact"
+    disturbance: HipDisturbance | None = None
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "v_ref", check.positive("EnvConfig", "v_ref", self.v_ref))
+        RewardWeights.phase(self.phase)  # validates
+        if self.weights is not None:
+            object.__setattr__(self, "weights", RewardWeights.of(self.weights))
+        for name in ("max_strides", "visited_capacity"):
+            value = getattr(self, name)
+            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
+                raise ValueError(f"EnvConfig.{name} must be a positive integer, got {value!r}")
+            object.__setattr__(self, name, int(value))
+        check.choice("EnvConfig", "reset_mode", self.reset_mode, RESET_MODES)
+        noise = check.vector("EnvConfig.reset_noise", self.reset_noise, 6)
+        if np.any(noise < 0):
+            raise ValueError(f"EnvConfig.reset_noise must be non-negative, got {noise.tolist()}")
+        object.__setattr__(self, "reset_noise", tuple(float(x) for x in noise))
+        limit = self.f_v_limit
+        if not (isinstance(limit, numbers.Real) and not isinstance(limit, bool) and limit > 0):
+            raise ValueError(f"EnvConfig.f_v_limit must be a positive number (or math.inf), got {limit!r}")
+        object.__setattr__(self, "f_v_limit", float(limit))
+        check.choice("EnvConfig", "observation", self.observation, OBSERVATIONS)
+        if self.disturbance is not None and not isinstance(self.disturbance, HipDisturbance):
+            raise ValueError(f"EnvConfig.disturbance must be a HipDisturbance, got {type(self.disturbance).__name__}")
+
+    @property
+    def reward_weights(self) -> RewardWeights:
+        """``weights`` if given, else the weights of ``phase``."""
+        return self.weights if self.weights is not None else RewardWeights.phase(self.phase)
+
+
+class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
+    """The one-legged hopper, one step per stride (touchdown to touchdown).
+
+    ``SebicEnv(config=None, *, leg=None, gait=None)``: ``gait`` (default: the shipped baseline,
+    :func:`sebic.optim.load_baseline`) gives the start state, ``leg`` (default ``gait.leg``) the
+    model and the action bounds.
+
+    **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
+
+    ===  ==============  =================================================  ======  =====
+    i    name            meaning                                            unit    high
+    ===  ==============  =================================================  ======  =====
+    0    ``theta_hip``   thigh's absolute angle from +x (down is -pi/2)     rad     2 pi
+    1    ``theta_knee``  shank's angle relative to the thigh                rad     2 pi
+    2    ``omega_hip``   thigh's angular velocity                           rad/s   200
+    3    ``omega_knee``  knee's angular velocity                            rad/s   200
+    4    ``v_x``         hip's horizontal velocity                          m/s     50
+    5    ``v_y``         hip's vertical velocity                            m/s     50
+    ===  ==============  =================================================  ======  =====
+
+    The bounds are wide (an ok stride stays far inside); values outside are clipped into the box
+    (``info["observation_clipped"]``), non-finite ones (a diverged stride) become 0. The
+    simulation continues from the unclipped float64 state, not from the float32 observation.
+
+    **Action** ``Box(-1, 1, (6,), float32)``, mapped affinely onto ``leg.actuation.bounds`` by
+    :meth:`ActionBounds.from_unit` (the single bounds definition), in the paper's order:
+
+    ===  ===========  =============================================  =======
+    i    name         meaning                                        unit
+    ===  ===========  =============================================  =======
+    0    ``A_x``      amplitude of the horizontal pulse              N
+    1    ``A_y``      amplitude of the vertical pulse                N
+    2    ``sigma_x``  ``F_x = A_x exp(-sigma_x (t - mu_x)^2)``       1/s^2
+    3    ``sigma_y``  ``F_y = A_y exp(-sigma_y (t - mu_y)^2)``       1/s^2
+    4    ``mu_x``     time of the horizontal pulse's peak            s
+    5    ``mu_y``     time of the vertical pulse's peak              s
+    ===  ===========  =============================================  =======
+
+    Times ``t`` and ``mu`` count from touchdown. Entries outside ``[-1, 1]`` (including +-inf) are
+    clipped to it (``info["action_clipped"]``); a NaN entry raises ``ValueError``; so does a wrong
+    shape. The pulses act at the foot only while it is in contact.
+
+    **Reward** ``R_t = w_s R_s + w_f R_f + w_v R_v + w_e R_e`` per stride (:mod:`sebic.rl.rewards`),
+    weights from ``config.phase`` / ``config.weights`` or :meth:`set_weights`. ``info`` holds each
+    term, so any phase's reward can be recomputed exactly with :func:`sebic.rl.rewards.total`.
+
+    **Start state** ``reset_mode="baseline"``: the baseline gait's fixed point plus
+    ``N(0, reset_noise^2)`` noise per entry from ``self.np_random`` (same seed, same start).
+    ``reset_mode="visited"``: a uniform draw (``self.np_random``) from the last
+    ``visited_capacity`` impact states reached by ok, non-terminating strides (no noise added);
+    the baseline start while none is stored. The buffer is the env's own and persists across
+    resets (seeded ones too); :meth:`clear_visited` empties it. ``reset(options={"impact_state":
+    s})`` starts at ``s`` (6,) instead. Each episode starts at time 0 with the foot at x = 0.
+
+    **Episode end** *terminated* when a stride's status is not ``ok`` (the leg fell, did not lift
+    off, timed out or diverged; its partial metrics are scored) or its ``int f_v dt`` exceeds
+    ``config.f_v_limit`` (``info["termination"]`` says which). *Truncated* after
+    ``config.max_strides`` strides (and never on a terminating stride). Stepping an ended
+    episode raises ``RuntimeError``; call :meth:`reset`.
+
+    **Info** after a step: ``R_s, R_f, R_v, R_e``; ``status`` (label), ``ok``, ``termination``
+    (``""``, ``"status"`` or ``"f_v_limit"``); ``mean_velocity`` (m/s), ``stride_length`` (m),
+    ``stride_time`` (s), ``stance_fraction``, ``effort`` (E_t, N s/m), ``int_hip_surface`` (N s),
+    ``peak_friction`` (friction demand max |F_x|/F_y), ``peak_grf_bw``, ``theta`` (6,) the
+    action in physical units, ``action_clipped``, ``observation_clipped``, ``impact_state`` (6,)
+    float64, ``distance`` (foot's world x, m), ``t`` (s since the episode's start) and ``stride``
+    (strides so far). After a reset: ``impact_state`` and ``reset_source`` (``"baseline"``,
+    ``"visited"`` or ``"options"``).
+    """
+
+    metadata: dict[str, Any] = {"render_modes": []}
+
+    def __init__(
+        self,
+        config: EnvConfig | None = None,
+        *,
+        leg: Leg | None = None,
+        gait: Gait | None = None,
+        render_mode: str | None = None,
+    ) -> None:
+        if render_mode is not None:
+            raise ValueError(f"SebicEnv does not render; render_mode must be None, got {render_mode!r}")
+        self.render_mode = None
+        self.config = config if config is not None else EnvConfig()
+        if not isinstance(self.config, EnvConfig):
+            raise ValueError(f"config must be an EnvConfig, got {type(self.config).__name__}")
+        self.gait = gait if gait is not None else load_baseline()
+        if not isinstance(self.gait, Gait) or not self.gait.ok:
+            raise ValueError("gait must be an ok sebic.optim.Gait")
+        self.leg = leg if leg is not None else self.gait.leg
+        if not isinstance(self.leg, Leg):
+            raise ValueError(f"leg must be a sebic.model.Leg, got {type(self.leg).__name__}")
+        self.bounds = self.leg.actuation.bounds
+        self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, dtype=np.float32)
+        self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
+        self._weights = self.config.reward_weights
+        self._start = np.asarray(self.gait.impact_state, dtype=float).copy()
+        self._noise = np.asarray(self.config.reset_noise, dtype=float)
+        self._visited = np.zeros((self.config.visited_capacity, 6))
+        self._n_visited = 0  # total ever stored; the buffer holds min(n, capacity)
+        self._state: np.ndarray | None = None
+        self._t = 0.0
+        self._distance = 0.0
+        self._strides = 0
+        self._done = True
+
+    # ---- public helpers ---------------------------------------------------------------------
+
+    @property
+    def weights(self) -> RewardWeights:
+        """The reward weights in use."""
+        return self._weights
+
+    def set_weights(self, weights: RewardWeights | int | Sequence[float]) -> None:
+        """Change the reward weights: a phase (1, 2, 3), a :class:`RewardWeights` or four numbers."""
+        self._weights = RewardWeights.of(weights)
+
+    @property
+    def baseline_action(self) -> np.ndarray:
+        """The baseline gait's action in the scaled box, shape (6,) float32."""
+        return np.clip(self.bounds.to_unit(self.gait.theta), -1.0, 1.0).astype(np.float32)
+
+    @property
+    def visited_states(self) -> np.ndarray:
+        """Copy of the stored visited impact states, shape (k, 6), oldest first."""
+        cap = self.config.visited_capacity
+        if self._n_visited <= cap:
+            return self._visited[: self._n_visited].copy()
+        head = self._n_visited % cap
+        return np.concatenate([self._visited[head:], self._visited[:head]])
+
+    def clear_visited(self) -> None:
+        """Forget the visited impact states."""
+        self._n_visited = 0
+
+    @property
+    def impact_state(self) -> np.ndarray | None:
+        """The current impact state (6,), float64 (``None`` before the first reset)."""
+        return None if self._state is None else self._state.copy()
+
+    # ---- Gymnasium API ----------------------------------------------------------------------
+
+    def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
+        super().reset(seed=seed)
+        options = options or {}
+        unknown = set(options) - {"impact_state"}
+        if unknown:
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: ['impact_state']")
+        if "impact_state" in options:
+            state, source = check.vector("options['impact_state']", options["impact_state"], 6).copy(), "options"
+        elif self.config.reset_mode == "visited" and self._n_visited > 0:
+            k = int(self.np_random.integers(min(self._n_visited, self.config.visited_capacity)))
+            state, source = self._visited[k].copy(), "visited"
+        else:
+            state = self._start + self._noise * self.np_random.standard_normal(6)
+            source = "baseline"
+        self._state = state
+        self._t = 0.0
+        self._distance = 0.0
+        self._strides = 0
+        self._done = False
+        obs, _ = self._observe(state)
+        return obs, {"impact_state": state.copy(), "reset_source": source}
+
+    def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        theta, clipped = self._begin_step(action)
+        result = self.leg.stride(self._state, theta, t0=self._t, disturbance=self.config.disturbance)
+        return self._end_step(theta, clipped, result)
+
+    def close(self) -> None:
+        """Nothing to release."""
+
+    # ---- the step, in two halves (SebicVecEnv simulates between them, batched) ----------------
+
+    def _begin_step(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
+        """Validate ``action`` (6,) and map it to physical units; returns ``(theta (6,), clipped)``."""
+        if self._done or self._state is None:
+            raise RuntimeError("the episode has ended (or never started); call reset()")
+        try:
+            a = np.asarray(action, dtype=float)
+        except (TypeError, ValueError):
+            raise ValueError(f"action must be numeric, got {action!r}") from None
+        if a.shape != (6,):
+            raise ValueError(f"action must have shape (6,), got {a.shape}")
+        bad = np.isnan(a)
+        if np.any(bad):
+            names = [ACTION_NAMES[i] for i in np.flatnonzero(bad)]
+            raise ValueError(f"action has NaN in {names}: {a.tolist()}")
+        clipped = bool(np.any(np.abs(a) > 1.0))
+        return self.bounds.from_unit(a), clipped
+
+    def _end_step(
+        self, theta: np.ndarray, clipped: bool, result: StrideResult
+    ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
+        """Score the stride ``result``, advance the episode and build the step's return."""
+        cfg = self.config
+        terms = reward_terms(result, self._distance, cfg.v_ref)
+        reward = total(terms, self._weights)
+        length = result.stride_length if math.isfinite(result.stride_length) else 0.0
+        self._distance += length
+        self._t += result.stride_time if math.isfinite(result.stride_time) else 0.0
+        self._strides += 1
+        termination = ""
+        if not result.ok:
+            termination = "status"
+        elif not result.int_hip_surface <= cfg.f_v_limit:
+            termination = "f_v_limit"
+        terminated = termination != ""
+        truncated = not terminated and self._strides >= cfg.max_strides
+        state = np.asarray(result.impact_state, dtype=float).copy()
+        obs, obs_clipped = self._observe(state)
+        if not terminated and not obs_clipped:
+            self._remember(state)
+        self._state = state
+        self._done = terminated or truncated
+        info: dict[str, Any] = dict(terms)
+        info.update(
+            status=result.status.label, ok=result.ok, termination=termination,
+            mean_velocity=result.mean_velocity, stride_length=result.stride_length, stride_time=result.stride_time,
+            stance_fraction=result.stance_fraction, effort=result.effort, int_hip_surface=result.int_hip_surface,
+            peak_friction=result.peak_friction, peak_grf_bw=result.peak_grf / self.leg.body_weight,
+            theta=np.array(theta, dtype=float), action_clipped=clipped, observation_clipped=obs_clipped,
+            impact_state=state.copy(), distance=self._distance, t=self._t, stride=self._strides,
+        )  # fmt: skip
+        return obs, float(reward), bool(terminated), bool(truncated), info
+
+    def _observe(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
+        """The float32 observation (6,) of impact state ``state`` and whether it had to be clipped."""
+        finite = np.where(np.isfinite(state), state, 0.0)
+        high = OBSERVATION_HIGH.astype(float)  # float32 values: the cast below cannot leave the box
+        obs = np.clip(finite, -high, high)
+        clipped = bool(np.any(obs != state))
+        return obs.astype(np.float32), clipped
+
+    def _remember(self, state: np.ndarray) -> None:
+        self._visited[self._n_visited % self.config.visited_capacity] = state
+        self._n_visited += 1
