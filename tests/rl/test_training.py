@@ -1,0 +1,157 @@
+"""Tests of sebic.rl.training: exact re-weighting, network size, learning, determinism, the phase sequence."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+import torch as th
+
+from sebic.rl.env import EnvConfig, SebicEnv
+from sebic.rl.rewards import PHASES, TERMS, RewardWeights, total
+from sebic.rl.training import (
+    PhaseConfig,
+    ReweightableReplayBuffer,
+    TrainingConfig,
+    evaluate,
+    make_model,
+    mlp_parameter_count,
+    parameter_count,
+    train_phases,
+)
+from sebic.rl.vec_env import SebicVecEnv
+
+NO_PLATEAU = -math.inf
+
+
+def _filled_buffer(n_envs: int = 2, steps: int = 40) -> tuple[ReweightableReplayBuffer, list[list[dict]]]:
+    env = SebicVecEnv(n_envs, EnvConfig(phase=1), seed=3)
+    buf = ReweightableReplayBuffer(100, env.observation_space, env.action_space, device="cpu", n_envs=n_envs)
+    rng = np.random.default_rng(0)
+    obs = env.reset()
+    all_infos = []
+    for _ in range(steps):
+        act = rng.uniform(-1, 1, (n_envs, 6)).astype(np.float32)
+        nxt, rew, done, infos = env.step(act)
+        buf.add(obs, nxt, act, rew, done, infos)
+        all_infos.append(infos)
+        obs = nxt
+    return buf, all_infos
+
+
+def test_reweight_is_exactly_total_of_stored_terms():
+    buf, infos = _filled_buffer()
+    rng = np.random.default_rng(1)
+    weights = [*(RewardWeights.phase(k) for k in PHASES), RewardWeights(*rng.uniform(0, 3, 4))]
+    for w in weights:
+        buf.reweight(w)
+        expected = np.array([[np.float32(total(info, w)) for info in step] for step in infos], dtype=np.float32)
+        np.testing.assert_array_equal(buf.rewards[: len(infos)], expected)
+        assert np.all(buf.rewards[len(infos):] == 0)  # unused slots untouched
+    # back to phase 1 reproduces what the env itself returned
+    buf2, _ = _filled_buffer()
+    stored = buf2.rewards.copy()
+    buf2.reweight(1)
+    np.testing.assert_array_equal(buf2.rewards, stored)
+
+
+def test_reweight_after_wraparound_and_missing_terms():
+    env = SebicVecEnv(1, EnvConfig(), seed=0)
+    buf = ReweightableReplayBuffer(5, env.observation_space, env.action_space, device="cpu")
+    obs = env.reset()
+    infos_seen = []
+    for _ in range(8):
+        nxt, rew, done, infos = env.step(np.zeros((1, 6), np.float32))
+        buf.add(obs, nxt, np.zeros((1, 6)), rew, done, infos)
+        infos_seen.append(infos[0])
+        obs = nxt
+    assert buf.full and buf.n_stored == 5
+    buf.reweight(3)
+    expected = [np.float32(total(infos_seen[i], 3)) for i in range(8)]
+    for i in range(8):
+        if i >= 3:  # slots 0..2 were overwritten by transitions 5..7
+            assert buf.rewards[i % 5, 0] == expected[i]
+    with pytest.raises(ValueError, match="reward terms"):
+        buf.add(obs, obs, np.zeros((1, 6)), np.zeros(1), np.zeros(1), [{"R_s": 1.0}])
+
+
+def test_parameter_count_matches_formula():
+    env = SebicVecEnv(1, EnvConfig(), seed=0)
+    model = make_model(TrainingConfig(buffer_size=1000), env)
+    actor = mlp_parameter_count(6, [256, 256], 6)
+    critic = mlp_parameter_count(12, [256, 256], 1)
+    assert actor == 6 * 256 + 256 + 256 * 256 + 256 + 256 * 6 + 6 == 69_126
+    assert critic == 12 * 256 + 256 + 256 * 256 + 256 + 256 + 1 == 69_377
+    assert parameter_count(model) == actor + 2 * critic == 207_880
+    assert isinstance(model.replay_buffer, ReweightableReplayBuffer)
+    assert len(model.policy.critic.q_networks) == 2
+
+
+def test_config_validation():
+    with pytest.raises(ValueError):
+        PhaseConfig(max_strides=0)
+    with pytest.raises(ValueError):
+        PhaseConfig(tolerance=math.nan)
+    with pytest.raises(ValueError):
+        TrainingConfig(phases=(PhaseConfig(),))
+    with pytest.raises(ValueError):
+        TrainingConfig(learning_starts=-1)
+    with pytest.raises(ValueError):
+        TrainingConfig(net_arch=())
+    with pytest.raises(ValueError):
+        TrainingConfig(gamma=1.5)
+    with pytest.raises(ValueError):
+        train_phases(TrainingConfig(), phases=(4,))
+    with pytest.raises(AttributeError):
+        PhaseConfig().window = 3  # frozen
+
+
+def _short(strides: int, learning_starts: int, seed: int = 0) -> TrainingConfig:
+    return TrainingConfig(seed=seed, phases=(PhaseConfig(max_strides=strides, tolerance=NO_PLATEAU),) * 3,
+                          learning_starts=learning_starts, batch_size=128, buffer_size=10_000)  # fmt: skip
+
+
+def test_short_phase_one_training_beats_random_policy():
+    cfg = _short(2000, 200)
+    result = train_phases(cfg, phases=(1,))
+    assert result.phases[0].strides == 2000
+    assert sum(ep["length"] for ep in result.phases[0].episodes) <= 2000
+    seeds = range(100, 120)
+    rng = np.random.default_rng(0)
+    random_returns = evaluate(lambda o: rng.uniform(-1, 1, (1, 6)), cfg.env, seeds, 1)
+    trained_returns = evaluate(lambda o: result.model.predict(o, deterministic=True)[0], cfg.env, seeds, 1)
+    # observed: random ~12, trained ~74 (seed 0); a clear margin, but one a failed learner misses
+    assert np.mean(trained_returns) > np.mean(random_returns) + 10.0
+
+
+def test_same_seed_same_first_phase():
+    a = train_phases(_short(500, 200, seed=7), phases=(1,))
+    b = train_phases(_short(500, 200, seed=7), phases=(1,))
+    assert a.phases[0].episodes == b.phases[0].episodes
+    for pa, pb in zip(a.model.policy.parameters(), b.model.policy.parameters(), strict=True):
+        assert th.equal(pa, pb)
+
+
+def test_three_phases_reweight_and_log():
+    cfg = TrainingConfig(seed=1, learning_starts=100, batch_size=64, buffer_size=10_000, phases=(
+        PhaseConfig(max_strides=300, tolerance=NO_PLATEAU),
+        PhaseConfig(max_strides=150, window=2, patience=50, tolerance=1e9),  # stops at the first comparison
+        PhaseConfig(max_strides=100, tolerance=NO_PLATEAU),
+    ))  # fmt: skip
+    result = train_phases(cfg)
+    p1, p2, p3 = result.phases
+    assert [p.phase for p in result.phases] == [1, 2, 3]
+    assert p1.strides == 300 and p3.strides == 100 and not p1.plateau
+    assert p2.plateau and p2.strides < 150 and len(p2.checkpoints) == 2
+    assert result.model.num_timesteps == p1.strides + p2.strides + p3.strides
+    for p in result.phases:
+        for ep in p.episodes:
+            assert ep["phase"] == p.phase
+            assert ep["return"] == pytest.approx(total(ep, p.phase), abs=1e-4)  # float32 step rewards
+    buf = result.model.replay_buffer
+    n = buf.n_stored
+    expected = [np.float32(total(dict(zip(TERMS, row, strict=True)), 3)) for row in buf.terms[:n, 0]]
+    np.testing.assert_array_equal(buf.rewards[:n, 0], expected)
+    assert result.model.get_env().envs[0].weights == RewardWeights.phase(3)
+    assert isinstance(result.model.get_env().envs[0], SebicEnv)
