@@ -25,11 +25,9 @@ absolute time and world coordinates; :func:`save_data` writes it as NPZ or CSV.
 from __future__ import annotations
 
 import csv
-import dataclasses
 import json
 import math
 import re
-import typing
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -87,31 +85,6 @@ def _count(owner: str, name: str, value: object) -> int:
     if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < 1:
         raise ValueError(f"{owner}.{name} must be a positive integer, got {value!r}")
     return int(value)
-
-
-def _check_numbers(obj: object, owner: str) -> None:
-    """``ValueError`` for a string or boolean where a parameter dataclass expects a number.
-
-    The parameter classes validate a value with ``float(value)`` but keep the value itself, so a
-    quoted ``m1 = "5"`` in a file would pass and fail later (``"5" + 2.0``); reject it here.
-    """
-    hints = typing.get_type_hints(type(obj))
-    for f in dataclasses.fields(obj):
-        value, hint = getattr(obj, f.name), hints[f.name]
-        where = f"{owner}.{f.name}"
-        if dataclasses.is_dataclass(value):
-            _check_numbers(value, where)
-            continue
-        args = typing.get_args(hint)
-        numeric = hint in (float, int) or (float in args and str not in args)
-        if typing.get_origin(hint) is tuple:
-            for item in value:
-                if dataclasses.is_dataclass(item):
-                    _check_numbers(item, where)
-                elif float in args and isinstance(item, str | bool):
-                    raise ValueError(f"{where} must hold numbers, got {item!r}")
-        elif numeric and isinstance(value, str | bool):
-            raise ValueError(f"{where} must be a number, got {value!r}")
 
 
 @dataclass(frozen=True)
@@ -192,7 +165,6 @@ class Scenario:
         for name, cls in _COMPONENTS:
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"Scenario.{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}")
-            _check_numbers(getattr(self, name), cls.__name__)
         if self.strides is not None and not isinstance(self.strides, StrideSpec):
             raise ValueError(f"Scenario.strides must be a StrideSpec, got {type(self.strides).__name__}")
         if self.kind == "strides" and self.strides is None:

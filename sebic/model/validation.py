@@ -42,7 +42,10 @@ def choice(owner: str, name: str, value: str, allowed: Sequence[str]) -> str:
 
 
 def vector(name: str, value: object, size: int) -> np.ndarray:
-    """``value`` as a finite float array of shape ``(size,)``; ``ValueError`` naming ``name`` otherwise."""
+    """``value`` as a finite float array of shape ``(size,)``; ``ValueError`` naming ``name`` otherwise
+    (strings and booleans are not numbers)."""
+    if isinstance(value, list | tuple) and any(isinstance(v, str | bool) for v in value):
+        raise ValueError(f"{name} must hold numbers, got {list(value)!r}")
     try:
         arr = np.asarray(value, dtype=float)
     except (TypeError, ValueError):
