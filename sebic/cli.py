@@ -201,5 +201,130 @@ def passive(
         raise typer.Exit(1)
 
 
+def _parse_phases(text: str) -> tuple[int, ...]:
+    try:
+        phases = tuple(int(p) for p in text.split(",") if p.strip())
+    except ValueError:
+        raise ValueError(f"--phases must be a comma-separated list of 1, 2, 3, got {text!r}") from None
+    if not phases:
+        raise ValueError("--phases is empty")
+    return phases
+
+
+@app.command()
+def train(
+    out: Annotated[Path, typer.Option("--out", help="Run directory (created; an existing run with the same "
+                                      "config resumes after its last finished stage).")] = Path("runs/train"),
+    phases: Annotated[str, typer.Option("--phases", help="Phases to train, e.g. 1,2,3.")] = "1,2,3",
+    warm_start: Annotated[str, typer.Option("--warm-start", help="Gait JSON whose stride feedback warm-starts "
+                          "TD3 ('baseline' = the shipped one; 'none' = cold start).")] = "baseline",
+    strides: Annotated[int | None, typer.Option("--strides", help="Cap on each phase's strides "
+                       "(default: the config's, 40000).")] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Random seed (default: the config's, 0).")] = None,
+    config: Annotated[Path | None, typer.Option("--config", help="TrainingConfig file (.toml or .json); "
+                      "the options above override it.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
+
+    Exit codes: 0 trained, 1 the final policy fails its targets (files still written), 2 a bad
+    option or config (nothing trained).
+    """
+    import dataclasses
+
+    from sebic.model import serialisation
+    from sebic.optim import Gait, load_baseline
+    from sebic.rl.training import TrainingConfig, train_phases
+
+    try:
+        cfg = TrainingConfig() if config is None else serialisation.load(TrainingConfig, config)
+        if seed is not None:
+            cfg = dataclasses.replace(cfg, seed=seed)
+        if strides is not None:
+            cfg = dataclasses.replace(cfg, phases=tuple(dataclasses.replace(p, max_strides=strides)
+                                                        for p in cfg.phases))  # fmt: skip
+        if warm_start == "none":
+            cfg, gait = dataclasses.replace(cfg, warm_start=None), load_baseline()
+        else:
+            gait = load_baseline() if warm_start == "baseline" else Gait.load(warm_start)
+            if not gait.ok:
+                raise ValueError(f"--warm-start {warm_start}: the gait is not ok ({gait.message})")
+        phase_list = _parse_phases(phases)
+        result = train_phases(cfg, progress=not quiet, phases=phase_list, gait=gait, out_dir=out)
+    except (ValueError, OSError, KeyError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    for p in result.phases:
+        last = p.evaluations[-1] if p.evaluations else {}
+        typer.echo(f"phase {p.phase}: {p.strides} strides, {len(p.episodes)} episodes, "
+                   f"{'plateau' if p.plateau else 'cap'}; last evaluation: return/stride "
+                   f"{last.get('mean_return', float('nan')):.3f}, v {last.get('mean_velocity', float('nan')):.3f} m/s")
+    share = result.sim_seconds / result.seconds if result.seconds else float("nan")
+    typer.echo(f"{result.seconds:.0f} s ({100 * share:.1f} % simulating); policy: {result.best_policy}")
+    if result.best_policy is None:
+        raise typer.Exit(1)
+    _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None)
+
+
+def _term_getter(term: str):  # noqa: ANN202
+    return lambda e: f"{e.mean_terms()[term]:.4f}"
+
+
+def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gait, out: Path | None) -> bool:  # noqa: ANN001
+    import json
+
+    from sebic.analysis.controllers import baseline_controllers
+    from sebic.rl.evaluation import evaluate_controller
+    from sebic.rl.policy import load_policy
+
+    policy = load_policy(policy_path)
+    runs = [evaluate_controller(c, strides, gait=gait, v_ref=vref)
+            for c in (policy, *baseline_controllers(gait).values())]  # fmt: skip
+    rows = [("controller", lambda e: e.name), ("strides", lambda e: f"{e.strides}/{e.requested}"),
+            ("ended by", lambda e: e.termination or "-"),
+            ("mean v (m/s)", lambda e: f"{e.mean_velocity:.4f}"),
+            ("v error", lambda e: f"{100 * (e.mean_velocity - e.v_ref) / e.v_ref:+.2f} %"),
+            ("stance fraction", lambda e: f"{100 * e.summary()['stance_fraction']:.1f} %"),
+            ("E_t (N s/m)", lambda e: f"{e.summary()['effort']:.3f}"),
+            ("friction demand", lambda e: f"{e.summary()['friction_demand']:.3f}"),
+            *((f"mean {t}", _term_getter(t)) for t in ("R_s", "R_f", "R_v", "R_e")),
+            ("return/stride (phase 3)", lambda e: f"{e.summary()['mean_return']:.4f}")]  # fmt: skip
+    for label, get in rows:
+        typer.echo(f"{label:<24}" + "".join(f"{get(e):>16}" for e in runs))
+    for name, ok in runs[0].targets().items():
+        typer.echo(f"target: {name}: {'yes' if ok else 'NO'}")
+    if out is not None:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
+        typer.echo(f"wrote {out}")
+    return runs[0].survived
+
+
+@app.command()
+def evaluate(
+    policy: Annotated[Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the shipped "
+                      "policy.")] = None,
+    strides: Annotated[int, typer.Option("--strides", help="Strides to run from the baseline's fixed point.")] = 21,
+    vref: Annotated[float, typer.Option("--vref", help="Reference speed of the speed term (m/s).")] = 1.5,
+    out: Annotated[Path | None, typer.Option("--out", help="JSON with the summaries and per-stride data "
+                   "(limit-cycle plots).")] = None,
+) -> None:
+    """Run a policy (and the open-loop and LQR baselines) for STRIDES strides and print its gait metrics.
+
+    Exit codes: 0 the policy ran every stride, 1 it fell or failed (reported), 2 a bad option or file.
+    """
+    from sebic.optim import load_baseline
+
+    try:
+        if strides < 1:
+            raise ValueError(f"--strides must be positive, got {strides}")
+        survived = _evaluate_and_print(policy, strides, vref, load_baseline(), out)
+    except (ValueError, OSError) as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    if not survived:
+        raise typer.Exit(1)
+
+
 if __name__ == "__main__":
     app()

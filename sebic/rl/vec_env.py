@@ -13,6 +13,7 @@ are float32 (as in ``DummyVecEnv``). Each sub-env keeps its own visited-state bu
 
 from __future__ import annotations
 
+import time
 from collections.abc import Sequence
 from typing import Any
 
@@ -52,6 +53,8 @@ class SebicVecEnv(VecEnv):
         self.config = self.envs[0].config
         super().__init__(int(n), self.envs[0].observation_space, self.envs[0].action_space)
         self._actions: np.ndarray | None = None
+        #: Wall time (s) spent in :meth:`step_wait` (simulating and scoring strides), summed.
+        self.sim_seconds = 0.0
         if seed is not None:
             self.seed(seed)
 
@@ -76,6 +79,7 @@ class SebicVecEnv(VecEnv):
         if self._actions is None:
             raise RuntimeError("step_wait() without step_async()")
         actions, self._actions = self._actions, None
+        t = time.perf_counter()
         begun = [env._begin_step(actions[i]) for i, env in enumerate(self.envs)]
         states = np.stack([env._state for env in self.envs])
         thetas = np.stack([theta for theta, _ in begun])
@@ -95,6 +99,7 @@ class SebicVecEnv(VecEnv):
                 o, self.reset_infos[i] = env.reset()
             obs[i] = o
             infos.append(info)
+        self.sim_seconds += time.perf_counter() - t
         return obs, rewards, dones, infos
 
     def close(self) -> None:

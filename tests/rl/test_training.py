@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 
 import numpy as np
@@ -78,7 +79,7 @@ def test_reweight_after_wraparound_and_missing_terms():
 
 def test_parameter_count_matches_formula():
     env = SebicVecEnv(1, EnvConfig(), seed=0)
-    model = make_model(TrainingConfig(buffer_size=1000), env)
+    model = make_model(TrainingConfig(buffer_size=1000, n_envs=1), env)
     actor = mlp_parameter_count(6, [256, 256], 6)
     critic = mlp_parameter_count(12, [256, 256], 1)
     assert actor == 6 * 256 + 256 + 256 * 256 + 256 + 256 * 6 + 6 == 69_126
@@ -109,7 +110,8 @@ def test_config_validation():
 
 def _short(strides: int, learning_starts: int, seed: int = 0) -> TrainingConfig:
     return TrainingConfig(seed=seed, phases=(PhaseConfig(max_strides=strides, tolerance=NO_PLATEAU),) * 3,
-                          learning_starts=learning_starts, batch_size=128, buffer_size=10_000)  # fmt: skip
+                          learning_starts=learning_starts, batch_size=128, buffer_size=10_000, warm_start=None,
+                          n_envs=1, env=EnvConfig(), action_noise=0.1, eval_every=10_000)  # fmt: skip
 
 
 def test_short_phase_one_training_beats_random_policy():
@@ -134,9 +136,10 @@ def test_same_seed_same_first_phase():
 
 
 def test_three_phases_reweight_and_log():
-    cfg = TrainingConfig(seed=1, learning_starts=100, batch_size=64, buffer_size=10_000, phases=(
+    cfg = TrainingConfig(seed=1, learning_starts=100, batch_size=64, buffer_size=10_000, warm_start=None, n_envs=1,
+                         env=EnvConfig(), eval_every=10_000, phases=(
         PhaseConfig(max_strides=300, tolerance=NO_PLATEAU),
-        PhaseConfig(max_strides=150, window=2, patience=50, tolerance=1e9),  # stops at the first comparison
+        PhaseConfig(max_strides=150, window=2, patience=50, tolerance=1e9, min_strides=0),  # stops at once
         PhaseConfig(max_strides=100, tolerance=NO_PLATEAU),
     ))  # fmt: skip
     result = train_phases(cfg)
@@ -155,3 +158,26 @@ def test_three_phases_reweight_and_log():
     np.testing.assert_array_equal(buf.rewards[:n, 0], expected)
     assert result.model.get_env().envs[0].weights == RewardWeights.phase(3)
     assert isinstance(result.model.get_env().envs[0], SebicEnv)
+
+
+def test_plateau_waits_for_min_strides():
+    cfg = _short(200, 50)
+    cfg = dataclasses.replace(cfg, phases=(PhaseConfig(max_strides=200, window=1, patience=20, tolerance=1e9,
+                                                       min_strides=120),) * 3)  # fmt: skip
+    p1 = train_phases(cfg, phases=(1,)).phases[0]
+    assert p1.plateau and 120 <= p1.strides < 140 and len(p1.checkpoints) >= 6
+
+
+def test_training_config_round_trip_and_errors():
+    cfg = _short(100, 10)
+    assert TrainingConfig.from_dict(cfg.to_dict()) == cfg
+    data = cfg.to_dict()
+    data["phases"][1]["patience"] = "often"
+    with pytest.raises(ValueError, match="patience"):
+        TrainingConfig.from_dict(data)
+    with pytest.raises(ValueError, match="unknown"):
+        TrainingConfig.from_dict({**cfg.to_dict(), "lr": 1e-3})
+    with pytest.raises(ValueError, match="warm_start"):
+        TrainingConfig(warm_start=3)  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="min_strides"):
+        PhaseConfig(min_strides=-1)

@@ -1,0 +1,121 @@
+"""The robustness part of the report: the paper's Table 3 re-run on sebic's controllers beside the
+paper's values, the pulse sweep's heatmaps and the constant-push limits.
+
+:func:`add_robustness_section` takes precomputed :class:`~sebic.analysis.robustness.RobustnessResults`
+(from :func:`~sebic.analysis.robustness.compute_robustness`, or loaded from ``robustness.json``),
+so the report decides what to compute and for which controllers.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+
+from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, RobustnessResults, Table3Row, compute_robustness
+from sebic.report.document import Document
+
+__all__ = ["add_robustness_section", "compute_robustness", "table3_markdown"]
+
+
+def _pct(v: float) -> str:
+    return "n/a" if not np.isfinite(v) else f"{v:+.0f} %"
+
+
+def _rec(v: int | None) -> str:
+    return "-" if v is None else str(v)
+
+
+def table3_markdown(rows: list[Table3Row]) -> str:
+    """Markdown: the Table 3 layout, sebic's values beside the paper's (in brackets)."""
+    lines = ["| disturbance | push | controller | ΔR_t (paper) | ΔR_v (paper) | ΔR_e (paper) | recovered in "
+             "(paper) | outcome |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    for r in rows:
+        outcome = "survived" if r.survived else f"**failed** ({r.outcome})"
+        lines.append(f"| {r.kind}: {r.disturbance} | {r.direction} | {r.controller} | {_pct(r.R_t)} "
+                     f"({r.paper_R_t:+.0f} %) | {_pct(r.R_v)} ({r.paper_R_v:+.0f} %) | {_pct(r.R_e)} "
+                     f"({r.paper_R_e:+.0f} %) | {_rec(r.recovery)} ({_rec(r.paper_recovery)}) | "
+                     f"{outcome} |")  # fmt: skip
+    return "\n".join(lines)
+
+
+def _limits_markdown(results: RobustnessResults) -> str:
+    lines = ["| controller | forward (+x) | backward (-x) |", "|---|---|---|"]
+    for name in results.controllers:
+        cells = []
+        for d in (1, -1):
+            lim = [x for x in results.limits if x.controller == name and x.direction == d]
+            if not lim:
+                cells.append("-")
+                continue
+            x = lim[0]
+            cells.append(f"{100 * x.survived_at:.1f} % BW or more (search limit)" if x.failed_at is None else
+                         f"{100 * x.survived_at:.1f} % BW (fails at {100 * x.failed_at:.1f} %)")  # fmt: skip
+        lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
+    return "\n".join(lines)
+
+
+def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[str, float]:
+    """Append the robustness section for ``results``; returns timings (s) of building it."""
+    from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
+
+    if not isinstance(results, RobustnessResults):
+        raise ValueError(f"results must be a RobustnessResults, got {type(results).__name__}")
+    t = time.perf_counter()
+    p = results.protocol
+    names = ", ".join(results.controllers)
+    doc.add(
+        "## Robustness to pushes at the hip\n\n"
+        f"The paper's Table 3 re-run on {names} ({'quick' if results.quick else 'default'} protocol, "
+        "`sebic.analysis.robustness`). From the gait's fixed point, "
+        f"{p.warmup} undisturbed strides, then a horizontal push at the hip from the touchdown of stride {p.warmup}, "
+        f"{p.n_strides} strides in all; every metric is against the same controller's undisturbed run from the same "
+        f"state. ΔR is the % change of the mean reward over the {p.window} strides from the push on (vanishing "
+        f"pushes; the paper's recoveries took 7 to 10 strides) or over the last {p.steady_window} strides "
+        "(the constant push's steady state); R_t uses the phase-3 weights (1, 0, 4, 1). Recovered: the first of "
+        f"{p.recovery_run} touchdowns in a row, after the push ended, within {p.recovery_tol:g} of the undisturbed "
+        "gait in units of the LQR's acceptable deviations (0.05 rad, 0.5 rad/s, 0.1 m/s), counted in strides from "
+        "the push's onset. A run survives when no stride fails and it ends walking forward no faster than "
+        f"{p.max_speed:g} m/s: on this model a pushed leg can otherwise be carried off at tens of m/s with every "
+        "stride ending ok. The paper does not say which way it pushed; both ways are shown. Paper values in "
+        "brackets.\n\n" + table3_markdown(results.table3_rows())
+    )
+    for key in PAPER_PUSHES:
+        for direction in (1, -1):
+            if any(c.push.key == key and (c.push.amplitude >= 0) == (direction > 0) for c in results.cases):
+                way = "forward" if direction > 0 else "backward"
+                doc.figure(case_traces(results, key, direction), f"robustness_{key}_{way}",
+                           f"Robustness, {PAPER_TABLE3[key]['label']} pushing {way}: R_t per stride (dashed: "
+                           "undisturbed) and the distance to the undisturbed gait.")  # fmt: skip
+    if results.sweep is not None:
+        sw = results.sweep
+        lines = []
+        for name in sw.controllers:
+            surv = sw.survival_map(name)
+            rec = sw.recovery_map(name)
+            lines.append(f"{name}: {100 * float(np.mean(surv)):.0f} % of the {len(sw.grid)} pulses survived"
+                         + (f", recovery {np.nanmin(rec):.0f} to {np.nanmax(rec):.0f} strides where all onsets "
+                            "recovered" if np.isfinite(rec).any() else ""))  # fmt: skip
+        doc.add(
+            "### Pulse sweep\n\n"
+            f"Square pulses of {', '.join(f'{a:+g}' for a in sw.grid.amplitudes)} BW for "
+            f"{', '.join(f'{w:g}' for w in sw.grid.widths)} s, each started at "
+            f"{', '.join(f'{ph:g}' for ph in sw.grid.phases)} of a stride after the touchdown "
+            f"({len(sw.grid)} pulses per controller, {sw.wall_time:.1f} s). " + "; ".join(lines) + "."
+        )
+        doc.figure(sweep_heatmaps(sw), "robustness_pulse_sweep",
+                   "Pulse sweep: strides to recover (worst onset); hatched: some onsets failed.")  # fmt: skip
+    if results.limits:
+        tol = results.limits[0].tol
+        doc.add(
+            "### Largest constant push\n\n"
+            f"Bisection on the amplitude of a constant push from the touchdown of stride {p.warmup} (tolerance "
+            f"{100 * tol:.1f} % BW): survived at the first value, failed at the second. Survival is not always "
+            "monotonic in the amplitude, so this is one boundary of survival, the lowest only where it is "
+            "monotonic.\n\n" + _limits_markdown(results)
+        )
+        doc.figure(push_limits_figure(results), "robustness_push_limits", "Largest constant push survived.")
+    timing = ", ".join(f"{k} {v:.1f} s" for k, v in results.timings.items())
+    if timing:
+        doc.add(f"Computed in: {timing}.")
+    return {"robustness section": time.perf_counter() - t}

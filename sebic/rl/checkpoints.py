@@ -1,0 +1,165 @@
+"""A training run's directory: its config, stage checkpoints, logs, and resuming after an interruption.
+
+Layout of ``out_dir`` (written by :func:`sebic.rl.training.train_phases`)::
+
+    config.json            the TrainingConfig and the gait's fixed point (a resume must match both)
+    warm/ phase1/ ...      one folder per finished stage: model.zip (SB3, with optimiser states),
+                           buffer.pkl (replay buffer, only the latest stage keeps it), rng.pkl (Python,
+                           NumPy, torch and every sub-env's RNG and visited states), stage.json
+                           (written last: a stage without it is unfinished and is redone)
+    phaseK/best_policy.pt  the phase's best evaluated policy (and its .json)
+    logs/phaseK/           SB3's CSV (progress.csv) and TensorBoard event files
+    episodes.csv           every episode: phase, end (stride count), return, length, R_s, R_f, R_v, R_e
+    evaluations.csv        every periodic evaluation of the deterministic policy
+    policy.pt, policy.json the last phase's best policy: what `sebic evaluate` and the report read
+    training.json          the run's summary (phases, warm start, timings)
+"""
+
+from __future__ import annotations
+
+import csv
+import json
+import pickle
+import random
+import shutil
+from pathlib import Path
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import torch as th
+from stable_baselines3 import TD3
+
+from sebic.optim import Gait
+from sebic.rl.vec_env import SebicVecEnv
+
+if TYPE_CHECKING:
+    from sebic.rl.training import PhaseResult, TrainingConfig, TrainingResult
+
+STAGES = ("warm", "phase1", "phase2", "phase3")
+EPISODE_COLUMNS = ("phase", "end", "return", "length", "R_s", "R_f", "R_v", "R_e")
+EVALUATION_COLUMNS = ("phase", "end", "strides", "termination", "mean_velocity", "velocity_error", "stance_fraction",
+                      "effort", "friction_demand", "mean_return", "mean_R_s", "mean_R_f", "mean_R_v", "mean_R_e")
+
+
+def _normalised(data: Any) -> Any:
+    return json.loads(json.dumps(data))
+
+
+def _differences(a: Any, b: Any, where: str = "") -> list[str]:
+    if isinstance(a, dict) and isinstance(b, dict):
+        out = []
+        for key in sorted(set(a) | set(b)):
+            out += _differences(a.get(key), b.get(key), f"{where}.{key}" if where else key)
+        return out
+    return [] if a == b else [where or "<root>"]
+
+
+class RunDirectory:
+    """The folder of one training run (see the module docstring)."""
+
+    def __init__(self, path: str | Path, config: TrainingConfig, phases: tuple[int, ...], gait: Gait) -> None:
+        self.path = Path(path)
+        if self.path.exists() and not self.path.is_dir():
+            raise ValueError(f"out_dir {self.path} exists and is not a directory")
+        self.path.mkdir(parents=True, exist_ok=True)
+        self.config = config
+        self.phases = phases
+        identity = _normalised({"config": config.to_dict(), "gait": {"impact_state": gait.impact_state.tolist(),
+                                                                      "theta": gait.theta.tolist()}})  # fmt: skip
+        stored = self.path / "config.json"
+        if stored.is_file():
+            previous = json.loads(stored.read_text())
+            diff = _differences(previous, identity)
+            if diff:
+                raise ValueError(f"{self.path} holds a run with a different configuration (differs in: "
+                                 f"{', '.join(diff[:6])}); use another out_dir or delete it")  # fmt: skip
+        else:
+            stored.write_text(json.dumps(identity, indent=2) + "\n")
+
+    # ---- stages -----------------------------------------------------------------------------------
+
+    def finished(self) -> list[str]:
+        """Finished stages, in order."""
+        return [s for s in STAGES if (self.path / s / "stage.json").is_file()]
+
+    def save_stage(self, stage: str, model: TD3, env: SebicVecEnv, record: dict[str, Any]) -> None:
+        """Checkpoint ``stage``: model, buffer, RNG and env states, then ``stage.json`` (``record``)."""
+        folder = self.path / stage
+        folder.mkdir(parents=True, exist_ok=True)
+        (folder / "stage.json").unlink(missing_ok=True)
+        model.save(folder / "model.zip")
+        model.save_replay_buffer(folder / "buffer.pkl")
+        envs = [{"rng": e.np_random.bit_generator.state, "visited": e._visited.copy(), "n_visited": e._n_visited}
+                for e in env.envs]  # fmt: skip
+        # SB3's action noise draws from NumPy's legacy global generator, so its state is saved too.
+        rng = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": th.get_rng_state(),  # noqa: NPY002
+               "envs": envs, "sim_seconds": env.sim_seconds}  # fmt: skip
+        with open(folder / "rng.pkl", "wb") as fh:
+            pickle.dump(rng, fh)
+        (folder / "stage.json").write_text(json.dumps(record, indent=1) + "\n")
+        for other in STAGES:
+            if other != stage:
+                (self.path / other / "buffer.pkl").unlink(missing_ok=True)
+
+    def resume(self, env: SebicVecEnv) -> tuple[TD3, list[PhaseResult], dict[str, Any] | None] | None:
+        """Load the last finished stage into ``env``'s agent; ``None`` when nothing is finished.
+
+        Returns ``(model, finished phase results, warm-start record or None)``.
+        """
+        from sebic.rl.training import PhaseResult
+
+        done = self.finished()
+        if not done:
+            return None
+        last = self.path / done[-1]
+        if not (last / "buffer.pkl").is_file():
+            raise ValueError(f"{last} has no buffer.pkl; the run cannot resume from it (delete {self.path})")
+        model = TD3.load(last / "model.zip", env=env, device="cpu")
+        model.load_replay_buffer(last / "buffer.pkl")
+        with open(last / "rng.pkl", "rb") as fh:
+            rng = pickle.load(fh)
+        random.setstate(rng["python"])
+        np.random.set_state(rng["numpy"])  # noqa: NPY002
+        th.set_rng_state(rng["torch"])
+        for e, state in zip(env.envs, rng["envs"], strict=True):
+            e.np_random.bit_generator.state = state["rng"]
+            e._visited[:] = state["visited"]
+            e._n_visited = state["n_visited"]
+        env.sim_seconds = rng["sim_seconds"]
+        env._reset_seeds()  # TD3.load re-seeded the env; its RNG states above are the ones to continue from
+        results = [PhaseResult.from_dict(json.loads((self.path / s / "stage.json").read_text())["result"])
+                   for s in done if s != "warm"]  # fmt: skip
+        warm = None
+        if "warm" in done:
+            warm = json.loads((self.path / "warm" / "stage.json").read_text())["warm_start"]
+        return model, results, warm
+
+    # ---- logs and the result ----------------------------------------------------------------------
+
+    def write_logs(self, results: list[PhaseResult]) -> None:
+        """Rewrite ``episodes.csv`` and ``evaluations.csv`` from the finished phases."""
+        with open(self.path / "episodes.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, EPISODE_COLUMNS, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(ep for r in results for ep in r.episodes)
+        with open(self.path / "evaluations.csv", "w", newline="") as fh:
+            writer = csv.DictWriter(fh, EVALUATION_COLUMNS, extrasaction="ignore")
+            writer.writeheader()
+            writer.writerows(ev for r in results for ev in r.evaluations)
+
+    def finish(self, result: TrainingResult) -> Path | None:
+        """Write ``training.json``; copy the last phase's best policy to ``policy.pt``; returns its path."""
+        summary = result.summary()
+        summary["config"] = self.config.to_dict()
+        (self.path / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
+        if not result.phases:
+            return None
+        best = self.path / f"phase{result.phases[-1].phase}" / "best_policy.pt"
+        if not best.is_file():
+            return None
+        target = self.path / "policy.pt"
+        shutil.copyfile(best, target)
+        meta = json.loads(best.with_suffix(".json").read_text())
+        meta["training"] = {"config": self.config.to_dict(), "phases": [p.phase for p in result.phases]}
+        target.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
+        return target

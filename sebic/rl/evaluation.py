@@ -1,0 +1,171 @@
+"""``sebic evaluate``: run a stride controller for a number of strides and measure its gait.
+
+Any stride controller (``actions(states (n, 6)) -> theta (n, 6)`` in physical units: the trained
+policy, the open-loop baseline, the LQR stride feedback) is run in :class:`~sebic.rl.env.SebicEnv`
+from the baseline's fixed point without noise, so the metrics and reward terms are exactly those
+of training. The shipped policy's targets (issue 4) are checked by :meth:`PolicyEvaluation.targets`:
+
+- no termination over the strides run (100 for the targets);
+- mean forward velocity within 5 % of ``v_ref`` (the distance-weighted mean: total hip travel over
+  total time);
+- ``R_s = 2`` on every stride (the hip never touches its virtual surface).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+
+from sebic.analysis.controllers import StrideController
+from sebic.model import StrideResult
+from sebic.model import validation as check
+from sebic.optim import Gait, load_baseline
+from sebic.rl.env import EnvConfig, SebicEnv
+from sebic.rl.rewards import TERMS, RewardWeights
+
+#: Relative speed error allowed by the targets.
+SPEED_TOLERANCE = 0.05
+
+
+@dataclass
+class PolicyEvaluation:
+    """``strides`` strides of one controller; per-stride arrays have length ``strides`` (fewer if it ended).
+
+    ``impact_states`` (k+1, 6): the start state and each stride's end state; ``thetas`` (k, 6);
+    ``terms`` (k, 4) in :data:`~sebic.rl.rewards.TERMS` order; ``velocity``, ``stance_fraction``,
+    ``effort`` (N s/m), ``friction`` (max |F_x|/F_y over stance), ``peak_grf_bw``, ``stride_time``
+    (s), ``stride_length`` (m): each (k,).
+    """
+
+    name: str
+    v_ref: float
+    requested: int
+    termination: str
+    impact_states: np.ndarray
+    thetas: np.ndarray
+    terms: np.ndarray
+    velocity: np.ndarray
+    stance_fraction: np.ndarray
+    effort: np.ndarray
+    friction: np.ndarray
+    peak_grf_bw: np.ndarray
+    stride_time: np.ndarray
+    stride_length: np.ndarray
+    weights: RewardWeights = field(default_factory=lambda: RewardWeights.phase(3))
+
+    @property
+    def strides(self) -> int:
+        return len(self.velocity)
+
+    @property
+    def survived(self) -> bool:
+        """All requested strides ran with no termination."""
+        return self.termination == "" and self.strides == self.requested
+
+    @property
+    def mean_velocity(self) -> float:
+        """Hip travel over time (m/s), summed over the strides."""
+        hip = float(np.sum(self.velocity * self.stride_time))
+        time = float(np.sum(self.stride_time))
+        return hip / time if time > 0 else math.nan
+
+    @property
+    def returns(self) -> np.ndarray:
+        """Per-stride reward under ``weights`` (k,)."""
+        return self.terms @ self.weights.as_array()
+
+    def mean_terms(self) -> dict[str, float]:
+        return {name: float(np.mean(self.terms[:, i])) if self.strides else math.nan for i, name in enumerate(TERMS)}
+
+    def targets(self) -> dict[str, bool]:
+        """The shipped policy's targets (module docstring) on this evaluation."""
+        err = abs(self.mean_velocity - self.v_ref) / self.v_ref
+        return {
+            f"no termination over {self.requested} strides": self.survived,
+            f"mean velocity within {SPEED_TOLERANCE:.0%} of v_ref": bool(err <= SPEED_TOLERANCE),
+            "R_s = 2 on every stride": bool(self.strides > 0 and np.all(self.terms[:, 0] == 2.0)),
+        }
+
+    def summary(self) -> dict[str, Any]:
+        """Scalar metrics (JSON-ready)."""
+        return {
+            "controller": self.name, "strides": self.strides, "requested": self.requested,
+            "termination": self.termination or None, "v_ref": self.v_ref, "mean_velocity": self.mean_velocity,
+            "velocity_error": (self.mean_velocity - self.v_ref) / self.v_ref,
+            "stance_fraction": float(np.mean(self.stance_fraction)), "effort": float(np.mean(self.effort)),
+            "friction_demand": float(np.max(self.friction)) if self.strides else math.nan,
+            "peak_grf_bw": float(np.max(self.peak_grf_bw)) if self.strides else math.nan,
+            "mean_return": float(np.mean(self.returns)) if self.strides else math.nan,
+            **{f"mean_{k}": v for k, v in self.mean_terms().items()},
+            "targets": self.targets(),
+        }  # fmt: skip
+
+    def to_dict(self) -> dict[str, Any]:
+        """Summary plus the per-stride data (limit-cycle plots)."""
+        arrays = {name: getattr(self, name).tolist() for name in (
+            "impact_states", "thetas", "terms", "velocity", "stance_fraction", "effort", "friction",
+            "peak_grf_bw", "stride_time", "stride_length")}  # fmt: skip
+        return {**self.summary(), "weights": self.weights.as_array().tolist(), "per_stride": arrays}
+
+    def trajectories(self, gait: Gait | None = None, last: int | None = None) -> list[StrideResult]:
+        """Re-simulate the strides (the ``last`` ones, default all) with trajectories, for plots.
+
+        Each starts at its recorded time, so the results equal the evaluation's strides exactly.
+        """
+        leg = (gait or load_baseline()).leg
+        k = self.strides if last is None else min(last, self.strides)
+        idx = list(range(self.strides - k, self.strides))
+        t0 = np.concatenate([[0.0], np.cumsum(self.stride_time)])[idx]
+        return leg.strides(self.impact_states[idx], self.thetas[idx], t0=t0, trajectory=True) if k else []
+
+
+def evaluate_controller(controller: StrideController, strides: int = 21, *, gait: Gait | None = None,
+                        v_ref: float = 1.5, start: np.ndarray | None = None,
+                        weights: RewardWeights | int = 3) -> PolicyEvaluation:  # fmt: skip
+    """Run ``controller`` for ``strides`` strides from ``start`` (default: the baseline fixed point).
+
+    The episode ends early (``termination`` says why) when a stride fails; nothing raises.
+    """
+    if isinstance(strides, bool) or not isinstance(strides, int | np.integer) or strides < 1:
+        raise ValueError(f"strides must be a positive integer, got {strides!r}")
+    if not callable(getattr(controller, "actions", None)):
+        raise ValueError(f"controller must have an actions(states) method, got {type(controller).__name__}")
+    gait = gait or load_baseline()
+    env = SebicEnv(EnvConfig(v_ref=v_ref, max_strides=int(strides), reset_noise=(0.0,) * 6, f_v_limit=math.inf),
+                   gait=gait)  # fmt: skip
+    w = RewardWeights.of(weights)
+    env.set_weights(w)
+    s0 = gait.impact_state if start is None else check.vector("start", start, 6)
+    env.reset(options={"impact_state": s0})
+    states, thetas, rows = [np.asarray(s0, dtype=float)], [], []
+    termination = ""
+    for _ in range(int(strides)):
+        theta = np.asarray(controller.actions(env.impact_state[None, :]), dtype=float).reshape(6)
+        if not np.all(np.isfinite(theta)):
+            raise ValueError(f"controller {controller.name!r} returned a non-finite action {theta.tolist()}")
+        _, _, terminated, truncated, info = env.step(env.bounds.to_unit(theta))
+        thetas.append(info["theta"])
+        states.append(info["impact_state"])
+        rows.append(info)
+        if terminated:
+            termination = info["termination"] or "status"
+            if info["status"] != "ok":
+                termination = info["status"]
+            break
+        if truncated:
+            break
+
+    def col(key: str) -> np.ndarray:
+        return np.array([r[key] for r in rows], dtype=float)
+
+    return PolicyEvaluation(
+        name=getattr(controller, "name", type(controller).__name__), v_ref=float(v_ref), requested=int(strides),
+        termination=termination, impact_states=np.array(states), thetas=np.array(thetas).reshape(-1, 6),
+        terms=np.array([[r[t] for t in TERMS] for r in rows], dtype=float).reshape(-1, 4),
+        velocity=col("mean_velocity"), stance_fraction=col("stance_fraction"), effort=col("effort"),
+        friction=col("peak_friction"), peak_grf_bw=col("peak_grf_bw"), stride_time=col("stride_time"),
+        stride_length=col("stride_length"), weights=w,
+    )  # fmt: skip

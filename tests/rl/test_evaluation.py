@@ -1,0 +1,67 @@
+"""sebic.rl.evaluation: a controller's gait measured from the fixed point, failures reported not raised."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sebic.analysis.controllers import OpenLoop
+from sebic.optim import load_baseline
+from sebic.rl.evaluation import evaluate_controller
+from sebic.rl.rewards import TERMS, total
+
+
+@pytest.fixture(scope="module")
+def gait():
+    return load_baseline()
+
+
+def test_open_loop_at_its_fixed_point_repeats_the_baseline_stride(gait):
+    ev = evaluate_controller(OpenLoop(gait.theta), 8, gait=gait)
+    assert ev.survived and ev.strides == 8 and ev.termination == ""
+    np.testing.assert_allclose(ev.impact_states, np.repeat(gait.impact_state[None], 9, axis=0), atol=1e-6)
+    assert ev.mean_velocity == pytest.approx(1.5, abs=1e-4)
+    assert ev.summary()["effort"] == pytest.approx(gait.metrics["effort"], rel=1e-4)
+    assert ev.summary()["stance_fraction"] == pytest.approx(gait.metrics["stance_fraction"], rel=1e-4)
+    assert all(ev.targets().values())
+    # the per-stride return is the phase-3 total of the stored terms
+    for row, r in zip(ev.terms, ev.returns, strict=True):
+        assert r == pytest.approx(total(dict(zip(TERMS, row, strict=True)), 3))
+    json.dumps(ev.to_dict())  # JSON-ready, per-stride data included
+
+
+def test_a_failing_controller_is_reported_not_raised(gait):
+    weak = gait.theta.copy()
+    weak[0:2] = 0.0  # no pulses: the passive leg cannot keep hopping
+    ev = evaluate_controller(OpenLoop(weak), 30, gait=gait)
+    assert not ev.survived and ev.termination != "" and ev.strides < 30
+    targets = ev.targets()
+    assert not targets["no termination over 30 strides"]
+    assert len(ev.thetas) == ev.strides and len(ev.impact_states) == ev.strides + 1
+
+
+def test_trajectories_re_simulate_the_recorded_strides(gait):
+    ev = evaluate_controller(OpenLoop(gait.theta), 4, gait=gait)
+    strides = ev.trajectories(gait, last=2)
+    assert len(strides) == 2
+    for k, s in enumerate(strides):
+        np.testing.assert_array_equal(s.impact_state, ev.impact_states[2 + k + 1])
+        assert s.trajectory is not None and len(s.trajectory.t) > 10
+
+
+def test_bad_arguments(gait):
+    with pytest.raises(ValueError, match="strides"):
+        evaluate_controller(OpenLoop(gait.theta), 0, gait=gait)
+    with pytest.raises(ValueError, match="actions"):
+        evaluate_controller(object(), 3, gait=gait)  # type: ignore[arg-type]
+
+    class Broken:
+        name = "broken"
+
+        def actions(self, states: np.ndarray) -> np.ndarray:
+            return np.full((len(states), 6), np.nan)
+
+    with pytest.raises(ValueError, match="broken"):
+        evaluate_controller(Broken(), 3, gait=gait)
