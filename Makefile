@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint derive report bench baseline clean
+.PHONY: help install test lint derive report bench baseline policy clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -38,6 +38,14 @@ baseline: $(STAMP) ## Regenerate the shipped baseline, co-designed gait and pass
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
+
+policy: $(STAMP) ## Retrain the shipped policy and its training logs (sebic/data/policy.*, training_*.json)
+	rm -rf runs/policy runs/policy-cold
+	$(VENV)/bin/sebic train --out runs/policy --quiet || test $$? -eq 1
+	$(VENV)/bin/sebic train --out runs/policy-cold --warm-start none --quiet || test $$? -eq 1
+	cp runs/policy/policy.pt runs/policy/policy.json sebic/data/
+	cp runs/policy/training.json sebic/data/training_warm.json
+	cp runs/policy-cold/training.json sebic/data/training_cold.json
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

@@ -4,9 +4,10 @@ from __future__ import annotations
 
 import sys
 
-from bench import optimiser, passive, stride_throughput
+from bench import optimiser, passive, stride_throughput, training
 
-BENCHMARKS = {"strides": stride_throughput.main, "optimiser": optimiser.main, "passive": passive.main}
+BENCHMARKS = {"strides": stride_throughput.main, "optimiser": optimiser.main, "passive": passive.main,
+              "training": training.main}
 
 
 def main(argv: list[str]) -> int:

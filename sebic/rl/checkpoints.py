@@ -30,6 +30,7 @@ import torch as th
 from stable_baselines3 import TD3
 
 from sebic.optim import Gait
+from sebic.rl.td3_bc import TD3BC
 from sebic.rl.vec_env import SebicVecEnv
 
 if TYPE_CHECKING:
@@ -114,7 +115,7 @@ class RunDirectory:
         last = self.path / done[-1]
         if not (last / "buffer.pkl").is_file():
             raise ValueError(f"{last} has no buffer.pkl; the run cannot resume from it (delete {self.path})")
-        model = TD3.load(last / "model.zip", env=env, device="cpu")
+        model = TD3BC.load(last / "model.zip", env=env, device="cpu")
         model.load_replay_buffer(last / "buffer.pkl")
         with open(last / "rng.pkl", "rb") as fh:
             rng = pickle.load(fh)

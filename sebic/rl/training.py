@@ -43,6 +43,7 @@ from sebic.rl.env import EnvConfig
 from sebic.rl.evaluation import evaluate_controller
 from sebic.rl.policy import PolicyController, features_kwargs
 from sebic.rl.rewards import PHASES, TERMS, RewardWeights
+from sebic.rl.td3_bc import TD3BC, FeedbackReference
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig, clone_actor, collect_demonstrations, warm_up_critics
 
@@ -161,6 +162,9 @@ class TrainingConfig:
     - ``eval_every`` / ``eval_strides``: every so many strides the deterministic policy runs
       ``eval_strides`` strides from the baseline's fixed point (:func:`~sebic.rl.evaluation.evaluate_controller`).
     - ``torch_threads``: threads for torch (1 is fastest for these small networks on 2 cores).
+    - ``bc_alpha``: with a warm start, the actor is also pulled towards the baseline's stride
+      feedback (:class:`~sebic.rl.td3_bc.TD3BC`, TD3+BC's ``alpha``; smaller pulls harder relative
+      to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
     """
 
     seed: int = 0
@@ -179,8 +183,14 @@ class TrainingConfig:
     eval_every: int = 5_000
     eval_strides: int = 100
     torch_threads: int = 1
+    bc_alpha: float | None = 2.5
 
     def __post_init__(self) -> None:
+        if self.bc_alpha is not None:
+            alpha = self.bc_alpha
+            if isinstance(alpha, bool) or not isinstance(alpha, numbers.Real) or not 0 < alpha < math.inf:
+                raise ValueError(f"TrainingConfig.bc_alpha must be a positive number or None, got {alpha!r}")
+            object.__setattr__(self, "bc_alpha", float(alpha))
         if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
             raise ValueError(f"TrainingConfig.seed must be an integer, got {self.seed!r}")
         object.__setattr__(self, "seed", int(self.seed))
@@ -389,20 +399,29 @@ class _PhaseCallback(BaseCallback):
         return row
 
 
-def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3:
+def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
     """The TD3 agent of ``config`` on ``env``, with a :class:`ReweightableReplayBuffer` and the input
-    normalisation :class:`~sebic.rl.policy.ImpactStateFeatures` around the env gait's fixed point."""
+    normalisation :class:`~sebic.rl.policy.ImpactStateFeatures` around the env gait's fixed point.
+
+    With a warm start and ``bc_alpha`` its actor loss has the pull towards the env gait's stride
+    feedback (:class:`~sebic.rl.td3_bc.TD3BC`); otherwise it is SB3's TD3.
+    """
     n_actions = env.action_space.shape[0]
+    gait = env.envs[0].gait
+    reference = None
+    if config.warm_start is not None and config.bc_alpha is not None:
+        reference = FeedbackReference(gait.controller())
     noise = None
     if config.action_noise > 0:
         noise = NormalActionNoise(np.zeros(n_actions), config.action_noise * np.ones(n_actions))
     learning_starts = 0 if config.warm_start is not None else config.learning_starts
-    return TD3(
-        "MlpPolicy", env, learning_rate=config.learning_rate, buffer_size=config.buffer_size,
+    return TD3BC(
+        "MlpPolicy", env, bc_alpha=config.bc_alpha or 2.5, bc_reference=reference,
+        learning_rate=config.learning_rate, buffer_size=config.buffer_size,
         learning_starts=learning_starts, batch_size=config.batch_size, tau=config.tau, gamma=config.gamma,
         train_freq=1, gradient_steps=-1, action_noise=noise, replay_buffer_class=ReweightableReplayBuffer,
         policy_kwargs={"net_arch": {"pi": list(config.net_arch), "qf": list(config.net_arch)},
-                       **features_kwargs(env.envs[0].gait.impact_state)},
+                       **features_kwargs(gait.impact_state)},
         seed=config.seed, device="cpu", verbose=0,
     )  # fmt: skip
 

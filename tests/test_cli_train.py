@@ -1,0 +1,72 @@
+"""`sebic train` and `sebic evaluate` end to end on a tiny configuration."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+from typer.testing import CliRunner
+
+from sebic.cli import app
+from sebic.model import serialisation
+from tests.rl.conftest import tiny_config
+
+runner = CliRunner()
+
+
+@pytest.fixture(scope="module")
+def trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("train")
+    config = serialisation.dump(tiny_config(caps=(40, 40, 40)), root / "tiny.toml")
+    result = runner.invoke(app, ["train", "--config", str(config), "--out", str(root / "run"), "--quiet",
+                                 "--phases", "1,2", "--strides", "30", "--seed", "3"])  # fmt: skip
+    return root, result
+
+
+def test_train_writes_a_policy_and_reports_each_phase(trained):
+    root, result = trained
+    assert result.exit_code in (0, 1), result.output  # 1 = the tiny policy misses its targets (reported)
+    out = result.output
+    assert "phase 1: 30 strides" in out and "phase 2: 30 strides" in out and "phase 3:" not in out
+    assert (root / "run" / "policy.pt").is_file()
+    stored = json.loads((root / "run" / "config.json").read_text())["config"]
+    assert stored["seed"] == 3 and all(p["max_strides"] == 30 for p in stored["phases"])
+    assert "target: no termination over 100 strides" in out
+
+
+def test_evaluate_prints_and_writes_the_comparison(trained):
+    root, _ = trained
+    out_json = root / "eval.json"
+    result = runner.invoke(app, ["evaluate", str(root / "run" / "policy.pt"), "--strides", "5", "--out", str(out_json)])
+    assert result.exit_code in (0, 1), result.output
+    data = json.loads(out_json.read_text())
+    assert set(data) == {"RL", "open-loop", "LQR"}
+    assert data["LQR"]["strides"] == 5 and len(data["LQR"]["per_stride"]["thetas"]) == 5
+    assert f"{data['LQR']['mean_velocity']:.4f}" in result.output
+    assert result.exit_code == (0 if data["RL"]["strides"] == 5 and not data["RL"]["termination"] else 1)
+
+
+@pytest.mark.parametrize("args, message", [
+    (["train", "--phases", "1,x"], "--phases"),
+    (["train", "--phases", "2,1"], "phases must be increasing"),
+    (["train", "--warm-start", "/nonexistent/gait.json"], "gait.json"),
+    (["evaluate", "/nonexistent/policy.pt"], "no policy file"),
+    (["evaluate", "--strides", "0"], "--strides"),
+])  # fmt: skip
+def test_bad_options_give_one_clear_error(args, message, tmp_path):
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")] if args[0] == "train" else args)
+    assert result.exit_code == 2
+    assert "error:" in result.output and message in result.output
+    assert not (tmp_path / "x" / "policy.pt").exists()
+
+
+def test_invalid_training_config_file_names_the_field(tmp_path):
+    bad = tmp_path / "bad.toml"
+    bad.write_text("seed = 0\nbatch_size = -4\n")
+    result = runner.invoke(app, ["train", "--config", str(bad), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2 and "batch_size" in result.output
+    unknown = tmp_path / "unknown.toml"
+    unknown.write_text("sede = 0\n")
+    result = runner.invoke(app, ["train", "--config", str(unknown), "--out", str(tmp_path / "run")])
+    assert result.exit_code == 2 and "sede" in result.output
+    assert not (tmp_path / "run").exists()
