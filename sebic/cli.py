@@ -108,12 +108,21 @@ def _simulate_summary(result) -> list[str]:  # noqa: ANN001 - a sebic.model.scen
 @app.command()
 def report(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("report"),
+    retrain: Annotated[bool, typer.Option("--retrain", help="Train the policy anew (warm start from the baseline, "
+                                          "tens of minutes) instead of re-evaluating the shipped one.")] = False,
+    jobs: Annotated[int, typer.Option("--jobs", help="Worker processes of the robustness study.")] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
-    """Write the report: report/index.html (self-contained) and report/report.md with figures."""
+    """Write the report: report/index.html (self-contained) and report/report.md with figures.
+
+    By default it re-evaluates the shipped baseline and policy (a few minutes); --retrain trains first.
+    """
     from sebic.report.build import build_report
 
-    paths = build_report(out, progress=not quiet)
+    if jobs < 1:
+        typer.echo(f"error: --jobs must be positive, got {jobs}", err=True)
+        raise typer.Exit(2)
+    paths = build_report(out, progress=not quiet, retrain=retrain, n_jobs=jobs)
     typer.echo(f"wrote {paths[1]} and {paths[0]} ({len(paths) - 2} figures)")
 
 
@@ -201,6 +210,69 @@ def passive(
         raise typer.Exit(1)
 
 
+@app.command()
+def robustness(
+    out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/robustness"),
+    quick: Annotated[bool, typer.Option("--quick", help="The quick protocol (33 strides, 12 pulses, limits to "
+                                        "0.02 BW): seconds instead of minutes.")] = False,
+    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
+    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address "
+                         "(e.g. tcp://host:8786): run the study on that cluster.")] = None,
+    policy: Annotated[str | None, typer.Option("--policy", help="RL policy file (.pt with its .json) to test "
+                      "beside the baselines; default: the shipped policy (skipped with a note if there is "
+                      "none); 'none': the baselines only.")] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
+) -> None:
+    """Robustness to horizontal pushes at the hip: the paper's Table 3 cases both ways, a pulse sweep and
+    the constant-push limits, for the open loop, the LQR stride feedback and the RL policy; writes
+    robustness.json, table3.csv, pulse_sweep.csv, push_limits.csv and figures/.
+
+    Exit codes: 0 done, 2 a bad option, a policy file that cannot be loaded or does not walk, or an
+    unreachable scheduler (no results written).
+    """
+    from sebic.analysis.controllers import baseline_controllers
+    from sebic.analysis.robustness import RobustnessResults, run_robustness, summary_lines
+
+    try:
+        if jobs == 0:
+            raise ValueError("--jobs must be a non-zero integer (negative: joblib's count from the CPUs)")
+        if scheduler is not None and not scheduler.strip():
+            raise ValueError("--scheduler must be an address such as tcp://host:8786")
+        controllers = list(baseline_controllers().values())
+        rl = _robustness_policy(policy)
+        if rl is not None:
+            controllers.append(rl)
+        paths = run_robustness(out, quick, jobs, scheduler, controllers=controllers, progress=not quiet)
+    except (ValueError, OSError, TimeoutError) as exc:  # a bad option or file, a policy that falls, no scheduler
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    if quiet:  # run_robustness prints the summary itself when it shows progress
+        for line in summary_lines(RobustnessResults.load(out / "robustness.json")):
+            typer.echo(line)
+    typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(str(p.relative_to(out)) for p in paths)}")
+
+
+def _robustness_policy(policy: str | None):  # noqa: ANN202 - a sebic.rl.policy.PolicyController or None
+    """The RL controller of ``sebic robustness --policy``: None for 'none' or a missing shipped policy."""
+    if policy is not None and policy.strip().lower() == "none":
+        return None
+    from sebic.rl.policy import load_policy
+
+    if policy is None:
+        try:
+            return load_policy()
+        except FileNotFoundError as exc:
+            typer.echo(f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
+                       "and installs it; --policy PATH tests another one.", err=True)  # fmt: skip
+            return None
+    try:
+        return load_policy(Path(policy))
+    except (ValueError, OSError) as exc:
+        raise ValueError(f"--policy {policy}: {exc}") from None
+    except Exception as exc:  # noqa: BLE001 - torch/SB3 raise many kinds on a file that is not a policy
+        raise ValueError(f"--policy {policy}: not a readable policy file ({type(exc).__name__}: {exc})") from None
+
+
 def _parse_phases(text: str) -> tuple[int, ...]:
     try:
         phases = tuple(int(p) for p in text.split(",") if p.strip())
@@ -263,14 +335,17 @@ def train(
     typer.echo(f"{result.seconds:.0f} s ({100 * share:.1f} % simulating); policy: {result.best_policy}")
     if result.best_policy is None:
         raise typer.Exit(1)
-    _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None)
+    if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True):
+        raise typer.Exit(1)
 
 
 def _term_getter(term: str):  # noqa: ANN202
     return lambda e: f"{e.mean_terms()[term]:.4f}"
 
 
-def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gait, out: Path | None) -> bool:  # noqa: ANN001
+def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gait, out: Path | None,  # noqa: ANN001
+                        targets: bool = False) -> bool:
+    """Print the policy's evaluation beside the baselines'; True if it survived (and, with ``targets``, met them)."""
     import json
 
     from sebic.analysis.controllers import baseline_controllers
@@ -297,7 +372,7 @@ def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gai
         out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
         typer.echo(f"wrote {out}")
-    return runs[0].survived
+    return all(runs[0].targets().values()) if targets else runs[0].survived
 
 
 @app.command()

@@ -176,7 +176,7 @@ class TrainingConfig:
     env: EnvConfig = field(default_factory=lambda: EnvConfig(reset_mode="visited"))
     buffer_size: int = 300_000
     batch_size: int = 256
-    learning_rate: float = 1e-3
+    learning_rate: float = 3e-4
     gamma: float = 0.99
     tau: float = 0.005
     action_noise: float = 0.05

@@ -66,7 +66,7 @@ class WarmStartConfig:
     clone_steps: int = 20_000
     clone_batch: int = 256
     clone_lr: float = 1e-3
-    critic_steps: int = 5_000
+    critic_steps: int = 10_000
 
     def __post_init__(self) -> None:
         for name in ("demo_strides", "clone_steps", "clone_batch"):

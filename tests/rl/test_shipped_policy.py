@@ -1,0 +1,30 @@
+"""The shipped policy (sebic/data/policy.pt): its targets from the baseline's state, and its provenance."""
+
+from __future__ import annotations
+
+import json
+
+import pytest
+
+from sebic.optim import load_baseline
+from sebic.rl.evaluation import evaluate_controller
+from sebic.rl.policy import load_policy
+from sebic.rl.training import TrainingConfig
+
+
+@pytest.fixture(scope="module")
+def evaluation():
+    return evaluate_controller(load_policy(), 100, gait=load_baseline())
+
+
+def test_shipped_policy_meets_its_targets_over_100_strides(evaluation):
+    targets = evaluation.targets()
+    assert targets == {"no termination over 100 strides": True, "mean velocity within 5% of v_ref": True,
+                       "R_s = 2 on every stride": True}, evaluation.summary()  # fmt: skip
+
+
+def test_shipped_policy_was_trained_with_the_default_config():
+    meta = load_policy().meta
+    # `sebic train` (defaults) is the regeneration command: the stored config must be the default one
+    assert meta["training"]["config"] == json.loads(json.dumps(TrainingConfig().to_dict()))
+    assert meta["training"]["phases"] == [1, 2, 3] and meta["phase"] == 3
