@@ -6,6 +6,12 @@
   the 6-D impact state; action: the six pulse parameters scaled to ``[-1, 1]``).
 - :mod:`sebic.rl.vec_env`: :class:`SebicVecEnv`, an SB3 ``VecEnv`` of ``n`` envs simulated in one
   batched call per step.
+- :mod:`sebic.rl.encoder`: the paper's 6-3-6 state encoder.
+- :mod:`sebic.rl.training`: three-phase TD3 (:func:`train_phases`, :class:`TrainingConfig`), with the
+  warm start of :mod:`sebic.rl.warm_start`, :class:`~sebic.rl.td3_bc.TD3BC`, and run directories
+  (:mod:`sebic.rl.checkpoints`).
+- :mod:`sebic.rl.evaluation` / :mod:`sebic.rl.policy`: a policy's gait against the targets, and the
+  shipped policy (:func:`load_policy`).
 
 >>> from sebic.rl import SebicEnv
 >>> env = SebicEnv()
@@ -16,8 +22,12 @@
 """
 
 from sebic.rl.env import DEFAULT_RESET_NOISE, OBSERVATION_HIGH, OBSERVATION_NAMES, EnvConfig, SebicEnv
+from sebic.rl.evaluation import PolicyEvaluation, evaluate_controller
+from sebic.rl.policy import PolicyController, load_policy
 from sebic.rl.rewards import PHASES, SWITCH_DISTANCE, TERMS, RewardWeights, reward_terms, total
+from sebic.rl.training import PhaseConfig, TrainingConfig, TrainingResult, train_phases
 from sebic.rl.vec_env import SebicVecEnv
+from sebic.rl.warm_start import WarmStartConfig
 
 __all__ = [
     "DEFAULT_RESET_NOISE",
@@ -27,9 +37,18 @@ __all__ = [
     "SWITCH_DISTANCE",
     "TERMS",
     "EnvConfig",
+    "PhaseConfig",
+    "PolicyController",
+    "PolicyEvaluation",
+    "TrainingConfig",
+    "TrainingResult",
+    "WarmStartConfig",
     "RewardWeights",
     "SebicEnv",
     "SebicVecEnv",
+    "evaluate_controller",
+    "load_policy",
     "reward_terms",
     "total",
+    "train_phases",
 ]
