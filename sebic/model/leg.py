@@ -213,7 +213,13 @@ class Leg:
                 samples.append(out)
                 z = out[:, -1:]
             else:
-                z = np.asarray(fn(z, theta, params))
+                running = z[Z["status"]] == Status.RUNNING
+                if np.all(running):
+                    z = np.asarray(fn(z, theta, params))
+                else:  # finished columns are frozen: advance only the others (same numbers, less work)
+                    idx = np.flatnonzero(running)
+                    z = z.copy()
+                    z[:, idx] = np.asarray(_mapped(fold, len(idx))(z[:, idx], theta[:, idx], params[:, idx]))
             if np.all(z[Z["status"]] != Status.RUNNING):
                 break
         # Out of step budget (steps shrink without bound only when the stiffness cap keeps cutting them).
