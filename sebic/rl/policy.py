@@ -54,8 +54,39 @@ class ImpactStateFeatures(BaseFeaturesExtractor):
         return (observations - self.center) / self.scale
 
 
-def features_kwargs(center: np.ndarray, scale: np.ndarray | None = None) -> dict[str, Any]:
-    """``policy_kwargs`` entries that install :class:`ImpactStateFeatures` around ``center`` (6,)."""
+class EncodedImpactState(BaseFeaturesExtractor):
+    """The paper's 3-D code of the impact state as the networks' input: (batch, 6) -> (batch, 3).
+
+    ``encoder`` is a :class:`~sebic.rl.encoder.StateEncoder` file's bytes (``StateEncoder.to_bytes``);
+    it is frozen and travels inside the policy (its weights are in the policy's ``state_dict``).
+    """
+
+    def __init__(self, observation_space: spaces.Box, encoder: bytes) -> None:
+        from sebic.rl.encoder import CODE_DIM, StateEncoder
+
+        super().__init__(observation_space, features_dim=CODE_DIM)
+        if not isinstance(encoder, bytes):
+            raise ValueError(f"EncodedImpactState.encoder must be a StateEncoder's bytes, got {type(encoder).__name__}")
+        self.encoder = StateEncoder.from_bytes(encoder).eval()
+        for p in self.encoder.parameters():
+            p.requires_grad_(False)
+
+    def forward(self, observations: th.Tensor) -> th.Tensor:
+        return self.encoder.encode(observations).float()
+
+
+def features_kwargs(center: np.ndarray, scale: np.ndarray | None = None,
+                    encoder: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
+    """``policy_kwargs`` entries for the networks' input: :class:`ImpactStateFeatures` around
+    ``center`` (6,), or with ``encoder`` (a saved StateEncoder's path) :class:`EncodedImpactState`."""
+    if encoder is not None:
+        from sebic.rl.encoder import StateEncoder
+
+        path = Path(encoder)
+        if not path.is_file():
+            raise FileNotFoundError(f"no state encoder file at {path}")
+        return {"features_extractor_class": EncodedImpactState,
+                "features_extractor_kwargs": {"encoder": StateEncoder.load(path).to_bytes()}}  # fmt: skip
     scale = np.asarray(INPUT_SCALE if scale is None else scale, dtype=float)
     return {
         "features_extractor_class": ImpactStateFeatures,

@@ -162,6 +162,9 @@ class TrainingConfig:
     - ``eval_every`` / ``eval_strides``: every so many strides the deterministic policy runs
       ``eval_strides`` strides from the baseline's fixed point (:func:`~sebic.rl.evaluation.evaluate_controller`).
     - ``torch_threads``: threads for torch (1 is fastest for these small networks on 2 cores).
+    - ``encoder``: a saved :class:`~sebic.rl.encoder.StateEncoder` (``.pt`` path): the networks then
+      see the paper's 3-D code of the impact state (:class:`~sebic.rl.policy.EncodedImpactState`,
+      saved inside the policy); ``None``: the 6-D impact state, normalised.
     - ``bc_alpha``: with a warm start, the actor is also pulled towards the baseline's stride
       feedback (:class:`~sebic.rl.td3_bc.TD3BC`, TD3+BC's ``alpha``; smaller pulls harder relative
       to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
@@ -184,8 +187,13 @@ class TrainingConfig:
     eval_strides: int = 100
     torch_threads: int = 1
     bc_alpha: float | None = 2.5
+    encoder: str | None = None
 
     def __post_init__(self) -> None:
+        if self.encoder is not None and not isinstance(self.encoder, str | Path):
+            raise ValueError(f"TrainingConfig.encoder must be a path to a state encoder file, got {self.encoder!r}")
+        if self.encoder is not None:
+            object.__setattr__(self, "encoder", str(self.encoder))
         if self.bc_alpha is not None:
             alpha = self.bc_alpha
             if isinstance(alpha, bool) or not isinstance(alpha, numbers.Real) or not 0 < alpha < math.inf:
@@ -421,7 +429,7 @@ def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
         learning_starts=learning_starts, batch_size=config.batch_size, tau=config.tau, gamma=config.gamma,
         train_freq=1, gradient_steps=-1, action_noise=noise, replay_buffer_class=ReweightableReplayBuffer,
         policy_kwargs={"net_arch": {"pi": list(config.net_arch), "qf": list(config.net_arch)},
-                       **features_kwargs(gait.impact_state)},
+                       **features_kwargs(gait.impact_state, encoder=config.encoder)},
         seed=config.seed, device="cpu", verbose=0,
     )  # fmt: skip
 

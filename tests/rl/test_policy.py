@@ -55,3 +55,31 @@ def test_loading_errors_name_the_file(tmp_path):
         PolicyController.load(tmp_path / "lone.pt")
     with pytest.raises(ValueError, match="TD3Policy"):
         PolicyController(object(), load_baseline().leg.actuation.bounds)  # type: ignore[arg-type]
+
+
+def test_encoded_input_trains_and_travels_with_the_policy(tmp_path):
+    import dataclasses
+
+    from sebic.rl.encoder import StateEncoder, train_encoder
+    from sebic.rl.impact_states import feasible_impact_states
+    from sebic.rl.policy import EncodedImpactState
+    from sebic.rl.training import train_phases
+    from tests.rl.conftest import tiny_config
+
+    encoder, _ = train_encoder(feasible_impact_states(200, 0), epochs=20, hidden=16)
+    encoder.save(tmp_path / "encoder.pt")
+    cfg = dataclasses.replace(tiny_config(caps=(40, 40, 40)), encoder=str(tmp_path / "encoder.pt"))
+    result = train_phases(cfg, phases=(1,), out_dir=tmp_path / "run")
+    actor = result.model.policy.actor
+    assert isinstance(actor.features_extractor, EncodedImpactState)
+    assert actor.mu[0].in_features == 3  # the networks see the 3-D code
+    saved = StateEncoder.load(tmp_path / "encoder.pt").state_dict()
+    for name, value in actor.features_extractor.encoder.state_dict().items():
+        assert th.equal(value, saved[name]), name  # frozen through training
+    final = PolicyController(result.model.policy, load_baseline().leg.actuation.bounds)
+    back = PolicyController.load(final.save(tmp_path / "final.pt"))
+    assert isinstance(back.policy.actor.features_extractor, EncodedImpactState)
+    states = load_baseline().impact_state + 0.01 * np.random.default_rng(1).standard_normal((4, 6))
+    np.testing.assert_array_equal(back.actions(states), final.actions(states))
+    with pytest.raises(FileNotFoundError, match="encoder"):
+        train_phases(dataclasses.replace(cfg, encoder=str(tmp_path / "none.pt")), phases=(1,))

@@ -2,8 +2,6 @@
 
 from __future__ import annotations
 
-import json
-
 import pytest
 
 from sebic.optim import load_baseline
@@ -26,5 +24,6 @@ def test_shipped_policy_meets_its_targets_over_100_strides(evaluation):
 def test_shipped_policy_was_trained_with_the_default_config():
     meta = load_policy().meta
     # `sebic train` (defaults) is the regeneration command: the stored config must be the default one
-    assert meta["training"]["config"] == json.loads(json.dumps(TrainingConfig().to_dict()))
+    # (read through from_dict: fields added since take their defaults)
+    assert TrainingConfig.from_dict(meta["training"]["config"]) == TrainingConfig()
     assert meta["training"]["phases"] == [1, 2, 3] and meta["phase"] == 3
