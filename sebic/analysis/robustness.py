@@ -67,6 +67,27 @@ Metrics (:class:`CaseResult`)
   0.05 rad, 0.5 rad/s, 0.1 m/s; tolerance 0.5 is half of those) to the nearest impact state ``r`` of
   the reference run (for a fixed-point gait, ``s*``; for a cycle, its nearest point). ``None`` when
   not recovered within the run. A zero-amplitude push recovers in 0 strides.
+- **settled** (vanishing pushes, survived): the strides from the onset touchdown until the first touchdown
+  ``j`` after the push has ended from which the run is periodic again, on *any* cycle of period ``p``
+  in {1, 2}, the undisturbed one or not: ``d_p(m) = max_i |s_{m,i} - s_{m-p,i}| / STATE_SCALE_i <=
+  recovery_tol`` for the ``recovery_run`` touchdowns ``m = j, ..., j + recovery_run - 1`` (same
+  counting, units and tolerance as recovery; ``s_m`` is the disturbed run's impact state at touchdown
+  ``m``, ``s_0`` the onset touchdown's, and for ``m < p`` the warmup's touchdowns before it). With
+  ``j_p`` the first such ``j`` for period ``p``, ``settled = min(j_1, j_2)`` and **cycle_period** is
+  the least ``p`` whose ``j_p`` exists (a fixed point is periodic with period 2 too; an oscillating
+  approach to one can pass the period-2 test first: then settled is ``j_2``, cycle_period 1). Periods
+  are to within the tolerance: a 2-cycle whose two touchdowns lie within ``recovery_tol`` of each
+  other counts as period 1. Both None when no such run of touchdowns occurs. A controller can settle
+  on another gait than its undisturbed one (the shipped RL policy does): it then settles but never
+  recovers. As for recovery, settled is the *first* such run of touchdowns; the run need not stay on
+  that cycle (final_deviation says where it ends). For a fixed-point gait that recovers, settled <=
+  recovery when the approach is gradual (successive touchdowns closer to each other than to the fixed
+  point, as for the baseline's open loop and LQR); it is not a theorem: touchdowns within the tolerance
+  of the fixed point may be up to twice the tolerance apart.
+- **final_deviation**: the mean distance to the undisturbed run (as for recovery: to its nearest
+  impact state) over the touchdowns ending the last ``steady_window`` strides; NaN if the run stopped
+  early. Near 0 for a run that recovered; for one that settled elsewhere, how far from the undisturbed
+  gait it ended.
 - **peak_deviation**: the largest such distance over the run; **mean_velocity** (m/s) over the
   metric window, **final_velocity** (m/s) over the last ``steady_window`` strides.
 
@@ -75,7 +96,8 @@ Sweeps beyond the paper
 
 - :func:`sweep_pulses`: a :class:`PulseGrid` of signed amplitudes (fractions of BW) x widths (s) x
   onsets (fractions of the controller's undisturbed stride time), per controller: survival and
-  recovery of every case (:class:`PulseSweep`).
+  recovery of every case (:class:`PulseSweep`), and how many it survived but settled on another gait
+  (:meth:`PulseSweep.settled_elsewhere`: settled, not recovered, final_deviation above ``recovery_tol``).
 - :func:`constant_push_limits`: the largest constant push each controller survives, per direction,
   by bisection on the amplitude (:class:`PushLimit`): it survives ``survived_at`` and fails at
   ``failed_at``, at most ``tol`` (default 0.005 BW) apart. Survival need not be monotonic in the
@@ -487,6 +509,47 @@ def state_distance(states: np.ndarray, reference: np.ndarray) -> np.ndarray:
     return np.min(np.max(np.abs(a - b) / STATE_SCALE, axis=2), axis=1)
 
 
+def period_distance(states: np.ndarray, period: int) -> np.ndarray:
+    """Per row ``m`` of ``states`` (m, 6): ``max_i |s_{m,i} - s_{m-period,i}| / STATE_SCALE_i``, the
+    distance to the state ``period`` rows before; NaN for the first ``period`` rows. Shape (m,)."""
+    s = np.asarray(states, dtype=float)
+    p = _int("period_distance", "period", period, 1)
+    out = np.full(len(s), np.nan)
+    if len(s) > p:
+        out[p:] = np.max(np.abs(s[p:] - s[:-p]) / STATE_SCALE, axis=1)
+    return out
+
+
+def _first_run(good: np.ndarray, starts: np.ndarray, end: float, k: int) -> int | None:
+    """The first touchdown ``j`` at or after ``end`` (s; ``starts[j]`` its time) with ``good[j : j + k]`` all true."""
+    for j in range(len(good) + 1 - k):
+        if starts[j] >= end - 1e-9 and bool(np.all(good[j : j + k])):
+            return j
+    return None
+
+
+def settling(run: RunSeries, push: Push, protocol: RobustnessProtocol,
+             before: np.ndarray | None = None) -> tuple[int | None, int | None]:  # fmt: skip
+    """``(settled, cycle_period)`` of a disturbed ``run`` of ``protocol.n_after`` strides (module
+    docstring): the first touchdown after the push ended from which it is periodic with period 1 or 2
+    for ``recovery_run`` touchdowns in a row, and the least such period; ``(None, None)`` if none.
+    ``before`` (h, 6): the touchdowns before the onset touchdown, oldest first (the warmup's), for the
+    comparisons of the first touchdowns; without them those comparisons fail."""
+    empty = before is None or len(before) == 0
+    hist = np.zeros((0, 6)) if empty else check.batch("settling: before", before, 6)
+    states = np.concatenate([hist, run.impact_states])
+    starts = np.concatenate([[0.0], np.cumsum(run.stride_time)])  # s after the onset touchdown
+    firsts = {}
+    for p in (1, 2):
+        j = _first_run(period_distance(states, p)[len(hist):] <= protocol.recovery_tol, starts, push.end,
+                       protocol.recovery_run)  # fmt: skip
+        if j is not None:
+            firsts[p] = j
+    if not firsts:
+        return None, None
+    return min(firsts.values()), min(firsts)
+
+
 @dataclass(frozen=True)
 class CaseResult:
     """One push on one controller (metrics in the module docstring).
@@ -498,7 +561,9 @@ class CaseResult:
     :func:`locomotion_status`); ``recovery`` strides, or None; ``peak_deviation`` the largest state
     distance (STATE_SCALE units); ``mean_velocity`` (m/s) over the window's strides that were taken
     (NaN if none), ``final_velocity`` (m/s) over the last ``steady_window`` strides (NaN if the run
-    stopped early). ``series``/``reference_series``: the runs, when kept.
+    stopped early); ``settled`` strides and ``cycle_period`` (1, 2; both None if not settled) and
+    ``final_deviation`` (STATE_SCALE units, NaN if the run stopped early), in results of older versions
+    None, None and NaN. ``series``/``reference_series``: the runs, when kept.
     """
 
     controller: str
@@ -514,6 +579,9 @@ class CaseResult:
     peak_deviation: float
     mean_velocity: float
     final_velocity: float
+    settled: int | None = None
+    cycle_period: int | None = None
+    final_deviation: float = float("nan")
     series: RunSeries | None = field(default=None, repr=False, compare=False)
     reference_series: RunSeries | None = field(default=None, repr=False, compare=False)
 
@@ -534,7 +602,8 @@ class CaseResult:
                   for name in ("change", "disturbed", "reference")},
                "window": list(self.window), "recovery": self.recovery,
                "peak_deviation": _nan_to_none(self.peak_deviation), "mean_velocity": _nan_to_none(self.mean_velocity),
-               "final_velocity": _nan_to_none(self.final_velocity)}
+               "final_velocity": _nan_to_none(self.final_velocity), "settled": self.settled,
+               "cycle_period": self.cycle_period, "final_deviation": _nan_to_none(self.final_deviation)}
         if series:
             out["series"] = None if self.series is None else self.series.to_dict()
             out["reference_series"] = None if self.reference_series is None else self.reference_series.to_dict()
@@ -552,14 +621,16 @@ class CaseResult:
                for name in ("change", "disturbed", "reference")},
             window=tuple(data["window"]), recovery=data["recovery"],
             peak_deviation=_none_to_nan(data["peak_deviation"]), mean_velocity=_none_to_nan(data["mean_velocity"]),
-            final_velocity=_none_to_nan(data["final_velocity"]), series=runs("series"),
-            reference_series=runs("reference_series"),
+            final_velocity=_none_to_nan(data["final_velocity"]), settled=data.get("settled"),
+            cycle_period=data.get("cycle_period"), final_deviation=_none_to_nan(data.get("final_deviation")),
+            series=runs("series"), reference_series=runs("reference_series"),
         )  # fmt: skip
 
 
 def case_metrics(controller: str, push: Push, run: RunSeries, reference: RunSeries, protocol: RobustnessProtocol,
-                 *, keep_series: bool = False) -> CaseResult:  # fmt: skip
-    """The :class:`CaseResult` of disturbed ``run`` against its undisturbed ``reference`` (module docstring)."""
+                 *, keep_series: bool = False, before: np.ndarray | None = None) -> CaseResult:  # fmt: skip
+    """The :class:`CaseResult` of disturbed ``run`` against its undisturbed ``reference`` (module docstring);
+    ``before``: the touchdowns before the onset touchdown, for ``settled`` (:func:`settling`)."""
     n = protocol.n_after
     failed_at = run.failed_at
     verdict = locomotion_status(run, protocol)
@@ -573,22 +644,20 @@ def case_metrics(controller: str, push: Push, run: RunSeries, reference: RunSeri
         dist[name], ref[name] = d, r
         change[name] = 100.0 * (d - r) / abs(r) if r != 0.0 else float("nan")
     dev = state_distance(run.impact_states, reference.impact_states)
-    recovery = None
+    recovery = settled = period = None
     if survived and push.vanishing:
         starts = np.concatenate([[0.0], np.cumsum(run.stride_time)])  # s after the onset touchdown, (n + 1,)
-        good = dev <= protocol.recovery_tol
-        k = protocol.recovery_run
-        for j in range(n + 2 - k):
-            if starts[j] >= push.end - 1e-9 and bool(np.all(good[j : j + k])):
-                recovery = j
-                break
+        recovery = _first_run(dev <= protocol.recovery_tol, starts, push.end, protocol.recovery_run)
+        settled, period = settling(run, push, protocol, before)
     taken = run.mean_velocity[sl]
     last = run.mean_velocity[n - protocol.steady_window : n] if len(run) == n else np.zeros(0)
     return CaseResult(
         controller=controller, push=push, survived=survived, failed_at=failed_at, fail_status=verdict,
         change=change, disturbed=dist, reference=ref, window=window, recovery=recovery,
         peak_deviation=float(np.max(dev)), mean_velocity=float(np.mean(taken)) if taken.size else float("nan"),
-        final_velocity=float(np.mean(last)) if last.size else float("nan"),
+        final_velocity=float(np.mean(last)) if last.size else float("nan"), settled=settled, cycle_period=period,
+        final_deviation=float(np.mean(dev[n + 1 - protocol.steady_window : n + 1])) if len(run) == n
+        else float("nan"),
         series=run if keep_series else None, reference_series=reference if keep_series else None,
     )  # fmt: skip
 
@@ -610,8 +679,9 @@ def run_cases(leg: Leg, controller: StrideController, start: Start, pushes: Sequ
     onsets = np.array([p.onset for p in pushes])
     runs = simulate_runs(leg, controller, np.repeat(start.state[None, :], len(pushes), axis=0), PUSH_CLOCK - onsets,
                          protocol.n_after, protocol, pushes[0].disturbance())  # fmt: skip
-    return [case_metrics(controller.name, p, run, references[p.onset], protocol, keep_series=keep_series)
-            for p, run in zip(pushes, runs, strict=True)]  # fmt: skip
+    before = start.warmup.impact_states[:-1]
+    return [case_metrics(controller.name, p, run, references[p.onset], protocol, keep_series=keep_series,
+                         before=before) for p, run in zip(pushes, runs, strict=True)]  # fmt: skip
 
 
 # ---- parallel execution (the joblib / Dask path of sebic.optim.passive_designs) -------------------
@@ -741,7 +811,8 @@ class Table3Row:
     """One row of the paper's Table 3 layout: the push (``disturbance`` in the paper's words, ``kind``
     vanishing or non-vanishing, ``direction`` "+x"/"-x"), the ``controller``, the % changes
     ``R_t``, ``R_v``, ``R_e``, ``recovery`` strides (None: not recovered, or not applicable),
-    ``survived`` and ``outcome`` (:attr:`CaseResult.fail_status`), and the paper's values
+    ``settled`` strides and ``cycle_period`` (None: not settled, or not applicable), ``final_deviation``
+    (:class:`CaseResult`), ``survived`` and ``outcome`` (:attr:`CaseResult.fail_status`), and the paper's values
     (``paper_*``; the paper reports one direction, unstated)."""
 
     key: str
@@ -753,6 +824,9 @@ class Table3Row:
     R_v: float
     R_e: float
     recovery: int | None
+    settled: int | None
+    cycle_period: int | None
+    final_deviation: float
     survived: bool
     outcome: str
     paper_R_t: float
@@ -777,7 +851,8 @@ def table3_rows(cases: Iterable[CaseResult], body_weight: float) -> list[Table3R
         rows.append(Table3Row(
             key=c.push.key, disturbance=label, kind=paper["kind"], direction="+x" if c.push.amplitude >= 0 else "-x",
             controller=c.controller, R_t=c.change["R_t"], R_v=c.change["R_v"], R_e=c.change["R_e"],
-            recovery=c.recovery, survived=c.survived, outcome=c.fail_status, paper_R_t=paper["R_t"],
+            recovery=c.recovery, settled=c.settled, cycle_period=c.cycle_period,
+            final_deviation=c.final_deviation, survived=c.survived, outcome=c.fail_status, paper_R_t=paper["R_t"],
             paper_R_v=paper["R_v"], paper_R_e=paper["R_e"], paper_recovery=paper["recovery"],
         ))  # fmt: skip
     return rows
@@ -890,6 +965,14 @@ class PulseSweep:
             return float("nan") if any(r is None for r in rec) else float(max(rec))
 
         return np.array([[worst(cell) for cell in row] for row in self.cube(controller)])
+
+    def settled_elsewhere(self, controller: str) -> int:
+        """How many of the controller's pulses it survived and settled after (:attr:`CaseResult.settled`)
+        without recovering, ending farther than ``recovery_tol`` from its undisturbed gait
+        (:attr:`CaseResult.final_deviation`): on another gait, not just slow to come back."""
+        tol = self.protocol.recovery_tol
+        return sum(c.survived and c.settled is not None and c.recovery is None and c.final_deviation > tol
+                   for row in self.cube(controller) for cell in row for c in cell)  # fmt: skip
 
     def to_dict(self) -> dict[str, Any]:
         return {"grid": self.grid.to_dict(), "protocol": self.protocol.to_dict(), "body_weight": self.body_weight,
@@ -1120,10 +1203,12 @@ def write_csv(results: RobustnessResults, out_dir: str | Path) -> list[Path]:
     if results.sweep is not None:
         bw = results.body_weight
         cols = ["controller", "amplitude_bw", "width", "onset", "survived", "failed_at", "fail_status", "recovery",
-                "dR_t", "dR_v", "dR_e", "peak_deviation", "mean_velocity"]  # fmt: skip
+                "settled", "cycle_period", "final_deviation", "dR_t", "dR_v", "dR_e", "peak_deviation",
+                "mean_velocity"]  # fmt: skip
         lines = [[c.controller, c.push.amplitude / bw, c.push.width, c.push.onset, c.survived, c.failed_at,
-                  c.fail_status, c.recovery, c.change["R_t"], c.change["R_v"], c.change["R_e"], c.peak_deviation,
-                  c.mean_velocity] for c in results.sweep.cases]  # fmt: skip
+                  c.fail_status, c.recovery, c.settled, c.cycle_period, c.final_deviation, c.change["R_t"],
+                  c.change["R_v"], c.change["R_e"], c.peak_deviation, c.mean_velocity]
+                 for c in results.sweep.cases]  # fmt: skip
         paths.append(_write(out / "pulse_sweep.csv", cols, lines))
     cols = list(PushLimit.__dataclass_fields__)
     paths.append(_write(out / "push_limits.csv", cols, [[getattr(lim, c) for c in cols] for lim in results.limits]))
@@ -1145,19 +1230,26 @@ def summary_lines(results: RobustnessResults) -> list[str]:
     def rec(v: int | None) -> str:
         return "-" if v is None else str(v)
 
+    def settled(r: Table3Row) -> str:
+        if r.settled is None:
+            return ""
+        return f", settled {r.settled} (period {r.cycle_period}), final deviation {r.final_deviation:.2g}"
+
     lines = [f"robustness ({'quick' if results.quick else 'default'} protocol: {results.protocol.n_strides} strides, "
              f"push at the touchdown of stride {results.protocol.warmup}); total "
              f"{results.timings.get('total', float('nan')):.1f} s"]  # fmt: skip
     for r in results.table3_rows():
         lines.append(f"  {r.direction} {r.disturbance:<24} {r.controller:<10} R_t {r.R_t:+7.1f} % (paper "
                      f"{r.paper_R_t:+.0f}), R_v {r.R_v:+7.1f} % ({r.paper_R_v:+.0f}), R_e {r.R_e:+7.1f} % "
-                     f"({r.paper_R_e:+.0f}), recovery {rec(r.recovery)} ({rec(r.paper_recovery)}), "
+                     f"({r.paper_R_e:+.0f}), recovery {rec(r.recovery)} ({rec(r.paper_recovery)}){settled(r)}, "
                      f"{'survived' if r.survived else 'FAILED: ' + r.outcome}")  # fmt: skip
     if results.sweep is not None:
         for name in results.sweep.controllers:
             surv = results.sweep.survival_map(name)
+            elsewhere = results.sweep.settled_elsewhere(name)
             lines.append(f"  pulse sweep, {name}: {100 * float(np.mean(surv)):.0f} % of {len(results.sweep.grid)} "
-                         "pulses survived")  # fmt: skip
+                         "pulses survived" + (f", {elsewhere} settled on another gait without recovering"
+                                              if elsewhere else ""))  # fmt: skip
     for lim in results.limits:
         more = "+" if lim.failed_at is None else ""
         lines.append(f"  constant push {'+x' if lim.direction > 0 else '-x'}, {lim.controller}: survives "
@@ -1212,11 +1304,13 @@ __all__ = [
     "constant_push_limits",
     "paper_cases",
     "parallel_map",
+    "period_distance",
     "reference_runs",
     "run_cases",
     "run_paper_cases",
     "run_pushes",
     "run_robustness",
+    "settling",
     "simulate_runs",
     "state_distance",
     "summary_lines",

@@ -2,7 +2,7 @@
 
 - :func:`case_traces`: one paper push, every controller: R_t per stride (disturbed against the
   undisturbed reference, the metric window shaded) above the impact state's distance to the
-  undisturbed gait (log scale, the recovery tolerance dashed, the recovery marked).
+  undisturbed gait (log scale, the recovery tolerance dashed, the recovery and the settling marked).
 - :func:`sweep_heatmaps`: the pulse sweep, one panel per controller over signed amplitude x width:
   the most strides to recover over the swept onsets (colour), cells where an onset failed hatched
   with the count, cells survived but not recovered within the run grey.
@@ -41,7 +41,8 @@ def case_traces(results: RobustnessResults, key: str, direction: int = 1) -> Fig
     x: strides after the onset touchdown (stride ``k`` ends at touchdown ``k + 1``). Top: R_t of
     each stride (solid) and of the reference run (dashed), the metric window shaded, a cross where
     a run stopped. Bottom: ``max_i |s_i - r_i| / STATE_SCALE_i`` at each touchdown (log scale), the
-    recovery tolerance dashed, a dot at the recovery."""
+    recovery tolerance dashed, a circle at the recovery, a square where the run settled on a cycle
+    (:attr:`~sebic.analysis.robustness.CaseResult.settled`)."""
     if key not in PAPER_PUSHES:
         raise ValueError(f"case_traces: unknown case {key!r}; cases: {list(PAPER_PUSHES)}")
     protocol = results.protocol
@@ -63,6 +64,8 @@ def case_traces(results: RobustnessResults, key: str, direction: int = 1) -> Fig
         bottom.semilogy(np.arange(len(dev)), np.maximum(dev, 1e-12), color=color, lw=1.5, marker=".", ms=3)
         if c.recovery is not None:
             bottom.semilogy([c.recovery], [max(dev[c.recovery], 1e-12)], "o", color=color, ms=7, mfc="none", mew=2)
+        if c.settled is not None:
+            bottom.semilogy([c.settled], [max(dev[c.settled], 1e-12)], "s", color=color, ms=5, mfc="none", mew=1.5)
         window = c.window
     if window is not None:
         for ax in (top, bottom):
@@ -70,7 +73,7 @@ def case_traces(results: RobustnessResults, key: str, direction: int = 1) -> Fig
     bottom.axhline(protocol.recovery_tol, color="0.3", ls="--", lw=1)
     top.set_ylabel("R_t per stride (dashed: undisturbed)")
     bottom.set_ylabel("distance to the gait\n[STATE_SCALE units]")
-    bottom.set_xlabel("strides after the onset touchdown (shaded: metric window; o: recovered)")
+    bottom.set_xlabel("strides after the onset touchdown (shaded: metric window; circle: recovered; square: settled)")
     top.legend(fontsize=8, loc="lower right")
     top.grid(alpha=0.3)
     bottom.grid(alpha=0.3, which="both")
@@ -82,8 +85,14 @@ def case_traces(results: RobustnessResults, key: str, direction: int = 1) -> Fig
 def _outcome(c: Any) -> str:
     if not c.survived:
         return f"failed ({c.fail_status})"
-    return "recovered in " + (f"{c.recovery} strides" if c.recovery is not None else "- (not within the run)") \
-        if c.push.vanishing else f"survived, final speed {c.final_velocity:.2f} m/s"  # fmt: skip
+    if not c.push.vanishing:
+        return f"survived, final speed {c.final_velocity:.2f} m/s"
+    if c.recovery is not None:
+        return f"recovered in {c.recovery} strides"
+    if c.settled is not None:
+        return (f"not recovered; settled in {c.settled} (period {c.cycle_period}), final deviation "
+                f"{c.final_deviation:.2g}")
+    return "recovered in - (not within the run)"
 
 
 def sweep_heatmaps(sweep: PulseSweep) -> Figure:

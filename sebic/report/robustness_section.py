@@ -26,16 +26,26 @@ def _rec(v: int | None) -> str:
     return "-" if v is None else str(v)
 
 
+def _settled(r: Table3Row) -> str:
+    return "-" if r.settled is None else f"{r.settled} ({r.cycle_period})"
+
+
+def _dev(v: float | None) -> str:
+    return "n/a" if v is None or not np.isfinite(v) else f"{v:.2g}"
+
+
 def table3_markdown(rows: list[Table3Row]) -> str:
-    """Markdown: the Table 3 layout, sebic's values beside the paper's (in brackets)."""
+    """Markdown: the Table 3 layout, sebic's values beside the paper's (in brackets), with when each run
+    settled on a cycle of period 1 or 2 (the period in brackets) and its final deviation."""
     lines = ["| disturbance | push | controller | ΔR_t (paper) | ΔR_v (paper) | ΔR_e (paper) | recovered in "
-             "(paper) | outcome |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+             "(paper) | settled in (period) | final deviation | outcome |",
+             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
     for r in rows:
         outcome = "survived" if r.survived else f"**failed** ({r.outcome})"
         lines.append(f"| {r.kind}: {r.disturbance} | {r.direction} | {r.controller} | {_pct(r.R_t)} "
                      f"({r.paper_R_t:+.0f} %) | {_pct(r.R_v)} ({r.paper_R_v:+.0f} %) | {_pct(r.R_e)} "
-                     f"({r.paper_R_e:+.0f} %) | {_rec(r.recovery)} ({_rec(r.paper_recovery)}) | "
-                     f"{outcome} |")  # fmt: skip
+                     f"({r.paper_R_e:+.0f} %) | {_rec(r.recovery)} ({_rec(r.paper_recovery)}) | {_settled(r)} | "
+                     f"{_dev(r.final_deviation)} | {outcome} |")  # fmt: skip
     return "\n".join(lines)
 
 
@@ -75,7 +85,13 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
         "(the constant push's steady state); R_t uses the phase-3 weights (1, 0, 4, 1). Recovered: the first of "
         f"{p.recovery_run} touchdowns in a row, after the push ended, within {p.recovery_tol:g} of the undisturbed "
         "gait in units of the LQR's acceptable deviations (0.05 rad, 0.5 rad/s, 0.1 m/s), counted in strides from "
-        "the push's onset. A run survives when no stride fails and it ends walking forward no faster than "
+        f"the push's onset. Settled in: counted the same way, to the first of {p.recovery_run} touchdowns in a row "
+        f"after the push ended that each lie within {p.recovery_tol:g} of the touchdown 1 or 2 strides before (the "
+        "period, in brackets: the least that fits), i.e. periodic again on whatever gait. A controller can settle "
+        "on a different cycle than its undisturbed one: it then survives and settles but never recovers, and the "
+        f"final deviation, the mean distance to the undisturbed gait over the last {p.steady_window} strides in the "
+        "same units (near 0 once recovered), says how far from that gait it ends. A run survives when no stride "
+        "fails and it ends walking forward no faster than "
         f"{p.max_speed:g} m/s: on this model a pushed leg can otherwise be carried off at tens of m/s with every "
         "stride ending ok. The paper does not say which way it pushed; both ways are shown. Paper values in "
         "brackets.\n\n" + table3_markdown(results.table3_rows())
@@ -93,9 +109,12 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
         for name in sw.controllers:
             surv = sw.survival_map(name)
             rec = sw.recovery_map(name)
+            elsewhere = sw.settled_elsewhere(name)
             lines.append(f"{name}: {100 * float(np.mean(surv)):.0f} % of the {len(sw.grid)} pulses survived"
                          + (f", recovery {np.nanmin(rec):.0f} to {np.nanmax(rec):.0f} strides where all onsets "
-                            "recovered" if np.isfinite(rec).any() else ""))  # fmt: skip
+                            "recovered" if np.isfinite(rec).any() else "")
+                         + (f", {elsewhere} of them settled on another gait without recovering (final deviation "
+                            f"above {sw.protocol.recovery_tol:g})" if elsewhere else ""))  # fmt: skip
         doc.add(
             "### Pulse sweep\n\n"
             f"Square pulses of {', '.join(f'{a:+g}' for a in sw.grid.amplitudes)} BW for "

@@ -1,6 +1,6 @@
-"""The robustness protocol: exact zero push, bit-identical before the onset, batched = per-case, what the
-physics gives for open loop against LQR, monotonic survival on a small grid, a bisection that brackets
-survival, file round trips, determinism, and clear errors."""
+"""The robustness protocol: exact zero push, bit-identical before the onset, batched = per-case, the
+recovery and settling rules on made-up runs, what the physics gives for open loop against LQR, monotonic
+survival on a small grid, a bisection that brackets survival, file round trips, determinism, and clear errors."""
 
 from __future__ import annotations
 
@@ -32,6 +32,7 @@ from sebic.analysis.robustness import (
     constant_push_limits,
     paper_cases,
     parallel_map,
+    period_distance,
     run_paper_cases,
     run_pushes,
     run_robustness,
@@ -140,6 +141,9 @@ def test_zero_push_changes_nothing_exactly(gait: Gait) -> None:
         assert np.array_equal(c.series.impact_states, c.reference_series.impact_states)
         assert np.array_equal(c.series.R_t, c.reference_series.R_t)
     assert [c.recovery for c in cases] == [0, None, 0, None]  # a constant push has no recovery
+    # Started at the fixed point, both gaits are periodic from the onset touchdown (against the warmup's).
+    assert [(c.settled, c.cycle_period) for c in cases] == [(0, 1), (None, None), (0, 1), (None, None)]
+    assert all(c.final_deviation == 0.0 for c in cases)
 
 
 def test_disturbed_run_is_bit_identical_before_the_onset(gait: Gait, bw: float) -> None:
@@ -216,6 +220,53 @@ def test_recovery_rule_on_a_made_up_run() -> None:
     assert not stalled.survived and stalled.fail_status == "stalled" and stalled.recovery is None
 
 
+def made_up_series(impact: np.ndarray, last: str = "ok") -> RunSeries:
+    """A run of ``len(impact) - 1`` strides of 0.4 s at 1.5 m/s through the touchdowns ``impact``, all ok but
+    the last, which ends ``last``."""
+    m = len(impact) - 1
+    return RunSeries(("ok",) * (m - 1) + (last,), impact, np.zeros((m, 6)), np.full(m, 0.4), np.full(m, 0.6),
+                     np.full(m, 1.5), np.ones((m, 4)), np.ones(m))  # fmt: skip
+
+
+@pytest.mark.parametrize(("offset", "settled", "period", "recovery"), [(2.0, 5, 2, None), (0.3, 3, 1, 3)])
+def test_settling_on_a_made_up_cycle_offset_from_the_gait(offset: float, settled: int, period: int,
+                                                          recovery: int | None) -> None:  # fmt: skip
+    """A transient decaying onto a 2-cycle ``offset`` (STATE_SCALE units) away from the undisturbed fixed point.
+
+    The cycle alternates between ``s*`` plus ``offset`` in the first angle and in the second, so its two
+    touchdowns are ``offset`` apart and both ``offset`` from ``s*``; the transient ``e_m = 3 / 2^m`` is in the
+    first speed. Period 2: ``d_2(m) = e_{m-2} - e_m = 9 / 2^m``, within 0.5 from m = 5 on (0.56 at 4). Offset
+    2: never period 1, never recovered. Offset 0.3: period 1 within the tolerance, ``d_1(m) = max(0.3, 3 /
+    2^m)`` within 0.5 from m = 3 on, and recovered there too (the distance to ``s*`` is the same).
+    """
+    protocol = RobustnessProtocol(warmup=0, n_strides=20, window=2, steady_window=4, recovery_tol=0.5,
+                                  recovery_run=3)  # fmt: skip
+    scale = np.array([0.05, 0.05, 0.5, 0.5, 0.1, 0.1])
+    s_star = np.array([0.3, -0.2, 1.0, -2.0, 1.4, -0.1])
+    m = np.arange(21)
+    states = np.tile(s_star, (21, 1))
+    states[m % 2 == 0, 0] += offset * scale[0]
+    states[m % 2 == 1, 1] += offset * scale[1]
+    states[:, 4] += 3.0 * 0.5**m * scale[4]
+    d2 = period_distance(states, 2)
+    assert np.isnan(d2[:2]).all() and np.allclose(d2[2:], 9.0 * 0.5 ** m[2:], rtol=1e-9)
+    ref = made_up_series(np.tile(s_star, (21, 1)))
+    c = case_metrics("x", Push(10.0, 0.1), made_up_series(states), ref, protocol)
+    assert c.survived and (c.settled, c.cycle_period, c.recovery) == (settled, period, recovery)
+    assert c.final_deviation == pytest.approx(offset, rel=1e-9)
+    sweep = PulseSweep(PulseGrid((0.1,), (0.1,)), protocol, 100.0, ("x",), (c,))
+    assert sweep.settled_elsewhere("x") == (recovery is None)  # offset 2 is another gait; 0.3 recovered
+    # Settling counts touchdowns after the push ended: lasting to 2.5 s, the first is 7 (at 2.8 s).
+    late = case_metrics("x", Push(10.0, 2.5), made_up_series(states), ref, protocol)
+    assert (late.settled, late.cycle_period) == (7, period)
+    # No settling under a push that never ends (its final deviation is still the cycle's offset) ...
+    never = case_metrics("x", Push(10.0, None), made_up_series(states), ref, protocol)
+    assert (never.settled, never.cycle_period) == (None, None) and never.final_deviation == pytest.approx(offset)
+    # ... nor in a run that fell (no final deviation either).
+    fell = case_metrics("x", Push(10.0, 0.1), made_up_series(states[:10], "fell"), ref, protocol)
+    assert not fell.survived and fell.settled is None and math.isnan(fell.final_deviation)
+
+
 # ---- what the physics gives -----------------------------------------------------------------------
 
 
@@ -237,6 +288,11 @@ def test_lqr_recovers_sooner_from_a_backward_pulse_but_falls_forward(gait: Gait,
     assert lqr_back.change["R_t"] > ol_back.change["R_t"]
     assert ol_fwd.survived and ol_fwd.recovery is not None
     assert not lqr_fwd.survived and lqr_fwd.fail_status == "no_liftoff" and lqr_fwd.recovery is None
+    # Fixed-point gaits that recover have settled by then, on their own fixed point (period 1).
+    for c in (ol_back, ol_fwd, lqr_back):
+        assert c.settled is not None and c.settled <= c.recovery and c.cycle_period == 1
+        assert c.final_deviation < QUICK_PROTOCOL.recovery_tol
+    assert lqr_fwd.settled is None and math.isnan(lqr_fwd.final_deviation)
 
 
 def test_larger_pulses_never_survive_where_smaller_ones_fail(gait: Gait) -> None:
@@ -305,6 +361,15 @@ def test_json_round_trip(small_results: RobustnessResults, tmp_path: Path) -> No
     # A case that failed early has NaN final speed; it survives the trip as NaN.
     failed = [x for x in back.cases if not x.survived and x.failed_at is not None]
     assert failed and all(math.isnan(x.final_velocity) for x in failed)
+    # Results written before settled / cycle_period / final_deviation existed still load, without them.
+    settled = next(x for x in small_results.cases if x.settled is not None)
+    old = settled.to_dict()
+    assert old["cycle_period"] == 1 and old["final_deviation"] is not None
+    for key in ("settled", "cycle_period", "final_deviation"):
+        del old[key]
+    older = CaseResult.from_dict(old)
+    assert older.settled is None and older.cycle_period is None and math.isnan(older.final_deviation)
+    assert older.recovery == settled.recovery and older.change == settled.change
 
 
 def test_determinism_and_n_jobs(gait: Gait, bw: float) -> None:
@@ -326,6 +391,7 @@ def test_section_and_files(small_results: RobustnessResults, tmp_path: Path) -> 
     add_robustness_section(doc, small_results)
     md = doc.markdown()
     assert "## Robustness to pushes at the hip" in md and "A = 60% BW, W = 0.4 s" in md and "(-95 %)" in md
+    assert "| settled in (period) | final deviation |" in md and "settle on a different cycle" in md
     assert len(doc.figures) == 8 and "robustness_pulse_sweep" in doc.figures
     with pytest.raises(ValueError, match="RobustnessResults"):
         add_robustness_section(doc, {})  # type: ignore[arg-type]
@@ -335,6 +401,11 @@ def test_section_and_files(small_results: RobustnessResults, tmp_path: Path) -> 
     with open(tmp_path / "csv" / "table3.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 12 and rows[0]["paper_R_t"] == "-50" and rows[4]["recovery"] == ""
+    assert rows[4]["settled"] == "" and float(rows[4]["final_deviation"]) > 0
+    assert (rows[7]["controller"], rows[7]["cycle_period"]) == ("LQR", "1")
+    with open(tmp_path / "csv" / "pulse_sweep.csv", newline="") as fh:
+        sweep = list(csv.DictReader(fh))
+    assert {"settled", "cycle_period", "final_deviation"} <= set(sweep[0])
 
 
 def test_run_robustness_writes_its_files(tmp_path: Path) -> None:
