@@ -111,7 +111,8 @@ def test_config_validation():
 def _short(strides: int, learning_starts: int, seed: int = 0) -> TrainingConfig:
     return TrainingConfig(seed=seed, phases=(PhaseConfig(max_strides=strides, tolerance=NO_PLATEAU),) * 3,
                           learning_starts=learning_starts, batch_size=128, buffer_size=10_000, warm_start=None,
-                          n_envs=1, env=EnvConfig(), action_noise=0.1, eval_every=10_000)  # fmt: skip
+                          n_envs=1, env=EnvConfig(), action_noise=0.1, eval_every=10_000,
+                          learning_rate=1e-3)  # fmt: skip
 
 
 def test_short_phase_one_training_beats_random_policy():
