@@ -161,12 +161,6 @@ PAPER_PUSHES: dict[str, tuple[float, float | None]] = {
 DIRECTIONS = (1, -1)
 
 
-def _int(owner: str, name: str, value: object, minimum: int) -> int:
-    if isinstance(value, bool) or not isinstance(value, int | np.integer) or value < minimum:
-        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
-    return int(value)
-
-
 def _direction(owner: str, value: object) -> int:
     if isinstance(value, bool) or value not in DIRECTIONS:
         raise ValueError(f"{owner}: direction must be +1 (forward) or -1 (backward), got {value!r}")
@@ -272,11 +266,11 @@ class RobustnessProtocol:
 
     def __post_init__(self) -> None:
         owner = "RobustnessProtocol"
-        _int(owner, "warmup", self.warmup, 0)
-        _int(owner, "n_strides", self.n_strides, self.warmup + 1)
+        check.integer(owner, "warmup", self.warmup, 0)
+        check.integer(owner, "n_strides", self.n_strides, self.warmup + 1)
         n_after = self.n_strides - self.warmup
         for name in ("window", "steady_window", "recovery_run"):
-            value = _int(owner, name, getattr(self, name), 1)
+            value = check.integer(owner, name, getattr(self, name), 1)
             if value > n_after:
                 raise ValueError(f"{owner}.{name} = {value} exceeds the {n_after} strides after the push's "
                                  f"onset (n_strides - warmup)")  # fmt: skip
@@ -400,7 +394,7 @@ def simulate_runs(
     clock = np.array(np.broadcast_to(np.asarray(clocks, dtype=float), (k,)))
     if not np.all(np.isfinite(clock)):
         raise ValueError("simulate_runs: clocks must be finite")
-    n = _int("simulate_runs", "n", n, 0)
+    n = check.integer("simulate_runs", "n", n, 0)
     rec: list[dict[str, list]] = [{"status": [], "impact_states": [s[i].copy()], "thetas": [], "stride_time": [],
                                    "stride_length": [], "mean_velocity": [], "terms": [], "R_t": []}
                                   for i in range(k)]  # fmt: skip
@@ -513,7 +507,7 @@ def period_distance(states: np.ndarray, period: int) -> np.ndarray:
     """Per row ``m`` of ``states`` (m, 6): ``max_i |s_{m,i} - s_{m-period,i}| / STATE_SCALE_i``, the
     distance to the state ``period`` rows before; NaN for the first ``period`` rows. Shape (m,)."""
     s = np.asarray(states, dtype=float)
-    p = _int("period_distance", "period", period, 1)
+    p = check.integer("period_distance", "period", period, 1)
     out = np.full(len(s), np.nan)
     if len(s) > p:
         out[p:] = np.max(np.abs(s[p:] - s[:-p]) / STATE_SCALE, axis=1)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 
 import numpy as np
@@ -33,6 +34,13 @@ def non_negative(owner: str, name: str, value: float) -> float:
     if x < 0:
         raise ValueError(f"{owner}.{name} must be non-negative, got {value!r}")
     return x
+
+
+def integer(owner: str, name: str, value: object, minimum: int = 1) -> int:
+    """``value`` as an int; ``ValueError`` if it is not an integer (booleans are not) or below ``minimum``."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < minimum:
+        raise ValueError(f"{owner}.{name} must be an integer >= {minimum}, got {value!r}")
+    return int(value)
 
 
 def choice(owner: str, name: str, value: str, allowed: Sequence[str]) -> str:

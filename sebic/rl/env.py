@@ -78,10 +78,7 @@ class EnvConfig:
         if self.weights is not None:
             object.__setattr__(self, "weights", RewardWeights.of(self.weights))
         for name in ("max_strides", "visited_capacity"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < 1:
-                raise ValueError(f"EnvConfig.{name} must be a positive integer, got {value!r}")
-            object.__setattr__(self, name, int(value))
+            object.__setattr__(self, name, check.integer("EnvConfig", name, getattr(self, name)))
         check.choice("EnvConfig", "reset_mode", self.reset_mode, RESET_MODES)
         noise = check.vector("EnvConfig.reset_noise", self.reset_noise, 6)
         if np.any(noise < 0):

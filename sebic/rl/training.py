@@ -37,6 +37,7 @@ from stable_baselines3.common.utils import set_random_seed
 from tqdm.auto import tqdm
 
 from sebic.model import serialisation
+from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
 from sebic.rl.checkpoints import RunDirectory
 from sebic.rl.env import EnvConfig
@@ -110,14 +111,6 @@ class ReweightableReplayBuffer(ReplayBuffer):
 # ---- configuration --------------------------------------------------------------------------------
 
 
-def _positive_int(owner: str, name: str, value: Any, *, allow_zero: bool = False) -> int:
-    low = 0 if allow_zero else 1
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
-        kind = "a non-negative" if allow_zero else "a positive"
-        raise ValueError(f"{owner}.{name} must be {kind} integer, got {value!r}")
-    return int(value)
-
-
 @dataclass(frozen=True)
 class PhaseConfig:
     """Stopping rule of one phase.
@@ -136,10 +129,9 @@ class PhaseConfig:
     min_strides: int = 20_000
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "min_strides", _positive_int("PhaseConfig", "min_strides", self.min_strides,
-                                                              allow_zero=True))
+        object.__setattr__(self, "min_strides", check.integer("PhaseConfig", "min_strides", self.min_strides, 0))
         for name in ("max_strides", "window", "patience"):
-            object.__setattr__(self, name, _positive_int("PhaseConfig", name, getattr(self, name)))
+            object.__setattr__(self, name, check.integer("PhaseConfig", name, getattr(self, name)))
         tol = self.tolerance
         if not isinstance(tol, numbers.Real) or isinstance(tol, bool) or math.isnan(tol) or tol == math.inf:
             raise ValueError(f"PhaseConfig.tolerance must be a real number (or -inf), got {tol!r}")
@@ -209,13 +201,13 @@ class TrainingConfig:
         if self.warm_start is not None and not isinstance(self.warm_start, WarmStartConfig):
             raise ValueError(f"TrainingConfig.warm_start must be a WarmStartConfig or None, got {self.warm_start!r}")
         object.__setattr__(self, "learning_starts",
-                           _positive_int("TrainingConfig", "learning_starts", self.learning_starts, allow_zero=True))
+                           check.integer("TrainingConfig", "learning_starts", self.learning_starts, 0))
         arch = tuple(self.net_arch)
         if not arch:
             raise ValueError("TrainingConfig.net_arch must have at least one hidden layer")
-        object.__setattr__(self, "net_arch", tuple(_positive_int("TrainingConfig", "net_arch", h) for h in arch))
+        object.__setattr__(self, "net_arch", tuple(check.integer("TrainingConfig", "net_arch", h) for h in arch))
         for name in ("n_envs", "buffer_size", "batch_size", "eval_every", "eval_strides", "torch_threads"):
-            object.__setattr__(self, name, _positive_int("TrainingConfig", name, getattr(self, name)))
+            object.__setattr__(self, name, check.integer("TrainingConfig", name, getattr(self, name)))
         if not isinstance(self.env, EnvConfig):
             raise ValueError(f"TrainingConfig.env must be an EnvConfig, got {type(self.env).__name__}")
         for name, low, high in (("learning_rate", 0.0, math.inf), ("gamma", 0.0, 1.0), ("tau", 0.0, 1.0)):

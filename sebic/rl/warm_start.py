@@ -31,15 +31,9 @@ import torch.nn.functional as F
 from stable_baselines3 import TD3
 from stable_baselines3.common.utils import polyak_update
 
+from sebic.model import validation as check
 from sebic.optim.stride_feedback import StrideFeedback
 from sebic.rl.vec_env import SebicVecEnv
-
-
-def _count(name: str, value: Any, *, allow_zero: bool = False) -> int:
-    low = 0 if allow_zero else 1
-    if isinstance(value, bool) or not isinstance(value, numbers.Integral) or value < low:
-        raise ValueError(f"WarmStartConfig.{name} must be an integer >= {low}, got {value!r}")
-    return int(value)
 
 
 def _real(name: str, value: Any, low: float, high: float = math.inf) -> float:
@@ -70,8 +64,8 @@ class WarmStartConfig:
 
     def __post_init__(self) -> None:
         for name in ("demo_strides", "clone_steps", "clone_batch"):
-            object.__setattr__(self, name, _count(name, getattr(self, name)))
-        object.__setattr__(self, "critic_steps", _count("critic_steps", self.critic_steps, allow_zero=True))
+            object.__setattr__(self, name, check.integer("WarmStartConfig", name, getattr(self, name)))
+        object.__setattr__(self, "critic_steps", check.integer("WarmStartConfig", "critic_steps", self.critic_steps, 0))
         noise = self.demo_noise
         if isinstance(noise, str | bytes) or not hasattr(noise, "__iter__"):
             raise ValueError(f"WarmStartConfig.demo_noise must be a sequence of numbers, got {noise!r}")
