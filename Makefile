@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint derive report bench baseline policy clean
+.PHONY: help install test lint format derive report bench baseline policy clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -19,13 +19,19 @@ $(STAMP): pyproject.toml constraints.txt
 
 install: $(STAMP) ## Create the venv and install sebic[dev] from constraints.txt
 
-test: $(STAMP) ## Lint, check generated code is current, run pytest (extra args: PYTEST_ARGS=...)
+test: $(STAMP) ## Lint and format check, check generated code is current, run pytest (extra args: PYTEST_ARGS=...)
 	$(VENV)/bin/ruff check sebic tests bench
+	$(VENV)/bin/ruff format --check sebic tests bench
 	$(VENV)/bin/sebic derive --check
 	$(PY) -m pytest -q -n 2 $(PYTEST_ARGS)
 
-lint: $(STAMP) ## ruff check
+lint: $(STAMP) ## ruff check and ruff format --check
 	$(VENV)/bin/ruff check sebic tests bench
+	$(VENV)/bin/ruff format --check sebic tests bench
+
+format: $(STAMP) ## Format the code (ruff format) and apply ruff's safe fixes
+	$(VENV)/bin/ruff format sebic tests bench
+	$(VENV)/bin/ruff check --fix sebic tests bench
 
 derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 	$(VENV)/bin/sebic derive

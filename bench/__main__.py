@@ -6,8 +6,12 @@ import sys
 
 from bench import optimiser, passive, stride_throughput, training
 
-BENCHMARKS = {"strides": stride_throughput.main, "optimiser": optimiser.main, "passive": passive.main,
-              "training": training.main}
+BENCHMARKS = {
+    "strides": stride_throughput.main,
+    "optimiser": optimiser.main,
+    "passive": passive.main,
+    "training": training.main,
+}
 
 
 def main(argv: list[str]) -> int:

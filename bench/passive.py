@@ -18,6 +18,8 @@ def main() -> None:
     table = evaluate_designs(DEFAULT_GRID, n_jobs=2, progress=False)
     wall = time.perf_counter() - t
     print("== passive-design sweep ==")
-    print(f"{len(table)} designs, {len(table.ok_rows())} feasible, {wall:.1f} s on 2 jobs (target <= 180 s); "
-          f"one cold baseline solve {one:.1f} s; sweep = {wall / one:.1f} cold solves "
-          f"({wall / len(table):.2f} s per design)")  # fmt: skip
+    print(
+        f"{len(table)} designs, {len(table.ok_rows())} feasible, {wall:.1f} s on 2 jobs (target <= 180 s); "
+        f"one cold baseline solve {one:.1f} s; sweep = {wall / one:.1f} cold solves "
+        f"({wall / len(table):.2f} s per design)"
+    )

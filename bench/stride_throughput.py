@@ -46,7 +46,7 @@ def workload(leg: Leg, family: str, n: int, seed: int = 0) -> tuple[np.ndarray, 
     return s + rng.normal(scale=0.005, size=(n, 6)), th * (1 + rng.normal(scale=0.005, size=(n, 6)))
 
 
-def _rate(fn, count: int, repeat: int = 3) -> float:  # noqa: ANN001
+def _rate(fn, count: int, repeat: int = 3) -> float:
     best = float("inf")
     for _ in range(repeat):
         t = time.perf_counter()
@@ -60,10 +60,14 @@ def main() -> None:
 
     compiled, vm = Leg(backend="compiled"), Leg(backend="vm")
     print("== stride throughput (one core) ==")
-    print(f"settings: h_ground {compiled.settings.h_ground:g} s, h_air {compiled.settings.h_air:g} s; "
-          "reference: scipy Radau, rtol 1e-10, located events")  # fmt: skip
-    header = (f"{'family':<12} {'stride':>7} {'stance':>7} {'batched/s':>10} {'single/s':>9} {'VM/s':>7} "
-              f"{'ref/s':>6} {'batched/ref':>11} {'single/ref':>10} {'max|fast-ref|':>13}")  # fmt: skip
+    print(
+        f"settings: h_ground {compiled.settings.h_ground:g} s, h_air {compiled.settings.h_air:g} s; "
+        "reference: scipy Radau, rtol 1e-10, located events"
+    )
+    header = (
+        f"{'family':<12} {'stride':>7} {'stance':>7} {'batched/s':>10} {'single/s':>9} {'VM/s':>7} "
+        f"{'ref/s':>6} {'batched/ref':>11} {'single/ref':>10} {'max|fast-ref|':>13}"
+    )
     print(header)
     worst = 0.0
     for family in FAMILIES:
@@ -80,8 +84,10 @@ def main() -> None:
         ref_rate = 3 / (time.perf_counter() - t)
         err = max(float(np.max(np.abs(r.impact_state - q.impact_state))) for r, q in zip(ref, results, strict=False))
         worst = max(worst, err)
-        print(f"{family:<12} {np.mean([r.stride_time for r in ok]) * 1e3:5.0f}ms "
-              f"{np.mean([r.stance_fraction for r in ok]) * 100:6.0f}% {batched:10.0f} {single:9.0f} {vm_rate:7.0f} "
-              f"{ref_rate:6.2f} {batched / ref_rate:10.0f}x {single / ref_rate:9.0f}x {err:13.1e}"
-              + ("" if len(ok) == len(results) else f"  ({len(results) - len(ok)} not ok)"))  # fmt: skip
+        print(
+            f"{family:<12} {np.mean([r.stride_time for r in ok]) * 1e3:5.0f}ms "
+            f"{np.mean([r.stance_fraction for r in ok]) * 100:6.0f}% {batched:10.0f} {single:9.0f} {vm_rate:7.0f} "
+            f"{ref_rate:6.2f} {batched / ref_rate:10.0f}x {single / ref_rate:9.0f}x {err:13.1e}"
+            + ("" if len(ok) == len(results) else f"  ({len(results) - len(ok)} not ok)")
+        )
     print(f"targets: >= 1000 strides/s, >= 100x the reference, agreement 1e-4 (worst here {worst:.1e})")

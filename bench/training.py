@@ -19,7 +19,7 @@ from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig
 
 
-def _strides_per_second(env, actions: np.ndarray, steps: int) -> float:  # noqa: ANN001
+def _strides_per_second(env, actions: np.ndarray, steps: int) -> float:
     env.reset()
     t = time.perf_counter()
     for _ in range(steps):
@@ -27,7 +27,7 @@ def _strides_per_second(env, actions: np.ndarray, steps: int) -> float:  # noqa:
     return steps * len(actions) / (time.perf_counter() - t)
 
 
-def env_throughput(gait) -> dict[str, float]:  # noqa: ANN001
+def env_throughput(gait) -> dict[str, float]:
     """Strides/s with the baseline action: one SebicEnv, SebicVecEnv(n) and DummyVecEnv(n) of SebicEnvs."""
     u = SebicEnv(gait=gait).baseline_action
     single = SebicEnv(EnvConfig(max_strides=10_000), gait=gait)
@@ -44,7 +44,7 @@ def env_throughput(gait) -> dict[str, float]:  # noqa: ANN001
     return out
 
 
-def learner_throughput(gait, steps: int = 500) -> dict[str, float]:  # noqa: ANN001
+def learner_throughput(gait, steps: int = 500) -> dict[str, float]:
     """SB3 TD3 updates/s (batch 256, [256, 256]) against a bare torch update of the same nets."""
     th.set_num_threads(1)
     env = SebicVecEnv(1, seed=0, gait=gait)
@@ -73,30 +73,43 @@ def learner_throughput(gait, steps: int = 500) -> dict[str, float]:  # noqa: ANN
     return {"sb3": sb3, "bare": bare}
 
 
-def simulation_share(gait, strides: int = 2_000) -> dict[str, float]:  # noqa: ANN001
+def simulation_share(gait, strides: int = 2_000) -> dict[str, float]:
     """A short warm-started phase-1 run with the shipped config's env and learner settings."""
-    cfg = TrainingConfig(phases=(PhaseConfig(max_strides=strides, tolerance=-math.inf),) * 3,
-                         warm_start=WarmStartConfig(demo_strides=1_000, critic_steps=100),
-                         eval_every=10**9)  # fmt: skip
+    cfg = TrainingConfig(
+        phases=(PhaseConfig(max_strides=strides, tolerance=-math.inf),) * 3,
+        warm_start=WarmStartConfig(demo_strides=1_000, critic_steps=100),
+        eval_every=10**9,
+    )
     result = train_phases(cfg, phases=(1,), gait=gait)
     learn = result.phases[0].seconds
-    return {"strides": strides, "seconds": learn, "sim_seconds": result.sim_seconds,
-            "share": result.sim_seconds / learn, "strides_per_s": strides / learn}  # fmt: skip
+    return {
+        "strides": strides,
+        "seconds": learn,
+        "sim_seconds": result.sim_seconds,
+        "share": result.sim_seconds / learn,
+        "strides_per_s": strides / learn,
+    }
 
 
 def main() -> None:
     gait = load_baseline()
     env = env_throughput(gait)
     print("== RL env throughput (strides/s, baseline action) ==")
-    print(f"single SebicEnv {env['single']:.0f}; SebicVecEnv(4) {env['vec4']:.0f} vs DummyVecEnv(4) {env['dummy4']:.0f}"
-          f" ({env['vec4'] / env['dummy4']:.2f}x); SebicVecEnv(8) {env['vec8']:.0f} vs DummyVecEnv(8) "
-          f"{env['dummy8']:.0f} ({env['vec8'] / env['dummy8']:.2f}x)")  # fmt: skip
+    print(
+        f"single SebicEnv {env['single']:.0f}; SebicVecEnv(4) {env['vec4']:.0f} vs DummyVecEnv(4) {env['dummy4']:.0f}"
+        f" ({env['vec4'] / env['dummy4']:.2f}x); SebicVecEnv(8) {env['vec8']:.0f} vs DummyVecEnv(8) "
+        f"{env['dummy8']:.0f} ({env['vec8'] / env['dummy8']:.2f}x)"
+    )
     learn = learner_throughput(gait)
     print("== TD3 learner ==")
-    print(f"SB3 TD3.train {learn['sb3']:.0f} updates/s vs bare torch update {learn['bare']:.0f}/s "
-          f"(SB3 at {learn['sb3'] / learn['bare']:.2f}x of bare)")  # fmt: skip
+    print(
+        f"SB3 TD3.train {learn['sb3']:.0f} updates/s vs bare torch update {learn['bare']:.0f}/s "
+        f"(SB3 at {learn['sb3'] / learn['bare']:.2f}x of bare)"
+    )
     share = simulation_share(gait)
     print("== training: simulation share ==")
-    print(f"{share['strides']} strides (4 sub-envs, one update per stride) in {share['seconds']:.1f} s "
-          f"({share['strides_per_s']:.0f} strides/s); simulating {share['sim_seconds']:.1f} s = "
-          f"{100 * share['share']:.1f} % (target < 10 %)")  # fmt: skip
+    print(
+        f"{share['strides']} strides (4 sub-envs, one update per stride) in {share['seconds']:.1f} s "
+        f"({share['strides_per_s']:.0f} strides/s); simulating {share['sim_seconds']:.1f} s = "
+        f"{100 * share['share']:.1f} % (target < 10 %)"
+    )

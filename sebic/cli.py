@@ -80,7 +80,7 @@ def simulate(
         raise typer.Exit(1)
 
 
-def _simulate_summary(result) -> list[str]:  # noqa: ANN001 - a sebic.model.scenario.ScenarioResult
+def _simulate_summary(result) -> list[str]:
     scenario = result.scenario
     if scenario.kind == "drop":
         x = result.trajectory.x[-1]
@@ -99,17 +99,23 @@ def _simulate_summary(result) -> list[str]:  # noqa: ANN001 - a sebic.model.scen
         "stride  status      time [s]  length [m]  stance fraction",
     ]
     for i, s in enumerate(result.strides, start=1):
-        lines.append(f"{i:6d}  {s.status.label:<10}  {s.stride_time:8.4f}  {s.stride_length:10.4f}  "
-                     f"{s.stance_fraction:15.3f}")
+        lines.append(
+            f"{i:6d}  {s.status.label:<10}  {s.stride_time:8.4f}  {s.stride_length:10.4f}  {s.stance_fraction:15.3f}"
+        )
     return lines
-
 
 
 @app.command()
 def report(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("report"),
-    retrain: Annotated[bool, typer.Option("--retrain", help="Train the policy anew (warm start from the baseline, "
-                                          "tens of minutes) instead of re-evaluating the shipped one.")] = False,
+    retrain: Annotated[
+        bool,
+        typer.Option(
+            "--retrain",
+            help="Train the policy anew (warm start from the baseline, "
+            "tens of minutes) instead of re-evaluating the shipped one.",
+        ),
+    ] = False,
     jobs: Annotated[int, typer.Option("--jobs", help="Worker processes of the robustness study.")] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
@@ -133,8 +139,12 @@ def optimise(
     method: Annotated[str, typer.Option("--method", help="simulator | collocation")] = "simulator",
     actuation: Annotated[str, typer.Option("--actuation", help="external | joint_torque")] = "external",
     bounds: Annotated[str, typer.Option("--bounds", help="default | hardware (|A| <= 1.5 kN, >= 10 ms)")] = "default",
-    codesign: Annotated[str, typer.Option("--codesign", help="Passive parameters to co-design, e.g. "
-                                          "k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee")] = "",
+    codesign: Annotated[
+        str,
+        typer.Option(
+            "--codesign", help="Passive parameters to co-design, e.g. k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee"
+        ),
+    ] = "",
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures beside OUT.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
@@ -177,12 +187,22 @@ def optimise(
 
 @app.command()
 def passive(
-    grid: Annotated[Path | None, typer.Option("--grid", help="Design grid (.toml or .json, see examples/"
-                    "passive_grid.toml); default: K_knee x K_hip, linear and stiffening (30 designs).")] = None,
+    grid: Annotated[
+        Path | None,
+        typer.Option(
+            "--grid",
+            help="Design grid (.toml or .json, see examples/"
+            "passive_grid.toml); default: K_knee x K_hip, linear and stiffening (30 designs).",
+        ),
+    ] = None,
     vref: Annotated[float, typer.Option("--vref", help="Gait speed v_ref (m/s).")] = 1.5,
     jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
-    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address "
-                         "(e.g. tcp://host:8786): run the sweep on that cluster.")] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the sweep on that cluster."
+        ),
+    ] = None,
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/passive"),
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
@@ -213,14 +233,28 @@ def passive(
 @app.command()
 def robustness(
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/robustness"),
-    quick: Annotated[bool, typer.Option("--quick", help="The quick protocol (33 strides, 12 pulses, limits to "
-                                        "0.02 BW): seconds instead of minutes.")] = False,
+    quick: Annotated[
+        bool,
+        typer.Option(
+            "--quick", help="The quick protocol (33 strides, 12 pulses, limits to 0.02 BW): seconds instead of minutes."
+        ),
+    ] = False,
     jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
-    scheduler: Annotated[str | None, typer.Option("--scheduler", help="Dask scheduler address "
-                         "(e.g. tcp://host:8786): run the study on that cluster.")] = None,
-    policy: Annotated[str | None, typer.Option("--policy", help="RL policy file (.pt with its .json) to test "
-                      "beside the baselines; default: the shipped policy (skipped with a note if there is "
-                      "none); 'none': the baselines only.")] = None,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the study on that cluster."
+        ),
+    ] = None,
+    policy: Annotated[
+        str | None,
+        typer.Option(
+            "--policy",
+            help="RL policy file (.pt with its .json) to test "
+            "beside the baselines; default: the shipped policy (skipped with a note if there is "
+            "none); 'none': the baselines only.",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
 ) -> None:
     """Robustness to horizontal pushes at the hip: the paper's Table 3 cases both ways, a pulse sweep and
@@ -252,7 +286,7 @@ def robustness(
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(str(p.relative_to(out)) for p in paths)}")
 
 
-def _robustness_policy(policy: str | None):  # noqa: ANN202 - a sebic.rl.policy.PolicyController or None
+def _robustness_policy(policy: str | None):
     """The RL controller of ``sebic robustness --policy``: None for 'none' or a missing shipped policy."""
     if policy is not None and policy.strip().lower() == "none":
         return None
@@ -262,14 +296,17 @@ def _robustness_policy(policy: str | None):  # noqa: ANN202 - a sebic.rl.policy.
         try:
             return load_policy()
         except FileNotFoundError as exc:
-            typer.echo(f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
-                       "and installs it; --policy PATH tests another one.", err=True)  # fmt: skip
+            typer.echo(
+                f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
+                "and installs it; --policy PATH tests another one.",
+                err=True,
+            )
             return None
     try:
         return load_policy(Path(policy))
     except (ValueError, OSError) as exc:
         raise ValueError(f"--policy {policy}: {exc}") from None
-    except Exception as exc:  # noqa: BLE001 - torch/SB3 raise many kinds on a file that is not a policy
+    except Exception as exc:  # torch/SB3 raise many kinds on a file that is not a policy
         raise ValueError(f"--policy {policy}: not a readable policy file ({type(exc).__name__}: {exc})") from None
 
 
@@ -285,16 +322,29 @@ def _parse_phases(text: str) -> tuple[int, ...]:
 
 @app.command()
 def train(
-    out: Annotated[Path, typer.Option("--out", help="Run directory (created; an existing run with the same "
-                                      "config resumes after its last finished stage).")] = Path("runs/train"),
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="Run directory (created; an existing run with the same config resumes after its last finished stage).",
+        ),
+    ] = Path("runs/train"),
     phases: Annotated[str, typer.Option("--phases", help="Phases to train, e.g. 1,2,3.")] = "1,2,3",
-    warm_start: Annotated[str, typer.Option("--warm-start", help="Gait JSON whose stride feedback warm-starts "
-                          "TD3 ('baseline' = the shipped one; 'none' = cold start).")] = "baseline",
-    strides: Annotated[int | None, typer.Option("--strides", help="Cap on each phase's strides "
-                       "(default: the config's, 40000).")] = None,
+    warm_start: Annotated[
+        str,
+        typer.Option(
+            "--warm-start",
+            help="Gait JSON whose stride feedback warm-starts TD3 ('baseline' = the shipped one; 'none' = cold start).",
+        ),
+    ] = "baseline",
+    strides: Annotated[
+        int | None, typer.Option("--strides", help="Cap on each phase's strides (default: the config's, 40000).")
+    ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Random seed (default: the config's, 0).")] = None,
-    config: Annotated[Path | None, typer.Option("--config", help="TrainingConfig file (.toml or .json); "
-                      "the options above override it.")] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
@@ -313,8 +363,9 @@ def train(
         if seed is not None:
             cfg = dataclasses.replace(cfg, seed=seed)
         if strides is not None:
-            cfg = dataclasses.replace(cfg, phases=tuple(dataclasses.replace(p, max_strides=strides)
-                                                        for p in cfg.phases))  # fmt: skip
+            cfg = dataclasses.replace(
+                cfg, phases=tuple(dataclasses.replace(p, max_strides=strides) for p in cfg.phases)
+            )
         if warm_start == "none":
             cfg, gait = dataclasses.replace(cfg, warm_start=None), load_baseline()
         else:
@@ -328,9 +379,11 @@ def train(
         raise typer.Exit(2) from None
     for p in result.phases:
         last = p.evaluations[-1] if p.evaluations else {}
-        typer.echo(f"phase {p.phase}: {p.strides} strides, {len(p.episodes)} episodes, "
-                   f"{'plateau' if p.plateau else 'cap'}; last evaluation: return/stride "
-                   f"{last.get('mean_return', float('nan')):.3f}, v {last.get('mean_velocity', float('nan')):.3f} m/s")
+        typer.echo(
+            f"phase {p.phase}: {p.strides} strides, {len(p.episodes)} episodes, "
+            f"{'plateau' if p.plateau else 'cap'}; last evaluation: return/stride "
+            f"{last.get('mean_return', float('nan')):.3f}, v {last.get('mean_velocity', float('nan')):.3f} m/s"
+        )
     share = result.sim_seconds / result.seconds if result.seconds else float("nan")
     typer.echo(f"{result.seconds:.0f} s ({100 * share:.1f} % simulating); policy: {result.best_policy}")
     if result.best_policy is None:
@@ -339,12 +392,13 @@ def train(
         raise typer.Exit(1)
 
 
-def _term_getter(term: str):  # noqa: ANN202
+def _term_getter(term: str):
     return lambda e: f"{e.mean_terms()[term]:.4f}"
 
 
-def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gait, out: Path | None,  # noqa: ANN001
-                        targets: bool = False) -> bool:
+def _evaluate_and_print(
+    policy_path: Path | None, strides: int, vref: float, gait, out: Path | None, targets: bool = False
+) -> bool:
     """Print the policy's evaluation beside the baselines'; True if it survived (and, with ``targets``, met them)."""
     import json
 
@@ -353,17 +407,21 @@ def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gai
     from sebic.rl.policy import load_policy
 
     policy = load_policy(policy_path)
-    runs = [evaluate_controller(c, strides, gait=gait, v_ref=vref)
-            for c in (policy, *baseline_controllers(gait).values())]  # fmt: skip
-    rows = [("controller", lambda e: e.name), ("strides", lambda e: f"{e.strides}/{e.requested}"),
-            ("ended by", lambda e: e.termination or "-"),
-            ("mean v (m/s)", lambda e: f"{e.mean_velocity:.4f}"),
-            ("v error", lambda e: f"{100 * (e.mean_velocity - e.v_ref) / e.v_ref:+.2f} %"),
-            ("stance fraction", lambda e: f"{100 * e.summary()['stance_fraction']:.1f} %"),
-            ("E_t (N s/m)", lambda e: f"{e.summary()['effort']:.3f}"),
-            ("friction demand", lambda e: f"{e.summary()['friction_demand']:.3f}"),
-            *((f"mean {t}", _term_getter(t)) for t in ("R_s", "R_f", "R_v", "R_e")),
-            ("return/stride (phase 3)", lambda e: f"{e.summary()['mean_return']:.4f}")]  # fmt: skip
+    runs = [
+        evaluate_controller(c, strides, gait=gait, v_ref=vref) for c in (policy, *baseline_controllers(gait).values())
+    ]
+    rows = [
+        ("controller", lambda e: e.name),
+        ("strides", lambda e: f"{e.strides}/{e.requested}"),
+        ("ended by", lambda e: e.termination or "-"),
+        ("mean v (m/s)", lambda e: f"{e.mean_velocity:.4f}"),
+        ("v error", lambda e: f"{100 * (e.mean_velocity - e.v_ref) / e.v_ref:+.2f} %"),
+        ("stance fraction", lambda e: f"{100 * e.summary()['stance_fraction']:.1f} %"),
+        ("E_t (N s/m)", lambda e: f"{e.summary()['effort']:.3f}"),
+        ("friction demand", lambda e: f"{e.summary()['friction_demand']:.3f}"),
+        *((f"mean {t}", _term_getter(t)) for t in ("R_s", "R_f", "R_v", "R_e")),
+        ("return/stride (phase 3)", lambda e: f"{e.summary()['mean_return']:.4f}"),
+    ]
     for label, get in rows:
         typer.echo(f"{label:<24}" + "".join(f"{get(e):>16}" for e in runs))
     for name, ok in runs[0].targets().items():
@@ -377,12 +435,14 @@ def _evaluate_and_print(policy_path: Path | None, strides: int, vref: float, gai
 
 @app.command()
 def evaluate(
-    policy: Annotated[Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the shipped "
-                      "policy.")] = None,
+    policy: Annotated[
+        Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the shipped policy.")
+    ] = None,
     strides: Annotated[int, typer.Option("--strides", help="Strides to run from the baseline's fixed point.")] = 21,
     vref: Annotated[float, typer.Option("--vref", help="Reference speed of the speed term (m/s).")] = 1.5,
-    out: Annotated[Path | None, typer.Option("--out", help="JSON with the summaries and per-stride data "
-                   "(limit-cycle plots).")] = None,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="JSON with the summaries and per-stride data (limit-cycle plots).")
+    ] = None,
 ) -> None:
     """Run a policy (and the open-loop and LQR baselines) for STRIDES strides and print its gait metrics.
 

@@ -28,11 +28,14 @@ from sebic.rl.vec_env import SebicVecEnv
 
 BASE = ["robustness", "--quick", "--jobs", "1"]
 TABLES = ("robustness.json", "table3.csv", "pulse_sweep.csv", "push_limits.csv")
-FIGURES = (*(f"case_{key}_{way}.png" for key in PAPER_PUSHES for way in ("fwd", "bwd")), "pulse_sweep.png",
-           "push_limits.png")  # fmt: skip
+FIGURES = (
+    *(f"case_{key}_{way}.png" for key in PAPER_PUSHES for way in ("fwd", "bwd")),
+    "pulse_sweep.png",
+    "push_limits.png",
+)
 
 
-def invoke(*args: str | Path):  # noqa: ANN201 - a click.testing.Result
+def invoke(*args: str | Path):
     return CliRunner().invoke(app, [*BASE, *map(str, args)])
 
 
@@ -85,15 +88,17 @@ def test_quick_baselines_write_the_files_and_print_the_saved_summary(tmp_path: P
         assert ("survived" if row["survived"] else "FAILED") in line
     with (out / "table3.csv").open() as fh:
         table = list(csv.DictReader(fh))
-    assert [(r["controller"], r["key"], r["direction"]) for r in table] == \
-        [(r["controller"], r["key"], r["direction"]) for r in data["table3"]]  # fmt: skip
+    assert [(r["controller"], r["key"], r["direction"]) for r in table] == [
+        (r["controller"], r["key"], r["direction"]) for r in data["table3"]
+    ]
     sweep = [line for line in lines if "pulse sweep" in line]
     limits = [line for line in lines if "constant push" in line]
     assert len(sweep) == 2 and len(limits) == 4 == len(data["limits"])
 
 
-def test_a_policy_file_joins_the_baselines_and_progress_prints_the_summary_once(tmp_path: Path,
-                                                                               walking_policy: Path) -> None:
+def test_a_policy_file_joins_the_baselines_and_progress_prints_the_summary_once(
+    tmp_path: Path, walking_policy: Path
+) -> None:
     out = tmp_path / "rob"
     res = invoke("--out", out, "--policy", walking_policy)
     assert res.exit_code == 0, res.output
@@ -118,14 +123,23 @@ class Recorder:
     def __init__(self) -> None:
         self.calls: list[dict] = []
 
-    def __call__(self, out_dir, quick=False, n_jobs=2, scheduler=None, *, controllers=None, progress=True):  # noqa: ANN001, ANN204
-        self.calls.append({"out": Path(out_dir), "quick": quick, "n_jobs": n_jobs, "scheduler": scheduler,
-                           "names": [c.name for c in controllers], "progress": progress})  # fmt: skip
+    def __call__(self, out_dir, quick=False, n_jobs=2, scheduler=None, *, controllers=None, progress=True):
+        self.calls.append(
+            {
+                "out": Path(out_dir),
+                "quick": quick,
+                "n_jobs": n_jobs,
+                "scheduler": scheduler,
+                "names": [c.name for c in controllers],
+                "progress": progress,
+            }
+        )
         return []
 
 
-def test_the_shipped_policy_is_the_default_and_its_absence_a_note(tmp_path: Path, walking_policy: Path,
-                                                                 monkeypatch: pytest.MonkeyPatch) -> None:
+def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
+    tmp_path: Path, walking_policy: Path, monkeypatch: pytest.MonkeyPatch
+) -> None:
     rec = Recorder()
     monkeypatch.setattr(robustness_module, "run_robustness", rec)
     asked: list[object] = []
@@ -135,12 +149,19 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(tmp_path: Path
         return PolicyController.load(walking_policy)
 
     monkeypatch.setattr(policy_module, "load_policy", shipped)
-    res = CliRunner().invoke(app, ["robustness", "--out", str(tmp_path / "a"), "--jobs", "3", "--scheduler",
-                                   "tcp://example:8786"])  # fmt: skip
+    res = CliRunner().invoke(
+        app, ["robustness", "--out", str(tmp_path / "a"), "--jobs", "3", "--scheduler", "tcp://example:8786"]
+    )
     assert res.exit_code == 0, res.output
     assert asked == [None]
-    assert rec.calls[-1] == {"out": tmp_path / "a", "quick": False, "n_jobs": 3, "scheduler": "tcp://example:8786",
-                             "names": ["open-loop", "LQR", "RL"], "progress": True}  # fmt: skip
+    assert rec.calls[-1] == {
+        "out": tmp_path / "a",
+        "quick": False,
+        "n_jobs": 3,
+        "scheduler": "tcp://example:8786",
+        "names": ["open-loop", "LQR", "RL"],
+        "progress": True,
+    }
 
     def missing(path: object = None) -> PolicyController:
         raise FileNotFoundError("no policy file at sebic/data/policy.pt")
@@ -168,8 +189,9 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(tmp_path: Path
         (["--frobnicate"], "No such option"),
     ],
 )
-def test_bad_options_fail_with_exit_2_and_write_nothing(tmp_path: Path, monkeypatch: pytest.MonkeyPatch,
-                                                        args: list[str], message: str) -> None:
+def test_bad_options_fail_with_exit_2_and_write_nothing(
+    tmp_path: Path, monkeypatch: pytest.MonkeyPatch, args: list[str], message: str
+) -> None:
     monkeypatch.chdir(tmp_path)
     (tmp_path / "lone.pt").write_bytes(b"not a policy")
     (tmp_path / "junk.pt").write_bytes(b"not a policy")

@@ -41,7 +41,7 @@ def write(tmp_path: Path, text: str, name: str = "scenario.toml") -> Path:
     return path
 
 
-def invoke(*args: str | Path):  # noqa: ANN201
+def invoke(*args: str | Path):
     return CliRunner().invoke(app, ["simulate", *map(str, args)])
 
 
@@ -110,8 +110,9 @@ def test_strides_npz_matches_model(tmp_path: Path) -> None:
 
 def test_csv_format(tmp_path: Path) -> None:
     out = tmp_path / "out"
-    res = invoke(write(tmp_path, STRIDES_TOML.replace("count = 3", "count = 2")), "--out", out, "--format", "csv",
-                 "--quiet")  # fmt: skip
+    res = invoke(
+        write(tmp_path, STRIDES_TOML.replace("count = 3", "count = 2")), "--out", out, "--format", "csv", "--quiet"
+    )
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == sorted(["trajectory.csv", "strides.csv", *FIGURES])
     with (out / "trajectory.csv").open() as fh:

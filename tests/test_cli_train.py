@@ -18,8 +18,23 @@ runner = CliRunner()
 def trained(tmp_path_factory):
     root = tmp_path_factory.mktemp("train")
     config = serialisation.dump(tiny_config(caps=(40, 40, 40)), root / "tiny.toml")
-    result = runner.invoke(app, ["train", "--config", str(config), "--out", str(root / "run"), "--quiet",
-                                 "--phases", "1,2", "--strides", "30", "--seed", "3"])  # fmt: skip
+    result = runner.invoke(
+        app,
+        [
+            "train",
+            "--config",
+            str(config),
+            "--out",
+            str(root / "run"),
+            "--quiet",
+            "--phases",
+            "1,2",
+            "--strides",
+            "30",
+            "--seed",
+            "3",
+        ],
+    )
     return root, result
 
 
@@ -46,13 +61,16 @@ def test_evaluate_prints_and_writes_the_comparison(trained):
     assert result.exit_code == (0 if data["RL"]["strides"] == 5 and not data["RL"]["termination"] else 1)
 
 
-@pytest.mark.parametrize("args, message", [
-    (["train", "--phases", "1,x"], "--phases"),
-    (["train", "--phases", "2,1"], "phases must be increasing"),
-    (["train", "--warm-start", "/nonexistent/gait.json"], "gait.json"),
-    (["evaluate", "/nonexistent/policy.pt"], "no policy file"),
-    (["evaluate", "--strides", "0"], "--strides"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "--phases", "1,x"], "--phases"),
+        (["train", "--phases", "2,1"], "phases must be increasing"),
+        (["train", "--warm-start", "/nonexistent/gait.json"], "gait.json"),
+        (["evaluate", "/nonexistent/policy.pt"], "no policy file"),
+        (["evaluate", "--strides", "0"], "--strides"),
+    ],
+)
 def test_bad_options_give_one_clear_error(args, message, tmp_path):
     result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")] if args[0] == "train" else args)
     assert result.exit_code == 2

@@ -128,11 +128,12 @@ def validate_controller(controller: object) -> StrideController:
     """``controller`` itself if it has a non-empty ``name`` string and a callable ``actions``; else ``ValueError``."""
     name = getattr(controller, "name", None)
     if not isinstance(name, str) or not name.strip():
-        raise ValueError(f"a stride controller needs a non-empty name string, got {type(controller).__name__} "
-                         f"with name {name!r}")  # fmt: skip
+        raise ValueError(
+            f"a stride controller needs a non-empty name string, got {type(controller).__name__} with name {name!r}"
+        )
     if not callable(getattr(controller, "actions", None)):
         raise ValueError(f"stride controller {name!r} ({type(controller).__name__}) has no callable actions(states)")
-    return controller  # type: ignore[return-value]
+    return controller
 
 
 def resolve_controllers(
@@ -158,8 +159,10 @@ def resolve_controllers(
     for item in items:
         if isinstance(item, str):
             if item not in BASELINE_NAMES:
-                raise ValueError(f"unknown controller {item!r}; known by name: {list(BASELINE_NAMES)} "
-                                 "(pass other controllers as objects with name and actions)")  # fmt: skip
+                raise ValueError(
+                    f"unknown controller {item!r}; known by name: {list(BASELINE_NAMES)} "
+                    "(pass other controllers as objects with name and actions)"
+                )
             baseline = baseline if baseline is not None else baseline_controllers(gait)
             item = baseline[item]
         out.append(validate_controller(item))

@@ -146,17 +146,37 @@ REWARDS: tuple[str, ...] = ("R_t", "R_v", "R_e")
 TERMS: tuple[str, ...] = ("R_s", "R_f", "R_v", "R_e")
 #: The paper's Table 3 (% changes; recovery in strides, None for the non-vanishing push).
 PAPER_TABLE3: dict[str, dict[str, Any]] = {
-    "pulse_100bw_0.1s": {"label": "A = 100% BW, W = 0.1 s", "kind": "vanishing",
-                         "R_t": -50.0, "R_v": -70.0, "R_e": -70.0, "recovery": 10},
-    "pulse_60bw_0.4s": {"label": "A = 60% BW, W = 0.4 s", "kind": "vanishing",
-                        "R_t": -70.0, "R_v": -95.0, "R_e": -40.0, "recovery": 7},
-    "constant_14bw": {"label": "B = 14% BW", "kind": "non-vanishing",
-                      "R_t": -40.0, "R_v": -70.0, "R_e": -15.0, "recovery": None},
-}  # fmt: skip
+    "pulse_100bw_0.1s": {
+        "label": "A = 100% BW, W = 0.1 s",
+        "kind": "vanishing",
+        "R_t": -50.0,
+        "R_v": -70.0,
+        "R_e": -70.0,
+        "recovery": 10,
+    },
+    "pulse_60bw_0.4s": {
+        "label": "A = 60% BW, W = 0.4 s",
+        "kind": "vanishing",
+        "R_t": -70.0,
+        "R_v": -95.0,
+        "R_e": -40.0,
+        "recovery": 7,
+    },
+    "constant_14bw": {
+        "label": "B = 14% BW",
+        "kind": "non-vanishing",
+        "R_t": -40.0,
+        "R_v": -70.0,
+        "R_e": -15.0,
+        "recovery": None,
+    },
+}
 #: The paper's three pushes: key -> (amplitude as a fraction of BW, width in s or None for constant).
 PAPER_PUSHES: dict[str, tuple[float, float | None]] = {
-    "pulse_100bw_0.1s": (1.0, 0.1), "pulse_60bw_0.4s": (0.6, 0.4), "constant_14bw": (0.14, None),
-}  # fmt: skip
+    "pulse_100bw_0.1s": (1.0, 0.1),
+    "pulse_60bw_0.4s": (0.6, 0.4),
+    "constant_14bw": (0.14, None),
+}
 #: Directions of a push: +1 forward (+x), -1 backward.
 DIRECTIONS = (1, -1)
 
@@ -164,7 +184,7 @@ DIRECTIONS = (1, -1)
 def _direction(owner: str, value: object) -> int:
     if isinstance(value, bool) or value not in DIRECTIONS:
         raise ValueError(f"{owner}: direction must be +1 (forward) or -1 (backward), got {value!r}")
-    return int(value)  # type: ignore[arg-type]
+    return int(value)
 
 
 def _nan_to_none(value: float | None) -> float | None:
@@ -204,8 +224,9 @@ class Push:
             raise ValueError(f"Push.key must be a string, got {self.key!r}")
 
     @classmethod
-    def of_bw(cls, fraction: float, body_weight: float, width: float | None = None, onset: float = 0.0,
-              key: str = "") -> Push:  # fmt: skip
+    def of_bw(
+        cls, fraction: float, body_weight: float, width: float | None = None, onset: float = 0.0, key: str = ""
+    ) -> Push:
         """A push of ``fraction`` (signed) of ``body_weight`` (N)."""
         fraction = check.finite("Push.of_bw", "fraction", fraction)
         return cls(fraction * check.positive("Push.of_bw", "body_weight", body_weight), width, onset, key)
@@ -272,8 +293,10 @@ class RobustnessProtocol:
         for name in ("window", "steady_window", "recovery_run"):
             value = check.integer(owner, name, getattr(self, name), 1)
             if value > n_after:
-                raise ValueError(f"{owner}.{name} = {value} exceeds the {n_after} strides after the push's "
-                                 f"onset (n_strides - warmup)")  # fmt: skip
+                raise ValueError(
+                    f"{owner}.{name} = {value} exceeds the {n_after} strides after the push's "
+                    f"onset (n_strides - warmup)"
+                )
         check.positive(owner, "recovery_tol", self.recovery_tol)
         check.positive(owner, "v_ref", self.v_ref)
         check.positive(owner, "max_speed", self.max_speed)
@@ -302,8 +325,7 @@ def paper_cases(body_weight: float, direction: int = 1, onset: float = 0.0) -> t
     """The paper's three pushes (Table 3) for ``body_weight`` (N): 100 % BW x 0.1 s, 60 % BW x 0.4 s,
     constant 14 % BW, pushing ``direction`` (+1 forward, -1 backward), from ``onset`` (s)."""
     d = _direction("paper_cases", direction)
-    return tuple(Push.of_bw(d * frac, body_weight, width, onset, key)  # type: ignore[return-value]
-                 for key, (frac, width) in PAPER_PUSHES.items())  # fmt: skip
+    return tuple(Push.of_bw(d * frac, body_weight, width, onset, key) for key, (frac, width) in PAPER_PUSHES.items())
 
 
 # ---- runs ---------------------------------------------------------------------------------------
@@ -329,8 +351,15 @@ class RunSeries:
 
     def __post_init__(self) -> None:
         m = len(self.status)
-        shapes = {"impact_states": (m + 1, 6), "thetas": (m, 6), "stride_time": (m,), "stride_length": (m,),
-                  "mean_velocity": (m,), "terms": (m, 4), "R_t": (m,)}  # fmt: skip
+        shapes = {
+            "impact_states": (m + 1, 6),
+            "thetas": (m, 6),
+            "stride_time": (m,),
+            "stride_length": (m,),
+            "mean_velocity": (m,),
+            "terms": (m, 4),
+            "R_t": (m,),
+        }
         object.__setattr__(self, "status", tuple(str(s) for s in self.status))
         for name, shape in shapes.items():
             arr = np.array(getattr(self, name), dtype=float).reshape(shape)
@@ -354,19 +383,29 @@ class RunSeries:
         return out
 
     def to_dict(self) -> dict[str, Any]:
-        return {"status": list(self.status), "impact_states": self.impact_states.tolist(),
-                "thetas": self.thetas.tolist(), "stride_time": self.stride_time.tolist(),
-                "stride_length": self.stride_length.tolist(), "mean_velocity": self.mean_velocity.tolist(),
-                "terms": self.terms.tolist(), "R_t": self.R_t.tolist()}  # fmt: skip
+        return {
+            "status": list(self.status),
+            "impact_states": self.impact_states.tolist(),
+            "thetas": self.thetas.tolist(),
+            "stride_time": self.stride_time.tolist(),
+            "stride_length": self.stride_length.tolist(),
+            "mean_velocity": self.mean_velocity.tolist(),
+            "terms": self.terms.tolist(),
+            "R_t": self.R_t.tolist(),
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RunSeries:
         m = len(data["status"])
-        return cls(status=tuple(data["status"]),
-                   **{k: np.array(data[k], dtype=float).reshape(-1) if k not in ("impact_states", "thetas", "terms")
-                      else np.array(data[k], dtype=float).reshape(m + (k == "impact_states"), -1)
-                      for k in ("impact_states", "thetas", "stride_time", "stride_length", "mean_velocity", "terms",
-                                "R_t")})  # fmt: skip
+        return cls(
+            status=tuple(data["status"]),
+            **{
+                k: np.array(data[k], dtype=float).reshape(-1)
+                if k not in ("impact_states", "thetas", "terms")
+                else np.array(data[k], dtype=float).reshape(m + (k == "impact_states"), -1)
+                for k in ("impact_states", "thetas", "stride_time", "stride_length", "mean_velocity", "terms", "R_t")
+            },
+        )
 
 
 def _score(r: StrideResult, protocol: RobustnessProtocol) -> tuple[list[float], float]:
@@ -395,17 +434,29 @@ def simulate_runs(
     if not np.all(np.isfinite(clock)):
         raise ValueError("simulate_runs: clocks must be finite")
     n = check.integer("simulate_runs", "n", n, 0)
-    rec: list[dict[str, list]] = [{"status": [], "impact_states": [s[i].copy()], "thetas": [], "stride_time": [],
-                                   "stride_length": [], "mean_velocity": [], "terms": [], "R_t": []}
-                                  for i in range(k)]  # fmt: skip
+    rec: list[dict[str, list]] = [
+        {
+            "status": [],
+            "impact_states": [s[i].copy()],
+            "thetas": [],
+            "stride_time": [],
+            "stride_length": [],
+            "mean_velocity": [],
+            "terms": [],
+            "R_t": [],
+        }
+        for i in range(k)
+    ]
     active = np.arange(k)
     for _ in range(n):
         if active.size == 0:
             break
         th = np.asarray(controller.actions(s[active].copy()), dtype=float)
         if th.shape != (active.size, 6) or not np.all(np.isfinite(th)):
-            raise ValueError(f"controller {controller.name!r}: actions must return finite values of shape "
-                             f"({active.size}, 6), got shape {th.shape}")  # fmt: skip
+            raise ValueError(
+                f"controller {controller.name!r}: actions must return finite values of shape "
+                f"({active.size}, 6), got shape {th.shape}"
+            )
         results = leg.strides(s[active], th, disturbance=disturbance, t0=clock[active])
         keep = []
         for row, theta, r in zip(active, th, results, strict=True):
@@ -424,11 +475,19 @@ def simulate_runs(
                 clock[row] = clock[row] + r.stride_time
                 keep.append(row)
         active = np.array(keep, dtype=int)
-    return [RunSeries(status=tuple(r["status"]), impact_states=np.array(r["impact_states"]),
-                      thetas=np.array(r["thetas"]).reshape(-1, 6), stride_time=np.array(r["stride_time"]),
-                      stride_length=np.array(r["stride_length"]), mean_velocity=np.array(r["mean_velocity"]),
-                      terms=np.array(r["terms"]).reshape(-1, 4), R_t=np.array(r["R_t"]))
-            for r in rec]  # fmt: skip
+    return [
+        RunSeries(
+            status=tuple(r["status"]),
+            impact_states=np.array(r["impact_states"]),
+            thetas=np.array(r["thetas"]).reshape(-1, 6),
+            stride_time=np.array(r["stride_time"]),
+            stride_length=np.array(r["stride_length"]),
+            mean_velocity=np.array(r["mean_velocity"]),
+            terms=np.array(r["terms"]).reshape(-1, 4),
+            R_t=np.array(r["R_t"]),
+        )
+        for r in rec
+    ]
 
 
 @dataclass(frozen=True)
@@ -455,26 +514,41 @@ def warm_start(leg: Leg, controller: StrideController, s_star: np.ndarray, proto
     s0 = check.vector("s_star", s_star, 6)
     run = simulate_runs(leg, controller, s0[None, :], np.zeros(1), max(protocol.warmup, 1), protocol)[0]
     if run.failed_at is not None:
-        raise ValueError(f"controller {controller.name!r} does not walk undisturbed from the gait's fixed point: "
-                         f"warmup stride {run.failed_at} ended {run.status[run.failed_at]!r}")  # fmt: skip
+        raise ValueError(
+            f"controller {controller.name!r} does not walk undisturbed from the gait's fixed point: "
+            f"warmup stride {run.failed_at} ended {run.status[run.failed_at]!r}"
+        )
     w = protocol.warmup
     if w == 0:  # the stride was only to measure the stride time
-        return Start(s0.copy(), 0.0, float(run.stride_time[0]),
-                     RunSeries((), s0[None, :], np.zeros((0, 6)), *(np.zeros(0),) * 3, np.zeros((0, 4)), np.zeros(0)))
+        return Start(
+            s0.copy(),
+            0.0,
+            float(run.stride_time[0]),
+            RunSeries((), s0[None, :], np.zeros((0, 6)), *(np.zeros(0),) * 3, np.zeros((0, 4)), np.zeros(0)),
+        )
     return Start(run.impact_states[w].copy(), float(np.sum(run.stride_time)), float(run.stride_time[-1]), run)
 
 
-def reference_runs(leg: Leg, controller: StrideController, start: Start, onsets: Sequence[float],
-                   protocol: RobustnessProtocol) -> dict[float, RunSeries]:  # fmt: skip
+def reference_runs(
+    leg: Leg, controller: StrideController, start: Start, onsets: Sequence[float], protocol: RobustnessProtocol
+) -> dict[float, RunSeries]:
     """The undisturbed reference of each onset (s), one batched run; ``ValueError`` if one fails."""
     keys = sorted({float(o) for o in onsets})
-    runs = simulate_runs(leg, controller, np.repeat(start.state[None, :], len(keys), axis=0),
-                         PUSH_CLOCK - np.array(keys), protocol.n_after, protocol)  # fmt: skip
+    runs = simulate_runs(
+        leg,
+        controller,
+        np.repeat(start.state[None, :], len(keys), axis=0),
+        PUSH_CLOCK - np.array(keys),
+        protocol.n_after,
+        protocol,
+    )
     for o, run in zip(keys, runs, strict=True):
         verdict = locomotion_status(run, protocol)
         if verdict != "ok":
-            raise ValueError(f"controller {controller.name!r}: the undisturbed reference run (onset {o:g} s) "
-                             f"does not sustain locomotion: {verdict}")  # fmt: skip
+            raise ValueError(
+                f"controller {controller.name!r}: the undisturbed reference run (onset {o:g} s) "
+                f"does not sustain locomotion: {verdict}"
+            )
     return dict(zip(keys, runs, strict=True))
 
 
@@ -522,8 +596,9 @@ def _first_run(good: np.ndarray, starts: np.ndarray, end: float, k: int) -> int 
     return None
 
 
-def settling(run: RunSeries, push: Push, protocol: RobustnessProtocol,
-             before: np.ndarray | None = None) -> tuple[int | None, int | None]:  # fmt: skip
+def settling(
+    run: RunSeries, push: Push, protocol: RobustnessProtocol, before: np.ndarray | None = None
+) -> tuple[int | None, int | None]:
     """``(settled, cycle_period)`` of a disturbed ``run`` of ``protocol.n_after`` strides (module
     docstring): the first touchdown after the push ended from which it is periodic with period 1 or 2
     for ``recovery_run`` touchdowns in a row, and the least such period; ``(None, None)`` if none.
@@ -535,8 +610,9 @@ def settling(run: RunSeries, push: Push, protocol: RobustnessProtocol,
     starts = np.concatenate([[0.0], np.cumsum(run.stride_time)])  # s after the onset touchdown
     firsts = {}
     for p in (1, 2):
-        j = _first_run(period_distance(states, p)[len(hist):] <= protocol.recovery_tol, starts, push.end,
-                       protocol.recovery_run)  # fmt: skip
+        j = _first_run(
+            period_distance(states, p)[len(hist) :] <= protocol.recovery_tol, starts, push.end, protocol.recovery_run
+        )
         if j is not None:
             firsts[p] = j
     if not firsts:
@@ -590,18 +666,29 @@ class CaseResult:
         object.__setattr__(self, "window", tuple(int(w) for w in self.window))
 
     def to_dict(self, *, series: bool = True) -> dict[str, Any]:
-        out = {"controller": self.controller, "push": self.push.to_dict(), "survived": self.survived,
-               "failed_at": self.failed_at, "fail_status": self.fail_status,
-               **{name: {k: _nan_to_none(v) for k, v in getattr(self, name).items()}
-                  for name in ("change", "disturbed", "reference")},
-               "window": list(self.window), "recovery": self.recovery,
-               "peak_deviation": _nan_to_none(self.peak_deviation), "mean_velocity": _nan_to_none(self.mean_velocity),
-               "final_velocity": _nan_to_none(self.final_velocity), "settled": self.settled,
-               "cycle_period": self.cycle_period, "final_deviation": _nan_to_none(self.final_deviation)}
+        out = {
+            "controller": self.controller,
+            "push": self.push.to_dict(),
+            "survived": self.survived,
+            "failed_at": self.failed_at,
+            "fail_status": self.fail_status,
+            **{
+                name: {k: _nan_to_none(v) for k, v in getattr(self, name).items()}
+                for name in ("change", "disturbed", "reference")
+            },
+            "window": list(self.window),
+            "recovery": self.recovery,
+            "peak_deviation": _nan_to_none(self.peak_deviation),
+            "mean_velocity": _nan_to_none(self.mean_velocity),
+            "final_velocity": _nan_to_none(self.final_velocity),
+            "settled": self.settled,
+            "cycle_period": self.cycle_period,
+            "final_deviation": _nan_to_none(self.final_deviation),
+        }
         if series:
             out["series"] = None if self.series is None else self.series.to_dict()
             out["reference_series"] = None if self.reference_series is None else self.reference_series.to_dict()
-        return out  # fmt: skip
+        return out
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> CaseResult:
@@ -609,20 +696,38 @@ class CaseResult:
             return RunSeries.from_dict(data[key]) if data.get(key) is not None else None
 
         return cls(
-            controller=data["controller"], push=Push.from_dict(data["push"]), survived=bool(data["survived"]),
-            failed_at=data["failed_at"], fail_status=data["fail_status"],
-            **{name: {k: _none_to_nan(v) for k, v in data[name].items()}
-               for name in ("change", "disturbed", "reference")},
-            window=tuple(data["window"]), recovery=data["recovery"],
-            peak_deviation=_none_to_nan(data["peak_deviation"]), mean_velocity=_none_to_nan(data["mean_velocity"]),
-            final_velocity=_none_to_nan(data["final_velocity"]), settled=data.get("settled"),
-            cycle_period=data.get("cycle_period"), final_deviation=_none_to_nan(data.get("final_deviation")),
-            series=runs("series"), reference_series=runs("reference_series"),
-        )  # fmt: skip
+            controller=data["controller"],
+            push=Push.from_dict(data["push"]),
+            survived=bool(data["survived"]),
+            failed_at=data["failed_at"],
+            fail_status=data["fail_status"],
+            **{
+                name: {k: _none_to_nan(v) for k, v in data[name].items()}
+                for name in ("change", "disturbed", "reference")
+            },
+            window=tuple(data["window"]),
+            recovery=data["recovery"],
+            peak_deviation=_none_to_nan(data["peak_deviation"]),
+            mean_velocity=_none_to_nan(data["mean_velocity"]),
+            final_velocity=_none_to_nan(data["final_velocity"]),
+            settled=data.get("settled"),
+            cycle_period=data.get("cycle_period"),
+            final_deviation=_none_to_nan(data.get("final_deviation")),
+            series=runs("series"),
+            reference_series=runs("reference_series"),
+        )
 
 
-def case_metrics(controller: str, push: Push, run: RunSeries, reference: RunSeries, protocol: RobustnessProtocol,
-                 *, keep_series: bool = False, before: np.ndarray | None = None) -> CaseResult:  # fmt: skip
+def case_metrics(
+    controller: str,
+    push: Push,
+    run: RunSeries,
+    reference: RunSeries,
+    protocol: RobustnessProtocol,
+    *,
+    keep_series: bool = False,
+    before: np.ndarray | None = None,
+) -> CaseResult:
     """The :class:`CaseResult` of disturbed ``run`` against its undisturbed ``reference`` (module docstring);
     ``before``: the touchdowns before the onset touchdown, for ``settled`` (:func:`settling`)."""
     n = protocol.n_after
@@ -646,19 +751,37 @@ def case_metrics(controller: str, push: Push, run: RunSeries, reference: RunSeri
     taken = run.mean_velocity[sl]
     last = run.mean_velocity[n - protocol.steady_window : n] if len(run) == n else np.zeros(0)
     return CaseResult(
-        controller=controller, push=push, survived=survived, failed_at=failed_at, fail_status=verdict,
-        change=change, disturbed=dist, reference=ref, window=window, recovery=recovery,
-        peak_deviation=float(np.max(dev)), mean_velocity=float(np.mean(taken)) if taken.size else float("nan"),
-        final_velocity=float(np.mean(last)) if last.size else float("nan"), settled=settled, cycle_period=period,
-        final_deviation=float(np.mean(dev[n + 1 - protocol.steady_window : n + 1])) if len(run) == n
-        else float("nan"),
-        series=run if keep_series else None, reference_series=reference if keep_series else None,
-    )  # fmt: skip
+        controller=controller,
+        push=push,
+        survived=survived,
+        failed_at=failed_at,
+        fail_status=verdict,
+        change=change,
+        disturbed=dist,
+        reference=ref,
+        window=window,
+        recovery=recovery,
+        peak_deviation=float(np.max(dev)),
+        mean_velocity=float(np.mean(taken)) if taken.size else float("nan"),
+        final_velocity=float(np.mean(last)) if last.size else float("nan"),
+        settled=settled,
+        cycle_period=period,
+        final_deviation=float(np.mean(dev[n + 1 - protocol.steady_window : n + 1])) if len(run) == n else float("nan"),
+        series=run if keep_series else None,
+        reference_series=reference if keep_series else None,
+    )
 
 
-def run_cases(leg: Leg, controller: StrideController, start: Start, pushes: Sequence[Push],
-              references: Mapping[float, RunSeries], protocol: RobustnessProtocol, *,
-              keep_series: bool = False) -> list[CaseResult]:  # fmt: skip
+def run_cases(
+    leg: Leg,
+    controller: StrideController,
+    start: Start,
+    pushes: Sequence[Push],
+    references: Mapping[float, RunSeries],
+    protocol: RobustnessProtocol,
+    *,
+    keep_series: bool = False,
+) -> list[CaseResult]:
     """Pushes that share one disturbance (equal :attr:`Push.shape_key`, any onsets) as the rows of one
     batched run; ``references`` by onset (from :func:`reference_runs`). One joblib task."""
     pushes = list(pushes)
@@ -671,11 +794,20 @@ def run_cases(leg: Leg, controller: StrideController, start: Start, pushes: Sequ
     if missing:
         raise ValueError(f"run_cases: no reference run for onset(s) {missing}")
     onsets = np.array([p.onset for p in pushes])
-    runs = simulate_runs(leg, controller, np.repeat(start.state[None, :], len(pushes), axis=0), PUSH_CLOCK - onsets,
-                         protocol.n_after, protocol, pushes[0].disturbance())  # fmt: skip
+    runs = simulate_runs(
+        leg,
+        controller,
+        np.repeat(start.state[None, :], len(pushes), axis=0),
+        PUSH_CLOCK - onsets,
+        protocol.n_after,
+        protocol,
+        pushes[0].disturbance(),
+    )
     before = start.warmup.impact_states[:-1]
-    return [case_metrics(controller.name, p, run, references[p.onset], protocol, keep_series=keep_series,
-                         before=before) for p, run in zip(pushes, runs, strict=True)]  # fmt: skip
+    return [
+        case_metrics(controller.name, p, run, references[p.onset], protocol, keep_series=keep_series, before=before)
+        for p, run in zip(pushes, runs, strict=True)
+    ]
 
 
 # ---- parallel execution (the joblib / Dask path of sebic.optim.passive_designs) -------------------
@@ -692,8 +824,15 @@ def _indexed(index: int, fn: Callable[..., Any], args: tuple) -> tuple[int, Any]
     return index, fn(*args)
 
 
-def parallel_map(fn: Callable[..., Any], tasks: Sequence[tuple], *, n_jobs: int = 2, scheduler: str | None = None,
-                 progress: bool = False, desc: str = "robustness") -> list[Any]:  # fmt: skip
+def parallel_map(
+    fn: Callable[..., Any],
+    tasks: Sequence[tuple],
+    *,
+    n_jobs: int = 2,
+    scheduler: str | None = None,
+    progress: bool = False,
+    desc: str = "robustness",
+) -> list[Any]:
     """``[fn(*args) for args in tasks]`` (in order) as joblib tasks on ``n_jobs`` local processes
     (``n_jobs=1``: in this process), or on a Dask cluster's workers through joblib's Dask backend
     when ``scheduler`` (an address such as ``"tcp://10.0.0.5:8786"``) is given (``n_jobs`` is then
@@ -720,8 +859,11 @@ def parallel_map(fn: Callable[..., Any], tasks: Sequence[tuple], *, n_jobs: int 
         return out
     from dask.distributed import Client
 
-    with Client(scheduler) as client, parallel_config(backend="dask", client=client), \
-            Parallel(n_jobs=-1, return_as="generator_unordered") as parallel:
+    with (
+        Client(scheduler) as client,
+        parallel_config(backend="dask", client=client),
+        Parallel(n_jobs=-1, return_as="generator_unordered") as parallel,
+    ):
         collect(parallel)
     return out
 
@@ -729,8 +871,9 @@ def parallel_map(fn: Callable[..., Any], tasks: Sequence[tuple], *, n_jobs: int 
 # ---- the studies --------------------------------------------------------------------------------
 
 
-def _setup(controllers: Controllers, gait: Gait | None,
-           protocol: RobustnessProtocol | None) -> tuple[tuple[StrideController, ...], Gait, RobustnessProtocol]:
+def _setup(
+    controllers: Controllers, gait: Gait | None, protocol: RobustnessProtocol | None
+) -> tuple[tuple[StrideController, ...], Gait, RobustnessProtocol]:
     gait = load_baseline() if gait is None else gait
     if not isinstance(gait, Gait) or not gait.ok:
         raise ValueError(f"gait must be an ok Gait, got {getattr(gait, 'message', type(gait).__name__)!r}")
@@ -747,9 +890,17 @@ def _directions(owner: str, directions: Iterable[int]) -> tuple[int, ...]:
     return out
 
 
-def run_pushes(controllers: Controllers = None, pushes: Sequence[Push] = (), *, gait: Gait | None = None,
-               protocol: RobustnessProtocol | None = None, keep_series: bool = False, n_jobs: int = 1,
-               scheduler: str | None = None, progress: bool = False) -> tuple[CaseResult, ...]:  # fmt: skip
+def run_pushes(
+    controllers: Controllers = None,
+    pushes: Sequence[Push] = (),
+    *,
+    gait: Gait | None = None,
+    protocol: RobustnessProtocol | None = None,
+    keep_series: bool = False,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = False,
+) -> tuple[CaseResult, ...]:
     """Every push on every controller: results controller-major, pushes in the given order.
 
     ``controllers``: stride controllers or baseline names (:func:`~sebic.analysis.controllers.
@@ -771,11 +922,19 @@ def run_pushes(controllers: Controllers = None, pushes: Sequence[Push] = (), *, 
         start = warm_start(gait.leg, ctrl, gait.impact_state, protocol)
         refs = reference_runs(gait.leg, ctrl, start, [p.onset for p in pushes] or [0.0], protocol)
         for members in groups.values():
-            tasks.append((gait.leg, ctrl, start, [pushes[i] for i in members],
-                          {pushes[i].onset: refs[pushes[i].onset] for i in members}, protocol, keep_series))
-            where.append((ctrl.name, members))  # fmt: skip
-    results = parallel_map(_run_cases_task, tasks, n_jobs=n_jobs, scheduler=scheduler, progress=progress,
-                           desc="pushes")  # fmt: skip
+            tasks.append(
+                (
+                    gait.leg,
+                    ctrl,
+                    start,
+                    [pushes[i] for i in members],
+                    {pushes[i].onset: refs[pushes[i].onset] for i in members},
+                    protocol,
+                    keep_series,
+                )
+            )
+            where.append((ctrl.name, members))
+    results = parallel_map(_run_cases_task, tasks, n_jobs=n_jobs, scheduler=scheduler, progress=progress, desc="pushes")
     by_key: dict[tuple[str, int], CaseResult] = {}
     for (name, members), res in zip(where, results, strict=True):
         for i, r in zip(members, res, strict=True):
@@ -783,21 +942,43 @@ def run_pushes(controllers: Controllers = None, pushes: Sequence[Push] = (), *, 
     return tuple(by_key[(c.name, i)] for c in ctrls for i in range(len(pushes)))
 
 
-def _run_cases_task(leg: Leg, ctrl: StrideController, start: Start, pushes: list[Push], refs: dict[float, RunSeries],
-                    protocol: RobustnessProtocol, keep: bool) -> list[CaseResult]:  # fmt: skip
+def _run_cases_task(
+    leg: Leg,
+    ctrl: StrideController,
+    start: Start,
+    pushes: list[Push],
+    refs: dict[float, RunSeries],
+    protocol: RobustnessProtocol,
+    keep: bool,
+) -> list[CaseResult]:
     return run_cases(leg, ctrl, start, pushes, refs, protocol, keep_series=keep)
 
 
-def run_paper_cases(controllers: Controllers = None, *, gait: Gait | None = None,
-                    protocol: RobustnessProtocol | None = None, directions: Iterable[int] = DIRECTIONS,
-                    onset: float = 0.0, n_jobs: int = 1,
-                    scheduler: str | None = None, progress: bool = False) -> tuple[CaseResult, ...]:  # fmt: skip
+def run_paper_cases(
+    controllers: Controllers = None,
+    *,
+    gait: Gait | None = None,
+    protocol: RobustnessProtocol | None = None,
+    directions: Iterable[int] = DIRECTIONS,
+    onset: float = 0.0,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = False,
+) -> tuple[CaseResult, ...]:
     """The paper's three pushes (:func:`paper_cases`) in each direction on each controller, series kept."""
     gait = load_baseline() if gait is None else gait
     dirs = _directions("run_paper_cases", directions)
     pushes = [p for d in dirs for p in paper_cases(gait.leg.body_weight, d, onset)]
-    return run_pushes(controllers, pushes, gait=gait, protocol=protocol, keep_series=True, n_jobs=n_jobs,
-                      scheduler=scheduler, progress=progress)  # fmt: skip
+    return run_pushes(
+        controllers,
+        pushes,
+        gait=gait,
+        protocol=protocol,
+        keep_series=True,
+        n_jobs=n_jobs,
+        scheduler=scheduler,
+        progress=progress,
+    )
 
 
 @dataclass(frozen=True)
@@ -840,26 +1021,60 @@ def table3_rows(cases: Iterable[CaseResult], body_weight: float) -> list[Table3R
         paper = PAPER_TABLE3.get(c.push.key)
         if paper is None:
             continue
-        label = paper["label"] if abs(abs(c.push.amplitude) - bw * PAPER_PUSHES[c.push.key][0]) < 1e-9 * bw \
-            else Push(abs(c.push.amplitude), c.push.width).describe(bw)  # fmt: skip
-        rows.append(Table3Row(
-            key=c.push.key, disturbance=label, kind=paper["kind"], direction="+x" if c.push.amplitude >= 0 else "-x",
-            controller=c.controller, R_t=c.change["R_t"], R_v=c.change["R_v"], R_e=c.change["R_e"],
-            recovery=c.recovery, settled=c.settled, cycle_period=c.cycle_period,
-            final_deviation=c.final_deviation, survived=c.survived, outcome=c.fail_status, paper_R_t=paper["R_t"],
-            paper_R_v=paper["R_v"], paper_R_e=paper["R_e"], paper_recovery=paper["recovery"],
-        ))  # fmt: skip
+        label = (
+            paper["label"]
+            if abs(abs(c.push.amplitude) - bw * PAPER_PUSHES[c.push.key][0]) < 1e-9 * bw
+            else Push(abs(c.push.amplitude), c.push.width).describe(bw)
+        )
+        rows.append(
+            Table3Row(
+                key=c.push.key,
+                disturbance=label,
+                kind=paper["kind"],
+                direction="+x" if c.push.amplitude >= 0 else "-x",
+                controller=c.controller,
+                R_t=c.change["R_t"],
+                R_v=c.change["R_v"],
+                R_e=c.change["R_e"],
+                recovery=c.recovery,
+                settled=c.settled,
+                cycle_period=c.cycle_period,
+                final_deviation=c.final_deviation,
+                survived=c.survived,
+                outcome=c.fail_status,
+                paper_R_t=paper["R_t"],
+                paper_R_v=paper["R_v"],
+                paper_R_e=paper["R_e"],
+                paper_recovery=paper["recovery"],
+            )
+        )
     return rows
 
 
-def table3(controllers: Controllers = None, *, gait: Gait | None = None, protocol: RobustnessProtocol | None = None,
-           directions: Iterable[int] = DIRECTIONS, onset: float = 0.0, n_jobs: int = 1, scheduler: str | None = None,
-           progress: bool = False) -> list[Table3Row]:  # fmt: skip
+def table3(
+    controllers: Controllers = None,
+    *,
+    gait: Gait | None = None,
+    protocol: RobustnessProtocol | None = None,
+    directions: Iterable[int] = DIRECTIONS,
+    onset: float = 0.0,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = False,
+) -> list[Table3Row]:
     """The paper's Table 3 for ``controllers`` (rows: push-major within a direction, then controller),
     beside the paper's values (:data:`PAPER_TABLE3`). Arguments as :func:`run_paper_cases`."""
     gait = load_baseline() if gait is None else gait
-    cases = run_paper_cases(controllers, gait=gait, protocol=protocol, directions=directions, onset=onset,
-                            n_jobs=n_jobs, scheduler=scheduler, progress=progress)  # fmt: skip
+    cases = run_paper_cases(
+        controllers,
+        gait=gait,
+        protocol=protocol,
+        directions=directions,
+        onset=onset,
+        n_jobs=n_jobs,
+        scheduler=scheduler,
+        progress=progress,
+    )
     order = {k: i for i, k in enumerate(PAPER_PUSHES)}
     cases = sorted(cases, key=lambda c: (c.push.amplitude < 0, order[c.push.key]))  # stable: controller order kept
     return table3_rows(cases, gait.leg.body_weight)
@@ -915,8 +1130,11 @@ class PulseGrid:
 
 
 #: The default sweep: 8 amplitudes (both ways) x 5 widths x 4 onsets in the stride (160 cases per controller).
-DEFAULT_PULSE_GRID = PulseGrid(amplitudes=(-1.5, -1.0, -0.6, -0.3, 0.3, 0.6, 1.0, 1.5),
-                               widths=(0.05, 0.1, 0.2, 0.4, 0.8), phases=(0.0, 0.25, 0.5, 0.75))  # fmt: skip
+DEFAULT_PULSE_GRID = PulseGrid(
+    amplitudes=(-1.5, -1.0, -0.6, -0.3, 0.3, 0.6, 1.0, 1.5),
+    widths=(0.05, 0.1, 0.2, 0.4, 0.8),
+    phases=(0.0, 0.25, 0.5, 0.75),
+)
 #: The quick sweep: 4 amplitudes x 3 widths, onset at the touchdown.
 QUICK_PULSE_GRID = PulseGrid(amplitudes=(-1.0, -0.5, 0.5, 1.0), widths=(0.1, 0.2, 0.4))
 
@@ -935,8 +1153,10 @@ class PulseSweep:
 
     def __post_init__(self) -> None:
         if len(self.cases) != len(self.controllers) * len(self.grid):
-            raise ValueError(f"PulseSweep: {len(self.cases)} cases for {len(self.controllers)} controllers x "
-                             f"{len(self.grid)} grid points")  # fmt: skip
+            raise ValueError(
+                f"PulseSweep: {len(self.cases)} cases for {len(self.controllers)} controllers x "
+                f"{len(self.grid)} grid points"
+            )
 
     def cube(self, controller: str) -> list[list[list[CaseResult]]]:
         """The controller's cases as ``[amplitude][width][phase]``."""
@@ -954,6 +1174,7 @@ class PulseSweep:
     def recovery_map(self, controller: str) -> np.ndarray:
         """(n_amplitudes, n_widths): the most strides to recover over the onsets; NaN where any onset
         fell or did not recover within the run."""
+
         def worst(cell: list[CaseResult]) -> float:
             rec = [c.recovery for c in cell]
             return float("nan") if any(r is None for r in rec) else float(max(rec))
@@ -965,24 +1186,45 @@ class PulseSweep:
         without recovering, ending farther than ``recovery_tol`` from its undisturbed gait
         (:attr:`CaseResult.final_deviation`): on another gait, not just slow to come back."""
         tol = self.protocol.recovery_tol
-        return sum(c.survived and c.settled is not None and c.recovery is None and c.final_deviation > tol
-                   for row in self.cube(controller) for cell in row for c in cell)  # fmt: skip
+        return sum(
+            c.survived and c.settled is not None and c.recovery is None and c.final_deviation > tol
+            for row in self.cube(controller)
+            for cell in row
+            for c in cell
+        )
 
     def to_dict(self) -> dict[str, Any]:
-        return {"grid": self.grid.to_dict(), "protocol": self.protocol.to_dict(), "body_weight": self.body_weight,
-                "controllers": list(self.controllers), "wall_time": _nan_to_none(self.wall_time),
-                "cases": [c.to_dict(series=False) for c in self.cases]}  # fmt: skip
+        return {
+            "grid": self.grid.to_dict(),
+            "protocol": self.protocol.to_dict(),
+            "body_weight": self.body_weight,
+            "controllers": list(self.controllers),
+            "wall_time": _nan_to_none(self.wall_time),
+            "cases": [c.to_dict(series=False) for c in self.cases],
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PulseSweep:
-        return cls(PulseGrid.from_dict(data["grid"]), RobustnessProtocol.from_dict(data["protocol"]),
-                   float(data["body_weight"]), tuple(data["controllers"]),
-                   tuple(CaseResult.from_dict(c) for c in data["cases"]), _none_to_nan(data["wall_time"]))  # fmt: skip
+        return cls(
+            PulseGrid.from_dict(data["grid"]),
+            RobustnessProtocol.from_dict(data["protocol"]),
+            float(data["body_weight"]),
+            tuple(data["controllers"]),
+            tuple(CaseResult.from_dict(c) for c in data["cases"]),
+            _none_to_nan(data["wall_time"]),
+        )
 
 
-def sweep_pulses(controllers: Controllers = None, grid: PulseGrid = DEFAULT_PULSE_GRID, *, gait: Gait | None = None,
-                 protocol: RobustnessProtocol | None = None, n_jobs: int = 2, scheduler: str | None = None,
-                 progress: bool = True) -> PulseSweep:  # fmt: skip
+def sweep_pulses(
+    controllers: Controllers = None,
+    grid: PulseGrid = DEFAULT_PULSE_GRID,
+    *,
+    gait: Gait | None = None,
+    protocol: RobustnessProtocol | None = None,
+    n_jobs: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> PulseSweep:
     """Every square pulse of ``grid`` on every controller (a task per controller, amplitude and width,
     its onsets as the rows of one batched run), in parallel (``n_jobs``, ``scheduler``: :func:`parallel_map`)."""
     if not isinstance(grid, PulseGrid):
@@ -998,11 +1240,14 @@ def sweep_pulses(controllers: Controllers = None, grid: PulseGrid = DEFAULT_PULS
         refs = reference_runs(gait.leg, ctrl, start, onsets, protocol)
         for a in grid.amplitudes:
             for w in grid.widths:
-                pushes = [Push.of_bw(a, bw, w, o, key=f"pulse {a:g} BW x {w:g} s, phase {ph:g}")
-                          for ph, o in zip(grid.phases, onsets, strict=True)]  # fmt: skip
+                pushes = [
+                    Push.of_bw(a, bw, w, o, key=f"pulse {a:g} BW x {w:g} s, phase {ph:g}")
+                    for ph, o in zip(grid.phases, onsets, strict=True)
+                ]
                 tasks.append((gait.leg, ctrl, start, pushes, {o: refs[o] for o in onsets}, protocol, False))
-    results = parallel_map(_run_cases_task, tasks, n_jobs=n_jobs, scheduler=scheduler, progress=progress,
-                           desc="pulse sweep")  # fmt: skip
+    results = parallel_map(
+        _run_cases_task, tasks, n_jobs=n_jobs, scheduler=scheduler, progress=progress, desc="pulse sweep"
+    )
     cases = tuple(c for res in results for c in res)
     return PulseSweep(grid, protocol, bw, tuple(c.name for c in ctrls), cases, time.perf_counter() - t0)
 
@@ -1029,9 +1274,16 @@ class PushLimit:
         return cls(**data)
 
 
-def bisect_constant_push(leg: Leg, controller: StrideController, start: Start, reference: RunSeries,
-                         protocol: RobustnessProtocol, direction: int, upper: float,
-                         tol: float) -> PushLimit:  # fmt: skip
+def bisect_constant_push(
+    leg: Leg,
+    controller: StrideController,
+    start: Start,
+    reference: RunSeries,
+    protocol: RobustnessProtocol,
+    direction: int,
+    upper: float,
+    tol: float,
+) -> PushLimit:
     """Bisection for :func:`constant_push_limits` on one controller and direction (one joblib task).
 
     ``reference`` is the onset-0 reference run. First ``upper`` (fraction of BW) is tried; if it is
@@ -1060,11 +1312,18 @@ def bisect_constant_push(leg: Leg, controller: StrideController, start: Start, r
     return PushLimit(controller.name, direction, lo, hi, tol, upper, evaluations)
 
 
-def constant_push_limits(controllers: Controllers = None, *, gait: Gait | None = None,
-                         protocol: RobustnessProtocol | None = None, directions: Iterable[int] = DIRECTIONS,
-                         upper: float = 1.0, tol: float = 0.005,
-                         n_jobs: int = 2, scheduler: str | None = None,
-                         progress: bool = True) -> tuple[PushLimit, ...]:  # fmt: skip
+def constant_push_limits(
+    controllers: Controllers = None,
+    *,
+    gait: Gait | None = None,
+    protocol: RobustnessProtocol | None = None,
+    directions: Iterable[int] = DIRECTIONS,
+    upper: float = 1.0,
+    tol: float = 0.005,
+    n_jobs: int = 2,
+    scheduler: str | None = None,
+    progress: bool = True,
+) -> tuple[PushLimit, ...]:
     """The largest constant push (fraction of BW, from onset 0) each controller survives for the whole
     run, per direction, by bisection on ``[0, upper]`` to ``tol`` (default 0.005 BW, about 0.34 N);
     a task per controller and direction (``n_jobs``, ``scheduler``: :func:`parallel_map`).
@@ -1079,8 +1338,16 @@ def constant_push_limits(controllers: Controllers = None, *, gait: Gait | None =
         start = warm_start(gait.leg, ctrl, gait.impact_state, protocol)
         ref = reference_runs(gait.leg, ctrl, start, [0.0], protocol)[0.0]
         tasks += [(gait.leg, ctrl, start, ref, protocol, d, upper, tol) for d in dirs]
-    return tuple(parallel_map(bisect_constant_push, tasks, n_jobs=n_jobs, scheduler=scheduler, progress=progress,
-                              desc="constant-push limits"))  # fmt: skip
+    return tuple(
+        parallel_map(
+            bisect_constant_push,
+            tasks,
+            n_jobs=n_jobs,
+            scheduler=scheduler,
+            progress=progress,
+            desc="constant-push limits",
+        )
+    )
 
 
 # ---- everything, for the report and the command line --------------------------------------------
@@ -1114,12 +1381,18 @@ class RobustnessResults:
         raise ValueError(f"no case {key!r} for controller {controller!r}, direction {direction:+d}")
 
     def to_dict(self) -> dict[str, Any]:
-        return {"protocol": self.protocol.to_dict(), "body_weight": self.body_weight,
-                "controllers": list(self.controllers), "quick": self.quick, "timings": dict(self.timings),
-                "table3": [r.to_dict() for r in self.table3_rows()], "paper_table3": PAPER_TABLE3,
-                "cases": [c.to_dict() for c in self.cases],
-                "sweep": None if self.sweep is None else self.sweep.to_dict(),
-                "limits": [lim.to_dict() for lim in self.limits]}  # fmt: skip
+        return {
+            "protocol": self.protocol.to_dict(),
+            "body_weight": self.body_weight,
+            "controllers": list(self.controllers),
+            "quick": self.quick,
+            "timings": dict(self.timings),
+            "table3": [r.to_dict() for r in self.table3_rows()],
+            "paper_table3": PAPER_TABLE3,
+            "cases": [c.to_dict() for c in self.cases],
+            "sweep": None if self.sweep is None else self.sweep.to_dict(),
+            "limits": [lim.to_dict() for lim in self.limits],
+        }
 
     def save(self, path: str | Path) -> Path:
         """Write the results as JSON (NaN as null)."""
@@ -1130,12 +1403,15 @@ class RobustnessResults:
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> RobustnessResults:
         return cls(
-            protocol=RobustnessProtocol.from_dict(data["protocol"]), body_weight=float(data["body_weight"]),
-            controllers=tuple(data["controllers"]), cases=tuple(CaseResult.from_dict(c) for c in data["cases"]),
+            protocol=RobustnessProtocol.from_dict(data["protocol"]),
+            body_weight=float(data["body_weight"]),
+            controllers=tuple(data["controllers"]),
+            cases=tuple(CaseResult.from_dict(c) for c in data["cases"]),
             sweep=None if data["sweep"] is None else PulseSweep.from_dict(data["sweep"]),
-            limits=tuple(PushLimit.from_dict(lim) for lim in data["limits"]), quick=bool(data["quick"]),
+            limits=tuple(PushLimit.from_dict(lim) for lim in data["limits"]),
+            quick=bool(data["quick"]),
             timings={k: float(v) for k, v in data["timings"].items()},
-        )  # fmt: skip
+        )
 
     @classmethod
     def load(cls, path: str | Path) -> RobustnessResults:
@@ -1143,9 +1419,15 @@ class RobustnessResults:
         return cls.from_dict(json.loads(Path(path).read_text()))
 
 
-def compute_robustness(controllers: Controllers = None, quick: bool = False, *, gait: Gait | None = None,
-                       n_jobs: int = 1, scheduler: str | None = None,
-                       progress: bool = False) -> RobustnessResults:  # fmt: skip
+def compute_robustness(
+    controllers: Controllers = None,
+    quick: bool = False,
+    *,
+    gait: Gait | None = None,
+    n_jobs: int = 1,
+    scheduler: str | None = None,
+    progress: bool = False,
+) -> RobustnessResults:
     """The whole study for ``controllers`` (None: open loop and LQR of the shipped baseline).
 
     Default: :class:`RobustnessProtocol` (50 strides), the paper's cases both ways,
@@ -1170,8 +1452,9 @@ def compute_robustness(controllers: Controllers = None, quick: bool = False, *, 
     limits = constant_push_limits(ctrls, tol=0.02 if quick else 0.005, **common)
     timings["constant-push limits"] = time.perf_counter() - t
     timings["total"] = sum(timings.values())
-    return RobustnessResults(protocol, gait.leg.body_weight, tuple(c.name for c in ctrls), cases, sweep, limits,
-                             bool(quick), timings)  # fmt: skip
+    return RobustnessResults(
+        protocol, gait.leg.body_weight, tuple(c.name for c in ctrls), cases, sweep, limits, bool(quick), timings
+    )
 
 
 # ---- files --------------------------------------------------------------------------------------
@@ -1196,13 +1479,45 @@ def write_csv(results: RobustnessResults, out_dir: str | Path) -> list[Path]:
     paths.append(_write(out / "table3.csv", cols, [[r[c] for c in cols] for r in rows]))
     if results.sweep is not None:
         bw = results.body_weight
-        cols = ["controller", "amplitude_bw", "width", "onset", "survived", "failed_at", "fail_status", "recovery",
-                "settled", "cycle_period", "final_deviation", "dR_t", "dR_v", "dR_e", "peak_deviation",
-                "mean_velocity"]  # fmt: skip
-        lines = [[c.controller, c.push.amplitude / bw, c.push.width, c.push.onset, c.survived, c.failed_at,
-                  c.fail_status, c.recovery, c.settled, c.cycle_period, c.final_deviation, c.change["R_t"],
-                  c.change["R_v"], c.change["R_e"], c.peak_deviation, c.mean_velocity]
-                 for c in results.sweep.cases]  # fmt: skip
+        cols = [
+            "controller",
+            "amplitude_bw",
+            "width",
+            "onset",
+            "survived",
+            "failed_at",
+            "fail_status",
+            "recovery",
+            "settled",
+            "cycle_period",
+            "final_deviation",
+            "dR_t",
+            "dR_v",
+            "dR_e",
+            "peak_deviation",
+            "mean_velocity",
+        ]
+        lines = [
+            [
+                c.controller,
+                c.push.amplitude / bw,
+                c.push.width,
+                c.push.onset,
+                c.survived,
+                c.failed_at,
+                c.fail_status,
+                c.recovery,
+                c.settled,
+                c.cycle_period,
+                c.final_deviation,
+                c.change["R_t"],
+                c.change["R_v"],
+                c.change["R_e"],
+                c.peak_deviation,
+                c.mean_velocity,
+            ]
+            for c in results.sweep.cases
+        ]
         paths.append(_write(out / "pulse_sweep.csv", cols, lines))
     cols = list(PushLimit.__dataclass_fields__)
     paths.append(_write(out / "push_limits.csv", cols, [[getattr(lim, c) for c in cols] for lim in results.limits]))
@@ -1229,30 +1544,44 @@ def summary_lines(results: RobustnessResults) -> list[str]:
             return ""
         return f", settled {r.settled} (period {r.cycle_period}), final deviation {r.final_deviation:.2g}"
 
-    lines = [f"robustness ({'quick' if results.quick else 'default'} protocol: {results.protocol.n_strides} strides, "
-             f"push at the touchdown of stride {results.protocol.warmup}); total "
-             f"{results.timings.get('total', float('nan')):.1f} s"]  # fmt: skip
+    lines = [
+        f"robustness ({'quick' if results.quick else 'default'} protocol: {results.protocol.n_strides} strides, "
+        f"push at the touchdown of stride {results.protocol.warmup}); total "
+        f"{results.timings.get('total', float('nan')):.1f} s"
+    ]
     for r in results.table3_rows():
-        lines.append(f"  {r.direction} {r.disturbance:<24} {r.controller:<10} R_t {r.R_t:+7.1f} % (paper "
-                     f"{r.paper_R_t:+.0f}), R_v {r.R_v:+7.1f} % ({r.paper_R_v:+.0f}), R_e {r.R_e:+7.1f} % "
-                     f"({r.paper_R_e:+.0f}), recovery {rec(r.recovery)} ({rec(r.paper_recovery)}){settled(r)}, "
-                     f"{'survived' if r.survived else 'FAILED: ' + r.outcome}")  # fmt: skip
+        lines.append(
+            f"  {r.direction} {r.disturbance:<24} {r.controller:<10} R_t {r.R_t:+7.1f} % (paper "
+            f"{r.paper_R_t:+.0f}), R_v {r.R_v:+7.1f} % ({r.paper_R_v:+.0f}), R_e {r.R_e:+7.1f} % "
+            f"({r.paper_R_e:+.0f}), recovery {rec(r.recovery)} ({rec(r.paper_recovery)}){settled(r)}, "
+            f"{'survived' if r.survived else 'FAILED: ' + r.outcome}"
+        )
     if results.sweep is not None:
         for name in results.sweep.controllers:
             surv = results.sweep.survival_map(name)
             elsewhere = results.sweep.settled_elsewhere(name)
-            lines.append(f"  pulse sweep, {name}: {100 * float(np.mean(surv)):.0f} % of {len(results.sweep.grid)} "
-                         "pulses survived" + (f", {elsewhere} settled on another gait without recovering"
-                                              if elsewhere else ""))  # fmt: skip
+            lines.append(
+                f"  pulse sweep, {name}: {100 * float(np.mean(surv)):.0f} % of {len(results.sweep.grid)} "
+                "pulses survived" + (f", {elsewhere} settled on another gait without recovering" if elsewhere else "")
+            )
     for lim in results.limits:
         more = "+" if lim.failed_at is None else ""
-        lines.append(f"  constant push {'+x' if lim.direction > 0 else '-x'}, {lim.controller}: survives "
-                     f"{100 * lim.survived_at:.1f}{more} % BW")  # fmt: skip
+        lines.append(
+            f"  constant push {'+x' if lim.direction > 0 else '-x'}, {lim.controller}: survives "
+            f"{100 * lim.survived_at:.1f}{more} % BW"
+        )
     return lines
 
 
-def run_robustness(out_dir: str | Path, quick: bool = False, n_jobs: int = 2, scheduler: str | None = None, *,
-                   controllers: Controllers = None, progress: bool = True) -> list[Path]:  # fmt: skip
+def run_robustness(
+    out_dir: str | Path,
+    quick: bool = False,
+    n_jobs: int = 2,
+    scheduler: str | None = None,
+    *,
+    controllers: Controllers = None,
+    progress: bool = True,
+) -> list[Path]:
     """Run :func:`compute_robustness` and write ``robustness.json``, the CSV tables (:func:`write_csv`)
     and the figures (PNG, :func:`sebic.report.robustness_figures.write_figures`) into ``out_dir``;
     returns the paths written. The command-line entry (``sebic robustness``); no typer here."""

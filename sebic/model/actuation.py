@@ -117,15 +117,13 @@ class ActuationParams:
 
     def vector(self) -> np.ndarray:
         """``[joint_torque (0/1), window_gate (0/1), window]``, shape (3,)."""
-        return np.array(
-            [float(self.model == "joint_torque"), float(self.gate == "window"), self.window], dtype=float
-        )
+        return np.array([float(self.model == "joint_torque"), float(self.gate == "window"), self.window], dtype=float)
 
 
 ACTUATION_VECTOR_SIZE = 3
 
 
-def gaussian_force(t, theta):  # noqa: ANN001, ANN201 - CasADi in and out
+def gaussian_force(t, theta):
     """``[F_x, F_y]`` (N) of the pulses at time ``t`` (s) since touchdown, before gating."""
     from casadi import exp, vertcat
 

@@ -51,7 +51,7 @@ def _function_source(name: str, doc: str, args: str, exprs: sp.Matrix, unpack: l
     if cols == 1:
         lines.append(f"    return vertcat({', '.join(entries)})")
     else:
-        row_src = [f"horzcat({', '.join(entries[r * cols:(r + 1) * cols])})" for r in range(rows)]
+        row_src = [f"horzcat({', '.join(entries[r * cols : (r + 1) * cols])})" for r in range(rows)]
         lines.append("    return vertcat(\n        " + ",\n        ".join(row_src) + ",\n    )")
     return "\n".join(lines) + "\n"
 
@@ -77,7 +77,7 @@ def casadi_source(eq: LegEquations | None = None) -> str:
         f'v = [omega_hip, omega_knee, v_x, v_y], {pdoc} (SI units).\n"""\n',
         "# ruff: noqa",
         "from casadi import cos, horzcat, sin, vertcat\n",
-        f'PARAM_NAMES = {PARAM_NAMES!r}\n',
+        f"PARAM_NAMES = {PARAM_NAMES!r}\n",
         _function_source("mass_matrix", "D(q), (4, 4).", "q, p", eq.D, kin),
         _function_source("coriolis", "C(q, v) = Cmat(q, v) v, (4, 1).", "q, v, p", eq.C, dyn),
         _function_source("coriolis_matrix", "Christoffel form Cmat(q, v), (4, 4).", "q, v, p", eq.Cmat, dyn),
@@ -91,8 +91,11 @@ def casadi_source(eq: LegEquations | None = None) -> str:
             "kinetic_energy", "Kinetic energy T(q, v), (1, 1).", "q, v, p", sp.Matrix([eq.kinetic_energy]), dyn
         ),
         _function_source(
-            "gravity_energy", "Gravitational potential energy V(q), (1, 1).", "q, p",
-            sp.Matrix([eq.potential_energy]), kin,
+            "gravity_energy",
+            "Gravitational potential energy V(q), (1, 1).",
+            "q, p",
+            sp.Matrix([eq.potential_energy]),
+            kin,
         ),
     ]
     return "\n\n".join(p.rstrip("\n") for p in parts) + "\n"

@@ -18,7 +18,7 @@ from sebic.model.layout import NX, P, S, Z
 from sebic.model.passive import passive_torque
 
 
-def disturbance_force(t_mid, P_):  # noqa: ANN001, ANN201
+def disturbance_force(t_mid, P_):
     """Horizontal hip push (N) at time ``t_mid``; pulses switch only at step boundaries."""
     dv = P_[P["disturbance"]]
     force = dv[0]
@@ -28,7 +28,7 @@ def disturbance_force(t_mid, P_):  # noqa: ANN001, ANN201
     return force
 
 
-def forces(x, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
+def forces(x, d, theta, P_, t, t_mid):
     """Forces on the leg for state ``x`` (8,) and discrete state ``d`` (the full ``z``).
 
     Returns a dict of SX: ``ground`` (2,) F_pg, ``actuation`` (2,) gated F_ag, ``f_v``,
@@ -56,9 +56,7 @@ def forces(x, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     actuation = ca.if_else(gate, gaussian_force(tau_clock, theta), ca.DM.zeros(2))
 
     joint_torque = ap[0] > 0.5
-    tau_act = ca.if_else(
-        joint_torque, ca.vertcat(-(E[:, 0:2].T @ actuation), 0, 0), E.T @ actuation
-    )
+    tau_act = ca.if_else(joint_torque, ca.vertcat(-(E[:, 0:2].T @ actuation), 0, 0), E.T @ actuation)
     f_v = hip_surface_force(q[3], v[3], P_[P["surface"]])
     f_dist = disturbance_force(t_mid, P_)
     tau = E.T @ ground + tau_act + passive_torque(q, v, P_[P["passive"]]) + ca.vertcat(0, 0, f_dist, f_v)
@@ -74,12 +72,12 @@ def forces(x, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     }
 
 
-def _inv2(M):  # noqa: ANN001, ANN202
+def _inv2(M):
     det = M[0, 0] * M[1, 1] - M[0, 1] * M[1, 0]
     return ca.vertcat(ca.horzcat(M[1, 1], -M[0, 1]), ca.horzcat(-M[1, 0], M[0, 0])) / det
 
 
-def solve_inertia(D, b):  # noqa: ANN001, ANN201
+def solve_inertia(D, b):
     """``D^-1 b`` for the 4x4 inertia by 2x2 blocks (joints, hip), via the Schur complement.
 
     Exact for any invertible D with an invertible hip block (here ``(m1 + m2) I``); a quarter of
@@ -94,13 +92,13 @@ def solve_inertia(D, b):  # noqa: ANN001, ANN201
     return ca.vertcat(a1, a2)
 
 
-def magnitude(force):  # noqa: ANN001, ANN201
+def magnitude(force):
     """``|force|``, with derivative 0 (not 0/0) where the force vanishes (a gated-off actuator)."""
     sq = ca.sumsqr(force)
     return ca.if_else(sq > 0, ca.sqrt(sq), 0)
 
 
-def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
+def continuous_rhs(xc, d, theta, P_, t, t_mid):
     """Time derivative (11,) of ``[x, int |F_ag|, int f_v, actuator work]`` with ``d`` held fixed."""
     x = xc[0:NX]
     q, v = x[0:4], x[4:8]
@@ -113,7 +111,7 @@ def continuous_rhs(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     return ca.vertcat(v, accel, magnitude(f["actuation"]), f["f_v"], power)
 
 
-def energy(x, P_):  # noqa: ANN001, ANN201
+def energy(x, P_):
     """``(kinetic, potential)`` (J): potential is gravity plus both springs."""
     from sebic.model.passive import spring_energy
 

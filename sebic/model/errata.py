@@ -67,9 +67,7 @@ def _printed() -> dict[str, sp.Expr | None]:
         "C4": wh**2 * m2 * l1 * sp.sin(q1)
         + m2 * l2 * sp.sin(q1 + q2) * (wh + wk) ** 2 * half
         - wh**2 * l1 * m1 * sp.sin(th) * half,
-        "G1": g * l2 * m2 * sp.cos(th + tk) * half
-        + g * l1 * m1 * sp.cos(th) * half
-        + g * l1 * m2 * sp.cos(th),
+        "G1": g * l2 * m2 * sp.cos(th + tk) * half + g * l1 * m1 * sp.cos(th) * half + g * l1 * m2 * sp.cos(th),
         "G2": l2 * m2 * g * sp.cos(th + tk) * half,
         "G3": sp.Integer(0),
         "G4": g * (m1 + m2),

@@ -61,15 +61,13 @@ class GroundParams:
     def vector(self, body_weight: float) -> np.ndarray:
         """``[k_y, k_x, v_y_max, v_x_max, mu_slide, mu_stick, v_limit]``, shape (7,)."""
         k_y, k_x = self.stiffness(body_weight)
-        return np.array(
-            [k_y, k_x, self.v_y_max, self.v_x_max, self.mu_slide, self.mu_stick, self.v_limit], dtype=float
-        )
+        return np.array([k_y, k_x, self.v_y_max, self.v_x_max, self.mu_slide, self.mu_stick, self.v_limit], dtype=float)
 
 
 GROUND_VECTOR_SIZE = 7
 
 
-def vertical_force(y_foot, vy_foot, gp):  # noqa: ANN001, ANN201 - CasADi in and out
+def vertical_force(y_foot, vy_foot, gp):
     """``F_y >= 0`` (N)."""
     from casadi import fmax
 
@@ -77,7 +75,7 @@ def vertical_force(y_foot, vy_foot, gp):  # noqa: ANN001, ANN201 - CasADi in and
     return k_y * fmax(-y_foot, 0) * fmax(1 - vy_foot / v_y_max, 0)
 
 
-def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):  # noqa: ANN001, ANN201
+def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):
     """``F_x`` (N) for the discrete mode ``stick`` (1 stick, 0 slide), ``anchor`` (m), ``direction`` (+-1)."""
     from casadi import if_else, sign
 
@@ -88,14 +86,14 @@ def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):  # noq
     return if_else(stick > 0.5, f_stick, f_slide)
 
 
-def smooth_max0(a, eps):  # noqa: ANN001, ANN201
+def smooth_max0(a, eps):
     """A smooth ``max(a, 0)``: ``(a + sqrt(a^2 + eps^2)) / 2`` (within ``eps / 2`` of it)."""
     from casadi import sqrt
 
     return (a + sqrt(a**2 + eps**2)) / 2
 
 
-def vertical_force_smooth(y_foot, vy_foot, gp, eps=1e-3):  # noqa: ANN001, ANN201
+def vertical_force_smooth(y_foot, vy_foot, gp, eps=1e-3):
     """Smoothed :func:`vertical_force` for gradient-based optimisation (the clip of
     ``1 - ydot / v_y_max`` at zero becomes :func:`smooth_max0` with width ``eps``); exact otherwise.
     Valid while the foot is in the ground (``y_foot <= 0``), as in a collocated stance."""
@@ -103,7 +101,7 @@ def vertical_force_smooth(y_foot, vy_foot, gp, eps=1e-3):  # noqa: ANN001, ANN20
     return k_y * (-y_foot) * smooth_max0(1 - vy_foot / v_y_max, eps)
 
 
-def stick_force_smooth(dx, vx_foot, gp, eps=1e-4):  # noqa: ANN001, ANN201
+def stick_force_smooth(dx, vx_foot, gp, eps=1e-4):
     """Smoothed sticking force: ``sign(dx)`` becomes ``dx / sqrt(dx^2 + eps^2)`` (``eps`` in m)."""
     from casadi import sqrt
 

@@ -36,7 +36,7 @@ class HipSurfaceParams:
         return np.array([self.height, self.stiffness, self.damping], dtype=float)
 
 
-def hip_surface_force(y_hip, v_y, sp):  # noqa: ANN001, ANN201 - CasADi in and out
+def hip_surface_force(y_hip, v_y, sp):
     """``f_v >= 0`` (N), the vertical push of the virtual surface on the hip."""
     from casadi import fmax, if_else
 

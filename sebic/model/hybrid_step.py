@@ -41,8 +41,8 @@ _ILLINOIS_ITERATIONS = 5
 _BIG = 1e9
 
 
-def _rk4(xc, d, theta, P_, t, h, t_mid):  # noqa: ANN001, ANN201
-    def f(xx, tt):  # noqa: ANN001, ANN202
+def _rk4(xc, d, theta, P_, t, h, t_mid):
+    def f(xx, tt):
         return continuous_rhs(xx, d, theta, P_, tt, t_mid)
 
     k1 = f(xc, t)
@@ -52,7 +52,7 @@ def _rk4(xc, d, theta, P_, t, h, t_mid):  # noqa: ANN001, ANN201
     return xc + h / 6 * (k1 + 2 * k2 + 2 * k3 + k4)
 
 
-def _guards(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
+def _guards(xc, d, theta, P_, t, t_mid):
     """Guard values (N_EVENTS,); inactive guards are +1."""
     x = xc[0:NX]
     f = forces(x, d, theta, P_, t, t_mid)
@@ -77,7 +77,7 @@ def _guards(xc, d, theta, P_, t, t_mid):  # noqa: ANN001, ANN201
     )
 
 
-def _start_contact(z, xc, P_):  # noqa: ANN001, ANN201
+def _start_contact(z, xc, P_):
     """Discrete state for a contact that starts now: slide, or stick if the foot is (nearly) still."""
     leg = P_[P["leg"]]
     foot = eqs.foot_position(xc[0:4], leg)
@@ -91,12 +91,12 @@ def _start_contact(z, xc, P_):  # noqa: ANN001, ANN201
     return _set(z, "armed", ca.if_else(slow, 0, 1))
 
 
-def _set(z, name, value):  # noqa: ANN001, ANN201
+def _set(z, name, value):
     i = Z[name]
     return ca.vertcat(z[0:i], value, z[i + 1 :])
 
 
-def _transition(z, xc, k, theta, P_, t_mid):  # noqa: ANN001, ANN201
+def _transition(z, xc, k, theta, P_, t_mid):
     """Apply the transition of event ``k`` (symbolic index) to the discrete part of ``z``."""
     leg = P_[P["leg"]]
     foot = eqs.foot_position(xc[0:4], leg)
@@ -126,7 +126,7 @@ def _transition(z, xc, k, theta, P_, t_mid):  # noqa: ANN001, ANN201
     return _set(out, "events", z[Z["events"]] + 1)
 
 
-def _first(values):  # noqa: ANN001, ANN201
+def _first(values):
     """``(min, argmin)`` of a column vector, as SX."""
     best, arg = values[0], ca.SX(0)
     for i in range(1, values.shape[0]):
@@ -136,11 +136,11 @@ def _first(values):  # noqa: ANN001, ANN201
     return best, arg
 
 
-def _symbols():  # noqa: ANN202
+def _symbols():
     return ca.SX.sym("z", NZ), ca.SX.sym("theta", 6), ca.SX.sym("P", NP)
 
 
-def _stiffness_rate(z, P_):  # noqa: ANN001, ANN202
+def _stiffness_rate(z, P_):
     """Largest decay rate (1/s) of the ground's dampers at the foot: ``c_y M_yy + c_x M_xx``.
 
     ``c_y = k_y delta / v_y_max`` and ``c_x = k_x |dx| / v_x_max`` (sticking) are the ground's damping
@@ -156,7 +156,7 @@ def _stiffness_rate(z, P_):  # noqa: ANN001, ANN202
     return c_y * M[1, 1] + c_x * M[0, 0]
 
 
-def _step_size(z, P_):  # noqa: ANN001, ANN202
+def _step_size(z, P_):
     """``(h, t_mid)``: the phase's step size, capped for RK4 stability on the stiff ground
     (``h <= stiff_factor / rate``), cut at the next time event; and the step's midpoint."""
     t = z[Z["t"]]
@@ -174,7 +174,7 @@ def _step_size(z, P_):  # noqa: ANN001, ANN202
     return h, t + h / 2
 
 
-def _fn(name, inputs, outputs, *names):  # noqa: ANN001, ANN202
+def _fn(name, inputs, outputs, *names):
     """An SX function with common subexpressions eliminated (the equations share many terms)."""
     return ca.Function(name, inputs, ca.cse(list(outputs)), *names)
 
@@ -242,9 +242,7 @@ def build_step_parts() -> dict[str, ca.Function]:
     grf = f["ground"] + ca.if_else(ext, f["actuation"], ca.DM.zeros(2))
     loaded = grf[1] > P_[S["grf_floor"]] * bw
     friction = ca.if_else(loaded, ca.fabs(grf[0]) / ca.fmax(grf[1], 1e-12), 0)
-    lift = ca.logic_and(
-        ca.logic_and(zn[Z["phase"]] < 0.5, zn[Z["contact"]] < 0.5), f["foot"][1] > P_[S["clearance"]]
-    )
+    lift = ca.logic_and(ca.logic_and(zn[Z["phase"]] < 0.5, zn[Z["contact"]] < 0.5), f["foot"][1] > P_[S["clearance"]])
     zf = _set(zn, "phase", ca.if_else(lift, 1, zn[Z["phase"]]))
     zf = _set(zf, "lifted", ca.if_else(lift, 1, zn[Z["lifted"]]))
     zf = _set(zf, "peak_friction", ca.fmax(zn[Z["peak_friction"]], friction))
@@ -263,8 +261,12 @@ def build_step_parts() -> dict[str, ca.Function]:
     timeout = ca.logic_and(stride_mode, t_now - zn[Z["t_touchdown"]] > P_[S["t_max"]])
     finished = ca.logic_and(ca.logic_not(stride_mode), t_now >= P_[S["t_stop"]] - 1e-12)
     status = zf[Z["status"]]
-    for cond, code in ((finished, Status.FINISHED), (timeout, Status.TIMEOUT), (no_liftoff, Status.NO_LIFTOFF),
-                       (fell, Status.FELL)):
+    for cond, code in (
+        (finished, Status.FINISHED),
+        (timeout, Status.TIMEOUT),
+        (no_liftoff, Status.NO_LIFTOFF),
+        (fell, Status.FELL),
+    ):
         status = ca.if_else(ca.logic_and(status < 0.5, cond), float(code), status)
     zf = _set(zf, "status", status)
     diverged = _set(z, "status", float(Status.DIVERGED))

@@ -21,35 +21,51 @@ def _index(names: tuple[str, ...]) -> dict[str, int]:
 
 #: Continuous state and integrals, then discrete state.
 Z_NAMES: tuple[str, ...] = (
-    "theta_hip", "theta_knee", "x", "y", "omega_hip", "omega_knee", "v_x", "v_y",
-    "int_actuation",   # integral of |F_ag| dt (N s)
+    "theta_hip",
+    "theta_knee",
+    "x",
+    "y",
+    "omega_hip",
+    "omega_knee",
+    "v_x",
+    "v_y",
+    "int_actuation",  # integral of |F_ag| dt (N s)
     "int_hip_surface",  # integral of f_v dt (N s)
     "actuation_work",  # integral of actuator power (J)
-    "t",               # time (s)
-    "t_touchdown",     # time of the touchdown that started the current actuation clock (s)
-    "phase",           # 0 ground phase (ground forces on, small steps), 1 air phase
-    "contact",         # 1 while the foot is in contact (located events)
-    "stick",           # 1 stick, 0 slide
-    "anchor",          # stick anchor x0 (m)
-    "direction",       # sliding direction (+1 / -1)
-    "armed",           # 1 once sliding faster than v_limit in the sliding direction
-    "lifted",          # 1 once the foot has cleared the ground after the stride's stance
-    "status",          # Status code; non-zero freezes the simulation
-    "t_contact_end",   # time the foot last left the ground (s)
-    "peak_friction",   # max |F_x| / F_y over contact with F_y above 10 % BW
-    "peak_grf",        # max vertical force on the foot from below (N)
+    "t",  # time (s)
+    "t_touchdown",  # time of the touchdown that started the current actuation clock (s)
+    "phase",  # 0 ground phase (ground forces on, small steps), 1 air phase
+    "contact",  # 1 while the foot is in contact (located events)
+    "stick",  # 1 stick, 0 slide
+    "anchor",  # stick anchor x0 (m)
+    "direction",  # sliding direction (+1 / -1)
+    "armed",  # 1 once sliding faster than v_limit in the sliding direction
+    "lifted",  # 1 once the foot has cleared the ground after the stride's stance
+    "status",  # Status code; non-zero freezes the simulation
+    "t_contact_end",  # time the foot last left the ground (s)
+    "peak_friction",  # max |F_x| / F_y over contact with F_y above 10 % BW
+    "peak_grf",  # max vertical force on the foot from below (N)
     "peak_actuation",  # max |F_ag| (N)
-    "events",          # number of located events (diagnostic)
-)  # fmt: skip
+    "events",  # number of located events (diagnostic)
+)
 Z = _index(Z_NAMES)
 NZ = len(Z_NAMES)
 NX = 8
 N_CONTINUOUS = 11  # x plus the three integrals, integrated together
 
 SETTING_NAMES: tuple[str, ...] = (
-    "h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height",
-    "stride_mode", "t_stop", "ground_on", "grf_floor", "stiff_factor",
-)  # fmt: skip
+    "h_ground",
+    "h_air",
+    "clearance",
+    "t_stance_max",
+    "t_max",
+    "fall_height",
+    "stride_mode",
+    "t_stop",
+    "ground_on",
+    "grf_floor",
+    "stiff_factor",
+)
 
 P_BLOCKS: tuple[tuple[str, int], ...] = (
     ("leg", 6),

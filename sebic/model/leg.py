@@ -79,9 +79,14 @@ class Leg:
     backend: str = "auto"
 
     def __post_init__(self) -> None:
-        for name, cls in (("leg", LegParams), ("passive", PassiveParams), ("ground", GroundParams),
-                          ("surface", HipSurfaceParams), ("actuation", ActuationParams),
-                          ("settings", SimulationSettings)):  # fmt: skip
+        for name, cls in (
+            ("leg", LegParams),
+            ("passive", PassiveParams),
+            ("ground", GroundParams),
+            ("surface", HipSurfaceParams),
+            ("actuation", ActuationParams),
+            ("settings", SimulationSettings),
+        ):
             if not isinstance(getattr(self, name), cls):
                 raise ValueError(f"Leg.{name} must be a {cls.__name__}, got {type(getattr(self, name)).__name__}")
         check.choice("Leg", "backend", self.backend, BACKENDS)
@@ -199,8 +204,9 @@ class Leg:
         foot = np.asarray(_mapped(_kinematics()["foot_position"], n)(q, p))
         return np.column_stack([s[:, 0], s[:, 1], -foot[0], -foot[1], s[:, 2:]])
 
-    def _advance(self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int,
-                 trajectory: bool) -> tuple[np.ndarray, list[np.ndarray]]:  # fmt: skip
+    def _advance(
+        self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int, trajectory: bool
+    ) -> tuple[np.ndarray, list[np.ndarray]]:
         """Run chunks until every column's status is non-zero. ``z`` (NZ, n)."""
         k = self.settings.chunk
         fold, accum = chunk_functions(k, self.backend)
@@ -241,12 +247,20 @@ class Leg:
         pre[Z["t"]] = zs[Z["t"], ev]
         zs = np.insert(zs, ev, pre, axis=1)
         n = zs.shape[1]
-        out = np.asarray(_mapped(_state_functions()["outputs"], n)(zs, np.repeat(theta, n, axis=1),
-                                                             np.repeat(params, n, axis=1)))
+        out = np.asarray(
+            _mapped(_state_functions()["outputs"], n)(zs, np.repeat(theta, n, axis=1), np.repeat(params, n, axis=1))
+        )
         return Trajectory(
-            t=zs[Z["t"]].copy(), x=zs[0:NX].T.copy(), ground=out[0:2].T, actuation=out[2:4].T, f_v=out[4],
-            disturbance=out[5], contact=zs[Z["contact"]] > 0.5, stick=zs[Z["stick"]] > 0.5, foot=out[6:8].T,
-        )  # fmt: skip
+            t=zs[Z["t"]].copy(),
+            x=zs[0:NX].T.copy(),
+            ground=out[0:2].T,
+            actuation=out[2:4].T,
+            f_v=out[4],
+            disturbance=out[5],
+            contact=zs[Z["contact"]] > 0.5,
+            stick=zs[Z["stick"]] > 0.5,
+            foot=out[6:8].T,
+        )
 
     def rollout(
         self,
@@ -266,16 +280,18 @@ class Leg:
         x0 = check.vector("x0", x0, 8)
         duration = check.positive("rollout", "duration", duration)
         th = np.zeros(6) if theta is None else check.vector("theta", theta, 6)
-        params = self.param_vector(stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground,
-                                   passive=passive)  # fmt: skip
+        params = self.param_vector(
+            stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground, passive=passive
+        )
         z0 = self._initial_z(x0[None, :], np.zeros(1), in_stride=False, ground=ground)
         max_steps = 20 * int(duration / self.settings.h_ground) + 10_000
         z, samples = self._advance(z0, th[:, None], params[:, None], max_steps, trajectory=True)
         traj = self._trajectory(samples, th[:, None], params[:, None])
         zf = z[:, 0]
         status = Status(int(zf[Z["status"]]))
-        return Rollout(status, traj, float(zf[Z["int_actuation"]]), float(zf[Z["int_hip_surface"]]),
-                       float(zf[Z["actuation_work"]]))  # fmt: skip
+        return Rollout(
+            status, traj, float(zf[Z["int_actuation"]]), float(zf[Z["int_hip_surface"]]), float(zf[Z["actuation_work"]])
+        )
 
     def strides(
         self,
@@ -359,8 +375,15 @@ class Leg:
             trajectory=traj,
         )
 
-    def stride_jacobian(self, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad",
-                        rel_step: float = 1e-4, passive: bool = False):  # noqa: ANN201  # fmt: skip
+    def stride_jacobian(
+        self,
+        impact_state: np.ndarray,
+        theta: np.ndarray,
+        *,
+        method: str = "ad",
+        rel_step: float = 1e-4,
+        passive: bool = False,
+    ):
         """Jacobians of the stride map (see :func:`sebic.model.sensitivity.stride_jacobian`)."""
         from sebic.model.sensitivity import stride_jacobian
 

@@ -62,7 +62,7 @@ class PassiveParams:
 PASSIVE_VECTOR_SIZE = 8
 
 
-def passive_torque(q, v, pp):  # noqa: ANN001, ANN201 - CasADi SX/MX in, SX/MX out
+def passive_torque(q, v, pp):
     """Generalised passive force (4,) from the packed ``PassiveParams.vector()`` ``pp``."""
     from casadi import vertcat
 
@@ -74,7 +74,7 @@ def passive_torque(q, v, pp):  # noqa: ANN001, ANN201 - CasADi SX/MX in, SX/MX o
     return vertcat(tau_h, tau_k, 0, 0)
 
 
-def spring_energy(q, pp):  # noqa: ANN001, ANN201
+def spring_energy(q, pp):
     """Potential energy stored in both springs (J)."""
     k_h, k_k, _, _, r_h, r_k, c_h, c_k = (pp[i] for i in range(PASSIVE_VECTOR_SIZE))
     e_h = q[0] - r_h

@@ -69,9 +69,12 @@ from sebic.model.leg import IMPACT_INDEX, Leg
 from sebic.model.results import Rollout, StrideResult, Trajectory
 
 #: Rows of the ``signals`` function's output.
-_SIG = {n: i for i, n in enumerate(
-    ("foot_x", "foot_y", "foot_xd", "foot_yd", "f_x", "f_y", "act_x", "act_y", "f_v", "dist", "hip_y", "knee_y")
-)}  # fmt: skip
+_SIG = {
+    n: i
+    for i, n in enumerate(
+        ("foot_x", "foot_y", "foot_xd", "foot_yd", "f_x", "f_y", "act_x", "act_y", "f_v", "dist", "hip_y", "knee_y")
+    )
+}
 
 #: Event names, indexed like the fast path's events; 5 and up are the reference's extra events.
 TOUCHDOWN, CONTACT_OFF, CONTACT_ON, SLIDE_TO_STICK, STICK_TO_SLIDE, LIFTOFF, FELL_HIP, FELL_KNEE = range(8)
@@ -89,8 +92,9 @@ def _functions() -> dict[str, ca.Function]:
     rhs = continuous_rhs(xc, d, theta, params, t, t_mid)
     f = forces(xc[0:NX], d, theta, params, t, t_mid)
     knee = eqs.knee_position(xc[0:4], params[P["leg"]])
-    signals = ca.vertcat(f["foot"], f["foot_vel"], f["ground"], f["actuation"], f["f_v"], f["disturbance"],
-                         xc[3], knee[1])  # fmt: skip
+    signals = ca.vertcat(
+        f["foot"], f["foot_vel"], f["ground"], f["actuation"], f["f_v"], f["disturbance"], xc[3], knee[1]
+    )
     return {
         "rhs": ca.Function("ref_rhs", [xc, t, ctx], [rhs]),
         "jac": ca.Function("ref_jac", [xc, t, ctx], [ca.jacobian(rhs, xc)]),
@@ -276,8 +280,8 @@ def _make_event(model: _Model, z: np.ndarray, params: np.ndarray, k: int) -> Cal
     def event(t: float, y: np.ndarray) -> float:
         return _guard_values(z, model.signals(t, y), params)[k]
 
-    event.terminal = True  # type: ignore[attr-defined]
-    event.direction = -1.0  # type: ignore[attr-defined]
+    event.terminal = True
+    event.direction = -1.0
     return event
 
 
@@ -322,11 +326,16 @@ class _Samples:
         zs = np.hstack(self.z)
         sig = np.hstack(self.sig)
         return Trajectory(
-            t=t, x=zs[0:NX].T.copy(), ground=sig[[_SIG["f_x"], _SIG["f_y"]]].T.copy(),
-            actuation=sig[[_SIG["act_x"], _SIG["act_y"]]].T.copy(), f_v=sig[_SIG["f_v"]].copy(),
-            disturbance=sig[_SIG["dist"]].copy(), contact=zs[Z["contact"]] > 0.5, stick=zs[Z["stick"]] > 0.5,
+            t=t,
+            x=zs[0:NX].T.copy(),
+            ground=sig[[_SIG["f_x"], _SIG["f_y"]]].T.copy(),
+            actuation=sig[[_SIG["act_x"], _SIG["act_y"]]].T.copy(),
+            f_v=sig[_SIG["f_v"]].copy(),
+            disturbance=sig[_SIG["dist"]].copy(),
+            contact=zs[Z["contact"]] > 0.5,
+            stick=zs[Z["stick"]] > 0.5,
             foot=sig[[_SIG["foot_x"], _SIG["foot_y"]]].T.copy(),
-        )  # fmt: skip
+        )
 
 
 @dataclass
@@ -396,8 +405,18 @@ def _simulate(
         active = sorted(g)
         events = [_make_event(model, z, params, k) for k in active]
         implicit = {"jac": model.jac} if method in ("Radau", "BDF", "LSODA") else {}
-        sol = solve_ivp(model.rhs, (t, t_end), xc, method=method, events=events, rtol=rtol, atol=atol,
-                        dense_output=True, max_step=max_step, **implicit)  # fmt: skip
+        sol = solve_ivp(
+            model.rhs,
+            (t, t_end),
+            xc,
+            method=method,
+            events=events,
+            rtol=rtol,
+            atol=atol,
+            dense_output=True,
+            max_step=max_step,
+            **implicit,
+        )
         log.nfev += sol.nfev
         log.njev += sol.njev
         log.segments += 1
@@ -437,8 +456,9 @@ def _simulate(
     return z, peaks, log
 
 
-def _just_past(sol: object, event: Callable[[float, np.ndarray], float], t_e: float,
-               y_e: np.ndarray) -> tuple[float, np.ndarray]:  # fmt: skip
+def _just_past(
+    sol: object, event: Callable[[float, np.ndarray], float], t_e: float, y_e: np.ndarray
+) -> tuple[float, np.ndarray]:
     """Move a located root forward by the smallest amount that puts its event function at ``<= 0``.
 
     The root finder may return a point a rounding error before the crossing; restarting there
@@ -486,8 +506,9 @@ def reference_stride(
     params = leg.param_vector(stride_mode=True, disturbance=disturbance)
     z0 = _initial_z(leg.full_state(s), float(t0), params, in_stride=True, ground=True)
     samples = _Samples([], [], []) if trajectory else None
-    z, peaks, run_log = _simulate(z0, th, params, rtol=rtol, atol=atol, method=method, max_step=max_step,
-                                  samples=samples)  # fmt: skip
+    z, peaks, run_log = _simulate(
+        z0, th, params, rtol=rtol, atol=atol, method=method, max_step=max_step, samples=samples
+    )
     if log is not None:
         log.append(run_log)
     x = z[0:NX].copy()
@@ -532,10 +553,16 @@ def reference_rollout(
     """
     x0 = np.asarray(x0, dtype=float).reshape(8)
     th = np.zeros(6) if theta is None else np.asarray(theta, dtype=float).reshape(6)
-    params = leg.param_vector(stride_mode=False, disturbance=disturbance, t_stop=float(duration), ground=ground,
-                              passive=passive)  # fmt: skip
+    params = leg.param_vector(
+        stride_mode=False, disturbance=disturbance, t_stop=float(duration), ground=ground, passive=passive
+    )
     z0 = _initial_z(x0, 0.0, params, in_stride=False, ground=ground)
     samples = _Samples([], [], [])
     z, _, _ = _simulate(z0, th, params, rtol=rtol, atol=atol, method=method, max_step=max_step, samples=samples)
-    return Rollout(Status(int(z[Z["status"]])), samples.trajectory(), float(z[Z["int_actuation"]]),
-                   float(z[Z["int_hip_surface"]]), float(z[Z["actuation_work"]]))  # fmt: skip
+    return Rollout(
+        Status(int(z[Z["status"]])),
+        samples.trajectory(),
+        float(z[Z["int_actuation"]]),
+        float(z[Z["int_hip_surface"]]),
+        float(z[Z["actuation_work"]]),
+    )

@@ -39,10 +39,16 @@ class Trajectory:
 
         idx = np.clip(np.searchsorted(self.t, grid, side="right") - 1, 0, len(self.t) - 1)
         return Trajectory(
-            t=grid, x=interp(self.x), ground=interp(self.ground), actuation=interp(self.actuation),
-            f_v=interp(self.f_v), disturbance=interp(self.disturbance), contact=self.contact[idx],
-            stick=self.stick[idx], foot=interp(self.foot),
-        )  # fmt: skip
+            t=grid,
+            x=interp(self.x),
+            ground=interp(self.ground),
+            actuation=interp(self.actuation),
+            f_v=interp(self.f_v),
+            disturbance=interp(self.disturbance),
+            contact=self.contact[idx],
+            stick=self.stick[idx],
+            foot=interp(self.foot),
+        )
 
 
 @dataclass(frozen=True)

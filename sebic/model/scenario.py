@@ -53,19 +53,43 @@ FORMATS = ("npz", "csv")
 #: Columns of the trajectory CSV: (name, unit).
 TRAJECTORY_COLUMNS: tuple[tuple[str, str], ...] = (
     ("t", "s"),
-    ("theta_hip", "rad"), ("theta_knee", "rad"), ("x", "m"), ("y", "m"),
-    ("omega_hip", "rad/s"), ("omega_knee", "rad/s"), ("v_x", "m/s"), ("v_y", "m/s"),
-    ("F_x", "N"), ("F_y", "N"), ("F_ag_x", "N"), ("F_ag_y", "N"), ("f_v", "N"), ("F_dist", "N"),
-    ("contact", "1"), ("stick", "1"), ("foot_x", "m"), ("foot_y", "m"),
-)  # fmt: skip
+    ("theta_hip", "rad"),
+    ("theta_knee", "rad"),
+    ("x", "m"),
+    ("y", "m"),
+    ("omega_hip", "rad/s"),
+    ("omega_knee", "rad/s"),
+    ("v_x", "m/s"),
+    ("v_y", "m/s"),
+    ("F_x", "N"),
+    ("F_y", "N"),
+    ("F_ag_x", "N"),
+    ("F_ag_y", "N"),
+    ("f_v", "N"),
+    ("F_dist", "N"),
+    ("contact", "1"),
+    ("stick", "1"),
+    ("foot_x", "m"),
+    ("foot_y", "m"),
+)
 
 #: Scalar per-stride metrics saved by :func:`save_data`: (name, unit).
 STRIDE_METRICS: tuple[tuple[str, str], ...] = (
-    ("t0", "s"), ("stride_time", "s"), ("stance_time", "s"), ("stance_fraction", "1"),
-    ("stride_length", "m"), ("mean_velocity", "m/s"), ("int_actuation", "N s"), ("int_hip_surface", "N s"),
-    ("actuation_work", "J"), ("effort", "N s/m"), ("peak_friction", "1"), ("peak_grf", "N"),
-    ("peak_actuation", "N"), ("offset", "m"),
-)  # fmt: skip
+    ("t0", "s"),
+    ("stride_time", "s"),
+    ("stance_time", "s"),
+    ("stance_fraction", "1"),
+    ("stride_length", "m"),
+    ("mean_velocity", "m/s"),
+    ("int_actuation", "N s"),
+    ("int_hip_surface", "N s"),
+    ("actuation_work", "J"),
+    ("effort", "N s/m"),
+    ("peak_friction", "1"),
+    ("peak_grf", "N"),
+    ("peak_actuation", "N"),
+    ("offset", "m"),
+)
 
 _IMPACT_NAMES = ("theta_hip", "theta_knee", "omega_hip", "omega_knee", "v_x", "v_y")
 _IMPACT_UNITS = ("rad", "rad", "rad/s", "rad/s", "m/s", "m/s")
@@ -116,8 +140,9 @@ class DropSpec:
         """Full state (8,) with the foot at ``(0, height)``."""
         q = np.array([self.theta_hip, self.theta_knee, 0.0, 0.0])
         foot = leg.foot_position(q)
-        return np.array([self.theta_hip, self.theta_knee, -foot[0], self.height - foot[1], 0.0, 0.0,
-                         self.v_x, self.v_y])  # fmt: skip
+        return np.array(
+            [self.theta_hip, self.theta_knee, -foot[0], self.height - foot[1], 0.0, 0.0, self.v_x, self.v_y]
+        )
 
 
 @dataclass(frozen=True)
@@ -135,10 +160,15 @@ class StrideSpec:
 
 
 _COMPONENTS: tuple[tuple[str, type], ...] = (
-    ("leg", LegParams), ("passive", PassiveParams), ("ground", GroundParams), ("surface", HipSurfaceParams),
-    ("actuation", ActuationParams), ("settings", SimulationSettings), ("drop", DropSpec),
+    ("leg", LegParams),
+    ("passive", PassiveParams),
+    ("ground", GroundParams),
+    ("surface", HipSurfaceParams),
+    ("actuation", ActuationParams),
+    ("settings", SimulationSettings),
+    ("drop", DropSpec),
     ("disturbance", HipDisturbance),
-)  # fmt: skip
+)
 
 
 @dataclass(frozen=True)
@@ -172,8 +202,14 @@ class Scenario:
 
     def leg_model(self) -> Leg:
         """The :class:`Leg` of this scenario's parameters."""
-        return Leg(leg=self.leg, passive=self.passive, ground=self.ground, surface=self.surface,
-                   actuation=self.actuation, settings=self.settings)  # fmt: skip
+        return Leg(
+            leg=self.leg,
+            passive=self.passive,
+            ground=self.ground,
+            surface=self.surface,
+            actuation=self.actuation,
+            settings=self.settings,
+        )
 
 
 def load_scenario(path: str | Path) -> Scenario:
@@ -189,8 +225,11 @@ def load_scenario(path: str | Path) -> Scenario:
     except (ValueError, TypeError) as exc:
         reason = " ".join(str(exc).split())  # one line
         # "X.__init__() missing 1 required positional argument: 'y'" -> "X: missing required field(s) 'y'"
-        reason = re.sub(r"^(\w+)\.__init__\(\) missing \d+ required (?:positional|keyword-only) arguments?: ",
-                        r"\1: missing required field(s) ", reason)  # fmt: skip
+        reason = re.sub(
+            r"^(\w+)\.__init__\(\) missing \d+ required (?:positional|keyword-only) arguments?: ",
+            r"\1: missing required field(s) ",
+            reason,
+        )
         raise ValueError(f"{path}: {reason}") from None
 
 
@@ -240,9 +279,17 @@ def _shift(traj: Trajectory, dx: float, first: int = 0) -> Trajectory:
     x[:, 2] += dx
     foot = traj.foot[first:].copy()
     foot[:, 0] += dx
-    return Trajectory(t=traj.t[first:], x=x, ground=traj.ground[first:], actuation=traj.actuation[first:],
-                      f_v=traj.f_v[first:], disturbance=traj.disturbance[first:], contact=traj.contact[first:],
-                      stick=traj.stick[first:], foot=foot)  # fmt: skip
+    return Trajectory(
+        t=traj.t[first:],
+        x=x,
+        ground=traj.ground[first:],
+        actuation=traj.actuation[first:],
+        f_v=traj.f_v[first:],
+        disturbance=traj.disturbance[first:],
+        contact=traj.contact[first:],
+        stick=traj.stick[first:],
+        foot=foot,
+    )
 
 
 def _concatenate(parts: list[Trajectory]) -> Trajectory:
@@ -255,8 +302,7 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> ScenarioResult:
     leg = scenario.leg_model()
     if scenario.kind == "drop":
         spec = scenario.drop
-        roll = leg.rollout(spec.initial_state(leg), spec.duration, theta=spec.theta,
-                           disturbance=scenario.disturbance)  # fmt: skip
+        roll = leg.rollout(spec.initial_state(leg), spec.duration, theta=spec.theta, disturbance=scenario.disturbance)
         return ScenarioResult(scenario=scenario, status=roll.status, trajectory=roll.trajectory, rollout=roll)
 
     spec = scenario.strides
@@ -294,9 +340,15 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> ScenarioResult:
         if bar is not None:
             bar.close()
     status = next((r.status for r in results if not r.ok), Status.OK)
-    return ScenarioResult(scenario=scenario, status=status, trajectory=_concatenate(parts), strides=results,
-                          t0=np.array(starts), offsets=np.array(offsets),
-                          end_index=np.array(ends, dtype=int))  # fmt: skip
+    return ScenarioResult(
+        scenario=scenario,
+        status=status,
+        trajectory=_concatenate(parts),
+        strides=results,
+        t0=np.array(starts),
+        offsets=np.array(offsets),
+        end_index=np.array(ends, dtype=int),
+    )
 
 
 def stride_metrics(result: ScenarioResult) -> dict[str, np.ndarray]:
@@ -337,18 +389,37 @@ def save_data(result: ScenarioResult, out_dir: str | Path, fmt: str = "npz") -> 
     if fmt == "npz":
         path = out / "trajectory.npz"
         arrays = {
-            "t": tr.t, "x": tr.x, "ground": tr.ground, "actuation": tr.actuation, "f_v": tr.f_v,
-            "disturbance": tr.disturbance, "contact": tr.contact, "stick": tr.stick, "foot": tr.foot,
+            "t": tr.t,
+            "x": tr.x,
+            "ground": tr.ground,
+            "actuation": tr.actuation,
+            "f_v": tr.f_v,
+            "disturbance": tr.disturbance,
+            "contact": tr.contact,
+            "stick": tr.stick,
+            "foot": tr.foot,
             **{f"stride_{k}": v for k, v in metrics.items()},
-            "kind": np.array(result.scenario.kind), "status": np.array(result.status.label),
+            "kind": np.array(result.scenario.kind),
+            "status": np.array(result.status.label),
             "scenario": np.array(json.dumps(to_dict(result.scenario))),
-        }  # fmt: skip
+        }
         np.savez(path, **arrays)
         return [path]
 
     path = out / "trajectory.csv"
-    table = np.column_stack([tr.t, tr.x, tr.ground, tr.actuation, tr.f_v, tr.disturbance,
-                             tr.contact.astype(float), tr.stick.astype(float), tr.foot])  # fmt: skip
+    table = np.column_stack(
+        [
+            tr.t,
+            tr.x,
+            tr.ground,
+            tr.actuation,
+            tr.f_v,
+            tr.disturbance,
+            tr.contact.astype(float),
+            tr.stick.astype(float),
+            tr.foot,
+        ]
+    )
     header = ",".join(f"{n} [{u}]" for n, u in TRAJECTORY_COLUMNS)
     np.savetxt(path, table, delimiter=",", header=header, comments="", fmt="%.12g")
     paths = [path]

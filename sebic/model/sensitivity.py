@@ -101,9 +101,16 @@ def _ad(leg: Leg, s: np.ndarray, th: np.ndarray, passive: bool = False) -> Strid
     dx0[0:2] = -E0[0, 0:2]
     d_velocity = (dz[2] - dx0) / T - (z[2] - z0[2]) / T**2 * d_time
     M = np.vstack([d_time, d_length, d_velocity, dz[Z["int_actuation"]], dz[Z["int_hip_surface"]]])
-    return StrideJacobian(A=J[:, :6], B=J[:, 6:12], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:12], nominal=nominal,
-                          ok=nominal.ok, C=J[:, 12:] if passive else None,
-                          metrics_dpassive=M[:, 12:] if passive else None)  # fmt: skip
+    return StrideJacobian(
+        A=J[:, :6],
+        B=J[:, 6:12],
+        metrics_ds=M[:, :6],
+        metrics_dtheta=M[:, 6:12],
+        nominal=nominal,
+        ok=nominal.ok,
+        C=J[:, 12:] if passive else None,
+        metrics_dpassive=M[:, 12:] if passive else None,
+    )
 
 
 def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacobian:
@@ -126,12 +133,23 @@ def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacob
         cols.append((rp.impact_state - rm.impact_state) / (2 * steps[i]))
         mcols.append((_metrics(rp) - _metrics(rm)) / (2 * steps[i]))
     J, M = np.column_stack(cols), np.column_stack(mcols)
-    return StrideJacobian(A=J[:, :6], B=J[:, 6:], metrics_ds=M[:, :6], metrics_dtheta=M[:, 6:], nominal=results[0],
-                          ok=all(r.ok for r in results))  # fmt: skip
+    return StrideJacobian(
+        A=J[:, :6],
+        B=J[:, 6:],
+        metrics_ds=M[:, :6],
+        metrics_dtheta=M[:, 6:],
+        nominal=results[0],
+        ok=all(r.ok for r in results),
+    )
 
 
 def stride_jacobian(
-    leg: Leg, impact_state: np.ndarray, theta: np.ndarray, *, method: str = "ad", rel_step: float = 1e-4,
+    leg: Leg,
+    impact_state: np.ndarray,
+    theta: np.ndarray,
+    *,
+    method: str = "ad",
+    rel_step: float = 1e-4,
     passive: bool = False,
 ) -> StrideJacobian:
     """Jacobians of the stride map and its metrics at ``(impact_state, theta)``.

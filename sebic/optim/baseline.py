@@ -41,11 +41,27 @@ from sebic.optim.stride_feedback import StrideFeedback
 #: s = [-1.442, -0.284, 0.494, -0.641, 0.773, -1.808], theta = [-45.3, 2238.9, 125170, 163260, 0.052,
 #: 0.063]); 4.7 and 4.2 ms pulses, E_t 28.8 N s/m, open-loop unstable (max |lambda| 1.77).
 DEFAULT_GUESS = (
-    np.array([-1.5075822580576077, -0.42953027703348434, 2.540521166323234, 1.6808506197584543,
-              0.4801061596388417, -1.0402675169529934]),
-    np.array([613.9716712459714, 3657.3990315851743, 124835.64990886195, 157181.3931968578,
-              0.051893112666226454, 0.0625088913063251]),
-)  # fmt: skip
+    np.array(
+        [
+            -1.5075822580576077,
+            -0.42953027703348434,
+            2.540521166323234,
+            1.6808506197584543,
+            0.4801061596388417,
+            -1.0402675169529934,
+        ]
+    ),
+    np.array(
+        [
+            613.9716712459714,
+            3657.3990315851743,
+            124835.64990886195,
+            157181.3931968578,
+            0.051893112666226454,
+            0.0625088913063251,
+        ]
+    ),
+)
 #: A short vertical kick from a fast touchdown, the collocation method's default simulated stride.
 KICK_GUESS = (
     np.array([-np.pi / 2 + 0.2, -0.4, -1.0, 0.5, 1.5, -0.8]),
@@ -117,12 +133,17 @@ class Gait:
 
     def to_dict(self) -> dict:
         out = {
-            "ok": self.ok, "message": self.message,
-            "leg": {name: to_dict(getattr(self.leg, name))
-                    for name in ("leg", "passive", "ground", "surface", "actuation", "settings")},
-            "options": to_dict(self.options), "metrics": self.metrics, "collocation": self.collocation,
+            "ok": self.ok,
+            "message": self.message,
+            "leg": {
+                name: to_dict(getattr(self.leg, name))
+                for name in ("leg", "passive", "ground", "surface", "actuation", "settings")
+            },
+            "options": to_dict(self.options),
+            "metrics": self.metrics,
+            "collocation": self.collocation,
             "polish": self.polish,
-        }  # fmt: skip
+        }
         if self.ok:
             out["impact_state"] = self.impact_state.tolist()
             out["theta"] = self.theta.tolist()
@@ -144,20 +165,27 @@ class Gait:
         data = json.loads(Path(path).read_text())
         parts = data["leg"]
         leg = Leg(
-            leg=from_dict(LegParams, parts["leg"]), passive=from_dict(PassiveParams, parts["passive"]),
-            ground=from_dict(GroundParams, parts["ground"]), surface=from_dict(HipSurfaceParams, parts["surface"]),
+            leg=from_dict(LegParams, parts["leg"]),
+            passive=from_dict(PassiveParams, parts["passive"]),
+            ground=from_dict(GroundParams, parts["ground"]),
+            surface=from_dict(HipSurfaceParams, parts["surface"]),
             actuation=from_dict(ActuationParams, parts["actuation"]),
             settings=from_dict(SimulationSettings, parts["settings"]),
-        )  # fmt: skip
+        )
         mult = data.get("multipliers")
         return cls(
-            ok=data["ok"], message=data["message"], leg=leg, options=from_dict(BaselineOptions, data["options"]),
+            ok=data["ok"],
+            message=data["message"],
+            leg=leg,
+            options=from_dict(BaselineOptions, data["options"]),
             impact_state=np.array(data["impact_state"]) if "impact_state" in data else None,
-            theta=np.array(data["theta"]) if "theta" in data else None, metrics=data["metrics"],
-            collocation=data["collocation"], polish=data["polish"],
+            theta=np.array(data["theta"]) if "theta" in data else None,
+            metrics=data["metrics"],
+            collocation=data["collocation"],
+            polish=data["polish"],
             multipliers=np.array(mult["real"]) + 1j * np.array(mult["imag"]) if mult else None,
             lqr_gain=np.array(data["lqr_gain"]) if "lqr_gain" in data else None,
-        )  # fmt: skip
+        )
 
 
 def _plain(value: object) -> object:
@@ -173,12 +201,21 @@ def stride_metrics(leg: Leg, impact_state: np.ndarray, theta: np.ndarray) -> dic
     """The simulated stride's metrics as plain floats."""
     r = leg.stride(impact_state, theta)
     return {
-        "status": r.status.label, "mean_velocity": r.mean_velocity, "stride_time": r.stride_time,
-        "stance_time": r.stance_time, "stance_fraction": r.stance_fraction, "stride_length": r.stride_length,
-        "effort": r.effort, "int_actuation": r.int_actuation, "int_hip_surface": r.int_hip_surface,
-        "peak_grf_bw": r.peak_grf / leg.body_weight, "peak_friction": r.peak_friction,
-        "peak_actuation": r.peak_actuation, "actuation_work": r.actuation_work, "events": r.events,
-    }  # fmt: skip
+        "status": r.status.label,
+        "mean_velocity": r.mean_velocity,
+        "stride_time": r.stride_time,
+        "stance_time": r.stance_time,
+        "stance_fraction": r.stance_fraction,
+        "stride_length": r.stride_length,
+        "effort": r.effort,
+        "int_actuation": r.int_actuation,
+        "int_hip_surface": r.int_hip_surface,
+        "peak_grf_bw": r.peak_grf / leg.body_weight,
+        "peak_friction": r.peak_friction,
+        "peak_actuation": r.peak_actuation,
+        "actuation_work": r.actuation_work,
+        "events": r.events,
+    }
 
 
 def optimise_gait(
@@ -205,11 +242,17 @@ def optimise_gait(
         first = leg.stride(s0, th0, trajectory=True)
         if not first.ok:
             return failed(f"the initial stride did not end ok ({first.status.label}); choose another guess")
-        nlp = GaitNLP(leg, dataclasses.replace(options.collocation, v_ref=options.v_ref,
-                                               free_passive=options.free_passive))  # fmt: skip
+        nlp = GaitNLP(
+            leg, dataclasses.replace(options.collocation, v_ref=options.v_ref, free_passive=options.free_passive)
+        )
         col = solve_from_stride(nlp, first, th0, progress=progress)
-        col_rec = {"ok": col.ok, "message": col.message, "iterations": col.iterations,
-                   "solve_time": col.solve_time, "objective": col.objective}  # fmt: skip
+        col_rec = {
+            "ok": col.ok,
+            "message": col.message,
+            "iterations": col.iterations,
+            "solve_time": col.solve_time,
+            "objective": col.objective,
+        }
         if not col.ok:
             return failed(f"collocation failed: {col.message}", collocation=col_rec)
         sim = leg.stride(col.impact_state, col.theta)
@@ -218,12 +261,18 @@ def optimise_gait(
         fp = polish_fixed_point(leg, col.impact_state, col.theta, v_ref=options.v_ref)
         pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
     else:
-        res = optimise_on_simulator(leg, s0, th0, v_ref=options.v_ref, max_iter=options.max_iter,
-                                    free_passive=options.free_passive)  # fmt: skip
+        res = optimise_on_simulator(
+            leg, s0, th0, v_ref=options.v_ref, max_iter=options.max_iter, free_passive=options.free_passive
+        )
         fp, leg = res.gait, res.leg
-        pol_rec = {"method": "projected gradient on the fixed-point family", "ok": res.ok, "message": res.message,
-                   "iterations": res.iterations, "solve_time": res.solve_time,
-                   "effort_history": list(res.history)}  # fmt: skip
+        pol_rec = {
+            "method": "projected gradient on the fixed-point family",
+            "ok": res.ok,
+            "message": res.message,
+            "iterations": res.iterations,
+            "solve_time": res.solve_time,
+            "effort_history": list(res.history),
+        }
         if progress:
             print(f"[optimise] E_t {' -> '.join(f'{e:.2f}' for e in res.history)} ({res.message})", flush=True)
     pol_rec.update({"residual": fp.residual, "speed_error": fp.speed_error})
@@ -236,10 +285,18 @@ def optimise_gait(
         return failed(f"LQR failed: {exc}", collocation=col_rec, polish=pol_rec)
     pol_rec["total_time"] = time.perf_counter() - t_start
     return Gait(
-        ok=True, message="ok", leg=leg, options=options, impact_state=fp.impact_state, theta=fp.theta,
-        metrics=stride_metrics(leg, fp.impact_state, fp.theta), collocation=col_rec, polish=pol_rec,
-        multipliers=mult, lqr_gain=K,
-    )  # fmt: skip
+        ok=True,
+        message="ok",
+        leg=leg,
+        options=options,
+        impact_state=fp.impact_state,
+        theta=fp.theta,
+        metrics=stride_metrics(leg, fp.impact_state, fp.theta),
+        collocation=col_rec,
+        polish=pol_rec,
+        multipliers=mult,
+        lqr_gain=K,
+    )
 
 
 def load_baseline() -> Gait:

@@ -55,10 +55,15 @@ PASSIVE_NAMES = ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee", 
 
 #: Default bounds for passive parameters that are decision variables.
 PASSIVE_BOUNDS: dict[str, tuple[float, float]] = {
-    "k_hip": (10.0, 400.0), "k_knee": (5.0, 300.0), "b_hip": (0.0, 20.0), "b_knee": (0.0, 20.0),
-    "rest_hip": (-np.pi / 2 - 0.8, -np.pi / 2 + 0.8), "rest_knee": (-1.5, 0.3),
-    "cubic_hip": (0.0, 20.0), "cubic_knee": (0.0, 20.0),
-}  # fmt: skip
+    "k_hip": (10.0, 400.0),
+    "k_knee": (5.0, 300.0),
+    "b_hip": (0.0, 20.0),
+    "b_knee": (0.0, 20.0),
+    "rest_hip": (-np.pi / 2 - 0.8, -np.pi / 2 + 0.8),
+    "rest_knee": (-1.5, 0.3),
+    "cubic_hip": (0.0, 20.0),
+    "cubic_knee": (0.0, 20.0),
+}
 
 
 @dataclass(frozen=True)
@@ -316,11 +321,15 @@ class GaitNLP:
             "ipopt",
             {"print_time": False, "expand": True},
             {
-                "max_iter": max_iter, "tol": opt.tol, "print_level": opt.print_level,
-                "hessian_approximation": "exact", "linear_solver": "mumps", "mu_strategy": "adaptive",
+                "max_iter": max_iter,
+                "tol": opt.tol,
+                "print_level": opt.print_level,
+                "hessian_approximation": "exact",
+                "linear_solver": "mumps",
+                "mu_strategy": "adaptive",
                 "nlp_scaling_method": "gradient-based",
             },
-        )  # fmt: skip
+        )
 
     # ---- initial guesses -------------------------------------------------------------------------
 
@@ -358,8 +367,13 @@ class GaitNLP:
 
     # ---- solve -----------------------------------------------------------------------------------
 
-    def solve(self, v_ref: float | None = None, warm: dict | None = None, gap: np.ndarray | None = None,
-              proximal: np.ndarray | None = None) -> CollocationResult:  # fmt: skip
+    def solve(
+        self,
+        v_ref: float | None = None,
+        warm: dict | None = None,
+        gap: np.ndarray | None = None,
+        proximal: np.ndarray | None = None,
+    ) -> CollocationResult:
         """Solve (from the current initial guess, or ``warm``, a previous result's ``warm``).
 
         Continuation aids: ``gap`` (6,) relaxes periodicity to ``s_next - s = gap`` (default 0);
@@ -387,12 +401,15 @@ class GaitNLP:
         elapsed = time.perf_counter() - t
         stats = opti.stats()
         iterations = int(stats.get("iter_count", -1))
-        passive = dataclasses.replace(
-            self.leg.passive, **{n_: float(sol.value(v)) for n_, v in self.free.items()}
-        ) if ok else self.leg.passive  # fmt: skip
+        passive = (
+            dataclasses.replace(self.leg.passive, **{n_: float(sol.value(v)) for n_, v in self.free.items()})
+            if ok
+            else self.leg.passive
+        )
         if not ok:
-            return CollocationResult(False, message, iterations, elapsed, None, None, float("nan"), float("nan"),
-                                     float("nan"), passive)  # fmt: skip
+            return CollocationResult(
+                False, message, iterations, elapsed, None, None, float("nan"), float("nan"), float("nan"), passive
+            )
         ts, xs, gs, acts = [], [], [], []
         t0 = 0.0
         for name, T in (("stance", self.T_s), ("flight", self.T_f)):
@@ -411,12 +428,22 @@ class GaitNLP:
             t0 += Tv
         warm_start = {"x": sol.value(opti.x), "lam_g": sol.value(opti.lam_g)}
         return CollocationResult(
-            ok=True, message=message, iterations=iterations, solve_time=elapsed,
-            impact_state=np.asarray(sol.value(self.s)).ravel(), theta=np.asarray(sol.value(self.theta)).ravel(),
-            stance_time=float(sol.value(self.T_s)), flight_time=float(sol.value(self.T_f)),
-            objective=float(sol.value(self.effort)), passive=passive, t=np.array(ts), x=np.array(xs),
-            ground=np.array(gs), actuation=np.array(acts), warm=warm_start,
-        )  # fmt: skip
+            ok=True,
+            message=message,
+            iterations=iterations,
+            solve_time=elapsed,
+            impact_state=np.asarray(sol.value(self.s)).ravel(),
+            theta=np.asarray(sol.value(self.theta)).ravel(),
+            stance_time=float(sol.value(self.T_s)),
+            flight_time=float(sol.value(self.T_f)),
+            objective=float(sol.value(self.effort)),
+            passive=passive,
+            t=np.array(ts),
+            x=np.array(xs),
+            ground=np.array(gs),
+            actuation=np.array(acts),
+            warm=warm_start,
+        )
 
 
 _FORCE_SCALE = 1000.0  # N
@@ -493,13 +520,18 @@ def solve_from_stride(
             halvings += 1
             step /= 2
             if halvings > 5:
-                return dataclasses.replace(nxt, message=f"continuation stalled at {lam:.3f}: {nxt.message}",
-                                           iterations=total_iter, solve_time=total_time)  # fmt: skip
+                return dataclasses.replace(
+                    nxt,
+                    message=f"continuation stalled at {lam:.3f}: {nxt.message}",
+                    iterations=total_iter,
+                    solve_time=total_time,
+                )
     nlp.last_feasible = res
     nlp.set_max_iter(10 * nlp.options.max_iter)
     final = nlp.solve(v_ref=target, warm=res.warm)
     nlp.set_max_iter(nlp.options.max_iter)
     if progress:
         print(f"  optimise: {final.message} ({final.iterations} it)", flush=True)
-    return dataclasses.replace(final, iterations=total_iter + max(final.iterations, 0),
-                               solve_time=total_time + final.solve_time)  # fmt: skip
+    return dataclasses.replace(
+        final, iterations=total_iter + max(final.iterations, 0), solve_time=total_time + final.solve_time
+    )

@@ -143,9 +143,16 @@ def _trial(z: np.ndarray, th: np.ndarray, free_theta: bool) -> tuple[np.ndarray,
 
 
 def _line_search(
-    leg: Leg, z: np.ndarray, dz: np.ndarray, lo: np.ndarray, hi: np.ndarray, th: np.ndarray,
-    v_ref: float | None, free_theta: bool, norm0: float,
-) -> tuple[tuple[np.ndarray, np.ndarray, StrideResult] | None, list[str]]:  # fmt: skip
+    leg: Leg,
+    z: np.ndarray,
+    dz: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    th: np.ndarray,
+    v_ref: float | None,
+    free_theta: bool,
+    norm0: float,
+) -> tuple[tuple[np.ndarray, np.ndarray, StrideResult] | None, list[str]]:
     """Backtracking on ``||r||`` along the projected step; ``(s, theta)`` of the accepted trial or ``None``."""
     alpha, rejected = 1.0, []
     while alpha >= _MIN_STEP:
@@ -161,9 +168,20 @@ def _line_search(
 
 
 def _rescue(
-    leg: Leg, z: np.ndarray, dz: np.ndarray, J: np.ndarray, scale: np.ndarray, lo: np.ndarray, hi: np.ndarray,
-    th: np.ndarray, v_ref: float | None, free_theta: bool, norm0: float, *, seed: int,
-) -> tuple[tuple[np.ndarray, np.ndarray, StrideResult] | None, list[str]]:  # fmt: skip
+    leg: Leg,
+    z: np.ndarray,
+    dz: np.ndarray,
+    J: np.ndarray,
+    scale: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    th: np.ndarray,
+    v_ref: float | None,
+    free_theta: bool,
+    norm0: float,
+    *,
+    seed: int,
+) -> tuple[tuple[np.ndarray, np.ndarray, StrideResult] | None, list[str]]:
     """Retry the full and half Newton steps from nearby points, in one batched call.
 
     Where the simulated stride map has small jumps (a piecewise-smooth map), a trial near
@@ -253,8 +271,9 @@ def polish_fixed_point(
     lo = np.concatenate([np.full(6, -np.inf), bounds.low])[:n_free]
     hi = np.concatenate([np.full(6, np.inf), bounds.high])[:n_free]
 
-    def result(ok: bool, message: str, s: np.ndarray, th: np.ndarray, r: StrideResult, it: int,
-               jac: StrideJacobian | None) -> FixedPointResult:  # fmt: skip
+    def result(
+        ok: bool, message: str, s: np.ndarray, th: np.ndarray, r: StrideResult, it: int, jac: StrideJacobian | None
+    ) -> FixedPointResult:
         resid = float(np.max(np.abs(r.impact_state - s))) if r.ok else float("inf")
         return FixedPointResult(ok, message, s.copy(), th.copy(), r, resid, _speed_error(r, v_ref), it, jac)
 

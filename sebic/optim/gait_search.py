@@ -77,12 +77,15 @@ class StartRanges:
         w_min = float(pulse_width(b.high[2:4]).max())
         w_max = max(w_min, min(self.max_width, float(pulse_width(b.low[2:4]).min())))
         widths = np.exp(rng.uniform(math.log(w_min), math.log(w_max), size=(n, 2)))
-        th = np.column_stack([
-            rng.uniform(max(b.low[0], -0.5 * b.high[0]), b.high[0], n), rng.uniform(b.low[1], b.high[1], n),
-            4.0 * math.log(2.0) / widths**2,
-            rng.uniform(b.low[4], min(b.high[4], self.max_centre), n),
-            rng.uniform(b.low[5], min(b.high[5], self.max_centre), n),
-        ])  # fmt: skip
+        th = np.column_stack(
+            [
+                rng.uniform(max(b.low[0], -0.5 * b.high[0]), b.high[0], n),
+                rng.uniform(b.low[1], b.high[1], n),
+                4.0 * math.log(2.0) / widths**2,
+                rng.uniform(b.low[4], min(b.high[4], self.max_centre), n),
+                rng.uniform(b.low[5], min(b.high[5], self.max_centre), n),
+            ]
+        )
         return s, b.clip(th)
 
 
@@ -140,8 +143,10 @@ def screen_starts(
         raise ValueError(f"screen_starts.n must be a positive integer, got {n!r}")
     for name, value in (("iterates", iterates), ("keep", keep), ("batch", batch)):
         if isinstance(value, bool) or not isinstance(value, int) or value < (0 if name == "iterates" else 1):
-            raise ValueError(f"screen_starts.{name} must be a {'non-negative' if name == 'iterates' else 'positive'}"
-                             f" integer, got {value!r}")  # fmt: skip
+            raise ValueError(
+                f"screen_starts.{name} must be a {'non-negative' if name == 'iterates' else 'positive'}"
+                f" integer, got {value!r}"
+            )
     check.positive("screen_starts", "t_stance_max", t_stance_max)
     check.positive("screen_starts", "t_max", t_max)
     ranges = ranges or StartRanges()
@@ -317,15 +322,22 @@ class _Step:
             A = np.array([[0.0, 1.0, 0.0], [0.0, -1.0, 0.0], [0.0, 0.0, -1.0]])
             fr = self.c.max_friction if math.isfinite(self.c.max_friction) else 1e9
             c0 = np.array([-(lo + self.margin), hi - self.margin, fr])
-            cons.append({
-                "type": "ineq", "fun": lambda x: np.nan_to_num(A @ self.values(x)[0][6:9] + c0, nan=-10.0),
-                "jac": lambda x: np.nan_to_num(A @ self.values(x)[1][6:9]),
-            })  # fmt: skip
+            cons.append(
+                {
+                    "type": "ineq",
+                    "fun": lambda x: np.nan_to_num(A @ self.values(x)[0][6:9] + c0, nan=-10.0),
+                    "jac": lambda x: np.nan_to_num(A @ self.values(x)[1][6:9]),
+                }
+            )
         res = minimize(
-            lambda x: float(np.sum((x - x0) ** 2)), x0, jac=lambda x: 2.0 * (x - x0), method="SLSQP",
-            bounds=list(zip(self.lo, self.hi, strict=True)), constraints=cons,
+            lambda x: float(np.sum((x - x0) ** 2)),
+            x0,
+            jac=lambda x: 2.0 * (x - x0),
+            method="SLSQP",
+            bounds=list(zip(self.lo, self.hi, strict=True)),
+            constraints=cons,
             options={"maxiter": max_iter, "ftol": 1e-12},
-        )  # fmt: skip
+        )
         return res.x
 
 
@@ -370,16 +382,26 @@ def continue_in_speed(
         x = problem.solve(np.concatenate([s, th]) / problem.scale, target, max_iter)
         z = x * problem.scale
         low = target <= LOW_SPEED
-        fp = polish_fixed_point(leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=None if low else target,
-                                max_iter=20)  # fmt: skip
+        fp = polish_fixed_point(
+            leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=None if low else target, max_iter=20
+        )
         r = fp.stride
         note = fp.message
         ok = fp.ok and (not low or abs(r.mean_velocity - target) <= LOW_SPEED_TOL)
         if ok:
             bad = constraints.violations(leg, fp.impact_state, fp.theta)
             ok, note = not bad, "; ".join(bad) or note
-        steps.append(SpeedStep(float(target), ok, float(r.mean_velocity), float(r.stance_fraction),
-                               float(r.peak_friction), float(r.effort), note))  # fmt: skip
+        steps.append(
+            SpeedStep(
+                float(target),
+                ok,
+                float(r.mean_velocity),
+                float(r.stance_fraction),
+                float(r.peak_friction),
+                float(r.effort),
+                note,
+            )
+        )
         return ok, fp.impact_state, fp.theta
 
     def result(ok: bool, message: str, best: tuple[float, np.ndarray, np.ndarray] | None) -> SpeedContinuation:

@@ -52,11 +52,29 @@ AXIS_FIELDS = ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee", "c
 #: The design's parameters in each row, in this order.
 PARAM_COLUMNS = ("spring", *AXIS_FIELDS)
 #: The gait's metrics in each row (NaN for a failed design), in this order.
-METRIC_COLUMNS = ("E_t", "peak_grf_bw", "stance_fraction", "peak_friction", "max_multiplier", "mean_velocity",
-                  "stride_time")  # fmt: skip
+METRIC_COLUMNS = (
+    "E_t",
+    "peak_grf_bw",
+    "stance_fraction",
+    "peak_friction",
+    "max_multiplier",
+    "mean_velocity",
+    "stride_time",
+)
 #: All CSV columns, in order (the JSON rows add ``impact_state`` and ``theta`` of ok designs).
-COLUMNS = ("index", "stage", "chain", "guess", *PARAM_COLUMNS, "ok", "stable", *METRIC_COLUMNS, "message", "stop",
-           "seconds")  # fmt: skip
+COLUMNS = (
+    "index",
+    "stage",
+    "chain",
+    "guess",
+    *PARAM_COLUMNS,
+    "ok",
+    "stable",
+    *METRIC_COLUMNS,
+    "message",
+    "stop",
+    "seconds",
+)
 #: Row entries that depend on the machine (left out when comparing tables).
 TIMING_COLUMNS = ("seconds",)
 
@@ -87,8 +105,9 @@ class DesignGrid:
         if not isinstance(self.base, PassiveParams):
             raise ValueError(f"DesignGrid.base must be a PassiveParams, got {type(self.base).__name__}")
         if isinstance(self.springs, str) or not isinstance(self.springs, Sequence) or not self.springs:
-            raise ValueError(f"DesignGrid.springs must be a non-empty list of {list(SPRING_FAMILIES)}, "
-                             f"got {self.springs!r}")  # fmt: skip
+            raise ValueError(
+                f"DesignGrid.springs must be a non-empty list of {list(SPRING_FAMILIES)}, got {self.springs!r}"
+            )
         springs = tuple(self.springs)
         for s in springs:
             check.choice("DesignGrid", "springs", s, SPRING_FAMILIES)
@@ -120,8 +139,10 @@ class DesignGrid:
             axes.append((name, vals))
         names = [a for a, _ in axes]
         if any(n.startswith("cubic_") for n in names) and springs != ("stiffening",):
-            raise ValueError(f"DesignGrid.axes: cubic_hip/cubic_knee axes need springs = ['stiffening'], "
-                             f"got springs = {list(springs)}")  # fmt: skip
+            raise ValueError(
+                f"DesignGrid.axes: cubic_hip/cubic_knee axes need springs = ['stiffening'], "
+                f"got springs = {list(springs)}"
+            )
         object.__setattr__(self, "axes", tuple(axes))
         object.__setattr__(self, "springs", springs)
         object.__setattr__(self, "cubic", cubic)
@@ -185,8 +206,10 @@ class DesignGrid:
             chains = []
             for f in range(len(self.springs)):
                 for prefix in itertools.product(*(range(n) for n in shape[:k])):
-                    index = [f * per_family + int(np.ravel_multi_index((*prefix, j, *root[k + 1 :]), shape))
-                             for j in range(shape[k])]  # fmt: skip
+                    index = [
+                        f * per_family + int(np.ravel_multi_index((*prefix, j, *root[k + 1 :]), shape))
+                        for j in range(shape[k])
+                    ]
                     chain = [(index[j], None if parent is None else index[parent]) for j, parent in order]
                     if chain:
                         chains.append(chain)
@@ -197,8 +220,12 @@ class DesignGrid:
     # ---- files ----------------------------------------------------------------------------------
 
     def to_dict(self) -> dict[str, Any]:
-        return {"axes": {name: list(values) for name, values in self.axes}, "base": to_dict(self.base),
-                "springs": list(self.springs), "cubic": list(self.cubic)}  # fmt: skip
+        return {
+            "axes": {name: list(values) for name, values in self.axes},
+            "base": to_dict(self.base),
+            "springs": list(self.springs),
+            "cubic": list(self.cubic),
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> DesignGrid:
@@ -215,8 +242,9 @@ class DesignGrid:
             axes = data["axes"]
             if not isinstance(axes, dict):
                 raise ValueError(f"DesignGrid.axes must be a table of field = [values], got {axes!r}")
-            kwargs["axes"] = tuple((name, values if isinstance(values, list | tuple) else [values])
-                                   for name, values in axes.items())  # fmt: skip
+            kwargs["axes"] = tuple(
+                (name, values if isinstance(values, list | tuple) else [values]) for name, values in axes.items()
+            )
         if "base" in data:
             try:
                 kwargs["base"] = from_dict(PassiveParams, data["base"])
@@ -255,17 +283,30 @@ DEFAULT_GRID = DesignGrid(
 # ---- evaluation ---------------------------------------------------------------------------------
 
 
-def _row(index: int, stage: int, chain: int, guess: str, design: PassiveParams, gait: Any, message: str | None,
-         seconds: float) -> dict[str, Any]:  # fmt: skip
+def _row(
+    index: int,
+    stage: int,
+    chain: int,
+    guess: str,
+    design: PassiveParams,
+    gait: Any,
+    message: str | None,
+    seconds: float,
+) -> dict[str, Any]:
     """One table row; ``gait`` None (and ``message``) when ``optimise_gait`` raised."""
     row: dict[str, Any] = {"index": index, "stage": stage, "chain": chain, "guess": guess}
     row.update({name: getattr(design, name) for name in PARAM_COLUMNS})
     ok = gait is not None and gait.ok
     m = gait.metrics if ok else {}
-    metrics = {"E_t": m.get("effort"), "peak_grf_bw": m.get("peak_grf_bw"),
-               "stance_fraction": m.get("stance_fraction"), "peak_friction": m.get("peak_friction"),
-               "max_multiplier": gait.max_multiplier if ok else None, "mean_velocity": m.get("mean_velocity"),
-               "stride_time": m.get("stride_time")}  # fmt: skip
+    metrics = {
+        "E_t": m.get("effort"),
+        "peak_grf_bw": m.get("peak_grf_bw"),
+        "stance_fraction": m.get("stance_fraction"),
+        "peak_friction": m.get("peak_friction"),
+        "max_multiplier": gait.max_multiplier if ok else None,
+        "mean_velocity": m.get("mean_velocity"),
+        "stride_time": m.get("stride_time"),
+    }
     row["ok"] = bool(ok)
     row["stable"] = bool(ok and gait.max_multiplier < 1.0)
     row.update({k: float("nan") if v is None else float(v) for k, v in metrics.items()})
@@ -281,7 +322,7 @@ def _solve(design: PassiveParams, options: BaselineOptions, guess: tuple[np.ndar
     """``(gait, None)``, or ``(None, message)`` when ``optimise_gait`` raised."""
     try:
         return optimise_gait(Leg().with_(passive=design), options, guess=guess), None
-    except Exception as exc:  # noqa: BLE001 - a design that breaks the solver is a failed row
+    except Exception as exc:  # a design that breaks the solver is a failed row
         return None, f"error: {type(exc).__name__}: {exc}"
 
 
@@ -319,9 +360,14 @@ def solve_chain(
 
 
 def _run_plan(
-    plan: list, designs: list[PassiveParams], v_ref: float, retry: bool, n_jobs: int, scheduler: str | None,
+    plan: list,
+    designs: list[PassiveParams],
+    v_ref: float,
+    retry: bool,
+    n_jobs: int,
+    scheduler: str | None,
     progress: bool,
-) -> list[dict]:  # fmt: skip
+) -> list[dict]:
     """Run the plan's stages one after the other, each stage's chains in parallel; all rows."""
     from joblib import Parallel, delayed, parallel_config
 
@@ -334,8 +380,11 @@ def _run_plan(
         for c, chain in enumerate(chains):
             members = {i for i, _ in chain}
             outside = {p: gaits[p] for _, p in chain if p is not None and p not in members}
-            calls.append(delayed(solve_chain)(first_id + c, stage, chain, {i: designs[i] for i in members}, outside,
-                                              v_ref, retry))  # fmt: skip
+            calls.append(
+                delayed(solve_chain)(
+                    first_id + c, stage, chain, {i: designs[i] for i in members}, outside, v_ref, retry
+                )
+            )
         for chain_rows in parallel(calls):
             rows.extend(chain_rows)
             for r in chain_rows:
@@ -343,8 +392,10 @@ def _run_plan(
             if progress:
                 n_ok = sum(r["ok"] for r in chain_rows)
                 done = f"{len(rows)}/{len(designs)} designs done, {time.perf_counter() - t0:.1f} s"
-                print(f"[passive] stage {stage} chain {chain_rows[0]['chain']}: {n_ok}/{len(chain_rows)} ok; {done}",
-                      flush=True)  # fmt: skip
+                print(
+                    f"[passive] stage {stage} chain {chain_rows[0]['chain']}: {n_ok}/{len(chain_rows)} ok; {done}",
+                    flush=True,
+                )
 
     def run_all(parallel: Parallel) -> None:
         first_id = 0
@@ -418,9 +469,14 @@ class DesignTable:
         def plain(v: Any) -> Any:
             return None if isinstance(v, float) and math.isnan(v) else v
 
-        return {"v_ref": self.v_ref, "wall_time": plain(self.wall_time), "n_designs": len(self.rows),
-                "n_ok": len(self.ok_rows()), "grid": self.grid.to_dict(),
-                "rows": [{k: plain(v) for k, v in r.items()} for r in self.rows]}  # fmt: skip
+        return {
+            "v_ref": self.v_ref,
+            "wall_time": plain(self.wall_time),
+            "n_designs": len(self.rows),
+            "n_ok": len(self.ok_rows()),
+            "grid": self.grid.to_dict(),
+            "rows": [{k: plain(v) for k, v in r.items()} for r in self.rows],
+        }
 
     def to_json(self, path: str | Path) -> Path:
         """The grid, ``v_ref``, wall time and the rows (NaN written as null)."""
@@ -432,11 +488,16 @@ class DesignTable:
     def load(cls, path: str | Path) -> DesignTable:
         """A table written by :meth:`to_json`."""
         data = json.loads(Path(path).read_text())
-        rows = tuple({k: (float("nan") if v is None and k in METRIC_COLUMNS else v) for k, v in r.items()}
-                     for r in data["rows"])  # fmt: skip
+        rows = tuple(
+            {k: (float("nan") if v is None and k in METRIC_COLUMNS else v) for k, v in r.items()} for r in data["rows"]
+        )
         wall = data.get("wall_time")
-        return cls(DesignGrid.from_dict(data["grid"]), float(data["v_ref"]), rows,
-                   float("nan") if wall is None else float(wall))  # fmt: skip
+        return cls(
+            DesignGrid.from_dict(data["grid"]),
+            float(data["v_ref"]),
+            rows,
+            float("nan") if wall is None else float(wall),
+        )
 
 
 def evaluate_designs(
@@ -469,14 +530,15 @@ def evaluate_designs(
     if progress:
         where = f"Dask scheduler {scheduler}" if scheduler else f"{n_jobs} local job(s)"
         chains = "+".join(str(len(stage)) for stage in plan)
-        print(f"[passive] {len(designs)} designs in {chains} chains ({len(plan)} stage(s)) at v_ref = {v_ref:g} m/s "
-              f"on {where}", flush=True)  # fmt: skip
+        print(
+            f"[passive] {len(designs)} designs in {chains} chains ({len(plan)} stage(s)) at v_ref = {v_ref:g} m/s "
+            f"on {where}",
+            flush=True,
+        )
     t0 = time.perf_counter()
     rows = _run_plan(plan, designs, v_ref, bool(retry), n_jobs, scheduler, progress)
     rows.sort(key=lambda r: r["index"])
     return DesignTable(grid, v_ref, tuple(rows), time.perf_counter() - t0)
-
-
 
 
 def summary_lines(table: DesignTable) -> list[str]:
@@ -484,14 +546,18 @@ def summary_lines(table: DesignTable) -> list[str]:
     the paper's design (when on the grid) and the wall time."""
     ok = table.ok_rows()
     n = len(table.rows)
-    lines = [f"passive designs at v_ref = {table.v_ref:g} m/s: {len(ok)}/{n} feasible "
-             f"({100 * len(ok) / n:.0f} %), {sum(r['stable'] for r in ok)} of them open-loop stable; "
-             f"wall time {table.wall_time:.1f} s"]  # fmt: skip
+    lines = [
+        f"passive designs at v_ref = {table.v_ref:g} m/s: {len(ok)}/{n} feasible "
+        f"({100 * len(ok) / n:.0f} %), {sum(r['stable'] for r in ok)} of them open-loop stable; "
+        f"wall time {table.wall_time:.1f} s"
+    ]
 
     def describe(r: dict[str, Any]) -> str:
-        return (f"E_t {r['E_t']:.3f} N s/m, max |lambda| {r['max_multiplier']:.3f}, stance "
-                f"{100 * r['stance_fraction']:.1f} %, peak GRF {r['peak_grf_bw']:.1f} BW, "
-                f"friction demand {r['peak_friction']:.2f}")  # fmt: skip
+        return (
+            f"E_t {r['E_t']:.3f} N s/m, max |lambda| {r['max_multiplier']:.3f}, stance "
+            f"{100 * r['stance_fraction']:.1f} %, peak GRF {r['peak_grf_bw']:.1f} BW, "
+            f"friction demand {r['peak_friction']:.2f}"
+        )
 
     best = table.best()
     if best is None:

@@ -57,9 +57,12 @@ class ShootingResult:
 
 def _effort_gradient(fp: FixedPointResult, dp: np.ndarray | None) -> np.ndarray:
     j, r = fp.jacobian, fp.stride
-    rows = {name: np.concatenate([j.metrics_ds[_ROW[name]], j.metrics_dtheta[_ROW[name]],
-                                  [] if dp is None else dp[_ROW[name]]])
-            for name in ("int_actuation", "stride_length")}  # fmt: skip
+    rows = {
+        name: np.concatenate(
+            [j.metrics_ds[_ROW[name]], j.metrics_dtheta[_ROW[name]], [] if dp is None else dp[_ROW[name]]]
+        )
+        for name in ("int_actuation", "stride_length")
+    }
     length = r.stride_length
     return rows["int_actuation"] / abs(length) - r.int_actuation * np.sign(length) * rows["stride_length"] / length**2
 
@@ -94,16 +97,18 @@ def optimise_on_simulator(
     t_start = time.perf_counter()
     fp = polish_fixed_point(leg, impact_state, theta, v_ref=v_ref)
     if not fp.ok:
-        return ShootingResult(False, f"no gait near the start: {fp.message}", fp, (), 0, time.perf_counter() - t_start,
-                              leg)  # fmt: skip
+        return ShootingResult(
+            False, f"no gait near the start: {fp.message}", fp, (), 0, time.perf_counter() - t_start, leg
+        )
     b = leg.actuation.bounds
     history = [fp.stride.effort]
     message = f"stopped after {max_iter} iterations"
     it = 0
     for it in range(1, max_iter + 1):  # noqa: B007
         p_now = leg.passive.vector()[idx]
-        scale = np.concatenate([variable_scales(leg, fp.theta), [_passive_scale(n, v) for n, v in
-                                                                   zip(free_passive, p_now, strict=True)]])  # fmt: skip
+        scale = np.concatenate(
+            [variable_scales(leg, fp.theta), [_passive_scale(n, v) for n, v in zip(free_passive, p_now, strict=True)]]
+        )
         j = fp.jacobian
         dpm = None
         Cp = np.zeros((6, 0))
@@ -112,16 +117,19 @@ def optimise_on_simulator(
             j = leg.stride_jacobian(fp.impact_state, fp.theta, passive=True)
             Cp, dpm = j.C[:, idx], j.metrics_dpassive[:, idx]
             dvp = dpm[_ROW["mean_velocity"]]
-        C = np.vstack([np.hstack([j.A - np.eye(6), j.B, Cp]),
-                       np.concatenate([j.metrics_ds[_ROW["mean_velocity"]], j.metrics_dtheta[_ROW["mean_velocity"]],
-                                       dvp])])  # fmt: skip
+        C = np.vstack(
+            [
+                np.hstack([j.A - np.eye(6), j.B, Cp]),
+                np.concatenate([j.metrics_ds[_ROW["mean_velocity"]], j.metrics_dtheta[_ROW["mean_velocity"]], dvp]),
+            ]
+        )
         C = C * scale
         g = _effort_gradient(dataclasses.replace(fp, jacobian=j), dpm) * scale
         if not (np.all(np.isfinite(C)) and np.all(np.isfinite(g))):
             message = "non-finite sensitivities at the current gait"
             break
         _, sv, vt = np.linalg.svd(C)
-        null = vt[np.sum(sv > 1e-9 * sv[0]):].T
+        null = vt[np.sum(sv > 1e-9 * sv[0]) :].T
         d = -null @ (null.T @ g)
         if np.linalg.norm(d) < 1e-12:
             message = "projected gradient vanished"

@@ -153,8 +153,10 @@ class StrideFeedback:
             raise ValueError(f"the stride from the gait is not ok (status {jacobian.nominal.status.label})")
         gap = float(np.max(np.abs(jacobian.nominal.impact_state - s_star)))
         if gap > fixed_point_tol:
-            raise ValueError(f"(s_star, theta_star) is not a fixed point of the stride map: max |S(s*) - s*| = "
-                             f"{gap:.3e} > {fixed_point_tol:.1e} (polish it with polish_fixed_point)")  # fmt: skip
+            raise ValueError(
+                f"(s_star, theta_star) is not a fixed point of the stride map: max |S(s*) - s*| = "
+                f"{gap:.3e} > {fixed_point_tol:.1e} (polish it with polish_fixed_point)"
+            )
         Q0, R0 = default_weights(bounds, theta_star)
         scales = action_scales(bounds, theta_star)
         Q = Q0 if Q is None else _weight("Q", Q, STATE_SCALE, definite=False)
@@ -166,16 +168,20 @@ class StrideFeedback:
         try:
             P = scipy.linalg.solve_discrete_are(A, Bu, Q, Ru)
         except (np.linalg.LinAlgError, ValueError) as exc:
-            raise ValueError(f"discrete LQR failed: no stabilising Riccati solution for the linearised stride map "
-                             f"(is (A, B) stabilisable?): {exc}") from exc  # fmt: skip
+            raise ValueError(
+                f"discrete LQR failed: no stabilising Riccati solution for the linearised stride map "
+                f"(is (A, B) stabilisable?): {exc}"
+            ) from exc
         if not np.all(np.isfinite(P)):
             raise ValueError("discrete LQR failed: the Riccati solution is not finite")
         Ku = -np.linalg.solve(Ru + Bu.T @ P @ Bu, Bu.T @ P @ A)
         K = D @ Ku
         rho = float(np.max(np.abs(np.linalg.eigvals(A + B @ K))))
         if not rho < 1.0:
-            raise ValueError(f"discrete LQR failed: the closed loop A + B K has spectral radius {rho:.4f} >= 1 "
-                             f"((A, B) is not stabilisable at this gait)")  # fmt: skip
+            raise ValueError(
+                f"discrete LQR failed: the closed loop A + B K has spectral radius {rho:.4f} >= 1 "
+                f"((A, B) is not stabilisable at this gait)"
+            )
         return cls(s_star=s_star, theta_star=theta_star, K=K, bounds=bounds)
 
 

@@ -12,10 +12,14 @@ from sebic.report.document import Document
 
 #: Impact-state perturbations for the feedback comparison (rad, rad, rad/s, rad/s, m/s, m/s).
 PERTURBATIONS = (
-    np.array([0.02, 0, 0, 0, 0, 0]), np.array([0, -0.02, 0, 0, 0, 0]), np.array([0, 0, 0.2, 0, 0, 0]),
-    np.array([0, 0, 0, -0.2, 0, 0]), np.array([0, 0, 0, 0, 0.05, 0]), np.array([0, 0, 0, 0, 0, -0.05]),
+    np.array([0.02, 0, 0, 0, 0, 0]),
+    np.array([0, -0.02, 0, 0, 0, 0]),
+    np.array([0, 0, 0.2, 0, 0, 0]),
+    np.array([0, 0, 0, -0.2, 0, 0]),
+    np.array([0, 0, 0, 0, 0.05, 0]),
+    np.array([0, 0, 0, 0, 0, -0.05]),
     np.array([0.02, -0.02, 0.2, -0.2, 0.05, 0.05]),
-)  # fmt: skip
+)
 N_STRIDES = 12
 
 
@@ -58,7 +62,7 @@ def add_baseline_section(doc: Document, gait: Gait | None = None) -> dict[str, f
         f"| impact state | `{np.round(gait.impact_state, 5).tolist()}` |\n"
         f"| action | `{np.round(gait.theta, 5).tolist()}` |\n"
         f"| E_t along the search | {' → '.join(f'{e:.2f}' for e in gait.polish.get('effort_history', []))} |"
-    )  # fmt: skip
+    )
     figs = gait_figures(gait.leg, gait.impact_state, gait.theta)
     captions = {
         "joints": "Baseline: hip and knee over one stride (grey: stance).",
@@ -90,8 +94,12 @@ def add_codesign(doc: Document, baseline: Gait) -> None:
     rows = ["| | paper's passive elements | co-designed |", "|---|---|---|"]
     for name in ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee"):
         rows.append(f"| `{name}` | {getattr(baseline.leg.passive, name):.4g} | {getattr(co.leg.passive, name):.4g} |")
-    for label, key, fmt in (("E_t (N s/m)", "effort", ".3f"), ("stance fraction", "stance_fraction", ".3f"),
-                            ("peak GRF / BW", "peak_grf_bw", ".1f"), ("friction demand", "peak_friction", ".2f")):
+    for label, key, fmt in (
+        ("E_t (N s/m)", "effort", ".3f"),
+        ("stance fraction", "stance_fraction", ".3f"),
+        ("peak GRF / BW", "peak_grf_bw", ".1f"),
+        ("friction demand", "peak_friction", ".2f"),
+    ):
         rows.append(f"| {label} | {baseline.metrics[key]:{fmt}} | {co.metrics[key]:{fmt}} |")
     rows.append(f"| max abs multiplier | {baseline.max_multiplier:.3f} | {co.max_multiplier:.3f} |")
     doc.add(

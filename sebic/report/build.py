@@ -42,8 +42,14 @@ def metadata_section(timings: dict[str, float]) -> str:
     return "## Run metadata\n\n" + "\n".join(rows)
 
 
-def _policy_step(doc: Document, out_dir: Path, policy: PolicyController | str | Path | None, retrain: bool,
-                 progress: bool, state: dict[str, Any]) -> dict[str, float]:
+def _policy_step(
+    doc: Document,
+    out_dir: Path,
+    policy: PolicyController | str | Path | None,
+    retrain: bool,
+    progress: bool,
+    state: dict[str, Any],
+) -> dict[str, float]:
     """Load the policy into ``state`` (``controller``, ``where``, ``logs``); with ``retrain``, train it first."""
     from sebic.report.rl_section import resolve_policy
 
@@ -67,8 +73,9 @@ def _policy_step(doc: Document, out_dir: Path, policy: PolicyController | str | 
     return {}
 
 
-def _robustness_step(doc: Document, controller: PolicyController | None, n_jobs: int,
-                     progress: bool) -> dict[str, float]:  # fmt: skip
+def _robustness_step(
+    doc: Document, controller: PolicyController | None, n_jobs: int, progress: bool
+) -> dict[str, float]:
     """The robustness section for open loop, LQR and (if it walks) the policy; returns the study's timings."""
     from sebic.analysis.controllers import baseline_controllers
     from sebic.analysis.robustness import compute_robustness
@@ -93,8 +100,15 @@ def _robustness_step(doc: Document, controller: PolicyController | None, n_jobs:
     return {**{f"study: {k}": v for k, v in results.timings.items()}, **timings}
 
 
-def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True, retrain: bool = False,
-                 policy: PolicyController | str | Path | None = None, n_jobs: int = 2) -> list[Path]:  # fmt: skip
+def build_report(
+    out_dir: Path,
+    leg: Leg | None = None,
+    *,
+    progress: bool = True,
+    retrain: bool = False,
+    policy: PolicyController | str | Path | None = None,
+    n_jobs: int = 2,
+) -> list[Path]:
     """Write ``report.md``, ``index.html`` and ``figures/`` into ``out_dir``; returns the paths written.
 
     ``policy``: the learned policy (a controller or a ``.pt`` path; default the shipped
@@ -116,11 +130,15 @@ def build_report(out_dir: Path, leg: Leg | None = None, *, progress: bool = True
     )
     t = time.perf_counter()
     state: dict[str, Any] = {"logs": None}
-    steps = [("model", lambda: add_model_section(doc, leg)), ("baseline", lambda: add_baseline_section(doc)),
-             ("survey", lambda: add_survey_section(doc)), ("passive", lambda: add_passive_section(doc)),
-             ("policy", lambda: _policy_step(doc, Path(out_dir), policy, retrain, progress, state)),
-             ("rl", lambda: add_rl_section(doc, state["controller"], state["logs"])),
-             ("robustness", lambda: _robustness_step(doc, state["controller"], n_jobs, progress))]
+    steps = [
+        ("model", lambda: add_model_section(doc, leg)),
+        ("baseline", lambda: add_baseline_section(doc)),
+        ("survey", lambda: add_survey_section(doc)),
+        ("passive", lambda: add_passive_section(doc)),
+        ("policy", lambda: _policy_step(doc, Path(out_dir), policy, retrain, progress, state)),
+        ("rl", lambda: add_rl_section(doc, state["controller"], state["logs"])),
+        ("robustness", lambda: _robustness_step(doc, state["controller"], n_jobs, progress)),
+    ]
     timings: dict[str, float] = {}
     for name, step in steps:
         if progress:

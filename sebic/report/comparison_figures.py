@@ -22,8 +22,9 @@ from sebic.rl.evaluation import PolicyEvaluation
 CYCLE_POINTS = 1001
 
 
-def cycle_mean_std(times: Sequence[np.ndarray], values: Sequence[np.ndarray],
-                   n_points: int = CYCLE_POINTS) -> tuple[np.ndarray, np.ndarray, np.ndarray]:  # fmt: skip
+def cycle_mean_std(
+    times: Sequence[np.ndarray], values: Sequence[np.ndarray], n_points: int = CYCLE_POINTS
+) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Mean and standard deviation of signals over a normalised cycle.
 
     ``times[i]`` (n_i,) non-decreasing sample times of cycle ``i`` (its first and last samples are
@@ -127,7 +128,7 @@ def foot_path_figure(runs: Mapping[str, Sequence[StrideResult]]) -> Figure:
     return fig
 
 
-def _stance_line(ax, strides: Sequence[StrideResult]) -> None:  # noqa: ANN001
+def _stance_line(ax, strides: Sequence[StrideResult]) -> None:
     frac = 100.0 * float(np.mean([s.stance_fraction for s in strides]))
     ax.axvspan(0.0, frac, color="0.92", zorder=0)
     ax.axvline(frac, color="0.4", ls="--", lw=0.9, label=f"toe-off ({frac:.0f} %)")
@@ -165,8 +166,9 @@ def foot_force(stride: StrideResult, external: bool = True) -> np.ndarray:
     return tr.ground + tr.actuation if external else tr.ground
 
 
-def grf_cycle_figure(runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *,
-                     external: bool = True) -> Figure:  # fmt: skip
+def grf_cycle_figure(
+    runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *, external: bool = True
+) -> Figure:
     """Ground reaction force ``F_x``, ``F_y`` / ``body_weight`` (N) (:func:`foot_force`), mean ± std over
     the strides, against the gait cycle (%); the stance shaded."""
     _check_runs(runs)
@@ -176,8 +178,9 @@ def grf_cycle_figure(runs: Mapping[str, Sequence[StrideResult]], body_weight: fl
     for c, (name, strides) in enumerate(runs.items()):
         ax = axes[0, c]
         _stance_line(ax, strides)
-        grid, mean, std = cycle_mean_std([s.trajectory.t for s in strides],
-                                         [foot_force(s, external) / body_weight for s in strides])  # fmt: skip
+        grid, mean, std = cycle_mean_std(
+            [s.trajectory.t for s in strides], [foot_force(s, external) / body_weight for s in strides]
+        )
         for j, label in enumerate(("$F_x$", "$F_y$")):
             ax.fill_between(grid, mean[:, j] - std[:, j], mean[:, j] + std[:, j], color=f"C{j}", alpha=0.3)
             ax.plot(grid, mean[:, j], color=f"C{j}", label=f"{label} mean ± std")
@@ -190,8 +193,9 @@ def grf_cycle_figure(runs: Mapping[str, Sequence[StrideResult]], body_weight: fl
     return fig
 
 
-def comparison_figures(runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *,
-                       external: bool = True) -> dict[str, Figure]:  # fmt: skip
+def comparison_figures(
+    runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *, external: bool = True
+) -> dict[str, Figure]:
     """All four comparison figures by name: ``limit_cycles``, ``foot_path``, ``joint_cycle``, ``grf_cycle``
     (``external``: the paper's actuation model, see :func:`foot_force`)."""
     return {
@@ -211,11 +215,19 @@ def comparison_table(evaluations: Mapping[str, PolicyEvaluation]) -> str:
     if not evaluations:
         raise ValueError("no evaluations to compare")
     sums = {name: ev.summary() for name, ev in evaluations.items()}
-    rows = (("strides run", "strides", "d"), ("mean velocity [m/s]", "mean_velocity", ".4f"),
-            ("stance fraction [%]", "stance_fraction", ".1f"), ("E_t [N s/m]", "effort", ".3f"),
-            ("friction demand (max abs F_x / F_y)", "friction_demand", ".3f"), ("peak GRF [BW]", "peak_grf_bw", ".1f"),
-            ("mean R_s", "mean_R_s", ".3f"), ("mean R_f", "mean_R_f", ".3f"), ("mean R_v", "mean_R_v", ".4f"),
-            ("mean R_e", "mean_R_e", ".4f"), ("mean R_t (phase 3)", "mean_return", ".3f"))  # fmt: skip
+    rows = (
+        ("strides run", "strides", "d"),
+        ("mean velocity [m/s]", "mean_velocity", ".4f"),
+        ("stance fraction [%]", "stance_fraction", ".1f"),
+        ("E_t [N s/m]", "effort", ".3f"),
+        ("friction demand (max abs F_x / F_y)", "friction_demand", ".3f"),
+        ("peak GRF [BW]", "peak_grf_bw", ".1f"),
+        ("mean R_s", "mean_R_s", ".3f"),
+        ("mean R_f", "mean_R_f", ".3f"),
+        ("mean R_v", "mean_R_v", ".4f"),
+        ("mean R_e", "mean_R_e", ".4f"),
+        ("mean R_t (phase 3)", "mean_return", ".3f"),
+    )
     lines = ["| | " + " | ".join(sums) + " |", "|---|" + "---|" * len(sums)]
     for label, key, fmt in rows:
         cells = []

@@ -10,7 +10,7 @@ from sebic.model.results import StrideResult
 from sebic.report.leg_figures import grf_figure
 
 
-def _stance_spans(ax, t: np.ndarray, contact: np.ndarray) -> None:  # noqa: ANN001
+def _stance_spans(ax, t: np.ndarray, contact: np.ndarray) -> None:
     edges = np.flatnonzero(np.diff(contact.astype(int))) + 1
     bounds = np.concatenate([[0], edges, [len(t)]])
     for a, b in zip(bounds[:-1], bounds[1:], strict=True):

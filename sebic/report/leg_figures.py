@@ -45,7 +45,7 @@ def contact_intervals(t: np.ndarray, contact: np.ndarray) -> list[tuple[float, f
     return [(float(t[a]), float(t[b])) for a, b in zip(starts, ends, strict=True)]
 
 
-def _shade_contact(ax, traj: Trajectory, label: bool = False) -> None:  # noqa: ANN001
+def _shade_contact(ax, traj: Trajectory, label: bool = False) -> None:
     for i, (a, b) in enumerate(contact_intervals(traj.t, traj.contact)):
         ax.axvspan(a, b, label="contact" if (label and i == 0) else None, **SHADE)
 
@@ -64,13 +64,12 @@ def leg_points(leg: Leg, q: np.ndarray) -> np.ndarray:
     return np.vstack([q[2:4], leg.knee_position(q), leg.foot_position(q)])
 
 
-def _draw_leg(ax, pts: np.ndarray, contact: bool) -> None:  # noqa: ANN001
+def _draw_leg(ax, pts: np.ndarray, contact: bool) -> None:
     (hip, knee, foot) = pts
     ax.plot([hip[0], knee[0]], [hip[1], knee[1]], color=THIGH_COLOR, lw=3, solid_capstyle="round", label="thigh")
     ax.plot([knee[0], foot[0]], [knee[1], foot[1]], color=SHANK_COLOR, lw=3, solid_capstyle="round", label="shank")
     ax.plot([hip[0]], [hip[1]], "o", color="k", ms=7, label="hip")
-    ax.plot([foot[0]], [foot[1]], "o", ms=6, mec=CONTACT_COLOR, mfc=CONTACT_COLOR if contact else "white",
-            label="foot")  # fmt: skip
+    ax.plot([foot[0]], [foot[1]], "o", ms=6, mec=CONTACT_COLOR, mfc=CONTACT_COLOR if contact else "white", label="foot")
 
 
 def frame_strip(leg: Leg, traj: Trajectory, n_frames: int = 12) -> Figure:
@@ -178,10 +177,10 @@ def animation(leg: Leg, traj: Trajectory, path: str | Path, fps: int = 30) -> Fi
     ax.axhline(0.0, color="0.3", lw=1, label="ground")
     marks = np.arange(np.floor(lo * 10) / 10, hi, 0.1)  # ground marks every 10 cm show the motion
     ax.vlines(marks, -0.05, 0.0, color="0.45", lw=1)
-    thigh, = ax.plot([], [], color=THIGH_COLOR, lw=3, solid_capstyle="round", label="thigh")
-    shank, = ax.plot([], [], color=SHANK_COLOR, lw=3, solid_capstyle="round", label="shank")
-    hip, = ax.plot([], [], "o", color="k", ms=7, label="hip")
-    foot, = ax.plot([], [], "o", ms=6, mec=CONTACT_COLOR, label="foot")
+    (thigh,) = ax.plot([], [], color=THIGH_COLOR, lw=3, solid_capstyle="round", label="thigh")
+    (shank,) = ax.plot([], [], color=SHANK_COLOR, lw=3, solid_capstyle="round", label="shank")
+    (hip,) = ax.plot([], [], "o", color="k", ms=7, label="hip")
+    (foot,) = ax.plot([], [], "o", ms=6, mec=CONTACT_COLOR, label="foot")
     ax.set_ylim(bottom, top)
     ax.set_aspect("equal", adjustable="box")
     ax.set_xlabel("x [m]")

@@ -14,21 +14,32 @@ from sebic.report.document import Document
 
 #: Where each default comes from: the paper, Geyer & Herr's ground model, DESIGN.md, or sebic's choice.
 SOURCES: dict[str, str] = {
-    "leg.m1": "paper", "leg.m2": "paper", "leg.l1": "paper", "leg.l2": "paper", "leg.g": "paper",
+    "leg.m1": "paper",
+    "leg.m2": "paper",
+    "leg.l1": "paper",
+    "leg.l2": "paper",
+    "leg.g": "paper",
     "leg.d": "sebic (paper silent): 5 cm bar",
-    "passive.k_hip": "paper", "passive.k_knee": "paper", "passive.b_hip": "paper", "passive.b_knee": "paper",
+    "passive.k_hip": "paper",
+    "passive.k_knee": "paper",
+    "passive.b_hip": "paper",
+    "passive.b_knee": "paper",
     "passive.rest_hip": "sebic (paper silent): thigh vertical",
     "passive.rest_knee": "sebic (paper silent): knee flexed 20 deg",
-    "ground.v_y_max": "Geyer & Herr 2010", "ground.v_x_max": "Geyer & Herr 2010",
-    "ground.mu_slide": "Geyer & Herr 2010", "ground.mu_stick": "Geyer & Herr 2010",
+    "ground.v_y_max": "Geyer & Herr 2010",
+    "ground.v_x_max": "Geyer & Herr 2010",
+    "ground.mu_slide": "Geyer & Herr 2010",
+    "ground.mu_stick": "Geyer & Herr 2010",
     "ground.v_limit": "Geyer & Herr 2010",
     "ground.static_penetration": "DESIGN.md: k_y = BW / 1 cm",
     "ground.horizontal_deflection": "DESIGN.md: k_x = BW / 0.1 m",
-    "surface.height": "sebic (paper silent): 60 % of leg length", "surface.stiffness": "sebic: BW sinks 2 cm",
-    "actuation.model": "paper (external force at the contact)", "actuation.gate": "paper (stance only)",
+    "surface.height": "sebic (paper silent): 60 % of leg length",
+    "surface.stiffness": "sebic: BW sinks 2 cm",
+    "actuation.model": "paper (external force at the contact)",
+    "actuation.gate": "paper (stance only)",
     "actuation.bounds": "sebic (paper silent), see ActionBounds",
     "settings.h_ground": "sebic: meets 1e-4 agreement with the scipy reference",
-}  # fmt: skip
+}
 
 #: The drop-and-hop demonstration: hops from this impact state with a fixed pair of pulses.
 HOP_STATE = np.array([-np.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
@@ -52,7 +63,7 @@ def parameter_table(leg: Leg) -> str:
     return "\n".join(rows)
 
 
-def drop_test(leg: Leg, height: float = 0.05, duration: float = 8.0):  # noqa: ANN201
+def drop_test(leg: Leg, height: float = 0.05, duration: float = 8.0):
     """Drop the leg (foot ``height`` above ground, knee at its rest angle) and let it settle."""
     q = np.array([-np.pi / 2, leg.passive.rest_knee, 0.0, 0.0])
     foot = leg.foot_position(q)
@@ -60,7 +71,7 @@ def drop_test(leg: Leg, height: float = 0.05, duration: float = 8.0):  # noqa: A
     return leg.rollout(x0, duration)
 
 
-def hop_sequence(leg: Leg, count: int = 6):  # noqa: ANN201
+def hop_sequence(leg: Leg, count: int = 6):
     """``count`` strides with the demonstration action, each from the previous impact state."""
     out, s, t0 = [], HOP_STATE, 0.0
     for _ in range(count):
@@ -77,9 +88,11 @@ def add_model_section(doc: Document, leg: Leg) -> dict[str, float]:
     from sebic.report import leg_figures
 
     timings: dict[str, float] = {}
-    doc.add("## The model\n\nA planar two-link leg with a massless hip point, joint springs and dampers, the "
-            "Geyer–Herr soft ground and Gaussian force pulses at the foot during stance. Values the paper "
-            "does not give are sebic's choices, marked below.")  # fmt: skip
+    doc.add(
+        "## The model\n\nA planar two-link leg with a massless hip point, joint springs and dampers, the "
+        "Geyer–Herr soft ground and Gaussian force pulses at the foot during stance. Values the paper "
+        "does not give are sebic's choices, marked below."
+    )
     doc.add(parameter_table(leg))
     lines = (GENERATED_DIR / EQUATIONS_DOC).read_text().splitlines()
     body = [("#" + ln) if ln.startswith("## ") else ln for ln in lines if not ln.startswith(("<!--", "# "))]
@@ -105,8 +118,10 @@ def add_model_section(doc: Document, leg: Leg) -> dict[str, float]:
     t = time.perf_counter()
     hops = hop_sequence(leg)
     timings["hop"] = time.perf_counter() - t
-    rows = ["| stride | status | time (ms) | stance % | length (m) | v (m/s) | E_t (N s/m) | peak GRF/BW | friction |",
-            "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    rows = [
+        "| stride | status | time (ms) | stance % | length (m) | v (m/s) | E_t (N s/m) | peak GRF/BW | friction |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for i, r in enumerate(hops):
         rows.append(
             f"| {i + 1} | {r.status.label} | {r.stride_time * 1e3:.1f} | {100 * r.stance_fraction:.1f} | "
@@ -127,7 +142,7 @@ def add_model_section(doc: Document, leg: Leg) -> dict[str, float]:
     return timings
 
 
-def _stitch(trajs: list, lengths: list[float]):  # noqa: ANN001, ANN202
+def _stitch(trajs: list, lengths: list[float]):
     """Concatenate stride trajectories into world x (each stride starts with its foot at x = 0)."""
     from sebic.model.results import Trajectory
 

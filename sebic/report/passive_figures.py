@@ -24,10 +24,15 @@ from sebic.optim.passive_designs import DesignTable
 
 #: Axis labels with units.
 LABELS = {
-    "k_hip": "K_hip [N m/rad]", "k_knee": "K_knee [N m/rad]", "b_hip": "b_hip [N m s/rad]",
-    "b_knee": "b_knee [N m s/rad]", "rest_hip": "rest_hip [rad]", "rest_knee": "rest_knee [rad]",
-    "cubic_hip": "cubic_hip [rad^-2]", "cubic_knee": "cubic_knee [rad^-2]",
-}  # fmt: skip
+    "k_hip": "K_hip [N m/rad]",
+    "k_knee": "K_knee [N m/rad]",
+    "b_hip": "b_hip [N m s/rad]",
+    "b_knee": "b_knee [N m s/rad]",
+    "rest_hip": "rest_hip [rad]",
+    "rest_knee": "rest_knee [rad]",
+    "cubic_hip": "cubic_hip [rad^-2]",
+    "cubic_knee": "cubic_knee [rad^-2]",
+}
 MARKERS = {"linear": ("o", "tab:blue"), "stiffening": ("s", "tab:orange")}
 
 
@@ -41,9 +46,7 @@ def _fmt(v: float) -> str:
     return f"{v:.4g}"
 
 
-def heatmap_slice(
-    table: DesignTable, x: str, y: str, *, spring: str | None = None, at: str = "best"
-) -> dict[str, Any]:
+def heatmap_slice(table: DesignTable, x: str, y: str, *, spring: str | None = None, at: str = "best") -> dict[str, Any]:
     """The data of :func:`effort_heatmap`: ``x`` values (nx,), ``y`` values (ny,), ``effort`` E_t
     (ny, nx) (NaN where failed), ``ok`` and ``stable`` flags (ny, nx), ``fixed`` (the spring family
     and the other axes' values), ``phrase`` (which values those are) and ``best_cell`` ((i, j) of
@@ -95,8 +98,16 @@ def heatmap_slice(
         effort[i, j] = r["E_t"] if r["ok"] else np.nan
         if best is not None and r["index"] == best["index"]:
             best_cell = (i, j)
-    return {"x": xs, "y": ys, "effort": effort, "ok": feasible, "stable": stable, "fixed": fixed, "phrase": phrase,
-            "best_cell": best_cell}  # fmt: skip
+    return {
+        "x": xs,
+        "y": ys,
+        "effort": effort,
+        "ok": feasible,
+        "stable": stable,
+        "fixed": fixed,
+        "phrase": phrase,
+        "best_cell": best_cell,
+    }
 
 
 def effort_heatmap(table: DesignTable, x: str, y: str, *, spring: str | None = None, at: str = "best") -> Figure:
@@ -120,8 +131,15 @@ def effort_heatmap(table: DesignTable, x: str, y: str, *, spring: str | None = N
             if data["ok"][i, j]:
                 mark = "s" if data["stable"][i, j] else "u"
                 shade = (effort[i, j] - vmin) / (vmax - vmin)
-                ax.text(j, i, f"{effort[i, j]:.2f}\n{mark}", ha="center", va="center", fontsize=8,
-                        color="white" if shade > 0.6 else "black")  # fmt: skip
+                ax.text(
+                    j,
+                    i,
+                    f"{effort[i, j]:.2f}\n{mark}",
+                    ha="center",
+                    va="center",
+                    fontsize=8,
+                    color="white" if shade > 0.6 else "black",
+                )
             else:
                 ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.9", edgecolor="0.4", hatch="xx", lw=0))
                 ax.text(j, i, "failed", ha="center", va="center", fontsize=7, color="0.2")
@@ -151,24 +169,52 @@ def effort_vs_stability(table: DesignTable) -> Figure:
     for spring in table.grid.springs:
         rows = [r for r in ok if r["spring"] == spring]
         marker, color = MARKERS.get(spring, ("^", "tab:green"))
-        ax.scatter([r["max_multiplier"] for r in rows], [r["E_t"] for r in rows], marker=marker, color=color,
-                   edgecolor="black", lw=0.5, s=40, label=f"{spring} ({len(rows)} feasible)", zorder=3)  # fmt: skip
+        ax.scatter(
+            [r["max_multiplier"] for r in rows],
+            [r["E_t"] for r in rows],
+            marker=marker,
+            color=color,
+            edgecolor="black",
+            lw=0.5,
+            s=40,
+            label=f"{spring} ({len(rows)} feasible)",
+            zorder=3,
+        )
     ax.axvline(1.0, color="tab:red", ls="--", lw=1, label="|lambda| = 1")
     best = table.best()
     if best is not None:
-        ax.annotate("best", (best["max_multiplier"], best["E_t"]), xytext=(8, -12), textcoords="offset points",
-                    fontsize=8, arrowprops={"arrowstyle": "-", "lw": 0.5})  # fmt: skip
-    paper = [r for r in ok if r["spring"] == "linear"
-             and all(math.isclose(r[n], getattr(PAPER_DESIGN, n)) for n in ("k_hip", "k_knee", "b_hip", "b_knee",
-                                                                              "rest_hip", "rest_knee"))]  # fmt: skip
+        ax.annotate(
+            "best",
+            (best["max_multiplier"], best["E_t"]),
+            xytext=(8, -12),
+            textcoords="offset points",
+            fontsize=8,
+            arrowprops={"arrowstyle": "-", "lw": 0.5},
+        )
+    paper = [
+        r
+        for r in ok
+        if r["spring"] == "linear"
+        and all(
+            math.isclose(r[n], getattr(PAPER_DESIGN, n))
+            for n in ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee")
+        )
+    ]
     if paper:
-        ax.annotate("paper", (paper[0]["max_multiplier"], paper[0]["E_t"]), xytext=(8, 8), textcoords="offset points",
-                    fontsize=8, arrowprops={"arrowstyle": "-", "lw": 0.5})  # fmt: skip
+        ax.annotate(
+            "paper",
+            (paper[0]["max_multiplier"], paper[0]["E_t"]),
+            xytext=(8, 8),
+            textcoords="offset points",
+            fontsize=8,
+            arrowprops={"arrowstyle": "-", "lw": 0.5},
+        )
     failed = len(table.rows) - len(ok)
     ax.set_xlabel("max |lambda| (largest Floquet multiplier of the open-loop gait)")
     ax.set_ylabel("optimal E_t [N s/m]")
-    ax.set_title(f"effort against stability, v_ref = {table.v_ref:g} m/s: {len(ok)} feasible, {failed} failed",
-                 fontsize=10)  # fmt: skip
+    ax.set_title(
+        f"effort against stability, v_ref = {table.v_ref:g} m/s: {len(ok)} feasible, {failed} failed", fontsize=10
+    )
     if ok:
         ax.legend(fontsize=8)
     else:

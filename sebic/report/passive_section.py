@@ -30,8 +30,10 @@ def add_passive_section(doc: Document) -> dict[str, float]:
         s, th = np.array(r["impact_state"]), np.array(r["theta"])
         worst = max(worst, float(np.max(np.abs(leg.stride(s, th).impact_state - s))))
     best = table.best()
-    rows = ["| design | spring | k_hip | k_knee | E_t (N s/m) | max abs multiplier | stance % | friction demand |",
-            "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    rows = [
+        "| design | spring | k_hip | k_knee | E_t (N s/m) | max abs multiplier | stance % | friction demand |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in sorted(ok, key=lambda r: r["E_t"])[:8]:
         rows.append(
             f"| {r['index']} | {r['spring']} | {r['k_hip']:g} | {r['k_knee']:g} | {r['E_t']:.3f} | "
@@ -52,7 +54,10 @@ def add_passive_section(doc: Document) -> dict[str, float]:
     axes = heatmap_axes(table)
     if axes is not None:
         for spring in sorted({r["spring"] for r in table.rows}):
-            doc.figure(effort_heatmap(table, *axes, spring=spring), f"passive_heatmap_{spring}",
-                       f"E_t over the design grid, {spring} springs (hatched: no gait found).")  # fmt: skip
+            doc.figure(
+                effort_heatmap(table, *axes, spring=spring),
+                f"passive_heatmap_{spring}",
+                f"E_t over the design grid, {spring} springs (hatched: no gait found).",
+            )
     doc.figure(effort_vs_stability(table), "passive_effort_stability", "Effort against open-loop stability.")
     return {"passive": time.perf_counter() - t}

@@ -152,8 +152,9 @@ class StridesToReach:
         return None if self.agent_strides is None else self.agent_strides + self.demo_strides
 
 
-def strides_to_reach(log: Mapping[str, Any], threshold: float | None = None, window: int = DEFAULT_WINDOW,
-                     *, fraction: float = 0.9) -> StridesToReach:  # fmt: skip
+def strides_to_reach(
+    log: Mapping[str, Any], threshold: float | None = None, window: int = DEFAULT_WINDOW, *, fraction: float = 0.9
+) -> StridesToReach:
     """Strides until the mean return of ``window`` consecutive phase-1 episodes first reaches ``threshold``.
 
     ``threshold`` defaults to ``fraction`` (0.9) of the maximum phase-1 episode return (3 x episode
@@ -173,8 +174,7 @@ def strides_to_reach(log: Mapping[str, Any], threshold: float | None = None, win
         hits = np.flatnonzero(means >= thr - 1e-12 * max(1.0, abs(thr)))
         if len(hits):
             j = int(hits[0])
-            return StridesToReach(thr, window, int(episodes[j + window - 1]["end"]), demos, max_return,
-                                  float(means[j]))  # fmt: skip
+            return StridesToReach(thr, window, int(episodes[j + window - 1]["end"]), demos, max_return, float(means[j]))
     return StridesToReach(thr, window, None, demos, max_return)
 
 
@@ -197,8 +197,15 @@ def _mark_phases(ax: Axes, logs: Mapping[str, Mapping[str, Any]], *, text: bool)
             if start > 0:
                 ax.axvline(start, color=_colour(name, i), ls="--", lw=0.9, alpha=0.8)
             if text and i == 0:
-                ax.text(0.5 * (start + stop), 1.0, f"phase {phase}", transform=ax.get_xaxis_transform(),
-                        ha="center", va="bottom", fontsize=8)  # fmt: skip
+                ax.text(
+                    0.5 * (start + stop),
+                    1.0,
+                    f"phase {phase}",
+                    transform=ax.get_xaxis_transform(),
+                    ha="center",
+                    va="bottom",
+                    fontsize=8,
+                )
 
 
 def training_curves_figure(logs: Mapping[str, Mapping[str, Any]], window: int = DEFAULT_WINDOW) -> Figure:
@@ -209,8 +216,7 @@ def training_curves_figure(logs: Mapping[str, Mapping[str, Any]], window: int = 
         raise ValueError("training_curves_figure: no training logs")
     fig = Figure(figsize=(9, 8), layout="constrained")
     axes = fig.subplots(3, 1, sharex=True)
-    rows = (("return", False, "episode return"), ("R_v", True, "$R_v$ per stride"),
-            ("R_e", True, "$R_e$ per stride"))  # fmt: skip
+    rows = (("return", False, "episode return"), ("R_v", True, "$R_v$ per stride"), ("R_e", True, "$R_e$ per stride"))
     limits: list[list[float]] = [[], [], []]
     for i, (name, log) in enumerate(logs.items()):
         for r, (ax, (key, per_stride, _)) in enumerate(zip(axes, rows, strict=True)):

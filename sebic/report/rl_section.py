@@ -60,7 +60,7 @@ def network_size(policy: PolicyController | None, logs: Mapping[str, Mapping[str
     from sebic.rl.training import parameter_count
 
     if policy is not None:
-        return parameter_count(SimpleNamespace(policy=policy.policy))  # type: ignore[arg-type]
+        return parameter_count(SimpleNamespace(policy=policy.policy))
     for log in logs.values():
         if log.get("parameters") is not None:
             return int(log["parameters"])
@@ -93,10 +93,14 @@ def _network_text(policy: PolicyController | None, logs: Mapping[str, Mapping[st
     if arch:
         actor = mlp_parameter_count(6, arch, 6)
         critic = mlp_parameter_count(12, arch, 1)
-        text += (f" (hidden layers {list(arch)}; actor {actor:,}, each critic {critic:,}; actor plus one critic "
-                 f"{actor + critic:,})")  # fmt: skip
-    return (text + f", against the paper's about {PAPER_PARAMETERS:,}, which does not say what it counted; "
-            "the input normalisation has no trainable parameters.")  # fmt: skip
+        text += (
+            f" (hidden layers {list(arch)}; actor {actor:,}, each critic {critic:,}; actor plus one critic "
+            f"{actor + critic:,})"
+        )
+    return (
+        text + f", against the paper's about {PAPER_PARAMETERS:,}, which does not say what it counted; "
+        "the input normalisation has no trainable parameters."
+    )
 
 
 def _warm_start_text(log: Mapping[str, Any]) -> str:
@@ -112,8 +116,7 @@ def _warm_start_text(log: Mapping[str, Any]) -> str:
         f"{_fmt(c.get('steps'), ',d')} steps (validation MSE {_fmt(c.get('val_mse'), '.2e')} on the scaled action, "
         f"target {'reached' if c.get('reached') else 'not reached'}); the critics fitted for "
         f"{_fmt(k.get('steps'), ',d')} steps (loss {_fmt(k.get('first_loss'), '.3g')} → "
-        f"{_fmt(k.get('last_loss'), '.3g')}, {_fmt(k.get('seconds'), '.0f')} s)."
-        + _bc_text(log)
+        f"{_fmt(k.get('last_loss'), '.3g')}, {_fmt(k.get('seconds'), '.0f')} s)." + _bc_text(log)
     )
 
 
@@ -121,30 +124,40 @@ def _bc_text(log: Mapping[str, Any]) -> str:
     alpha = log.get("config", {}).get("bc_alpha")
     if alpha is None:
         return " After it, plain TD3."
-    return (f" During the phases the actor's loss also pulls it towards the LQR's action (TD3+BC, alpha = "
-            f"{float(alpha):g}, `sebic.rl.td3_bc`).")  # fmt: skip
+    return (
+        f" During the phases the actor's loss also pulls it towards the LQR's action (TD3+BC, alpha = "
+        f"{float(alpha):g}, `sebic.rl.td3_bc`)."
+    )
 
 
 def _phases_table(logs: Mapping[str, Mapping[str, Any]]) -> str:
-    lines = ["| run | phase | weights (w_s, w_f, w_v, w_e) | strides | stopped by | episodes | mean return, last "
-             f"{DEFAULT_WINDOW} episodes | last evaluation: v [m/s], return/stride | time [s] |",
-             "|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| run | phase | weights (w_s, w_f, w_v, w_e) | strides | stopped by | episodes | mean return, last "
+        f"{DEFAULT_WINDOW} episodes | last evaluation: v [m/s], return/stride | time [s] |",
+        "|---|---|---|---|---|---|---|---|---|",
+    ]
     for name, log in logs.items():
         for p in log["phases"]:
             eps = p.get("episodes", [])
             last = float(np.mean([ep["return"] for ep in eps[-DEFAULT_WINDOW:]])) if eps else math.nan
             evs = p.get("evaluations", [])
-            ev = (f"{_fmt(evs[-1].get('mean_velocity'), '.3f')}, {_fmt(evs[-1].get('mean_return'), '.3f')}"
-                  if evs else "-")  # fmt: skip
+            ev = (
+                f"{_fmt(evs[-1].get('mean_velocity'), '.3f')}, {_fmt(evs[-1].get('mean_return'), '.3f')}"
+                if evs
+                else "-"
+            )
             w = ", ".join(f"{x:g}" for x in p["weights"])
-            lines.append(f"| {LOG_NAMES.get(name, name)} | {p['phase']} | ({w}) | {p['strides']:,} | "
-                         f"{'plateau' if p['plateau'] else 'cap'} | {len(eps)} | {_fmt(last, '.2f')} | {ev} | "
-                         f"{_fmt(p.get('seconds'), '.0f')} |")  # fmt: skip
+            lines.append(
+                f"| {LOG_NAMES.get(name, name)} | {p['phase']} | ({w}) | {p['strides']:,} | "
+                f"{'plateau' if p['plateau'] else 'cap'} | {len(eps)} | {_fmt(last, '.2f')} | {ev} | "
+                f"{_fmt(p.get('seconds'), '.0f')} |"
+            )
     return "\n".join(lines)
 
 
-def reach_table(logs: Mapping[str, Mapping[str, Any]], window: int = DEFAULT_WINDOW,
-                fraction: float = REACH_FRACTION) -> str:  # fmt: skip
+def reach_table(
+    logs: Mapping[str, Mapping[str, Any]], window: int = DEFAULT_WINDOW, fraction: float = REACH_FRACTION
+) -> str:
     """Markdown: cold against warm start (one column per log): strides to reach ``fraction`` of the maximum
     phase-1 return (moving mean over ``window`` episodes), demonstrations, totals and timings."""
     cols = {name: strides_to_reach(log, None, window, fraction=fraction) for name, log in logs.items()}
@@ -155,8 +168,10 @@ def reach_table(logs: Mapping[str, Mapping[str, Any]], window: int = DEFAULT_WIN
         lines.append(f"| {label} | " + " | ".join(cells) + " |")
 
     row("threshold (phase-1 episode return)", [f"{r.threshold:g} of {r.max_return:g}" for r in cols.values()])
-    row("agent strides to reach it", ["not reached" if r.agent_strides is None else f"{r.agent_strides:,}"
-                                      for r in cols.values()])  # fmt: skip
+    row(
+        "agent strides to reach it",
+        ["not reached" if r.agent_strides is None else f"{r.agent_strides:,}" for r in cols.values()],
+    )
     row("demonstration strides before them", [f"{r.demo_strides:,}" for r in cols.values()])
     row("total strides to reach it", ["not reached" if r.total is None else f"{r.total:,}" for r in cols.values()])
     row("agent strides, all phases", [f"{sum(int(p['strides']) for p in log['phases']):,}" for log in logs.values()])
@@ -172,9 +187,11 @@ def add_training_part(doc: Document, logs: Mapping[str, Mapping[str, Any]], poli
     doc.add(_network_text(policy, logs))
     missing = [f"`sebic/data/training_{n}.json` ({LOG_NAMES[n]})" for n in LOG_NAMES if n not in logs]
     if missing:
-        doc.add(f"**Missing training log{'s' if len(missing) > 1 else ''}:** {', '.join(missing)} "
-                f"{'are' if len(missing) > 1 else 'is'} not shipped, so "
-                f"{'the training is not shown.' if not logs else 'only the other run is shown.'}")  # fmt: skip
+        doc.add(
+            f"**Missing training log{'s' if len(missing) > 1 else ''}:** {', '.join(missing)} "
+            f"{'are' if len(missing) > 1 else 'is'} not shipped, so "
+            f"{'the training is not shown.' if not logs else 'only the other run is shown.'}"
+        )
     if not logs:
         return
     if "warm" in logs:
@@ -187,14 +204,21 @@ def add_training_part(doc: Document, logs: Mapping[str, Mapping[str, Any]], poli
         "demonstration strides come before its stride 0.\n\n" + _phases_table(logs)
     )
     demo = {n: demonstration_strides(log) for n, log in logs.items()}
-    note = "; ".join(f"the {LOG_NAMES.get(n, n)} also used {d:,} demonstration strides before stride 0"
-                     for n, d in demo.items() if d)  # fmt: skip
-    doc.figure(training_curves_figure(logs), "rl_training_curves",
-               "Training (cf. the paper's Fig. 6): episode return, R_v and R_e per stride (unweighted terms; phase 1 "
-               f"weighs R_v and R_e by 0) against agent strides; dashed: phase changes{'; ' + note if note else ''}.")
-    doc.figure(evaluations_figure(logs), "rl_evaluations",
-               "Periodic evaluations of the deterministic policy during training: mean return per stride under "
-               "the phase's weights, and mean velocity (dotted: v_ref).")  # fmt: skip
+    note = "; ".join(
+        f"the {LOG_NAMES.get(n, n)} also used {d:,} demonstration strides before stride 0" for n, d in demo.items() if d
+    )
+    doc.figure(
+        training_curves_figure(logs),
+        "rl_training_curves",
+        "Training (cf. the paper's Fig. 6): episode return, R_v and R_e per stride (unweighted terms; phase 1 "
+        f"weighs R_v and R_e by 0) against agent strides; dashed: phase changes{'; ' + note if note else ''}.",
+    )
+    doc.figure(
+        evaluations_figure(logs),
+        "rl_evaluations",
+        "Periodic evaluations of the deterministic policy during training: mean return per stride under "
+        "the phase's weights, and mean velocity (dotted: v_ref).",
+    )
     doc.add(
         f"#### Cold against warm start\n\nStrides until the mean return of {DEFAULT_WINDOW} consecutive phase-1 "
         f"episodes first reaches {REACH_FRACTION:.0%} of the maximum (3 per stride: R_s = 2 and R_f = 1).\n\n"
@@ -245,8 +269,10 @@ def add_rl_section(
         "stride, three-phase TD3 with stable-baselines3)."
     )
     if controller is None:
-        doc.add(f"**No trained policy:** {where}. The evaluation against the baselines and the gait comparison "
-                "are left out; train one with `sebic train` (or build the report with `--retrain`).")  # fmt: skip
+        doc.add(
+            f"**No trained policy:** {where}. The evaluation against the baselines and the gait comparison "
+            "are left out; train one with `sebic train` (or build the report with `--retrain`)."
+        )
     else:
         meta = controller.meta
         picked = ""
@@ -259,8 +285,10 @@ def add_rl_section(
         return timings
 
     t = time.perf_counter()
-    evaluations = {name: evaluate_controller(c, eval_strides, gait=gait, v_ref=gait.options.v_ref)
-                   for name, c in {**baseline_controllers(gait), controller.name: controller}.items()}  # fmt: skip
+    evaluations = {
+        name: evaluate_controller(c, eval_strides, gait=gait, v_ref=gait.options.v_ref)
+        for name, c in {**baseline_controllers(gait), controller.name: controller}.items()
+    }
     ev = evaluations[controller.name]
     v_ref = gait.options.v_ref
     verdict = "meets all of them" if all(ev.targets().values()) else "**does not meet all of them**"
@@ -271,7 +299,9 @@ def add_rl_section(
         "(`sebic.rl.evaluation.evaluate_controller`, the training env's metrics and reward terms; R_t under the "
         f"phase-3 weights; mean velocity is hip travel over time; v_ref = {v_ref:g} m/s). The targets: no "
         f"termination, mean velocity within 5 % of v_ref, R_s = 2 on every stride. The policy {verdict}.{end}\n\n"
-        + _targets_table(evaluations) + "\n\n" + comparison_table(evaluations)
+        + _targets_table(evaluations)
+        + "\n\n"
+        + comparison_table(evaluations)
     )
     timings["evaluation"] = time.perf_counter() - t
 
@@ -293,9 +323,12 @@ def add_rl_section(
         "foot_path": "The foot relative to the hip, touchdown and toe-off marked.",
         "joint_cycle": "Hip and knee angles over the gait cycle, mean ± std (grey: stance, dashed: mean toe-off).",
         "grf_cycle": "Ground reaction force / BW over the gait cycle, mean ± std (grey: stance)"
-        + ("; with the paper's external actuation the pulses act at the contact as a force from the ground, so "
-           "this is ground force plus pulses, the force the peak GRF and friction demand above are taken from."
-           if gait.leg.actuation.model == "external" else "."),
+        + (
+            "; with the paper's external actuation the pulses act at the contact as a force from the ground, so "
+            "this is ground force plus pulses, the force the peak GRF and friction demand above are taken from."
+            if gait.leg.actuation.model == "external"
+            else "."
+        ),
     }
     external = gait.leg.actuation.model == "external"
     for name, fig in comparison_figures(runs, gait.leg.body_weight, external=external).items():

@@ -90,8 +90,9 @@ def _outcome(c: Any) -> str:
     if c.recovery is not None:
         return f"recovered in {c.recovery} strides"
     if c.settled is not None:
-        return (f"not recovered; settled in {c.settled} (period {c.cycle_period}), final deviation "
-                f"{c.final_deviation:.2g}")
+        return (
+            f"not recovered; settled in {c.settled} (period {c.cycle_period}), final deviation {c.final_deviation:.2g}"
+        )
     return "recovered in - (not within the run)"
 
 
@@ -116,15 +117,23 @@ def sweep_heatmaps(sweep: PulseSweep) -> Figure:
             for j in range(len(grid.widths)):
                 if surv[i, j] < 1.0:
                     fell = int(round((1.0 - surv[i, j]) * n_on))
-                    ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.85", edgecolor="0.4", hatch="xx",
-                                           lw=0))  # fmt: skip
+                    ax.add_patch(
+                        Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.85", edgecolor="0.4", hatch="xx", lw=0)
+                    )
                     ax.text(j, i, f"{fell}/{n_on}\nfell", ha="center", va="center", fontsize=7, color="0.1")
                 elif np.isnan(rec[i, j]):
                     ax.add_patch(Rectangle((j - 0.5, i - 0.5), 1, 1, facecolor="0.7", lw=0))
                     ax.text(j, i, "n.r.", ha="center", va="center", fontsize=7)
                 else:
-                    ax.text(j, i, f"{rec[i, j]:.0f}", ha="center", va="center", fontsize=8,
-                            color="white" if rec[i, j] < 0.6 * vmax else "black")  # fmt: skip
+                    ax.text(
+                        j,
+                        i,
+                        f"{rec[i, j]:.0f}",
+                        ha="center",
+                        va="center",
+                        fontsize=8,
+                        color="white" if rec[i, j] < 0.6 * vmax else "black",
+                    )
         ax.set_xticks(range(len(grid.widths)), [f"{w:g}" for w in grid.widths])
         ax.set_yticks(range(len(grid.amplitudes)), [f"{a:+g}" for a in grid.amplitudes])
         ax.set_xlabel("pulse width [s]")

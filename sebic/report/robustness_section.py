@@ -37,15 +37,19 @@ def _dev(v: float | None) -> str:
 def table3_markdown(rows: list[Table3Row]) -> str:
     """Markdown: the Table 3 layout, sebic's values beside the paper's (in brackets), with when each run
     settled on a cycle of period 1 or 2 (the period in brackets) and its final deviation."""
-    lines = ["| disturbance | push | controller | ΔR_t (paper) | ΔR_v (paper) | ΔR_e (paper) | recovered in "
-             "(paper) | settled in (period) | final deviation | outcome |",
-             "|---|---|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    lines = [
+        "| disturbance | push | controller | ΔR_t (paper) | ΔR_v (paper) | ΔR_e (paper) | recovered in "
+        "(paper) | settled in (period) | final deviation | outcome |",
+        "|---|---|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         outcome = "survived" if r.survived else f"**failed** ({r.outcome})"
-        lines.append(f"| {r.kind}: {r.disturbance} | {r.direction} | {r.controller} | {_pct(r.R_t)} "
-                     f"({r.paper_R_t:+.0f} %) | {_pct(r.R_v)} ({r.paper_R_v:+.0f} %) | {_pct(r.R_e)} "
-                     f"({r.paper_R_e:+.0f} %) | {_rec(r.recovery)} ({_rec(r.paper_recovery)}) | {_settled(r)} | "
-                     f"{_dev(r.final_deviation)} | {outcome} |")  # fmt: skip
+        lines.append(
+            f"| {r.kind}: {r.disturbance} | {r.direction} | {r.controller} | {_pct(r.R_t)} "
+            f"({r.paper_R_t:+.0f} %) | {_pct(r.R_v)} ({r.paper_R_v:+.0f} %) | {_pct(r.R_e)} "
+            f"({r.paper_R_e:+.0f} %) | {_rec(r.recovery)} ({_rec(r.paper_recovery)}) | {_settled(r)} | "
+            f"{_dev(r.final_deviation)} | {outcome} |"
+        )
     return "\n".join(lines)
 
 
@@ -59,8 +63,11 @@ def _limits_markdown(results: RobustnessResults) -> str:
                 cells.append("-")
                 continue
             x = lim[0]
-            cells.append(f"{100 * x.survived_at:.1f} % BW or more (search limit)" if x.failed_at is None else
-                         f"{100 * x.survived_at:.1f} % BW (fails at {100 * x.failed_at:.1f} %)")  # fmt: skip
+            cells.append(
+                f"{100 * x.survived_at:.1f} % BW or more (search limit)"
+                if x.failed_at is None
+                else f"{100 * x.survived_at:.1f} % BW (fails at {100 * x.failed_at:.1f} %)"
+            )
         lines.append(f"| {name} | {cells[0]} | {cells[1]} |")
     return "\n".join(lines)
 
@@ -100,9 +107,12 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
         for direction in (1, -1):
             if any(c.push.key == key and (c.push.amplitude >= 0) == (direction > 0) for c in results.cases):
                 way = "forward" if direction > 0 else "backward"
-                doc.figure(case_traces(results, key, direction), f"robustness_{key}_{way}",
-                           f"Robustness, {PAPER_TABLE3[key]['label']} pushing {way}: R_t per stride (dashed: "
-                           "undisturbed) and the distance to the undisturbed gait.")  # fmt: skip
+                doc.figure(
+                    case_traces(results, key, direction),
+                    f"robustness_{key}_{way}",
+                    f"Robustness, {PAPER_TABLE3[key]['label']} pushing {way}: R_t per stride (dashed: "
+                    "undisturbed) and the distance to the undisturbed gait.",
+                )
     if results.sweep is not None:
         sw = results.sweep
         lines = []
@@ -110,11 +120,20 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
             surv = sw.survival_map(name)
             rec = sw.recovery_map(name)
             elsewhere = sw.settled_elsewhere(name)
-            lines.append(f"{name}: {100 * float(np.mean(surv)):.0f} % of the {len(sw.grid)} pulses survived"
-                         + (f", recovery {np.nanmin(rec):.0f} to {np.nanmax(rec):.0f} strides where all onsets "
-                            "recovered" if np.isfinite(rec).any() else "")
-                         + (f", {elsewhere} of them settled on another gait without recovering (final deviation "
-                            f"above {sw.protocol.recovery_tol:g})" if elsewhere else ""))  # fmt: skip
+            lines.append(
+                f"{name}: {100 * float(np.mean(surv)):.0f} % of the {len(sw.grid)} pulses survived"
+                + (
+                    f", recovery {np.nanmin(rec):.0f} to {np.nanmax(rec):.0f} strides where all onsets recovered"
+                    if np.isfinite(rec).any()
+                    else ""
+                )
+                + (
+                    f", {elsewhere} of them settled on another gait without recovering (final deviation "
+                    f"above {sw.protocol.recovery_tol:g})"
+                    if elsewhere
+                    else ""
+                )
+            )
         doc.add(
             "### Pulse sweep\n\n"
             f"Square pulses of {', '.join(f'{a:+g}' for a in sw.grid.amplitudes)} BW for "
@@ -122,8 +141,11 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
             f"{', '.join(f'{ph:g}' for ph in sw.grid.phases)} of a stride after the touchdown "
             f"({len(sw.grid)} pulses per controller, {sw.wall_time:.1f} s). " + "; ".join(lines) + "."
         )
-        doc.figure(sweep_heatmaps(sw), "robustness_pulse_sweep",
-                   "Pulse sweep: strides to recover (worst onset); hatched: some onsets failed.")  # fmt: skip
+        doc.figure(
+            sweep_heatmaps(sw),
+            "robustness_pulse_sweep",
+            "Pulse sweep: strides to recover (worst onset); hatched: some onsets failed.",
+        )
     if results.limits:
         tol = results.limits[0].tol
         doc.add(

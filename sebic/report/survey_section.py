@@ -24,17 +24,31 @@ def survey_rows() -> list[dict]:
         s, th = np.array(g["s"]), np.array(g["theta"])
         r = leg.stride(s, th, trajectory=True)
         lam = np.abs(multipliers_of(leg.stride_jacobian(s, th).A)).max() if r.ok else float("nan")
-        rows.append({**g, "ok": r.ok, "residual": float(np.max(np.abs(r.impact_state - s))), "speed": r.mean_velocity,
-                     "stance": r.stance_fraction, "friction": r.peak_friction, "effort": r.effort, "max_lambda": lam,
-                     "stick": stick_time_fraction(r), "in_bounds": bounds.contains(th)})  # fmt: skip
+        rows.append(
+            {
+                **g,
+                "ok": r.ok,
+                "residual": float(np.max(np.abs(r.impact_state - s))),
+                "speed": r.mean_velocity,
+                "stance": r.stance_fraction,
+                "friction": r.peak_friction,
+                "effort": r.effort,
+                "max_lambda": lam,
+                "stick": stick_time_fraction(r),
+                "in_bounds": bounds.contains(th),
+            }
+        )
     return rows
 
 
 def add_survey_section(doc: Document) -> dict[str, float]:
     t = time.perf_counter()
     rows = survey_rows()
-    table = ["| gait | periodic residual | speed (m/s) | stance % | friction demand | E_t (N s/m) | max abs multiplier "
-             "| foot sticking (% of contact) |", "|---|---|---|---|---|---|---|---|"]  # fmt: skip
+    table = [
+        "| gait | periodic residual | speed (m/s) | stance % | friction demand | E_t (N s/m) | max abs multiplier "
+        "| foot sticking (% of contact) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
     for r in rows:
         table.append(
             f"| {r['name']} | {r['residual']:.1e} | {r['speed']:.3f} | {100 * r['stance']:.1f} | "

@@ -38,8 +38,22 @@ if TYPE_CHECKING:
 
 STAGES = ("warm", "phase1", "phase2", "phase3")
 EPISODE_COLUMNS = ("phase", "end", "return", "length", "R_s", "R_f", "R_v", "R_e")
-EVALUATION_COLUMNS = ("phase", "end", "strides", "termination", "mean_velocity", "velocity_error", "stance_fraction",
-                      "effort", "friction_demand", "mean_return", "mean_R_s", "mean_R_f", "mean_R_v", "mean_R_e")
+EVALUATION_COLUMNS = (
+    "phase",
+    "end",
+    "strides",
+    "termination",
+    "mean_velocity",
+    "velocity_error",
+    "stance_fraction",
+    "effort",
+    "friction_demand",
+    "mean_return",
+    "mean_R_s",
+    "mean_R_f",
+    "mean_R_v",
+    "mean_R_e",
+)
 
 
 def _normalised(data: Any) -> Any:
@@ -65,15 +79,21 @@ class RunDirectory:
         self.path.mkdir(parents=True, exist_ok=True)
         self.config = config
         self.phases = phases
-        identity = _normalised({"config": config.to_dict(), "gait": {"impact_state": gait.impact_state.tolist(),
-                                                                      "theta": gait.theta.tolist()}})  # fmt: skip
+        identity = _normalised(
+            {
+                "config": config.to_dict(),
+                "gait": {"impact_state": gait.impact_state.tolist(), "theta": gait.theta.tolist()},
+            }
+        )
         stored = self.path / "config.json"
         if stored.is_file():
             previous = json.loads(stored.read_text())
             diff = _differences(previous, identity)
             if diff:
-                raise ValueError(f"{self.path} holds a run with a different configuration (differs in: "
-                                 f"{', '.join(diff[:6])}); use another out_dir or delete it")  # fmt: skip
+                raise ValueError(
+                    f"{self.path} holds a run with a different configuration (differs in: "
+                    f"{', '.join(diff[:6])}); use another out_dir or delete it"
+                )
         else:
             stored.write_text(json.dumps(identity, indent=2) + "\n")
 
@@ -90,11 +110,18 @@ class RunDirectory:
         (folder / "stage.json").unlink(missing_ok=True)
         model.save(folder / "model.zip")
         model.save_replay_buffer(folder / "buffer.pkl")
-        envs = [{"rng": e.np_random.bit_generator.state, "visited": e._visited.copy(), "n_visited": e._n_visited}
-                for e in env.envs]  # fmt: skip
+        envs = [
+            {"rng": e.np_random.bit_generator.state, "visited": e._visited.copy(), "n_visited": e._n_visited}
+            for e in env.envs
+        ]
         # SB3's action noise draws from NumPy's legacy global generator, so its state is saved too.
-        rng = {"python": random.getstate(), "numpy": np.random.get_state(), "torch": th.get_rng_state(),  # noqa: NPY002
-               "envs": envs, "sim_seconds": env.sim_seconds}  # fmt: skip
+        rng = {
+            "python": random.getstate(),
+            "numpy": np.random.get_state(),  # noqa: NPY002
+            "torch": th.get_rng_state(),
+            "envs": envs,
+            "sim_seconds": env.sim_seconds,
+        }
         with open(folder / "rng.pkl", "wb") as fh:
             pickle.dump(rng, fh)
         (folder / "stage.json").write_text(json.dumps(record, indent=1) + "\n")
@@ -128,8 +155,11 @@ class RunDirectory:
             e._n_visited = state["n_visited"]
         env.sim_seconds = rng["sim_seconds"]
         env._reset_seeds()  # TD3.load re-seeded the env; its RNG states above are the ones to continue from
-        results = [PhaseResult.from_dict(json.loads((self.path / s / "stage.json").read_text())["result"])
-                   for s in done if s != "warm"]  # fmt: skip
+        results = [
+            PhaseResult.from_dict(json.loads((self.path / s / "stage.json").read_text())["result"])
+            for s in done
+            if s != "warm"
+        ]
         warm = None
         if "warm" in done:
             warm = json.loads((self.path / "warm" / "stage.json").read_text())["warm_start"]

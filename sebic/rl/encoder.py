@@ -93,10 +93,12 @@ class EncoderReport:
 
     def summary(self) -> str:
         r2 = ", ".join(f"{v:.3f}" for v in self.eval_r2)
-        return (f"train {self.n_train} / eval {self.n_eval}: eval MSE {self.eval_mse:.2e} (normalised), "
-                f"R^2 mean {self.eval_r2_mean:.4f} [{r2}], accuracy {100 * self.accuracy:.1f} % "
-                f"(every component within {100 * self.tolerance:.0f} % of its range), "
-                f"{self.n_parameters} parameters, {self.train_time:.1f} s")  # fmt: skip
+        return (
+            f"train {self.n_train} / eval {self.n_eval}: eval MSE {self.eval_mse:.2e} (normalised), "
+            f"R^2 mean {self.eval_r2_mean:.4f} [{r2}], accuracy {100 * self.accuracy:.1f} % "
+            f"(every component within {100 * self.tolerance:.0f} % of its range), "
+            f"{self.n_parameters} parameters, {self.train_time:.1f} s"
+        )
 
 
 class StateEncoder(nn.Module):
@@ -158,7 +160,7 @@ class StateEncoder(nn.Module):
         """``decode(encode(s))``, in state units."""
         return self._call(s, STATE_DIM, lambda t: self.denormalise(self.forward(t)))
 
-    def _call(self, value: torch.Tensor | np.ndarray, size: int, fn) -> torch.Tensor | np.ndarray:  # noqa: ANN001
+    def _call(self, value: torch.Tensor | np.ndarray, size: int, fn) -> torch.Tensor | np.ndarray:
         if isinstance(value, torch.Tensor):
             if value.shape[-1:] != (size,):
                 raise ValueError(f"expected a tensor of shape (..., {size}), got {tuple(value.shape)}")
@@ -234,8 +236,13 @@ def reconstruction_metrics(
     sst = np.sum((x - x.mean(axis=0)) ** 2, axis=0)
     r2 = 1.0 - np.sum(err**2, axis=0) / np.where(sst > 0, sst, np.inf)
     within = np.all(np.abs(err) <= tolerance * np.asarray(value_range, dtype=float), axis=1)
-    return {"mse": mse, "r2": r2, "r2_mean": float(np.mean(r2)), "accuracy": float(np.mean(within)),
-            "max_error": np.max(np.abs(err), axis=0)}  # fmt: skip
+    return {
+        "mse": mse,
+        "r2": r2,
+        "r2_mean": float(np.mean(r2)),
+        "accuracy": float(np.mean(within)),
+        "max_error": np.max(np.abs(err), axis=0),
+    }
 
 
 def train_encoder(
@@ -309,11 +316,20 @@ def train_encoder(
     finally:
         torch.set_num_threads(threads)
     report = EncoderReport(
-        n_train=n_train, n_eval=int(evaluation.shape[0]), train_mse=tr["mse"], eval_mse=ev["mse"],
-        eval_r2=tuple(float(v) for v in ev["r2"]), eval_r2_mean=ev["r2_mean"], accuracy=ev["accuracy"],
-        tolerance=float(tolerance), eval_max_error=tuple(float(v) for v in ev["max_error"]), epochs=epochs,
-        seed=int(seed), train_time=train_time, n_parameters=model.n_parameters,
-    )  # fmt: skip
+        n_train=n_train,
+        n_eval=int(evaluation.shape[0]),
+        train_mse=tr["mse"],
+        eval_mse=ev["mse"],
+        eval_r2=tuple(float(v) for v in ev["r2"]),
+        eval_r2_mean=ev["r2_mean"],
+        accuracy=ev["accuracy"],
+        tolerance=float(tolerance),
+        eval_max_error=tuple(float(v) for v in ev["max_error"]),
+        epochs=epochs,
+        seed=int(seed),
+        train_time=train_time,
+        n_parameters=model.n_parameters,
+    )
     model.report = report
     return model, report
 

@@ -315,13 +315,25 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = terminated or truncated
         info: dict[str, Any] = dict(terms)
         info.update(
-            status=result.status.label, ok=result.ok, termination=termination,
-            mean_velocity=result.mean_velocity, stride_length=result.stride_length, stride_time=result.stride_time,
-            stance_fraction=result.stance_fraction, effort=result.effort, int_hip_surface=result.int_hip_surface,
-            peak_friction=result.peak_friction, peak_grf_bw=result.peak_grf / self.leg.body_weight,
-            theta=np.array(theta, dtype=float), action_clipped=clipped, observation_clipped=obs_clipped,
-            impact_state=state.copy(), distance=self._distance, t=self._t, stride=self._strides,
-        )  # fmt: skip
+            status=result.status.label,
+            ok=result.ok,
+            termination=termination,
+            mean_velocity=result.mean_velocity,
+            stride_length=result.stride_length,
+            stride_time=result.stride_time,
+            stance_fraction=result.stance_fraction,
+            effort=result.effort,
+            int_hip_surface=result.int_hip_surface,
+            peak_friction=result.peak_friction,
+            peak_grf_bw=result.peak_grf / self.leg.body_weight,
+            theta=np.array(theta, dtype=float),
+            action_clipped=clipped,
+            observation_clipped=obs_clipped,
+            impact_state=state.copy(),
+            distance=self._distance,
+            t=self._t,
+            stride=self._strides,
+        )
         return obs, float(reward), bool(terminated), bool(truncated), info
 
     def _observe(self, state: np.ndarray) -> tuple[np.ndarray, bool]:

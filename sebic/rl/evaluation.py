@@ -92,22 +92,39 @@ class PolicyEvaluation:
     def summary(self) -> dict[str, Any]:
         """Scalar metrics (JSON-ready)."""
         return {
-            "controller": self.name, "strides": self.strides, "requested": self.requested,
-            "termination": self.termination or None, "v_ref": self.v_ref, "mean_velocity": self.mean_velocity,
+            "controller": self.name,
+            "strides": self.strides,
+            "requested": self.requested,
+            "termination": self.termination or None,
+            "v_ref": self.v_ref,
+            "mean_velocity": self.mean_velocity,
             "velocity_error": (self.mean_velocity - self.v_ref) / self.v_ref,
-            "stance_fraction": float(np.mean(self.stance_fraction)), "effort": float(np.mean(self.effort)),
+            "stance_fraction": float(np.mean(self.stance_fraction)),
+            "effort": float(np.mean(self.effort)),
             "friction_demand": float(np.max(self.friction)) if self.strides else math.nan,
             "peak_grf_bw": float(np.max(self.peak_grf_bw)) if self.strides else math.nan,
             "mean_return": float(np.mean(self.returns)) if self.strides else math.nan,
             **{f"mean_{k}": v for k, v in self.mean_terms().items()},
             "targets": self.targets(),
-        }  # fmt: skip
+        }
 
     def to_dict(self) -> dict[str, Any]:
         """Summary plus the per-stride data (limit-cycle plots)."""
-        arrays = {name: getattr(self, name).tolist() for name in (
-            "impact_states", "thetas", "terms", "velocity", "stance_fraction", "effort", "friction",
-            "peak_grf_bw", "stride_time", "stride_length")}  # fmt: skip
+        arrays = {
+            name: getattr(self, name).tolist()
+            for name in (
+                "impact_states",
+                "thetas",
+                "terms",
+                "velocity",
+                "stance_fraction",
+                "effort",
+                "friction",
+                "peak_grf_bw",
+                "stride_time",
+                "stride_length",
+            )
+        }
         return {**self.summary(), "weights": self.weights.as_array().tolist(), "per_stride": arrays}
 
     def trajectories(self, gait: Gait | None = None, last: int | None = None) -> list[StrideResult]:
@@ -122,9 +139,15 @@ class PolicyEvaluation:
         return leg.strides(self.impact_states[idx], self.thetas[idx], t0=t0, trajectory=True) if k else []
 
 
-def evaluate_controller(controller: StrideController, strides: int = 21, *, gait: Gait | None = None,
-                        v_ref: float = 1.5, start: np.ndarray | None = None,
-                        weights: RewardWeights | int = 3) -> PolicyEvaluation:  # fmt: skip
+def evaluate_controller(
+    controller: StrideController,
+    strides: int = 21,
+    *,
+    gait: Gait | None = None,
+    v_ref: float = 1.5,
+    start: np.ndarray | None = None,
+    weights: RewardWeights | int = 3,
+) -> PolicyEvaluation:
     """Run ``controller`` for ``strides`` strides from ``start`` (default: the baseline fixed point).
 
     The episode ends early (``termination`` says why) when a stride fails; nothing raises.
@@ -134,8 +157,9 @@ def evaluate_controller(controller: StrideController, strides: int = 21, *, gait
     if not callable(getattr(controller, "actions", None)):
         raise ValueError(f"controller must have an actions(states) method, got {type(controller).__name__}")
     gait = gait or load_baseline()
-    env = SebicEnv(EnvConfig(v_ref=v_ref, max_strides=int(strides), reset_noise=(0.0,) * 6, f_v_limit=math.inf),
-                   gait=gait)  # fmt: skip
+    env = SebicEnv(
+        EnvConfig(v_ref=v_ref, max_strides=int(strides), reset_noise=(0.0,) * 6, f_v_limit=math.inf), gait=gait
+    )
     w = RewardWeights.of(weights)
     env.set_weights(w)
     s0 = gait.impact_state if start is None else check.vector("start", start, 6)
@@ -162,10 +186,19 @@ def evaluate_controller(controller: StrideController, strides: int = 21, *, gait
         return np.array([r[key] for r in rows], dtype=float)
 
     return PolicyEvaluation(
-        name=getattr(controller, "name", type(controller).__name__), v_ref=float(v_ref), requested=int(strides),
-        termination=termination, impact_states=np.array(states), thetas=np.array(thetas).reshape(-1, 6),
+        name=getattr(controller, "name", type(controller).__name__),
+        v_ref=float(v_ref),
+        requested=int(strides),
+        termination=termination,
+        impact_states=np.array(states),
+        thetas=np.array(thetas).reshape(-1, 6),
         terms=np.array([[r[t] for t in TERMS] for r in rows], dtype=float).reshape(-1, 4),
-        velocity=col("mean_velocity"), stance_fraction=col("stance_fraction"), effort=col("effort"),
-        friction=col("peak_friction"), peak_grf_bw=col("peak_grf_bw"), stride_time=col("stride_time"),
-        stride_length=col("stride_length"), weights=w,
-    )  # fmt: skip
+        velocity=col("mean_velocity"),
+        stance_fraction=col("stance_fraction"),
+        effort=col("effort"),
+        friction=col("peak_friction"),
+        peak_grf_bw=col("peak_grf_bw"),
+        stride_time=col("stride_time"),
+        stride_length=col("stride_length"),
+        weights=w,
+    )

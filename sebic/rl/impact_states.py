@@ -173,9 +173,13 @@ def generate_impact_states(
         out_g.append(np.full(quota, g, dtype=int))
         previous = np.concatenate(found_s)  # every ok state of this generation seeds the next
     return ImpactStateSet(
-        states=np.concatenate(out_s), parents=np.concatenate(out_p), actions=np.concatenate(out_a),
-        generation=np.concatenate(out_g), proposed=proposed, ok=n_ok,
-    )  # fmt: skip
+        states=np.concatenate(out_s),
+        parents=np.concatenate(out_p),
+        actions=np.concatenate(out_a),
+        generation=np.concatenate(out_g),
+        proposed=proposed,
+        ok=n_ok,
+    )
 
 
 def feasible_impact_states(n: int, seed: int, leg: Leg | None = None) -> np.ndarray:

@@ -75,8 +75,9 @@ class EncodedImpactState(BaseFeaturesExtractor):
         return self.encoder.encode(observations).float()
 
 
-def features_kwargs(center: np.ndarray, scale: np.ndarray | None = None,
-                    encoder: str | Path | None = None) -> dict[str, Any]:  # fmt: skip
+def features_kwargs(
+    center: np.ndarray, scale: np.ndarray | None = None, encoder: str | Path | None = None
+) -> dict[str, Any]:
     """``policy_kwargs`` entries for the networks' input: :class:`ImpactStateFeatures` around
     ``center`` (6,), or with ``encoder`` (a saved StateEncoder's path) :class:`EncodedImpactState`."""
     if encoder is not None:
@@ -85,8 +86,10 @@ def features_kwargs(center: np.ndarray, scale: np.ndarray | None = None,
         path = Path(encoder)
         if not path.is_file():
             raise FileNotFoundError(f"no state encoder file at {path}")
-        return {"features_extractor_class": EncodedImpactState,
-                "features_extractor_kwargs": {"encoder": StateEncoder.load(path).to_bytes()}}  # fmt: skip
+        return {
+            "features_extractor_class": EncodedImpactState,
+            "features_extractor_kwargs": {"encoder": StateEncoder.load(path).to_bytes()},
+        }
     scale = np.asarray(INPUT_SCALE if scale is None else scale, dtype=float)
     return {
         "features_extractor_class": ImpactStateFeatures,
@@ -101,8 +104,9 @@ class PolicyController:
     ``meta`` is the JSON metadata saved beside it (training config, evaluation).
     """
 
-    def __init__(self, policy: TD3Policy, bounds: ActionBounds, *, name: str = "RL",
-                 meta: dict[str, Any] | None = None) -> None:  # fmt: skip
+    def __init__(
+        self, policy: TD3Policy, bounds: ActionBounds, *, name: str = "RL", meta: dict[str, Any] | None = None
+    ) -> None:
         if not isinstance(policy, TD3Policy):
             raise ValueError(f"policy must be a TD3Policy, got {type(policy).__name__}")
         if not isinstance(bounds, ActionBounds):

@@ -39,8 +39,14 @@ class FeedbackReference(nn.Module):
             raise ValueError(f"feedback must be a StrideFeedback, got {type(feedback).__name__}")
         low, high = feedback.bounds.low, feedback.bounds.high
         span = np.where(high > low, high - low, 1.0)
-        for name, value in (("s_star", feedback.s_star), ("theta_star", feedback.theta_star), ("K", feedback.K),
-                            ("low", low), ("high", high), ("span", span)):  # fmt: skip
+        for name, value in (
+            ("s_star", feedback.s_star),
+            ("theta_star", feedback.theta_star),
+            ("K", feedback.K),
+            ("low", low),
+            ("high", high),
+            ("span", span),
+        ):
             self.register_buffer(name, th.tensor(np.array(value, dtype=float), dtype=th.float32))
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
@@ -56,8 +62,7 @@ class TD3BC(TD3):
     Both are saved with the model.
     """
 
-    def __init__(self, *args: Any, bc_alpha: float = 2.5, bc_reference: nn.Module | None = None,
-                 **kwargs: Any) -> None:  # fmt: skip
+    def __init__(self, *args: Any, bc_alpha: float = 2.5, bc_reference: nn.Module | None = None, **kwargs: Any) -> None:
         if not (isinstance(bc_alpha, int | float) and not isinstance(bc_alpha, bool) and bc_alpha > 0):
             raise ValueError(f"bc_alpha must be a positive number, got {bc_alpha!r}")
         self.bc_alpha = float(bc_alpha)
@@ -73,7 +78,7 @@ class TD3BC(TD3):
         actor_losses, critic_losses, bc_losses = [], [], []
         for _ in range(gradient_steps):
             self._n_updates += 1
-            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)  # type: ignore[union-attr]
+            data = self.replay_buffer.sample(batch_size, env=self._vec_normalize_env)
             discounts = data.discounts if data.discounts is not None else self.gamma
             with th.no_grad():
                 noise = data.actions.clone().data.normal_(0, self.target_policy_noise)

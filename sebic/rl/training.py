@@ -82,13 +82,21 @@ class ReweightableReplayBuffer(ReplayBuffer):
 
     terms: np.ndarray
 
-    def __init__(self, buffer_size: int, observation_space: spaces.Space, action_space: spaces.Space,
-                 *args: Any, **kwargs: Any) -> None:  # fmt: skip
+    def __init__(
+        self, buffer_size: int, observation_space: spaces.Space, action_space: spaces.Space, *args: Any, **kwargs: Any
+    ) -> None:
         super().__init__(buffer_size, observation_space, action_space, *args, **kwargs)
         self.terms = np.zeros((self.buffer_size, self.n_envs, len(TERMS)), dtype=np.float64)
 
-    def add(self, obs: np.ndarray, next_obs: np.ndarray, action: np.ndarray, reward: np.ndarray,
-            done: np.ndarray, infos: list[dict[str, Any]]) -> None:  # fmt: skip
+    def add(
+        self,
+        obs: np.ndarray,
+        next_obs: np.ndarray,
+        action: np.ndarray,
+        reward: np.ndarray,
+        done: np.ndarray,
+        infos: list[dict[str, Any]],
+    ) -> None:
         if len(infos) != self.n_envs:
             raise ValueError(f"expected {self.n_envs} infos, got {len(infos)}")
         missing = [name for info in infos for name in TERMS if name not in info]
@@ -200,8 +208,9 @@ class TrainingConfig:
         object.__setattr__(self, "phases", phases)
         if self.warm_start is not None and not isinstance(self.warm_start, WarmStartConfig):
             raise ValueError(f"TrainingConfig.warm_start must be a WarmStartConfig or None, got {self.warm_start!r}")
-        object.__setattr__(self, "learning_starts",
-                           check.integer("TrainingConfig", "learning_starts", self.learning_starts, 0))
+        object.__setattr__(
+            self, "learning_starts", check.integer("TrainingConfig", "learning_starts", self.learning_starts, 0)
+        )
         arch = tuple(self.net_arch)
         if not arch:
             raise ValueError("TrainingConfig.net_arch must have at least one hidden layer")
@@ -251,15 +260,29 @@ class PhaseResult:
     seconds: float = 0.0
 
     def to_dict(self) -> dict[str, Any]:
-        return {"phase": self.phase, "weights": self.weights.as_array().tolist(), "strides": self.strides,
-                "plateau": self.plateau, "episodes": self.episodes, "checkpoints": [list(c) for c in self.checkpoints],
-                "evaluations": self.evaluations, "seconds": self.seconds}  # fmt: skip
+        return {
+            "phase": self.phase,
+            "weights": self.weights.as_array().tolist(),
+            "strides": self.strides,
+            "plateau": self.plateau,
+            "episodes": self.episodes,
+            "checkpoints": [list(c) for c in self.checkpoints],
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+        }
 
     @classmethod
     def from_dict(cls, data: dict[str, Any]) -> PhaseResult:
-        return cls(int(data["phase"]), RewardWeights.of(data["weights"]), int(data["strides"]), bool(data["plateau"]),
-                   list(data["episodes"]), [(int(a), float(b)) for a, b in data["checkpoints"]],
-                   list(data.get("evaluations", [])), float(data.get("seconds", 0.0)))  # fmt: skip
+        return cls(
+            int(data["phase"]),
+            RewardWeights.of(data["weights"]),
+            int(data["strides"]),
+            bool(data["plateau"]),
+            list(data["episodes"]),
+            [(int(a), float(b)) for a, b in data["checkpoints"]],
+            list(data.get("evaluations", [])),
+            float(data.get("seconds", 0.0)),
+        )
 
 
 @dataclass
@@ -285,11 +308,14 @@ class TrainingResult:
     def summary(self) -> dict[str, Any]:
         """JSON-ready: per-phase strides, plateau, episodes, final evaluation; warm start; timings."""
         return {
-            "parameters": self.parameters, "paper_parameters": PAPER_PARAMETERS, "warm_start": self.warm_start,
-            "seconds": self.seconds, "sim_seconds": self.sim_seconds,
+            "parameters": self.parameters,
+            "paper_parameters": PAPER_PARAMETERS,
+            "warm_start": self.warm_start,
+            "seconds": self.seconds,
+            "sim_seconds": self.sim_seconds,
             "sim_share": self.sim_seconds / self.seconds if self.seconds > 0 else math.nan,
             "phases": [p.to_dict() for p in self.phases],
-        }  # fmt: skip
+        }
 
 
 def parameter_count(model: TD3) -> int:
@@ -316,8 +342,9 @@ def mlp_parameter_count(n_in: int, hidden: Sequence[int], n_out: int) -> int:
 class _PhaseCallback(BaseCallback):
     """Logs episodes (per-term sums), evaluates periodically, stops the phase on its plateau or cap."""
 
-    def __init__(self, phase: int, config: TrainingConfig, gait: Gait, bar: tqdm | None,
-                 best_path: Path | None) -> None:  # fmt: skip
+    def __init__(
+        self, phase: int, config: TrainingConfig, gait: Gait, bar: tqdm | None, best_path: Path | None
+    ) -> None:
         super().__init__()
         self.phase = phase
         self.training = config
@@ -369,13 +396,16 @@ class _PhaseCallback(BaseCallback):
         if self.strides >= self._next_check:
             self._next_check += self.config.patience
             if len(self.episodes) >= self.config.window:
-                mean = float(np.mean([ep["return"] for ep in self.episodes[-self.config.window:]]))
+                mean = float(np.mean([ep["return"] for ep in self.episodes[-self.config.window :]]))
                 previous = self.checkpoints[-1][1] if self.checkpoints else None
                 self.checkpoints.append((self.strides, mean))
                 if self.bar is not None:
                     self.bar.set_postfix(phase=self.phase, mean_return=f"{mean:.2f}")
-                if (previous is not None and mean - previous < self.config.tolerance
-                        and self.strides >= self.config.min_strides):
+                if (
+                    previous is not None
+                    and mean - previous < self.config.tolerance
+                    and self.strides >= self.config.min_strides
+                ):
                     self.plateau = True
                     return False
         return self.strides < self.config.max_strides
@@ -383,8 +413,13 @@ class _PhaseCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         """Run the deterministic policy from the fixed point; keep it if it is the phase's best so far."""
         controller = PolicyController(self.model.policy, self.gait.leg.actuation.bounds)
-        ev = evaluate_controller(controller, self.training.eval_strides, gait=self.gait,
-                                 v_ref=self.training.env.v_ref, weights=RewardWeights.phase(self.phase))  # fmt: skip
+        ev = evaluate_controller(
+            controller,
+            self.training.eval_strides,
+            gait=self.gait,
+            v_ref=self.training.env.v_ref,
+            weights=RewardWeights.phase(self.phase),
+        )
         self.model.policy.set_training_mode(False)
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}
         self.evaluations.append(row)
@@ -416,14 +451,28 @@ def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
         noise = NormalActionNoise(np.zeros(n_actions), config.action_noise * np.ones(n_actions))
     learning_starts = 0 if config.warm_start is not None else config.learning_starts
     return TD3BC(
-        "MlpPolicy", env, bc_alpha=config.bc_alpha or 2.5, bc_reference=reference,
-        learning_rate=config.learning_rate, buffer_size=config.buffer_size,
-        learning_starts=learning_starts, batch_size=config.batch_size, tau=config.tau, gamma=config.gamma,
-        train_freq=1, gradient_steps=-1, action_noise=noise, replay_buffer_class=ReweightableReplayBuffer,
-        policy_kwargs={"net_arch": {"pi": list(config.net_arch), "qf": list(config.net_arch)},
-                       **features_kwargs(gait.impact_state, encoder=config.encoder)},
-        seed=config.seed, device="cpu", verbose=0,
-    )  # fmt: skip
+        "MlpPolicy",
+        env,
+        bc_alpha=config.bc_alpha or 2.5,
+        bc_reference=reference,
+        learning_rate=config.learning_rate,
+        buffer_size=config.buffer_size,
+        learning_starts=learning_starts,
+        batch_size=config.batch_size,
+        tau=config.tau,
+        gamma=config.gamma,
+        train_freq=1,
+        gradient_steps=-1,
+        action_noise=noise,
+        replay_buffer_class=ReweightableReplayBuffer,
+        policy_kwargs={
+            "net_arch": {"pi": list(config.net_arch), "qf": list(config.net_arch)},
+            **features_kwargs(gait.impact_state, encoder=config.encoder),
+        },
+        seed=config.seed,
+        device="cpu",
+        verbose=0,
+    )
 
 
 def seed_everything(seed: int) -> None:
@@ -442,10 +491,15 @@ def _warm_start(model: TD3, env: SebicVecEnv, gait: Gait, config: TrainingConfig
     env.sim_seconds = 0.0  # the demonstrations are reported on their own
     return {
         "config": ws.to_dict(),
-        "demonstrations": {"strides": demos.strides, "episodes": demos.episodes,
-                           "terminations": demos.terminations, "seconds": demos.seconds},
-        "clone": asdict(clone), "critic": asdict(critic),
-    }  # fmt: skip
+        "demonstrations": {
+            "strides": demos.strides,
+            "episodes": demos.episodes,
+            "terminations": demos.terminations,
+            "seconds": demos.seconds,
+        },
+        "clone": asdict(clone),
+        "critic": asdict(critic),
+    }
 
 
 def train_phases(
@@ -520,21 +574,29 @@ def train_phases(
         callback = _PhaseCallback(phase, config, gait, bar if progress else None, best)
         pc = config.phases[phase - 1]
         # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
-        model.learn(total_timesteps=pc.max_strides + config.n_envs, callback=callback, reset_num_timesteps=first,
-                    log_interval=4)  # fmt: skip
+        model.learn(
+            total_timesteps=pc.max_strides + config.n_envs, callback=callback, reset_num_timesteps=first, log_interval=4
+        )
         if not callback.evaluations or callback.evaluations[-1]["end"] != model.num_timesteps:
             callback.evaluate()  # the phase's final policy
         bar.total -= pc.max_strides - callback.strides
         bar.refresh()
-        result = PhaseResult(phase, weights, callback.strides, callback.plateau, callback.episodes,
-                             callback.checkpoints, callback.evaluations, time.perf_counter() - t_phase)  # fmt: skip
+        result = PhaseResult(
+            phase,
+            weights,
+            callback.strides,
+            callback.plateau,
+            callback.episodes,
+            callback.checkpoints,
+            callback.evaluations,
+            time.perf_counter() - t_phase,
+        )
         results.append(result)
         if run is not None:
             run.save_stage(f"phase{phase}", model, env, {"result": result.to_dict()})
             run.write_logs(results)
     bar.close()
-    out = TrainingResult(model, results, parameter_count(model), warm, time.perf_counter() - t_start,
-                         env.sim_seconds)  # fmt: skip
+    out = TrainingResult(model, results, parameter_count(model), warm, time.perf_counter() - t_start, env.sim_seconds)
     if run is not None:
         out.best_policy = run.finish(out)
     return out

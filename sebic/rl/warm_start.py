@@ -124,8 +124,14 @@ def scaled_actions(controller: StrideFeedback, env: SebicVecEnv) -> np.ndarray:
     return np.clip(bounds.to_unit(np.stack([controller.action(s) for s in states])), -1.0, 1.0)
 
 
-def collect_demonstrations(model: TD3, env: SebicVecEnv, controller: StrideFeedback, config: WarmStartConfig,
-                           seed: int = 0, progress: Any = None) -> Demonstrations:  # fmt: skip
+def collect_demonstrations(
+    model: TD3,
+    env: SebicVecEnv,
+    controller: StrideFeedback,
+    config: WarmStartConfig,
+    seed: int = 0,
+    progress: Any = None,
+) -> Demonstrations:
     """Run ``controller`` + noise in ``env`` for ``config.demo_strides`` strides into ``model.replay_buffer``.
 
     Transitions are stored as SB3's ``_store_transition`` would (``next_obs`` of a finished
@@ -159,8 +165,9 @@ def collect_demonstrations(model: TD3, env: SebicVecEnv, controller: StrideFeedb
         strides += n
         if progress is not None:
             progress.update(n)
-    return Demonstrations(np.concatenate(seen_obs), np.concatenate(seen_targets), strides, episodes, terminations,
-                          time.perf_counter() - t)  # fmt: skip
+    return Demonstrations(
+        np.concatenate(seen_obs), np.concatenate(seen_targets), strides, episodes, terminations, time.perf_counter() - t
+    )
 
 
 def actor_mse(model: TD3, observations: np.ndarray, targets: np.ndarray) -> float:
@@ -216,8 +223,9 @@ def warm_up_critics(model: TD3, steps: int, batch_size: int | None = None) -> Cr
             noise = data.actions.clone().normal_(0, model.target_policy_noise)
             noise = noise.clamp(-model.target_noise_clip, model.target_noise_clip)
             next_actions = (model.actor_target(data.next_observations) + noise).clamp(-1, 1)
-            next_q = th.min(th.cat(model.critic_target(data.next_observations, next_actions), dim=1), dim=1,
-                            keepdim=True)[0]  # fmt: skip
+            next_q = th.min(
+                th.cat(model.critic_target(data.next_observations, next_actions), dim=1), dim=1, keepdim=True
+            )[0]
             target = data.rewards + (1 - data.dones) * model.gamma * next_q
         current = model.critic(data.observations, data.actions)
         loss = sum(F.mse_loss(q, target) for q in current)

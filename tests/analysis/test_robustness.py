@@ -70,8 +70,14 @@ def test_paper_cases_and_constants(bw: float) -> None:
     assert PHASES[3] == PHASE3_WEIGHTS
     assert set(PAPER_TABLE3) == set(PAPER_PUSHES)
     a, b, c = paper_cases(bw)
-    assert (a.amplitude, a.width, b.amplitude, b.width, c.amplitude, c.width) == (bw, 0.1, 0.6 * bw, 0.4, 0.14 * bw,
-                                                                                  None)  # fmt: skip
+    assert (a.amplitude, a.width, b.amplitude, b.width, c.amplitude, c.width) == (
+        bw,
+        0.1,
+        0.6 * bw,
+        0.4,
+        0.14 * bw,
+        None,
+    )
     assert a.vanishing and not c.vanishing and c.end == math.inf and a.end == pytest.approx(0.1)
     assert [p.amplitude for p in paper_cases(bw, -1)] == [-bw, -0.6 * bw, -0.14 * bw]
     assert a.describe(bw) == "A = 100% BW, W = 0.1 s" and c.describe(bw) == "B = 14% BW"
@@ -110,7 +116,7 @@ def test_bad_input_names_what_is_wrong(gait: Gait, bw: float) -> None:
     with pytest.raises(ValueError, match="direction"):
         paper_cases(bw, 2)
     with pytest.raises(ValueError, match="pushes must hold Push"):
-        run_pushes(None, [object()], protocol=SHORT)  # type: ignore[list-item]
+        run_pushes(None, [object()], protocol=SHORT)
 
 
 def test_a_controller_that_cannot_walk_or_misbehaves_is_an_error(gait: Gait) -> None:
@@ -132,8 +138,7 @@ def test_a_controller_that_cannot_walk_or_misbehaves_is_an_error(gait: Gait) -> 
 
 
 def test_zero_push_changes_nothing_exactly(gait: Gait) -> None:
-    cases = run_pushes(None, [Push(0.0, 0.1, onset=0.05), Push(0.0, None)], gait=gait, protocol=SHORT,
-                       keep_series=True)  # fmt: skip
+    cases = run_pushes(None, [Push(0.0, 0.1, onset=0.05), Push(0.0, None)], gait=gait, protocol=SHORT, keep_series=True)
     for c in cases:
         assert c.survived and c.fail_status == "ok"
         assert c.change == {"R_t": 0.0, "R_v": 0.0, "R_e": 0.0}
@@ -158,8 +163,9 @@ def test_disturbed_run_is_bit_identical_before_the_onset(gait: Gait, bw: float) 
     assert np.max(np.abs(run.impact_states[2] - ref.impact_states[2])) > 1e-3  # the push acts in stride 1
 
 
-def test_batched_onsets_equal_per_case_runs_and_share_one_call(gait: Gait, bw: float,
-                                                               monkeypatch: pytest.MonkeyPatch) -> None:  # fmt: skip
+def test_batched_onsets_equal_per_case_runs_and_share_one_call(
+    gait: Gait, bw: float, monkeypatch: pytest.MonkeyPatch
+) -> None:
     pushes = [Push.of_bw(0.6, bw, 0.1, onset) for onset in (0.0, 0.07, 0.21)]
     calls: list[tuple[int, bool]] = []
     original = Leg.strides
@@ -190,22 +196,30 @@ def test_rewards_are_the_papers_phase_3_terms(gait: Gait, bw: float) -> None:
     assert np.allclose(s.terms[1], [terms[k] for k in ("R_s", "R_f", "R_v", "R_e")], rtol=1e-9)
     ref = c.reference_series
     assert c.reference["R_t"] == pytest.approx(float(np.mean(ref.R_t[:10])), rel=1e-12)
-    assert c.change["R_t"] == pytest.approx(100 * (np.mean(s.R_t[:10]) - np.mean(ref.R_t[:10]))
-                                            / abs(np.mean(ref.R_t[:10])), rel=1e-12)  # fmt: skip
+    assert c.change["R_t"] == pytest.approx(
+        100 * (np.mean(s.R_t[:10]) - np.mean(ref.R_t[:10])) / abs(np.mean(ref.R_t[:10])), rel=1e-12
+    )
 
 
 def test_recovery_rule_on_a_made_up_run() -> None:
     """Recovery counts touchdowns after the push ended, needs ``recovery_run`` in a row within the tolerance."""
-    protocol = RobustnessProtocol(warmup=0, n_strides=8, window=2, steady_window=2, recovery_tol=0.5,
-                                  recovery_run=3)  # fmt: skip
+    protocol = RobustnessProtocol(warmup=0, n_strides=8, window=2, steady_window=2, recovery_tol=0.5, recovery_run=3)
     s_star = np.zeros(6)
     # Distances (STATE_SCALE units) at touchdowns 0..8: 0 | 4 0.2 0.8 0.3 0.2 0.1 0.1 0.1
     dist = np.array([0.0, 4.0, 0.2, 0.8, 0.3, 0.2, 0.1, 0.1, 0.1])
     states = np.outer(dist, np.array([0.05, 0, 0, 0, 0, 0]))
 
     def series(impact: np.ndarray) -> RunSeries:
-        return RunSeries(("ok",) * 8, impact, np.zeros((8, 6)), np.full(8, 0.4), np.full(8, 0.6), np.full(8, 1.5),
-                         np.ones((8, 4)), np.ones(8))  # fmt: skip
+        return RunSeries(
+            ("ok",) * 8,
+            impact,
+            np.zeros((8, 6)),
+            np.full(8, 0.4),
+            np.full(8, 0.6),
+            np.full(8, 1.5),
+            np.ones((8, 4)),
+            np.ones(8),
+        )
 
     ref = series(np.tile(s_star, (9, 1)))
     c = case_metrics("x", Push(10.0, 0.1), series(states), ref, protocol)
@@ -214,8 +228,16 @@ def test_recovery_rule_on_a_made_up_run() -> None:
     assert case_metrics("x", Push(10.0, 1.7), series(states), ref, protocol).recovery == 5
     # A push that never ends has no recovery; a run that ends backwards is "stalled".
     assert case_metrics("x", Push(10.0, None), series(states), ref, protocol).recovery is None
-    back = RunSeries(("ok",) * 8, states, np.zeros((8, 6)), np.full(8, 0.4), np.full(8, -0.6), np.full(8, -0.5),
-                     np.ones((8, 4)), np.ones(8))  # fmt: skip
+    back = RunSeries(
+        ("ok",) * 8,
+        states,
+        np.zeros((8, 6)),
+        np.full(8, 0.4),
+        np.full(8, -0.6),
+        np.full(8, -0.5),
+        np.ones((8, 4)),
+        np.ones(8),
+    )
     stalled = case_metrics("x", Push(10.0, 0.1), back, ref, protocol)
     assert not stalled.survived and stalled.fail_status == "stalled" and stalled.recovery is None
 
@@ -224,13 +246,22 @@ def made_up_series(impact: np.ndarray, last: str = "ok") -> RunSeries:
     """A run of ``len(impact) - 1`` strides of 0.4 s at 1.5 m/s through the touchdowns ``impact``, all ok but
     the last, which ends ``last``."""
     m = len(impact) - 1
-    return RunSeries(("ok",) * (m - 1) + (last,), impact, np.zeros((m, 6)), np.full(m, 0.4), np.full(m, 0.6),
-                     np.full(m, 1.5), np.ones((m, 4)), np.ones(m))  # fmt: skip
+    return RunSeries(
+        ("ok",) * (m - 1) + (last,),
+        impact,
+        np.zeros((m, 6)),
+        np.full(m, 0.4),
+        np.full(m, 0.6),
+        np.full(m, 1.5),
+        np.ones((m, 4)),
+        np.ones(m),
+    )
 
 
 @pytest.mark.parametrize(("offset", "settled", "period", "recovery"), [(2.0, 5, 2, None), (0.3, 3, 1, 3)])
-def test_settling_on_a_made_up_cycle_offset_from_the_gait(offset: float, settled: int, period: int,
-                                                          recovery: int | None) -> None:  # fmt: skip
+def test_settling_on_a_made_up_cycle_offset_from_the_gait(
+    offset: float, settled: int, period: int, recovery: int | None
+) -> None:
     """A transient decaying onto a 2-cycle ``offset`` (STATE_SCALE units) away from the undisturbed fixed point.
 
     The cycle alternates between ``s*`` plus ``offset`` in the first angle and in the second, so its two
@@ -239,8 +270,7 @@ def test_settling_on_a_made_up_cycle_offset_from_the_gait(offset: float, settled
     2: never period 1, never recovered. Offset 0.3: period 1 within the tolerance, ``d_1(m) = max(0.3, 3 /
     2^m)`` within 0.5 from m = 3 on, and recovered there too (the distance to ``s*`` is the same).
     """
-    protocol = RobustnessProtocol(warmup=0, n_strides=20, window=2, steady_window=4, recovery_tol=0.5,
-                                  recovery_run=3)  # fmt: skip
+    protocol = RobustnessProtocol(warmup=0, n_strides=20, window=2, steady_window=4, recovery_tol=0.5, recovery_run=3)
     scale = np.array([0.05, 0.05, 0.5, 0.5, 0.1, 0.1])
     s_star = np.array([0.3, -0.2, 1.0, -2.0, 1.4, -0.1])
     m = np.arange(21)
@@ -279,8 +309,7 @@ def test_lqr_recovers_sooner_from_a_backward_pulse_but_falls_forward(gait: Gait,
     law asks for more vertical thrust than the 4 kN bound (A_y* = 3996 N is already at it) and drives
     both pulse centres to mu = 0, where the clipped loop is not stabilising.
     """
-    cases = run_pushes(None, [Push.of_bw(-1.0, bw, 0.1), Push.of_bw(1.0, bw, 0.1)], gait=gait,
-                       protocol=QUICK_PROTOCOL)  # fmt: skip
+    cases = run_pushes(None, [Push.of_bw(-1.0, bw, 0.1), Push.of_bw(1.0, bw, 0.1)], gait=gait, protocol=QUICK_PROTOCOL)
     ol_back, ol_fwd, lqr_back, lqr_fwd = cases
     assert ol_back.survived and lqr_back.survived
     assert lqr_back.recovery is not None and ol_back.recovery is not None
@@ -313,12 +342,21 @@ def test_larger_pulses_never_survive_where_smaller_ones_fail(gait: Gait) -> None
 
 
 def test_bisection_brackets_survival(gait: Gait, bw: float) -> None:
-    (lim,) = constant_push_limits(["LQR"], gait=gait, protocol=SHORT, directions=(-1,), tol=0.02, n_jobs=1,
-                                  progress=False)  # fmt: skip
+    (lim,) = constant_push_limits(
+        ["LQR"], gait=gait, protocol=SHORT, directions=(-1,), tol=0.02, n_jobs=1, progress=False
+    )
     assert lim.controller == "LQR" and lim.direction == -1 and lim.failed_at is not None
     assert 0 < lim.failed_at - lim.survived_at <= lim.tol and lim.evaluations >= 2
-    at = run_pushes(["LQR"], [Push.of_bw(-lim.survived_at, bw), Push.of_bw(-lim.failed_at, bw),
-                              Push.of_bw(-(lim.survived_at + lim.tol), bw)], gait=gait, protocol=SHORT)  # fmt: skip
+    at = run_pushes(
+        ["LQR"],
+        [
+            Push.of_bw(-lim.survived_at, bw),
+            Push.of_bw(-lim.failed_at, bw),
+            Push.of_bw(-(lim.survived_at + lim.tol), bw),
+        ],
+        gait=gait,
+        protocol=SHORT,
+    )
     assert at[0].survived and not at[1].survived and not at[2].survived
 
 
@@ -328,18 +366,22 @@ def test_bisection_brackets_survival(gait: Gait, bw: float) -> None:
 @pytest.fixture(scope="module")
 def small_results(gait: Gait) -> RobustnessResults:
     cases = run_paper_cases(None, gait=gait, protocol=SHORT)
-    sweep = sweep_pulses(None, PulseGrid((-0.5, 0.5), (0.1,), phases=(0.0, 0.5)), gait=gait, protocol=SHORT,
-                         n_jobs=1, progress=False)  # fmt: skip
+    sweep = sweep_pulses(
+        None, PulseGrid((-0.5, 0.5), (0.1,), phases=(0.0, 0.5)), gait=gait, protocol=SHORT, n_jobs=1, progress=False
+    )
     limits = constant_push_limits(None, gait=gait, protocol=SHORT, tol=0.1, n_jobs=1, progress=False)
-    return RobustnessResults(SHORT, gait.leg.body_weight, ("open-loop", "LQR"), cases, sweep, limits, True,
-                             {"total": 1.0})  # fmt: skip
+    return RobustnessResults(
+        SHORT, gait.leg.body_weight, ("open-loop", "LQR"), cases, sweep, limits, True, {"total": 1.0}
+    )
 
 
 def test_table3_layout(small_results: RobustnessResults, gait: Gait) -> None:
     rows = small_results.table3_rows()
     assert len(rows) == 12
-    assert [(r.direction, r.key, r.controller) for r in rows[:2]] == [("+x", "pulse_100bw_0.1s", "open-loop"),
-                                                                      ("+x", "pulse_100bw_0.1s", "LQR")]  # fmt: skip
+    assert [(r.direction, r.key, r.controller) for r in rows[:2]] == [
+        ("+x", "pulse_100bw_0.1s", "open-loop"),
+        ("+x", "pulse_100bw_0.1s", "LQR"),
+    ]
     assert [r.key for r in rows[::2]] == list(PAPER_PUSHES) * 2 and rows[6].direction == "-x"
     first = rows[0]
     assert (first.disturbance, first.paper_R_t, first.paper_recovery) == ("A = 100% BW, W = 0.1 s", -50.0, 10)
@@ -394,10 +436,16 @@ def test_section_and_files(small_results: RobustnessResults, tmp_path: Path) -> 
     assert "| settled in (period) | final deviation |" in md and "settle on a different cycle" in md
     assert len(doc.figures) == 8 and "robustness_pulse_sweep" in doc.figures
     with pytest.raises(ValueError, match="RobustnessResults"):
-        add_robustness_section(doc, {})  # type: ignore[arg-type]
+        add_robustness_section(doc, {})
     paths = write_csv(small_results, tmp_path / "csv") + write_figures(small_results, tmp_path / "fig")
-    assert {p.name for p in paths} >= {"table3.csv", "pulse_sweep.csv", "push_limits.csv", "pulse_sweep.png",
-                                       "push_limits.png", "case_constant_14bw_bwd.png"}  # fmt: skip
+    assert {p.name for p in paths} >= {
+        "table3.csv",
+        "pulse_sweep.csv",
+        "push_limits.csv",
+        "pulse_sweep.png",
+        "push_limits.png",
+        "case_constant_14bw_bwd.png",
+    }
     with open(tmp_path / "csv" / "table3.csv", newline="") as fh:
         rows = list(csv.DictReader(fh))
     assert len(rows) == 12 and rows[0]["paper_R_t"] == "-50" and rows[4]["recovery"] == ""

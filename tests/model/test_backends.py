@@ -24,8 +24,18 @@ TOL = 1e-12
 
 needs_compiler = pytest.mark.skipif(compiled_mod.find_compiler() is None, reason="no C compiler")
 
-SCALARS = ("stride_time", "stance_time", "stride_length", "mean_velocity", "int_actuation", "int_hip_surface",
-           "actuation_work", "peak_friction", "peak_grf", "peak_actuation")  # fmt: skip
+SCALARS = (
+    "stride_time",
+    "stance_time",
+    "stride_length",
+    "mean_velocity",
+    "int_actuation",
+    "int_hip_surface",
+    "actuation_work",
+    "peak_friction",
+    "peak_grf",
+    "peak_actuation",
+)
 
 
 def _assert_same(a: StrideResult, b: StrideResult) -> None:
@@ -77,7 +87,7 @@ def test_compiled_and_vm_rollouts_agree() -> None:
 
 
 @pytest.fixture
-def no_compiler(monkeypatch: pytest.MonkeyPatch, tmp_path):  # noqa: ANN001, ANN201
+def no_compiler(monkeypatch: pytest.MonkeyPatch, tmp_path):
     """No C compiler on the system, and an empty cache (no compiled library can be reused)."""
     monkeypatch.setattr(compiled_mod, "find_compiler", lambda: None)
     monkeypatch.setenv("SEBIC_CACHE", str(tmp_path))
@@ -86,7 +96,7 @@ def no_compiler(monkeypatch: pytest.MonkeyPatch, tmp_path):  # noqa: ANN001, ANN
     compiled_mod._compiled_functions.cache_clear()  # forget nothing of the fake environment
 
 
-def test_auto_falls_back_to_vm_without_compiler(no_compiler) -> None:  # noqa: ANN001
+def test_auto_falls_back_to_vm_without_compiler(no_compiler) -> None:
     leg = Leg(backend="auto")
     with pytest.warns(RuntimeWarning, match="virtual machine"):
         r = leg.stride(S0, THETAS[0])
@@ -95,12 +105,12 @@ def test_auto_falls_back_to_vm_without_compiler(no_compiler) -> None:  # noqa: A
     assert not list(no_compiler.iterdir()), "nothing is compiled or cached"
 
 
-def test_compiled_backend_raises_without_compiler(no_compiler) -> None:  # noqa: ANN001
+def test_compiled_backend_raises_without_compiler(no_compiler) -> None:
     with pytest.raises(RuntimeError, match="compiler"):
         Leg(backend="compiled").stride(S0, THETAS[0])
 
 
-def test_vm_backend_never_warns(no_compiler) -> None:  # noqa: ANN001
+def test_vm_backend_never_warns(no_compiler) -> None:
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         r = Leg(backend="vm").stride(S0, THETAS[0])

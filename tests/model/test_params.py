@@ -79,9 +79,18 @@ def _ids(case: tuple) -> str:
 def test_the_numeric_field_list_is_complete() -> None:
     """A guard on the generic tests below: they must see the fields they are meant to cover."""
     names = {_ids(c) for c in NUMERIC_FIELDS}
-    for expected in ("LegParams.m1", "LegParams.d", "PassiveParams.rest_knee", "GroundParams.k_y",
-                     "HipSurfaceParams.damping", "ActuationParams.window", "SquarePulse.onset",
-                     "HipDisturbance.constant", "SimulationSettings.h_ground", "SimulationSettings.chunk"):  # fmt: skip
+    for expected in (
+        "LegParams.m1",
+        "LegParams.d",
+        "PassiveParams.rest_knee",
+        "GroundParams.k_y",
+        "HipSurfaceParams.damping",
+        "ActuationParams.window",
+        "SquarePulse.onset",
+        "HipDisturbance.constant",
+        "SimulationSettings.h_ground",
+        "SimulationSettings.chunk",
+    ):
         assert expected in names
     for cls in PARAM_CLASSES:
         cls(**PARAM_CLASSES[cls])  # the defaults are valid
@@ -106,30 +115,31 @@ def test_required_numeric_fields_reject_none(case: tuple[type, str]) -> None:
         cls(**{**PARAM_CLASSES[cls], field: None})
 
 
-POSITIVE = [
-    (LegParams, name) for name in ("m1", "m2", "l1", "l2", "d", "g")
-] + [
-    (GroundParams, name)
-    for name in ("v_y_max", "v_x_max", "v_limit", "static_penetration", "horizontal_deflection", "k_y", "k_x")
-] + [
-    (HipSurfaceParams, "height"),
-    (ActuationParams, "window"),
-    (SquarePulse, "width"),
-] + [
-    (SimulationSettings, name)
-    for name in ("h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height", "stiff_factor")
-    if name in {f.name for f in dataclasses.fields(SimulationSettings)}
-]  # fmt: skip
+POSITIVE = (
+    [(LegParams, name) for name in ("m1", "m2", "l1", "l2", "d", "g")]
+    + [
+        (GroundParams, name)
+        for name in ("v_y_max", "v_x_max", "v_limit", "static_penetration", "horizontal_deflection", "k_y", "k_x")
+    ]
+    + [
+        (HipSurfaceParams, "height"),
+        (ActuationParams, "window"),
+        (SquarePulse, "width"),
+    ]
+    + [
+        (SimulationSettings, name)
+        for name in ("h_ground", "h_air", "clearance", "t_stance_max", "t_max", "fall_height", "stiff_factor")
+        if name in {f.name for f in dataclasses.fields(SimulationSettings)}
+    ]
+)
 
-NON_NEGATIVE = [
-    (PassiveParams, name) for name in ("k_hip", "k_knee", "b_hip", "b_knee", "cubic_hip", "cubic_knee")
-] + [
+NON_NEGATIVE = [(PassiveParams, name) for name in ("k_hip", "k_knee", "b_hip", "b_knee", "cubic_hip", "cubic_knee")] + [
     (GroundParams, "mu_slide"),
     (GroundParams, "mu_stick"),
     (HipSurfaceParams, "stiffness"),
     (HipSurfaceParams, "damping"),
     (SimulationSettings, "grf_floor"),
-]  # fmt: skip
+]
 
 
 @pytest.mark.parametrize("bad", [0.0, -1e-9, -3.0], ids=repr)
@@ -222,21 +232,36 @@ NONNEG = st.floats(min_value=0.0, allow_infinity=False)
 
 LEG_PARAMS = st.builds(LegParams, m1=POS, m2=POS, l1=POS, l2=POS, d=POS, g=POS)
 PASSIVE = st.one_of(
-    st.builds(PassiveParams, k_hip=NONNEG, k_knee=NONNEG, b_hip=NONNEG, b_knee=NONNEG, rest_hip=FINITE,
-              rest_knee=FINITE, spring=st.just("linear")),
-    st.builds(PassiveParams, k_hip=NONNEG, k_knee=NONNEG, spring=st.just("stiffening"), cubic_hip=NONNEG,
-              cubic_knee=NONNEG),
-)  # fmt: skip
+    st.builds(
+        PassiveParams,
+        k_hip=NONNEG,
+        k_knee=NONNEG,
+        b_hip=NONNEG,
+        b_knee=NONNEG,
+        rest_hip=FINITE,
+        rest_knee=FINITE,
+        spring=st.just("linear"),
+    ),
+    st.builds(
+        PassiveParams, k_hip=NONNEG, k_knee=NONNEG, spring=st.just("stiffening"), cubic_hip=NONNEG, cubic_knee=NONNEG
+    ),
+)
 
 
 @st.composite
 def grounds(draw: st.DrawFn) -> GroundParams:
     mu_slide = draw(st.floats(0.0, 2.0))
     return GroundParams(
-        v_y_max=draw(POS), v_x_max=draw(POS), mu_slide=mu_slide, mu_stick=mu_slide + draw(st.floats(0.0, 1.0)),
-        v_limit=draw(POS), static_penetration=draw(POS), horizontal_deflection=draw(POS),
-        k_y=draw(st.none() | POS), k_x=draw(st.none() | POS),
-    )  # fmt: skip
+        v_y_max=draw(POS),
+        v_x_max=draw(POS),
+        mu_slide=mu_slide,
+        mu_stick=mu_slide + draw(st.floats(0.0, 1.0)),
+        v_limit=draw(POS),
+        static_penetration=draw(POS),
+        horizontal_deflection=draw(POS),
+        k_y=draw(st.none() | POS),
+        k_x=draw(st.none() | POS),
+    )
 
 
 @st.composite
@@ -249,8 +274,13 @@ def action_bounds(draw: st.DrawFn, lo: float = -1e4, hi: float = 1e4, min_span: 
 
 
 SURFACE = st.builds(HipSurfaceParams, height=POS, stiffness=NONNEG, damping=NONNEG)
-ACTUATION = st.builds(ActuationParams, model=st.sampled_from(["external", "joint_torque"]),
-                      gate=st.sampled_from(["contact", "window"]), window=POS, bounds=action_bounds())  # fmt: skip
+ACTUATION = st.builds(
+    ActuationParams,
+    model=st.sampled_from(["external", "joint_torque"]),
+    gate=st.sampled_from(["contact", "window"]),
+    window=POS,
+    bounds=action_bounds(),
+)
 PULSE = st.builds(SquarePulse, amplitude=FINITE, width=POS, onset=FINITE)
 DISTURBANCE = st.builds(HipDisturbance, constant=FINITE, pulses=st.lists(PULSE, max_size=4).map(tuple))
 
@@ -259,16 +289,31 @@ DISTURBANCE = st.builds(HipDisturbance, constant=FINITE, pulses=st.lists(PULSE, 
 def simulation_settings(draw: st.DrawFn) -> SimulationSettings:
     h_air = draw(st.floats(1e-6, 1e-1))
     return SimulationSettings(
-        h_ground=h_air * draw(st.floats(1e-3, 1.0)), h_air=h_air, clearance=draw(POS), t_stance_max=draw(POS),
-        t_max=draw(POS), fall_height=draw(POS), grf_floor=draw(NONNEG), chunk=draw(st.integers(1, 4096)),
-    )  # fmt: skip
+        h_ground=h_air * draw(st.floats(1e-3, 1.0)),
+        h_air=h_air,
+        clearance=draw(POS),
+        t_stance_max=draw(POS),
+        t_max=draw(POS),
+        fall_height=draw(POS),
+        grf_floor=draw(NONNEG),
+        chunk=draw(st.integers(1, 4096)),
+    )
 
 
-LEGS = st.builds(Leg, leg=LEG_PARAMS, passive=PASSIVE, ground=grounds(), surface=SURFACE, actuation=ACTUATION,
-                 settings=simulation_settings(), backend=st.sampled_from(["auto", "compiled", "vm"]))  # fmt: skip
+LEGS = st.builds(
+    Leg,
+    leg=LEG_PARAMS,
+    passive=PASSIVE,
+    ground=grounds(),
+    surface=SURFACE,
+    actuation=ACTUATION,
+    settings=simulation_settings(),
+    backend=st.sampled_from(["auto", "compiled", "vm"]),
+)
 
-ANY_PARAMS = st.one_of(LEG_PARAMS, PASSIVE, grounds(), SURFACE, ACTUATION, action_bounds(), PULSE, DISTURBANCE,
-                       simulation_settings(), LEGS)  # fmt: skip
+ANY_PARAMS = st.one_of(
+    LEG_PARAMS, PASSIVE, grounds(), SURFACE, ACTUATION, action_bounds(), PULSE, DISTURBANCE, simulation_settings(), LEGS
+)
 
 
 def _round_trip(obj: object, suffix: str) -> object:

@@ -103,7 +103,7 @@ def momentum(leg: Leg, q: np.ndarray, v: np.ndarray) -> np.ndarray:
     return np.array([(kinetic(leg, q, v + eye[i]) - kinetic(leg, q, v - eye[i])) / 2 for i in range(4)])
 
 
-def gradient(fun, q: np.ndarray, h: float = 1e-5) -> np.ndarray:  # noqa: ANN001
+def gradient(fun, q: np.ndarray, h: float = 1e-5) -> np.ndarray:
     eye = np.eye(len(q))
     return np.array([(fun(q + h * eye[i]) - fun(q - h * eye[i])) / (2 * h) for i in range(len(q))])
 
@@ -177,8 +177,9 @@ def test_kinematics_match_the_conventions(p: LegParams, q: np.ndarray) -> None:
     np.testing.assert_allclose(leg.com_position(q), independent_com(p, q), rtol=1e-12, atol=1e-12)
     # The contact Jacobian is the foot position's derivative.
     E = leg.contact_jacobian(q)
-    fd = np.column_stack([(leg.foot_position(q + 1e-6 * e) - leg.foot_position(q - 1e-6 * e)) / 2e-6
-                          for e in np.eye(4)])  # fmt: skip
+    fd = np.column_stack(
+        [(leg.foot_position(q + 1e-6 * e) - leg.foot_position(q - 1e-6 * e)) / 2e-6 for e in np.eye(4)]
+    )
     np.testing.assert_allclose(E, fd, rtol=0, atol=1e-8)
 
 
@@ -240,7 +241,7 @@ def test_potential_energy_is_gravity_plus_springs(q: np.ndarray) -> None:
 # ---- conservation in free flight ------------------------------------------------------------------
 
 
-def _free_flight(leg: Leg, passive: bool, duration: float = 2.0, x0: np.ndarray = SPINNING):  # noqa: ANN202
+def _free_flight(leg: Leg, passive: bool, duration: float = 2.0, x0: np.ndarray = SPINNING):
     r = leg.rollout(x0, duration, ground=False, passive=passive)
     assert r.status == Status.FINISHED
     assert r.t[-1] == pytest.approx(duration)
@@ -312,7 +313,7 @@ def test_centre_of_mass_follows_the_ballistic_parabola_with_springs_and_dampers(
 # ---- the ground --------------------------------------------------------------------------------
 
 
-def _stick_stretch(tr) -> np.ndarray:  # noqa: ANN001
+def _stick_stretch(tr) -> np.ndarray:
     """``dx = x_foot - x0`` while sticking (0 otherwise).
 
     The anchor ``x0`` is the foot's x at the first sample of each stick phase (events land on samples).
@@ -327,7 +328,7 @@ def _stick_stretch(tr) -> np.ndarray:  # noqa: ANN001
     return dx
 
 
-def _ground_energy(leg: Leg, r) -> np.ndarray:  # noqa: ANN001
+def _ground_energy(leg: Leg, r) -> np.ndarray:
     """Energy stored by the ground's springs: ``k_y delta^2 / 2`` plus ``k_x dx^2 / 2`` while sticking."""
     k_y, k_x = leg.ground.stiffness(leg.body_weight)
     tr = r.trajectory

@@ -39,11 +39,21 @@ TIME_TOL = 1e-5  # stride time (s)
 #: id -> (leg, impact state, action, disturbance, t0)
 CASES = {
     "nominal": (Leg(), S0, TH0, None, 0.0),
-    "other_state": (Leg(), np.array([-math.pi / 2 + 0.3, -0.45, -1.0, 0.5, 1.3, -0.7]),
-                    np.array([-50.0, 700.0, W(0.04), W(0.06), 0.04, 0.06]), None, 0.0),
+    "other_state": (
+        Leg(),
+        np.array([-math.pi / 2 + 0.3, -0.45, -1.0, 0.5, 1.3, -0.7]),
+        np.array([-50.0, 700.0, W(0.04), W(0.06), 0.04, 0.06]),
+        None,
+        0.0,
+    ),
     "passive_bounce": (Leg(), np.array([-math.pi / 2 + 0.5, -0.9, 0.0, 0.0, 1.0, -1.0]), np.zeros(6), None, 0.0),
-    "joint_torque": (Leg(actuation=ActuationParams(model="joint_torque")), S0,
-                     np.array([50.0, 300.0, W(0.05), W(0.05), 0.03, 0.03]), None, 0.0),
+    "joint_torque": (
+        Leg(actuation=ActuationParams(model="joint_torque")),
+        S0,
+        np.array([50.0, 300.0, W(0.05), W(0.05), 0.03, 0.03]),
+        None,
+        0.0,
+    ),
     # The window (25 ms) ends inside the stance (about 35 ms): a time event in both simulators.
     "window_in_stance": (Leg(actuation=ActuationParams(gate="window", window=0.025)), S0, TH0, None, 0.0),
     # A 3 kN, 3 ms vertical kick: slide, stick, slip again, lift off.
@@ -52,7 +62,7 @@ CASES = {
     # events, one in the stance, one in flight); the stride starts at t0 = 0.5 s. The foot unloads
     # while still below the surface and sticks for zero time (the reference's dx = 0 tie-break).
     "hip_pulse": (Leg(), S0, TH0, HipDisturbance(pulses=(SquarePulse(BW, 0.1, 0.51),)), 0.5),
-}  # fmt: skip
+}
 
 _REPORT: list[str] = []
 
@@ -77,7 +87,7 @@ def _run(case: str) -> tuple[StrideResult, StrideResult, StrideResult, Reference
 
 
 @pytest.fixture(scope="module", autouse=True)
-def _report():  # noqa: ANN202
+def _report():
     yield
     if _REPORT:
         s = SimulationSettings()
@@ -86,7 +96,7 @@ def _report():  # noqa: ANN202
 
 
 @pytest.mark.parametrize("case", list(CASES))
-def test_fast_path_agrees_with_reference(case: str, record_property) -> None:  # noqa: ANN001
+def test_fast_path_agrees_with_reference(case: str, record_property) -> None:
     fast, fast_traj, ref, log, t_fast, t_ref = _run(case)
     diff = np.abs(fast.impact_state - ref.impact_state)
     dt = abs(fast.stride_time - ref.stride_time)

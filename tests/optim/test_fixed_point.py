@@ -16,18 +16,50 @@ from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers
 # simulator of commit 06a3b25). Stored to full precision; the tests polish it first (0 to 2
 # iterations), so that small changes of the simulator's numerics (event location, step sizes) do
 # not break them, and require the polished gait to stay within 1e-4 of it.
-S_STAR = np.array([-1.5075822580576077, -0.42953027703348434, 2.540521166323234, 1.6808506197584543,
-                   0.4801061596388417, -1.0402675169529934])  # fmt: skip
-THETA_STAR = np.array([613.9716712459714, 3657.3990315851743, 124835.64990886195, 157181.3931968578,
-                       0.051893112666226454, 0.0625088913063251])  # fmt: skip
+S_STAR = np.array(
+    [
+        -1.5075822580576077,
+        -0.42953027703348434,
+        2.540521166323234,
+        1.6808506197584543,
+        0.4801061596388417,
+        -1.0402675169529934,
+    ]
+)
+THETA_STAR = np.array(
+    [
+        613.9716712459714,
+        3657.3990315851743,
+        124835.64990886195,
+        157181.3931968578,
+        0.051893112666226454,
+        0.0625088913063251,
+    ]
+)
 V_REF = 1.5
 
 # A gait whose foot slides through the whole stance (polished from the open-loop hopping action
 # [180, 1400, 2000, 3000, 0.05, 0.1] of the issue, v_ref=1.5): stance 71 %, never sticks.
-S_SLIDE = np.array([-1.794115270263246, -0.723338511877705, 0.024825996129185943, 2.245574365062429,
-                    1.4827190401647938, 0.04336777077109256])  # fmt: skip
-THETA_SLIDE = np.array([99.75382212472515, 1203.966668442459, 1994.4004425437925, 2948.18148031261,
-                        0.049830006781312955, 0.10003999132714621])  # fmt: skip
+S_SLIDE = np.array(
+    [
+        -1.794115270263246,
+        -0.723338511877705,
+        0.024825996129185943,
+        2.245574365062429,
+        1.4827190401647938,
+        0.04336777077109256,
+    ]
+)
+THETA_SLIDE = np.array(
+    [
+        99.75382212472515,
+        1203.966668442459,
+        1994.4004425437925,
+        2948.18148031261,
+        0.049830006781312955,
+        0.10003999132714621,
+    ]
+)
 
 
 @pytest.fixture(scope="module")

@@ -10,10 +10,26 @@ from sebic.optim.gait_search import GaitConstraints, StartRanges, continue_in_sp
 # A joint-torque gait inside the hardware bounds at 1.05 m/s (stance 46 %, friction demand 0.8, foot
 # sticking for most of the stance): screen_starts(seed 41, 10000 starts) then
 # polish_fixed_point(..., v_ref=None).
-S_JT = np.array([-1.1344157488534148, 0.03129254980540363, -3.6913912441297905, -1.0880811172267022,
-                 2.4293093705454445, -0.09148470162283938])  # fmt: skip
-THETA_JT = np.array([-551.2320467616488, 521.8901536599811, 6983.2257596475865, 4912.003057448773,
-                     0.08757501566697032, 0.15072758692367255])  # fmt: skip
+S_JT = np.array(
+    [
+        -1.1344157488534148,
+        0.03129254980540363,
+        -3.6913912441297905,
+        -1.0880811172267022,
+        2.4293093705454445,
+        -0.09148470162283938,
+    ]
+)
+THETA_JT = np.array(
+    [
+        -551.2320467616488,
+        521.8901536599811,
+        6983.2257596475865,
+        4912.003057448773,
+        0.08757501566697032,
+        0.15072758692367255,
+    ]
+)
 
 
 @pytest.fixture(scope="module")

@@ -32,9 +32,14 @@ REPO = Path(__file__).resolve().parents[2]
 # k_hip = 100, k_knee = 50 is the paper's design (the root, from the default guess), k_knee = 52 a
 # close neighbour. Plan: stage 0 = [paper, (1, 50)], stage 1 = [(100, 52)] and [(1, 52)].
 GRID = DesignGrid(axes=(("k_hip", (1.0, 100.0)), ("k_knee", (50.0, 52.0))))
-METRICS = {"E_t": "effort", "peak_grf_bw": "peak_grf_bw", "stance_fraction": "stance_fraction",
-           "peak_friction": "peak_friction", "mean_velocity": "mean_velocity",
-           "stride_time": "stride_time"}  # fmt: skip
+METRICS = {
+    "E_t": "effort",
+    "peak_grf_bw": "peak_grf_bw",
+    "stance_fraction": "stance_fraction",
+    "peak_friction": "peak_friction",
+    "mean_velocity": "mean_velocity",
+    "stride_time": "stride_time",
+}
 
 
 def leg_of(**changes: float) -> Leg:
@@ -62,8 +67,9 @@ def rows_by_design(table: DesignTable) -> dict[tuple[float, float], dict]:
 
 def test_plan_follows_the_grid() -> None:
     assert GRID.plan() == [[[(2, None), (0, 2)]], [[(1, 0)], [(3, 2)]]]
-    grid = DesignGrid(axes=(("k_hip", (60.0, 100.0, 140.0)), ("rest_knee", (-0.5, -0.35))),
-                      springs=("linear", "stiffening"))  # fmt: skip
+    grid = DesignGrid(
+        axes=(("k_hip", (60.0, 100.0, 140.0)), ("rest_knee", (-0.5, -0.35))), springs=("linear", "stiffening")
+    )
     designs = grid.designs()
     assert len(designs) == len(grid) == 12
     assert [d.spring for d in designs] == ["linear"] * 6 + ["stiffening"] * 6
@@ -189,8 +195,12 @@ def test_grid_files(tmp_path: Path) -> None:
     path = tmp_path / "g.json"
     path.write_text(json.dumps(GRID.to_dict()))
     assert load_grid(path) == GRID
-    bad = {"[axes]\nk_hip = [1.0, \"a\"]\n": "k_hip", "[base]\nk_hipp = 1.0\n": "k_hipp",
-           "springs = [\"linear\"]\nv_ref = 2.0\n": "v_ref", "[axes]\nk_hip = [1.0\n": "cannot parse"}  # fmt: skip
+    bad = {
+        '[axes]\nk_hip = [1.0, "a"]\n': "k_hip",
+        "[base]\nk_hipp = 1.0\n": "k_hipp",
+        'springs = ["linear"]\nv_ref = 2.0\n': "v_ref",
+        "[axes]\nk_hip = [1.0\n": "cannot parse",
+    }
     for text, field in bad.items():
         (tmp_path / "bad.toml").write_text(text)
         with pytest.raises(ValueError, match=field):
@@ -203,8 +213,12 @@ def test_cli_writes_table_and_figures(tmp_path: Path) -> None:
     out = tmp_path / "out"
     res = CliRunner().invoke(app, ["passive", "--grid", str(grid), "--out", str(out), "--jobs", "1", "--quiet"])
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == ["designs.csv", "designs.json", "effort_vs_stability.png",
-                                                     "heatmap_linear.png"]  # fmt: skip
+    assert sorted(p.name for p in out.iterdir()) == [
+        "designs.csv",
+        "designs.json",
+        "effort_vs_stability.png",
+        "heatmap_linear.png",
+    ]
     data = json.loads((out / "designs.json").read_text())
     assert data["n_designs"] == 2 and data["n_ok"] == 1 and data["rows"][0]["E_t"] is None
     assert "1/2 feasible" in res.stdout and "best: design 1" in res.stdout and "paper's design" in res.stdout
@@ -212,9 +226,13 @@ def test_cli_writes_table_and_figures(tmp_path: Path) -> None:
 
 @pytest.mark.parametrize(
     ("text", "extra"),
-    [("[axes]\nk_hipp = [1.0]\n", []), ("[axes]\nk_hip = [-1.0]\n", []), (None, []),
-     ("[axes]\nk_hip = [100.0]\n", ["--vref", "-1"])],
-)  # fmt: skip
+    [
+        ("[axes]\nk_hipp = [1.0]\n", []),
+        ("[axes]\nk_hip = [-1.0]\n", []),
+        (None, []),
+        ("[axes]\nk_hip = [100.0]\n", ["--vref", "-1"]),
+    ],
+)
 def test_cli_bad_grid_exits_2(tmp_path: Path, text: str | None, extra: list[str]) -> None:
     grid = tmp_path / "bad.toml"
     if text is not None:

@@ -9,8 +9,15 @@ import pytest
 from sebic.report.build import build_report
 from tests.report.test_browser_render import CHROMIUM, render
 
-SECTIONS = ("## The model", "## Equations of motion", "## The baseline gait", "## Passive-element designs",
-            "## The learned policy (TD3)", "## Robustness to pushes at the hip", "## Run metadata")
+SECTIONS = (
+    "## The model",
+    "## Equations of motion",
+    "## The baseline gait",
+    "## Passive-element designs",
+    "## The learned policy (TD3)",
+    "## Robustness to pushes at the hip",
+    "## Run metadata",
+)
 
 
 @pytest.fixture(scope="module")
@@ -32,7 +39,7 @@ def test_report_has_every_section_and_figure(report):
     # the shipped policy meets its targets in the evaluation table (RL is the last column)
     rows = [ln for ln in md.splitlines() if ln.startswith("| no termination over 100 strides")]
     assert rows and rows[0].rstrip(" |").endswith("yes")
-    robustness = md[md.index("## Robustness to pushes at the hip"):]
+    robustness = md[md.index("## Robustness to pushes at the hip") :]
     for controller in ("open-loop", "LQR", "RL"):
         assert f"| {controller} |" in robustness, controller
 

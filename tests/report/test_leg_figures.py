@@ -25,14 +25,14 @@ def leg() -> Leg:
 
 
 @pytest.fixture(scope="module")
-def traj():  # noqa: ANN201
+def traj():
     """Two strides in world coordinates: flight and contact, the foot moving forward."""
     result = run_scenario(Scenario(kind="strides", strides=StrideSpec(IMPACT, THETA, count=2)))
     assert result.ok
     return result.trajectory
 
 
-def lines_by_label(ax) -> dict[str, list]:  # noqa: ANN001
+def lines_by_label(ax) -> dict[str, list]:
     out: dict[str, list] = {}
     for line in ax.get_lines():
         out.setdefault(line.get_label(), []).append(line)
@@ -53,7 +53,7 @@ def test_contact_intervals() -> None:
 
 
 @pytest.mark.parametrize("n_frames", [5, 12])
-def test_frame_strip_draws_the_model_kinematics(leg: Leg, traj, n_frames: int) -> None:  # noqa: ANN001
+def test_frame_strip_draws_the_model_kinematics(leg: Leg, traj, n_frames: int) -> None:
     fig = lf.frame_strip(leg, traj, n_frames=n_frames)
     assert isinstance(fig, Figure)
     assert len(fig.axes) == n_frames
@@ -84,7 +84,7 @@ def test_frame_strip_draws_the_model_kinematics(leg: Leg, traj, n_frames: int) -
     assert hips[-1] - hips[0] > 0.2
 
 
-def test_states_figure(traj) -> None:  # noqa: ANN001
+def test_states_figure(traj) -> None:
     fig = lf.states_figure(traj)
     assert isinstance(fig, Figure) and len(fig.axes) == 4
     counts = [len(ax.get_lines()) for ax in fig.axes]
@@ -101,7 +101,7 @@ def test_states_figure(traj) -> None:  # noqa: ANN001
     assert fig.axes[-1].get_xlabel() == "t [s]"
 
 
-def test_grf_figure(leg: Leg, traj) -> None:  # noqa: ANN001
+def test_grf_figure(leg: Leg, traj) -> None:
     bw = leg.body_weight
     fig = lf.grf_figure(traj, bw)
     assert isinstance(fig, Figure) and len(fig.axes) == 2
@@ -117,7 +117,7 @@ def test_grf_figure(leg: Leg, traj) -> None:  # noqa: ANN001
         lf.grf_figure(traj, 0.0)
 
 
-def test_animation_writes_gif(leg: Leg, traj, tmp_path: Path) -> None:  # noqa: ANN001
+def test_animation_writes_gif(leg: Leg, traj, tmp_path: Path) -> None:
     path = tmp_path / "leg.gif"
     fps = 20
     fig = lf.animation(leg, traj, path, fps=fps)
@@ -127,7 +127,7 @@ def test_animation_writes_gif(leg: Leg, traj, tmp_path: Path) -> None:  # noqa: 
         assert im.n_frames == len(traj.resample(1.0 / fps).t)
 
 
-def test_no_pyplot_figures_left(leg: Leg, traj) -> None:  # noqa: ANN001
+def test_no_pyplot_figures_left(leg: Leg, traj) -> None:
     before = plt.get_fignums()
     lf.frame_strip(leg, traj, 3)
     lf.states_figure(traj)

@@ -25,29 +25,65 @@ from sebic.report.rl_section import add_rl_section, reach_table
 from sebic.rl.evaluation import evaluate_controller
 from tests.rl.conftest import tiny_config
 
-FIGURES = {"rl_training_curves", "rl_evaluations", "rl_limit_cycles", "rl_foot_path", "rl_joint_cycle",
-           "rl_grf_cycle"}  # fmt: skip
+FIGURES = {"rl_training_curves", "rl_evaluations", "rl_limit_cycles", "rl_foot_path", "rl_joint_cycle", "rl_grf_cycle"}
 
 
-def synthetic_log(returns: list[float], *, episode: int = 10, demos: int | None = 500,
-                  phase2: list[float] = ()) -> dict[str, Any]:  # fmt: skip
+def synthetic_log(
+    returns: list[float], *, episode: int = 10, demos: int | None = 500, phase2: list[float] = ()
+) -> dict[str, Any]:
     """A training log whose phase-1 episode ``i`` ends at agent stride ``100 + 10 i``."""
 
     def eps(phase: int, values: list[float], first: int) -> list[dict[str, float]]:
-        return [{"phase": phase, "end": first + 10 * i, "return": r, "length": episode, "R_s": 0.0, "R_f": 0.0,
-                 "R_v": 0.0, "R_e": 0.0} for i, r in enumerate(values)]  # fmt: skip
+        return [
+            {
+                "phase": phase,
+                "end": first + 10 * i,
+                "return": r,
+                "length": episode,
+                "R_s": 0.0,
+                "R_f": 0.0,
+                "R_v": 0.0,
+                "R_e": 0.0,
+            }
+            for i, r in enumerate(values)
+        ]
 
     p1 = eps(1, returns, 100)
     end1 = 100 + 10 * len(returns)
-    phases = [{"phase": 1, "weights": [1, 1, 0, 0], "strides": end1, "plateau": False, "episodes": p1,
-               "checkpoints": [], "evaluations": [], "seconds": 1.0}]  # fmt: skip
+    phases = [
+        {
+            "phase": 1,
+            "weights": [1, 1, 0, 0],
+            "strides": end1,
+            "plateau": False,
+            "episodes": p1,
+            "checkpoints": [],
+            "evaluations": [],
+            "seconds": 1.0,
+        }
+    ]
     if phase2:
-        phases.append({"phase": 2, "weights": [1, 0, 1, 1], "strides": 10 * len(phase2), "plateau": True,
-                       "episodes": eps(2, list(phase2), end1 + 10), "checkpoints": [], "evaluations": [],
-                       "seconds": 1.0})  # fmt: skip
+        phases.append(
+            {
+                "phase": 2,
+                "weights": [1, 0, 1, 1],
+                "strides": 10 * len(phase2),
+                "plateau": True,
+                "episodes": eps(2, list(phase2), end1 + 10),
+                "checkpoints": [],
+                "evaluations": [],
+                "seconds": 1.0,
+            }
+        )
     warm = None if demos is None else {"demonstrations": {"strides": demos}}
-    return {"phases": phases, "warm_start": warm, "config": {"env": {"max_strides": episode}}, "seconds": 2.0,
-            "sim_share": 0.5, "parameters": 1000}  # fmt: skip
+    return {
+        "phases": phases,
+        "warm_start": warm,
+        "config": {"env": {"max_strides": episode}},
+        "seconds": 2.0,
+        "sim_share": 0.5,
+        "parameters": 1000,
+    }
 
 
 # ---- training-log arithmetic ---------------------------------------------------------------------------
@@ -137,7 +173,7 @@ def test_cycle_mean_std_rejects_bad_cycles() -> None:
 # ---- figures --------------------------------------------------------------------------------------------
 
 
-def labels(fig) -> list[tuple[str, str]]:  # noqa: ANN001
+def labels(fig) -> list[tuple[str, str]]:
     return [(ax.get_xlabel(), ax.get_ylabel()) for ax in fig.axes]
 
 
@@ -228,8 +264,12 @@ def test_section_from_tiny_runs(tiny_runs: dict[str, Path], tmp_path: Path) -> N
     timings = add_rl_section(doc, tiny_runs["warm"] / "policy.pt", logs, eval_strides=12, cycle_strides=4)
     assert set(timings) == {"training", "evaluation", "comparison"}
     text = doc.markdown()
-    expected = ["## The learned policy (TD3)", "### Training", "#### Cold against warm start",
-                "### Evaluation over 12 strides"]  # fmt: skip
+    expected = [
+        "## The learned policy (TD3)",
+        "### Training",
+        "#### Cold against warm start",
+        "### Evaluation over 12 strides",
+    ]
     assert headings(doc)[1:5] == expected
     assert headings(doc)[5] == "### Gait: baseline against the policy"
     assert set(doc.figures) == FIGURES
@@ -244,8 +284,9 @@ def test_section_from_tiny_runs(tiny_runs: dict[str, Path], tmp_path: Path) -> N
     assert phases == [("warm", "1"), ("warm", "2"), ("warm", "3"), ("cold", "1"), ("cold", "2"), ("cold", "3")]
 
 
-def test_robustness_step_leaves_out_a_policy_that_does_not_walk(monkeypatch: pytest.MonkeyPatch,
-                                                                 tmp_path: Path) -> None:  # fmt: skip
+def test_robustness_step_leaves_out_a_policy_that_does_not_walk(
+    monkeypatch: pytest.MonkeyPatch, tmp_path: Path
+) -> None:
     """A policy the study refuses (ValueError) is dropped, the baselines still run, and the section says so."""
     import sebic.analysis.robustness as rob
     import sebic.report.robustness_section as rs
@@ -269,7 +310,7 @@ def test_robustness_step_leaves_out_a_policy_that_does_not_walk(monkeypatch: pyt
     monkeypatch.setattr(rs, "add_robustness_section", section)
     doc = Document(tmp_path, "t")
     doc.add("before")
-    timings = _robustness_step(doc, SimpleNamespace(name="RL"), 2, False)  # type: ignore[arg-type]
+    timings = _robustness_step(doc, SimpleNamespace(name="RL"), 2, False)
     assert calls == [["open-loop", "LQR", "RL"], ["open-loop", "LQR"]]
     assert doc.blocks[1].startswith("## Robustness")
     assert doc.blocks[2] == "**The learned policy is left out of this study:** controller 'RL' fell in its warmup."

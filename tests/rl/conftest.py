@@ -15,10 +15,17 @@ def tiny_config(seed: int = 0, warm: bool = True, caps: tuple[int, int, int] = (
     """Two sub-envs, a 400-stride warm start, phases of a few dozen strides, no plateau."""
     warm_start = WarmStartConfig(demo_strides=400, critic_steps=50) if warm else None
     return TrainingConfig(
-        seed=seed, phases=tuple(PhaseConfig(max_strides=c, tolerance=-math.inf) for c in caps),
-        warm_start=warm_start, learning_starts=50, n_envs=2, env=EnvConfig(reset_mode="visited"),
-        buffer_size=4_000, batch_size=64, eval_every=60, eval_strides=20,
-    )  # fmt: skip
+        seed=seed,
+        phases=tuple(PhaseConfig(max_strides=c, tolerance=-math.inf) for c in caps),
+        warm_start=warm_start,
+        learning_starts=50,
+        n_envs=2,
+        env=EnvConfig(reset_mode="visited"),
+        buffer_size=4_000,
+        batch_size=64,
+        eval_every=60,
+        eval_strides=20,
+    )
 
 
 @pytest.fixture

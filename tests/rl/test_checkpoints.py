@@ -15,13 +15,13 @@ from sebic.rl.training import train_phases
 from tests.rl.conftest import tiny_config
 
 
-def _timeless(data):  # noqa: ANN001, ANN202
+def _timeless(data):
     if isinstance(data, dict):
         return {k: _timeless(v) for k, v in data.items() if k != "seconds"}
     return data
 
 
-def _params(result) -> list[th.Tensor]:  # noqa: ANN001
+def _params(result) -> list[th.Tensor]:
     return [p.detach().clone() for p in result.model.policy.parameters()]
 
 

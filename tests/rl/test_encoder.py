@@ -195,12 +195,12 @@ class _ImpactEnv(gym.Env):
         self.action_space = gym.spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
         self.k = 0
 
-    def reset(self, *, seed=None, options=None):  # noqa: ANN001, ANN201
+    def reset(self, *, seed=None, options=None):
         super().reset(seed=seed)
         self.k = 0
         return self.states[0].astype(np.float32), {}
 
-    def step(self, action):  # noqa: ANN001, ANN201
+    def step(self, action):
         self.k += 1
         return self.states[self.k].astype(np.float32), 0.0, False, self.k >= len(self.states) - 1, {}
 

@@ -31,10 +31,21 @@ def make(gait, config: EnvConfig = QUIET) -> SebicEnv:
 def stride(**changes) -> StrideResult:
     """A synthetic ok stride: 0.5 m at 1.2 m/s, no surface contact, E_t = 10 / 0.5 = 20 N s/m."""
     fields = dict(
-        status=Status.OK, impact_state=np.zeros(6), state=np.zeros(8), stride_time=0.4, stance_time=0.1,
-        stride_length=0.5, mean_velocity=1.2, int_actuation=10.0, int_hip_surface=0.0, actuation_work=0.0,
-        peak_friction=0.5, peak_grf=100.0, peak_actuation=1000.0, events=4,
-    )  # fmt: skip
+        status=Status.OK,
+        impact_state=np.zeros(6),
+        state=np.zeros(8),
+        stride_time=0.4,
+        stance_time=0.1,
+        stride_length=0.5,
+        mean_velocity=1.2,
+        int_actuation=10.0,
+        int_hip_surface=0.0,
+        actuation_work=0.0,
+        peak_friction=0.5,
+        peak_grf=100.0,
+        peak_actuation=1000.0,
+        events=4,
+    )
     fields.update(changes)
     return StrideResult(**fields)
 
@@ -158,17 +169,26 @@ def test_reward_terms_edge_cases():
     assert reward_terms(stride(int_hip_surface=3.0), 0.0, 1.5)["R_s"] == 0.5
     still = reward_terms(stride(stride_length=0.0), 0.0, 1.5)
     assert still["R_f"] == 0.0 and still["R_e"] == 0.0  # E_t is infinite without motion
-    broken = reward_terms(stride(status=Status.DIVERGED, int_hip_surface=math.nan, stride_length=math.nan,
-                                 mean_velocity=math.nan), 0.0, 1.5)  # fmt: skip
+    broken = reward_terms(
+        stride(status=Status.DIVERGED, int_hip_surface=math.nan, stride_length=math.nan, mean_velocity=math.nan),
+        0.0,
+        1.5,
+    )
     assert broken == {"R_s": 0.0, "R_f": 0.0, "R_v": -2.25, "R_e": 0.0}
 
 
 def test_phase_weights_reproduce_the_totals(gait):
     assert {p: RewardWeights.phase(p) for p in (1, 2, 3)} == {
-        1: RewardWeights(1, 1, 0, 0), 2: RewardWeights(1, 0, 1, 1), 3: RewardWeights(1, 0, 4, 1)}  # fmt: skip
+        1: RewardWeights(1, 1, 0, 0),
+        2: RewardWeights(1, 0, 1, 1),
+        3: RewardWeights(1, 0, 4, 1),
+    }
     assert PHASES == {1: (1, 1, 0, 0), 2: (1, 0, 1, 1), 3: (1, 0, 4, 1)}
-    formulas = {1: lambda t: t["R_s"] + t["R_f"], 2: lambda t: t["R_s"] + t["R_v"] + t["R_e"],
-                3: lambda t: t["R_s"] + 4 * t["R_v"] + t["R_e"]}  # fmt: skip
+    formulas = {
+        1: lambda t: t["R_s"] + t["R_f"],
+        2: lambda t: t["R_s"] + t["R_v"] + t["R_e"],
+        3: lambda t: t["R_s"] + 4 * t["R_v"] + t["R_e"],
+    }
     rewards = {}
     for phase in (1, 2, 3):
         env = make(gait, EnvConfig(phase=phase))
@@ -312,9 +332,18 @@ def test_reset_from_a_given_state(gait):
 
 
 def test_config_validation():
-    for bad in (dict(v_ref=0.0), dict(phase=4), dict(max_strides=0), dict(reset_mode="random"),
-                dict(reset_noise=(0.1,) * 5), dict(reset_noise=(-0.1,) + (0.0,) * 5), dict(f_v_limit=0.0),
-                dict(observation="pixels"), dict(weights=(1, 0, -1, 0)), dict(visited_capacity=0)):  # fmt: skip
+    for bad in (
+        dict(v_ref=0.0),
+        dict(phase=4),
+        dict(max_strides=0),
+        dict(reset_mode="random"),
+        dict(reset_noise=(0.1,) * 5),
+        dict(reset_noise=(-0.1,) + (0.0,) * 5),
+        dict(f_v_limit=0.0),
+        dict(observation="pixels"),
+        dict(weights=(1, 0, -1, 0)),
+        dict(visited_capacity=0),
+    ):
         with pytest.raises(ValueError):
             EnvConfig(**bad)
     assert EnvConfig(weights=(1, 2, 3, 4)).reward_weights == RewardWeights(1, 2, 3, 4)
@@ -384,8 +413,17 @@ def test_td3_runs_on_the_vec_env(gait):
     from stable_baselines3 import TD3
 
     vec = SebicVecEnv(2, EnvConfig(max_strides=3), seed=0, gait=gait)
-    model = TD3("MlpPolicy", vec, learning_starts=8, batch_size=8, train_freq=1, gradient_steps=1,
-                policy_kwargs=dict(net_arch=[16, 16]), seed=0, device="cpu")  # fmt: skip
+    model = TD3(
+        "MlpPolicy",
+        vec,
+        learning_starts=8,
+        batch_size=8,
+        train_freq=1,
+        gradient_steps=1,
+        policy_kwargs=dict(net_arch=[16, 16]),
+        seed=0,
+        device="cpu",
+    )
     model.learn(total_timesteps=24)
     assert model.replay_buffer.size() == 12
     assert np.all(np.isfinite(model.replay_buffer.rewards[:12]))

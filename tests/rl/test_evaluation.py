@@ -55,7 +55,7 @@ def test_bad_arguments(gait):
     with pytest.raises(ValueError, match="strides"):
         evaluate_controller(OpenLoop(gait.theta), 0, gait=gait)
     with pytest.raises(ValueError, match="actions"):
-        evaluate_controller(object(), 3, gait=gait)  # type: ignore[arg-type]
+        evaluate_controller(object(), 3, gait=gait)
 
     class Broken:
         name = "broken"

@@ -43,8 +43,9 @@ def test_policy_round_trip_is_exact_and_a_stride_controller(tmp_path):
     theta = back.actions(states)
     assert theta.shape == (5, 6) and gait.leg.actuation.bounds.contains(theta.T[:, 0])
     # the normalisation travels with the policy
-    np.testing.assert_array_equal(back.policy.actor.features_extractor.center.numpy(),
-                                  gait.impact_state.astype(np.float32))  # fmt: skip
+    np.testing.assert_array_equal(
+        back.policy.actor.features_extractor.center.numpy(), gait.impact_state.astype(np.float32)
+    )
 
 
 def test_loading_errors_name_the_file(tmp_path):
@@ -54,7 +55,7 @@ def test_loading_errors_name_the_file(tmp_path):
     with pytest.raises(FileNotFoundError, match="metadata"):
         PolicyController.load(tmp_path / "lone.pt")
     with pytest.raises(ValueError, match="TD3Policy"):
-        PolicyController(object(), load_baseline().leg.actuation.bounds)  # type: ignore[arg-type]
+        PolicyController(object(), load_baseline().leg.actuation.bounds)
 
 
 def test_encoded_input_trains_and_travels_with_the_policy(tmp_path):

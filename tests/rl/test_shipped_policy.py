@@ -17,8 +17,11 @@ def evaluation():
 
 def test_shipped_policy_meets_its_targets_over_100_strides(evaluation):
     targets = evaluation.targets()
-    assert targets == {"no termination over 100 strides": True, "mean velocity within 5% of v_ref": True,
-                       "R_s = 2 on every stride": True}, evaluation.summary()  # fmt: skip
+    assert targets == {
+        "no termination over 100 strides": True,
+        "mean velocity within 5% of v_ref": True,
+        "R_s = 2 on every stride": True,
+    }, evaluation.summary()
 
 
 def test_shipped_policy_was_trained_with_the_default_config():

@@ -28,10 +28,10 @@ def test_reference_equals_the_numpy_stride_feedback(gait):
     np.testing.assert_allclose(ref, expected, atol=2e-5)
     assert np.any(np.abs(expected) == 1.0)  # the clipping was exercised
     with pytest.raises(ValueError, match="StrideFeedback"):
-        FeedbackReference(object())  # type: ignore[arg-type]
+        FeedbackReference(object())
 
 
-def _pair(cls, gait, **kwargs):  # noqa: ANN001, ANN202
+def _pair(cls, gait, **kwargs):
     env = SebicVecEnv(1, EnvConfig(), seed=0, gait=gait)
     return cls("MlpPolicy", env, seed=4, learning_starts=50, batch_size=32, buffer_size=1000, device="cpu", **kwargs)
 

@@ -49,7 +49,7 @@ def test_reweight_is_exactly_total_of_stored_terms():
         buf.reweight(w)
         expected = np.array([[np.float32(total(info, w)) for info in step] for step in infos], dtype=np.float32)
         np.testing.assert_array_equal(buf.rewards[: len(infos)], expected)
-        assert np.all(buf.rewards[len(infos):] == 0)  # unused slots untouched
+        assert np.all(buf.rewards[len(infos) :] == 0)  # unused slots untouched
     # back to phase 1 reproduces what the env itself returned
     buf2, _ = _filled_buffer()
     stored = buf2.rewards.copy()
@@ -109,10 +109,19 @@ def test_config_validation():
 
 
 def _short(strides: int, learning_starts: int, seed: int = 0) -> TrainingConfig:
-    return TrainingConfig(seed=seed, phases=(PhaseConfig(max_strides=strides, tolerance=NO_PLATEAU),) * 3,
-                          learning_starts=learning_starts, batch_size=128, buffer_size=10_000, warm_start=None,
-                          n_envs=1, env=EnvConfig(), action_noise=0.1, eval_every=10_000,
-                          learning_rate=1e-3)  # fmt: skip
+    return TrainingConfig(
+        seed=seed,
+        phases=(PhaseConfig(max_strides=strides, tolerance=NO_PLATEAU),) * 3,
+        learning_starts=learning_starts,
+        batch_size=128,
+        buffer_size=10_000,
+        warm_start=None,
+        n_envs=1,
+        env=EnvConfig(),
+        action_noise=0.1,
+        eval_every=10_000,
+        learning_rate=1e-3,
+    )
 
 
 def test_short_phase_one_training_beats_random_policy():
@@ -137,12 +146,21 @@ def test_same_seed_same_first_phase():
 
 
 def test_three_phases_reweight_and_log():
-    cfg = TrainingConfig(seed=1, learning_starts=100, batch_size=64, buffer_size=10_000, warm_start=None, n_envs=1,
-                         env=EnvConfig(), eval_every=10_000, phases=(
-        PhaseConfig(max_strides=300, tolerance=NO_PLATEAU),
-        PhaseConfig(max_strides=150, window=2, patience=50, tolerance=1e9, min_strides=0),  # stops at once
-        PhaseConfig(max_strides=100, tolerance=NO_PLATEAU),
-    ))  # fmt: skip
+    cfg = TrainingConfig(
+        seed=1,
+        learning_starts=100,
+        batch_size=64,
+        buffer_size=10_000,
+        warm_start=None,
+        n_envs=1,
+        env=EnvConfig(),
+        eval_every=10_000,
+        phases=(
+            PhaseConfig(max_strides=300, tolerance=NO_PLATEAU),
+            PhaseConfig(max_strides=150, window=2, patience=50, tolerance=1e9, min_strides=0),  # stops at once
+            PhaseConfig(max_strides=100, tolerance=NO_PLATEAU),
+        ),
+    )
     result = train_phases(cfg)
     p1, p2, p3 = result.phases
     assert [p.phase for p in result.phases] == [1, 2, 3]
@@ -163,8 +181,9 @@ def test_three_phases_reweight_and_log():
 
 def test_plateau_waits_for_min_strides():
     cfg = _short(200, 50)
-    cfg = dataclasses.replace(cfg, phases=(PhaseConfig(max_strides=200, window=1, patience=20, tolerance=1e9,
-                                                       min_strides=120),) * 3)  # fmt: skip
+    cfg = dataclasses.replace(
+        cfg, phases=(PhaseConfig(max_strides=200, window=1, patience=20, tolerance=1e9, min_strides=120),) * 3
+    )
     p1 = train_phases(cfg, phases=(1,)).phases[0]
     assert p1.plateau and 120 <= p1.strides < 140 and len(p1.checkpoints) >= 6
 
@@ -179,6 +198,6 @@ def test_training_config_round_trip_and_errors():
     with pytest.raises(ValueError, match="unknown"):
         TrainingConfig.from_dict({**cfg.to_dict(), "lr": 1e-3})
     with pytest.raises(ValueError, match="warm_start"):
-        TrainingConfig(warm_start=3)  # type: ignore[arg-type]
+        TrainingConfig(warm_start=3)
     with pytest.raises(ValueError, match="min_strides"):
         PhaseConfig(min_strides=-1)

@@ -105,11 +105,18 @@ def test_scaled_actions_follow_the_current_states():
     assert u.shape == (2, 6) and np.all(np.abs(u) <= 1)
 
 
-@pytest.mark.parametrize("kwargs, match", [
-    ({"demo_strides": 0}, "demo_strides"), ({"demo_noise": ()}, "demo_noise"), ({"demo_noise": (1.5,)}, "demo_noise"),
-    ({"demo_noise": "0.1"}, "demo_noise"), ({"tolerance": 0}, "tolerance"), ({"critic_steps": -1}, "critic_steps"),
-    ({"clone_lr": float("nan")}, "clone_lr"),
-])  # fmt: skip
+@pytest.mark.parametrize(
+    "kwargs, match",
+    [
+        ({"demo_strides": 0}, "demo_strides"),
+        ({"demo_noise": ()}, "demo_noise"),
+        ({"demo_noise": (1.5,)}, "demo_noise"),
+        ({"demo_noise": "0.1"}, "demo_noise"),
+        ({"tolerance": 0}, "tolerance"),
+        ({"critic_steps": -1}, "critic_steps"),
+        ({"clone_lr": float("nan")}, "clone_lr"),
+    ],
+)
 def test_warm_start_config_rejects_bad_values(kwargs, match):
     with pytest.raises(ValueError, match=match):
         WarmStartConfig(**kwargs)
