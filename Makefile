@@ -22,6 +22,7 @@ install: $(STAMP) ## Create the venv and install sebic[dev] from constraints.txt
 test: $(STAMP) ## Lint and format check, check generated code is current, run pytest (extra args: PYTEST_ARGS=...)
 	$(VENV)/bin/ruff check sebic tests bench
 	$(VENV)/bin/ruff format --check sebic tests bench
+	$(VENV)/bin/lint-imports
 	$(VENV)/bin/sebic derive --check
 	$(PY) -m pytest -q -n 2 $(PYTEST_ARGS)
 

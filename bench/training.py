@@ -13,8 +13,9 @@ import torch.nn.functional as F
 from stable_baselines3.common.vec_env import DummyVecEnv
 
 from sebic.optim import load_baseline
+from sebic.rl.config import PhaseConfig, TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
-from sebic.rl.training import PhaseConfig, TrainingConfig, make_model, train_phases
+from sebic.rl.training import make_model, train_phases
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig
 

@@ -1,11 +1,52 @@
-"""The ``sebic`` command line."""
+"""The ``sebic`` command line.
+
+Each command imports the layers it needs when it runs, so that ``sebic --help`` and the light
+commands never load torch, CasADi or matplotlib: the function-level imports below are deliberate.
+"""
 
 from __future__ import annotations
 
+from enum import StrEnum
 from pathlib import Path
 from typing import Annotated
 
 import typer
+
+
+class DataFormat(StrEnum):
+    """``sebic simulate --format``: :data:`sebic.model.scenario.FORMATS`."""
+
+    npz = "npz"
+    csv = "csv"
+
+
+class Method(StrEnum):
+    """``sebic optimise --method``: :data:`sebic.optim.baseline.METHODS`."""
+
+    simulator = "simulator"
+    collocation = "collocation"
+
+
+class Actuation(StrEnum):
+    """``sebic optimise --actuation``: :data:`sebic.model.actuation.ACTUATION_MODELS`."""
+
+    external = "external"
+    joint_torque = "joint_torque"
+
+
+class BoundSet(StrEnum):
+    """``sebic optimise --bounds``: :class:`~sebic.model.ActionBounds` or :meth:`~sebic.model.ActionBounds.hardware`."""
+
+    default = "default"
+    hardware = "hardware"
+
+
+def _jobs(jobs: int, scheduler: str | None = None) -> tuple[int, str | None]:
+    """The one validation of ``--jobs`` / ``--scheduler`` (:func:`sebic.parallel.check_jobs`)."""
+    from sebic.parallel import check_jobs
+
+    return check_jobs(jobs, scheduler, owner="--jobs")
+
 
 app = typer.Typer(help="sebic: event-based impulsive control of a planar hopping leg.", no_args_is_help=True)
 
@@ -35,7 +76,7 @@ def derive(check: bool = typer.Option(False, "--check", help="Exit non-zero if g
 def simulate(
     config: Annotated[Path, typer.Argument(help="Scenario file (.toml or .json): kind 'drop' or 'strides'.")],
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/simulate"),
-    fmt: Annotated[str, typer.Option("--format", help="Data format: npz or csv.")] = "npz",
+    fmt: Annotated[DataFormat, typer.Option("--format", help="Data format.")] = DataFormat.npz,
     animate: Annotated[bool, typer.Option("--animate/--no-animate", help="Also write animation.gif.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
@@ -44,11 +85,8 @@ def simulate(
     Exit codes: 0 done, 1 the simulation stopped early (a fall, no liftoff, ...; what was simulated
     is still written), 2 a bad config file or option (nothing written).
     """
-    from sebic.model.scenario import FORMATS, load_scenario, run_scenario, save_data
+    from sebic.model.scenario import load_scenario, run_scenario, save_data
 
-    if fmt not in FORMATS:
-        typer.echo(f"error: --format must be one of {list(FORMATS)}, got {fmt!r}", err=True)
-        raise typer.Exit(2)
     try:
         scenario = load_scenario(config)
     except ValueError as exc:
@@ -59,7 +97,7 @@ def simulate(
 
     result = run_scenario(scenario, progress=not quiet)
     leg = scenario.leg_model()
-    paths = save_data(result, out, fmt=fmt)
+    paths = save_data(result, out, fmt=fmt.value)
     traj = result.trajectory
     figures = {
         "frames.png": leg_figures.frame_strip(leg, traj),
@@ -125,10 +163,12 @@ def report(
     """
     from sebic.report.build import build_report
 
-    if jobs < 1:
-        typer.echo(f"error: --jobs must be positive, got {jobs}", err=True)
-        raise typer.Exit(2)
-    paths = build_report(out, progress=not quiet, retrain=retrain, n_jobs=jobs)
+    try:
+        n_jobs, _ = _jobs(jobs)
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    paths = build_report(out, progress=not quiet, retrain=retrain, n_jobs=n_jobs)
     typer.echo(f"wrote {paths[1]} and {paths[0]} ({len(paths) - 2} figures)")
 
 
@@ -136,9 +176,11 @@ def report(
 def optimise(
     vref: Annotated[float, typer.Option("--vref", help="Mean forward speed (m/s).")] = 1.5,
     out: Annotated[Path, typer.Option("--out", help="Gait JSON to write (only on success).")] = Path("baseline.json"),
-    method: Annotated[str, typer.Option("--method", help="simulator | collocation")] = "simulator",
-    actuation: Annotated[str, typer.Option("--actuation", help="external | joint_torque")] = "external",
-    bounds: Annotated[str, typer.Option("--bounds", help="default | hardware (|A| <= 1.5 kN, >= 10 ms)")] = "default",
+    method: Annotated[Method, typer.Option("--method", help="Optimiser.")] = Method.simulator,
+    actuation: Annotated[Actuation, typer.Option("--actuation", help="How the pulses act.")] = Actuation.external,
+    bounds: Annotated[
+        BoundSet, typer.Option("--bounds", help="Action bounds (hardware: |A| <= 1.5 kN, pulses >= 10 ms).")
+    ] = BoundSet.default,
     codesign: Annotated[
         str,
         typer.Option(
@@ -154,12 +196,10 @@ def optimise(
     from sebic.optim import BaselineOptions, optimise_gait
 
     try:
-        if bounds not in ("default", "hardware"):
-            raise ValueError(f"--bounds must be default or hardware, got {bounds!r}")
-        box = ActionBounds.hardware() if bounds == "hardware" else ActionBounds()
-        leg = Leg(actuation=ActuationParams(model=actuation, bounds=box))
+        box = ActionBounds.hardware() if bounds is BoundSet.hardware else ActionBounds()
+        leg = Leg(actuation=ActuationParams(model=actuation.value, bounds=box))
         free = tuple(n.strip() for n in codesign.split(",") if n.strip())
-        options = BaselineOptions(v_ref=vref, method=method, free_passive=free, max_iter=max_iter)
+        options = BaselineOptions(v_ref=vref, method=method.value, free_passive=free, max_iter=max_iter)
     except ValueError as exc:
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -215,8 +255,9 @@ def passive(
     from sebic.optim.passive_designs import DEFAULT_GRID, evaluate_designs, load_grid, summary_lines
 
     try:
+        n_jobs, scheduler = _jobs(jobs, scheduler)
         design_grid = DEFAULT_GRID if grid is None else load_grid(grid)
-        table = evaluate_designs(design_grid, v_ref=vref, n_jobs=jobs, scheduler=scheduler, progress=not quiet)
+        table = evaluate_designs(design_grid, v_ref=vref, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
     except (ValueError, OSError, TimeoutError) as exc:  # a bad file or option, an unreachable scheduler
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
@@ -264,37 +305,41 @@ def robustness(
     Exit codes: 0 done, 2 a bad option, a policy file that cannot be loaded or does not walk, or an
     unreachable scheduler (no results written).
     """
-    from sebic.analysis.controllers import baseline_controllers
-    from sebic.analysis.robustness import RobustnessResults, run_robustness, summary_lines
+    from sebic.analysis.robustness import compute_robustness, save_results, summary_lines
+    from sebic.control import baseline_controllers
+    from sebic.report.robustness_figures import write_figures
 
     try:
-        if jobs == 0:
-            raise ValueError("--jobs must be a non-zero integer (negative: joblib's count from the CPUs)")
-        if scheduler is not None and not scheduler.strip():
-            raise ValueError("--scheduler must be an address such as tcp://host:8786")
+        n_jobs, scheduler = _jobs(jobs, scheduler)
+        if out.exists() and not out.is_dir():
+            raise ValueError(f"--out {out} exists and is not a directory")
         controllers = list(baseline_controllers().values())
         rl = _robustness_policy(policy)
         if rl is not None:
             controllers.append(rl)
-        paths = run_robustness(out, quick, jobs, scheduler, controllers=controllers, progress=not quiet)
+        results = compute_robustness(controllers, quick, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
     except (ValueError, OSError, TimeoutError) as exc:  # a bad option or file, a policy that falls, no scheduler
         typer.echo(f"error: {exc}", err=True)
         raise typer.Exit(2) from None
-    if quiet:  # run_robustness prints the summary itself when it shows progress
-        for line in summary_lines(RobustnessResults.load(out / "robustness.json")):
-            typer.echo(line)
+    try:
+        paths = save_results(results, out) + write_figures(results, out / "figures")
+    except OSError as exc:
+        typer.echo(f"error: cannot write the results to {out}: {exc}", err=True)
+        raise typer.Exit(2) from None
+    for line in summary_lines(results):
+        typer.echo(line)
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(str(p.relative_to(out)) for p in paths)}")
 
 
 def _robustness_policy(policy: str | None):
     """The RL controller of ``sebic robustness --policy``: None for 'none' or a missing shipped policy."""
+    from sebic.control import resolve
+
     if policy is not None and policy.strip().lower() == "none":
         return None
-    from sebic.rl.policy import load_policy
-
     if policy is None:
         try:
-            return load_policy()
+            return resolve("rl")
         except FileNotFoundError as exc:
             typer.echo(
                 f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
@@ -303,11 +348,9 @@ def _robustness_policy(policy: str | None):
             )
             return None
     try:
-        return load_policy(Path(policy))
-    except (ValueError, OSError) as exc:
+        return resolve(Path(policy))
+    except ValueError as exc:
         raise ValueError(f"--policy {policy}: {exc}") from None
-    except Exception as exc:  # torch/SB3 raise many kinds on a file that is not a policy
-        raise ValueError(f"--policy {policy}: not a readable policy file ({type(exc).__name__}: {exc})") from None
 
 
 def _parse_phases(text: str) -> tuple[int, ...]:
@@ -356,7 +399,8 @@ def train(
 
     from sebic.model import serialisation
     from sebic.optim import Gait, load_baseline
-    from sebic.rl.training import TrainingConfig, train_phases
+    from sebic.rl.config import TrainingConfig
+    from sebic.rl.training import train_phases
 
     try:
         cfg = TrainingConfig() if config is None else serialisation.load(TrainingConfig, config)
@@ -402,11 +446,9 @@ def _evaluate_and_print(
     """Print the policy's evaluation beside the baselines'; True if it survived (and, with ``targets``, met them)."""
     import json
 
-    from sebic.analysis.controllers import baseline_controllers
-    from sebic.rl.evaluation import evaluate_controller
-    from sebic.rl.policy import load_policy
+    from sebic.control import baseline_controllers, evaluate_controller, resolve
 
-    policy = load_policy(policy_path)
+    policy = resolve("rl" if policy_path is None else policy_path, gait=gait)
     runs = [
         evaluate_controller(c, strides, gait=gait, v_ref=vref) for c in (policy, *baseline_controllers(gait).values())
     ]

@@ -18,12 +18,14 @@ import torch as th
 from typer.testing import CliRunner
 
 import sebic.analysis.robustness as robustness_module
+import sebic.report.robustness_figures as figures_module
 import sebic.rl.policy as policy_module
-from sebic.analysis.robustness import PAPER_PUSHES, RobustnessResults, summary_lines
+from sebic.analysis.robustness import PAPER_PUSHES, RobustnessProtocol, RobustnessResults, summary_lines
 from sebic.cli import app
 from sebic.optim import load_baseline
+from sebic.rl.config import TrainingConfig
 from sebic.rl.policy import PolicyController
-from sebic.rl.training import TrainingConfig, make_model
+from sebic.rl.training import make_model
 from sebic.rl.vec_env import SebicVecEnv
 
 BASE = ["robustness", "--quick", "--jobs", "1"]
@@ -118,15 +120,14 @@ def test_a_policy_file_joins_the_baselines_and_progress_prints_the_summary_once(
 
 
 class Recorder:
-    """Stands in for ``run_robustness``: records its arguments, writes nothing."""
+    """Stands in for ``compute_robustness``: records its arguments, returns an empty study."""
 
     def __init__(self) -> None:
         self.calls: list[dict] = []
 
-    def __call__(self, out_dir, quick=False, n_jobs=2, scheduler=None, *, controllers=None, progress=True):
+    def __call__(self, controllers, quick=False, *, n_jobs=2, scheduler=None, progress=True):
         self.calls.append(
             {
-                "out": Path(out_dir),
                 "quick": quick,
                 "n_jobs": n_jobs,
                 "scheduler": scheduler,
@@ -134,14 +135,16 @@ class Recorder:
                 "progress": progress,
             }
         )
-        return []
+        names = tuple(c.name for c in controllers)
+        return RobustnessResults(RobustnessProtocol(), 68.67, names, (), None, (), quick)
 
 
 def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
     tmp_path: Path, walking_policy: Path, monkeypatch: pytest.MonkeyPatch
 ) -> None:
     rec = Recorder()
-    monkeypatch.setattr(robustness_module, "run_robustness", rec)
+    monkeypatch.setattr(robustness_module, "compute_robustness", rec)
+    monkeypatch.setattr(figures_module, "write_figures", lambda results, out: [])
     asked: list[object] = []
 
     def shipped(path: object = None) -> PolicyController:
@@ -155,7 +158,6 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
     assert res.exit_code == 0, res.output
     assert asked == [None]
     assert rec.calls[-1] == {
-        "out": tmp_path / "a",
         "quick": False,
         "n_jobs": 3,
         "scheduler": "tcp://example:8786",
@@ -183,7 +185,7 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
         (["--jobs", "0"], "--jobs must be a non-zero integer"),
         (["--jobs", "two"], "Invalid value"),
         (["--scheduler", " "], "--scheduler must be an address"),
-        (["--policy", "missing.pt"], "--policy missing.pt: no policy file"),
+        (["--policy", "missing.pt"], "--policy missing.pt: controller file missing.pt does not exist"),
         (["--policy", "lone.pt"], "has no metadata file"),
         (["--policy", "junk.pt"], "not a readable policy file"),
         (["--frobnicate"], "No such option"),

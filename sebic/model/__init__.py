@@ -11,8 +11,9 @@ from sebic.model.body import LegParams
 from sebic.model.disturbance import HipDisturbance, SquarePulse
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
+from sebic.model.impact_state import IMPACT_INDEX, IMPACT_NAMES, IMPACT_UNITS, STATE_SCALE, scaled_distance
 from sebic.model.layout import Status
-from sebic.model.leg import IMPACT_INDEX, Leg
+from sebic.model.leg import Leg
 from sebic.model.passive import PassiveParams
 from sebic.model.results import Rollout, StrideResult, Trajectory
 from sebic.model.settings import SimulationSettings
@@ -20,6 +21,9 @@ from sebic.model.settings import SimulationSettings
 __all__ = [
     "ACTION_NAMES",
     "IMPACT_INDEX",
+    "IMPACT_NAMES",
+    "IMPACT_UNITS",
+    "STATE_SCALE",
     "ActionBounds",
     "ActuationParams",
     "GroundParams",
@@ -35,5 +39,6 @@ __all__ = [
     "StrideResult",
     "Trajectory",
     "pulse_width",
+    "scaled_distance",
     "sigma_for_width",
 ]

@@ -18,13 +18,11 @@ from sebic.model.dynamics import forces as forces_expr
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
+from sebic.model.impact_state import IMPACT_INDEX
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, Status, Z
 from sebic.model.passive import PassiveParams
 from sebic.model.results import Rollout, StrideResult, Trajectory
 from sebic.model.settings import SimulationSettings
-
-#: Index of the impact observation's entries in the full state ``x``.
-IMPACT_INDEX = np.array([0, 1, 4, 5, 6, 7])
 
 
 @lru_cache(maxsize=1)

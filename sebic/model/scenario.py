@@ -40,6 +40,7 @@ from sebic.model.body import LegParams
 from sebic.model.disturbance import HipDisturbance
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
+from sebic.model.impact_state import IMPACT_NAMES, IMPACT_UNITS
 from sebic.model.layout import Status
 from sebic.model.leg import Leg
 from sebic.model.passive import PassiveParams
@@ -90,9 +91,6 @@ STRIDE_METRICS: tuple[tuple[str, str], ...] = (
     ("peak_actuation", "N"),
     ("offset", "m"),
 )
-
-_IMPACT_NAMES = ("theta_hip", "theta_knee", "omega_hip", "omega_knee", "v_x", "v_y")
-_IMPACT_UNITS = ("rad", "rad", "rad/s", "rad/s", "m/s", "m/s")
 
 
 def _float_tuple(owner: str, name: str, value: object, size: int) -> tuple[float, ...]:
@@ -427,7 +425,7 @@ def save_data(result: ScenarioResult, out_dir: str | Path, fmt: str = "npz") -> 
         spath = out / "strides.csv"
         with spath.open("w", newline="") as fh:
             writer = csv.writer(fh)
-            end_names = [f"end_{n} [{u}]" for n, u in zip(_IMPACT_NAMES, _IMPACT_UNITS, strict=True)]
+            end_names = [f"end_{n} [{u}]" for n, u in zip(IMPACT_NAMES, IMPACT_UNITS, strict=True)]
             writer.writerow(["stride [1]", "status [-]", *(f"{n} [{u}]" for n, u in STRIDE_METRICS), *end_names])
             for i, r in enumerate(result.strides):
                 values = [f"{metrics[n][i]:.12g}" for n, _ in STRIDE_METRICS]

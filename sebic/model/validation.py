@@ -78,3 +78,27 @@ def batch(name: str, value: object, size: int) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise ValueError(f"{name} must be finite")
     return arr
+
+
+def real(
+    owner: str,
+    name: str,
+    value: object,
+    *,
+    low: float = -math.inf,
+    high: float = math.inf,
+    low_open: bool = True,
+    high_open: bool = True,
+) -> float:
+    """``value`` as a float inside the interval from ``low`` to ``high`` (open or closed at each end);
+    ``ValueError`` naming ``owner.name`` and the interval otherwise. Strings, booleans and NaN are not
+    real numbers; infinities pass only where a closed infinite end admits them."""
+    if isinstance(value, str | bool) or not isinstance(value, numbers.Real):
+        raise ValueError(f"{owner}.{name} must be a real number, got {value!r}")
+    x = float(value)
+    above = x > low if low_open else x >= low
+    below = x < high if high_open else x <= high
+    if math.isnan(x) or not (above and below):
+        interval = f"{'(' if low_open else '['}{low}, {high}{')' if high_open else ']'}"
+        raise ValueError(f"{owner}.{name} must be in {interval}, got {value!r}")
+    return x

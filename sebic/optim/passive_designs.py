@@ -46,6 +46,7 @@ from sebic.model import validation as check
 from sebic.model.passive import SPRING_FAMILIES
 from sebic.model.serialisation import from_dict, read_table, to_dict
 from sebic.optim.baseline import DEFAULT_GUESS, BaselineOptions, optimise_gait
+from sebic.parallel import Executor, check_jobs
 
 #: PassiveParams fields a grid axis may span.
 AXIS_FIELDS = ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee", "cubic_hip", "cubic_knee")
@@ -369,51 +370,25 @@ def _run_plan(
     progress: bool,
 ) -> list[dict]:
     """Run the plan's stages one after the other, each stage's chains in parallel; all rows."""
-    from joblib import Parallel, delayed, parallel_config
-
     t0 = time.perf_counter()
     rows: list[dict] = []
     gaits: dict[int, tuple[np.ndarray, np.ndarray] | None] = {}
-
-    def run_stage(parallel: Parallel, stage: int, chains: list, first_id: int) -> None:
-        calls = []
-        for c, chain in enumerate(chains):
-            members = {i for i, _ in chain}
-            outside = {p: gaits[p] for _, p in chain if p is not None and p not in members}
-            calls.append(
-                delayed(solve_chain)(
-                    first_id + c, stage, chain, {i: designs[i] for i in members}, outside, v_ref, retry
-                )
-            )
-        for chain_rows in parallel(calls):
-            rows.extend(chain_rows)
-            for r in chain_rows:
-                gaits[r["index"]] = (np.array(r["impact_state"]), np.array(r["theta"])) if r["ok"] else None
-            if progress:
-                n_ok = sum(r["ok"] for r in chain_rows)
-                done = f"{len(rows)}/{len(designs)} designs done, {time.perf_counter() - t0:.1f} s"
-                print(
-                    f"[passive] stage {stage} chain {chain_rows[0]['chain']}: {n_ok}/{len(chain_rows)} ok; {done}",
-                    flush=True,
-                )
-
-    def run_all(parallel: Parallel) -> None:
-        first_id = 0
+    first_id = 0
+    with Executor(n_jobs, scheduler, progress=progress) as executor:
         for stage, chains in enumerate(plan):
-            run_stage(parallel, stage, chains, first_id)
+            tasks = []
+            for c, chain in enumerate(chains):
+                members = {i for i, _ in chain}
+                outside = {p: gaits[p] for _, p in chain if p is not None and p not in members}
+                tasks.append((first_id + c, stage, chain, {i: designs[i] for i in members}, outside, v_ref, retry))
+            for chain_rows in executor.map(solve_chain, tasks, desc=f"passive stage {stage}"):
+                rows.extend(chain_rows)
+                for r in chain_rows:
+                    gaits[r["index"]] = (np.array(r["impact_state"]), np.array(r["theta"])) if r["ok"] else None
+            if progress:
+                done = f"{len(rows)}/{len(designs)} designs done, {time.perf_counter() - t0:.1f} s"
+                print(f"[passive] stage {stage}: {len(chains)} chain(s) on {executor.workers}; {done}", flush=True)
             first_id += len(chains)
-
-    if scheduler is None:
-        with Parallel(n_jobs=n_jobs, return_as="generator_unordered") as parallel:
-            run_all(parallel)
-        return rows
-    from dask.distributed import Client
-
-    with Client(scheduler) as client, parallel_config(backend="dask", client=client):
-        if progress:
-            print(f"[passive] Dask scheduler {scheduler}: {sum(client.ncores().values())} worker threads", flush=True)
-        with Parallel(n_jobs=-1, return_as="generator_unordered") as parallel:
-            run_all(parallel)
     return rows
 
 
@@ -521,10 +496,7 @@ def evaluate_designs(
     if not isinstance(grid, DesignGrid):
         raise ValueError(f"grid must be a DesignGrid, got {type(grid).__name__}")
     v_ref = check.positive("evaluate_designs", "v_ref", v_ref)
-    if isinstance(n_jobs, bool) or not isinstance(n_jobs, int) or n_jobs == 0:
-        raise ValueError(f"evaluate_designs.n_jobs must be a non-zero integer, got {n_jobs!r}")
-    if scheduler is not None and (not isinstance(scheduler, str) or not scheduler.strip()):
-        raise ValueError(f"evaluate_designs.scheduler must be an address string, got {scheduler!r}")
+    n_jobs, scheduler = check_jobs(n_jobs, scheduler, owner="evaluate_designs.n_jobs")
     designs = grid.designs()
     plan = grid.plan()
     if progress:

@@ -32,10 +32,9 @@ import scipy.linalg
 
 from sebic.model import ActionBounds, Leg, StrideResult
 from sebic.model import validation as check
+from sebic.model.impact_state import STATE_SCALE
 from sebic.model.sensitivity import StrideJacobian
 
-#: Acceptable impact-state deviations (rad, rad, rad/s, rad/s, m/s, m/s) behind the default ``Q``.
-STATE_SCALE = np.array([0.05, 0.05, 0.5, 0.5, 0.1, 0.1])
 #: Default action scales: amplitude share of the bounds' span, sigma share of sigma*, mu (s).
 AMPLITUDE_SHARE = 0.05
 SIGMA_SHARE = 0.25

@@ -55,7 +55,8 @@ def _policy_step(
 
     if retrain:
         from sebic.report.rl_figures import load_training_logs, read_training_log
-        from sebic.rl.training import TrainingConfig, train_phases
+        from sebic.rl.config import TrainingConfig
+        from sebic.rl.training import train_phases
 
         run_dir = Path(out_dir) / "training"
         result = train_phases(TrainingConfig(), progress=progress, out_dir=run_dir)
@@ -77,8 +78,8 @@ def _robustness_step(
     doc: Document, controller: PolicyController | None, n_jobs: int, progress: bool
 ) -> dict[str, float]:
     """The robustness section for open loop, LQR and (if it walks) the policy; returns the study's timings."""
-    from sebic.analysis.controllers import baseline_controllers
     from sebic.analysis.robustness import compute_robustness
+    from sebic.control import baseline_controllers
     from sebic.report.robustness_section import add_robustness_section
 
     ctrls: list[Any] = list(baseline_controllers().values())

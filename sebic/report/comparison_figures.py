@@ -2,7 +2,7 @@
 path, joint angles and ground forces over a normalised gait cycle, and a table of gait metrics.
 
 Every figure takes ``runs``: controller name -> its strides with trajectories
-(:meth:`sebic.rl.evaluation.PolicyEvaluation.trajectories`; the paper uses 21). Each stride runs
+(:meth:`sebic.control.evaluation.PolicyEvaluation.trajectories`; the paper uses 21). Each stride runs
 from a touchdown to the next; its gait cycle is ``100 (t - t_touchdown) / stride_time`` %, stance
 first. One column per controller, shared axis limits.
 """
@@ -14,8 +14,8 @@ from collections.abc import Mapping, Sequence
 import numpy as np
 from matplotlib.figure import Figure
 
+from sebic.control.evaluation import PolicyEvaluation
 from sebic.model import StrideResult
-from sebic.rl.evaluation import PolicyEvaluation
 
 #: Points of the normalised gait cycle (0 to 100 % in steps of 0.1 %: fine enough for the ground force's
 #: few-millisecond peaks in strides of about 0.4 s).

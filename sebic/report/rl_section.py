@@ -76,7 +76,8 @@ def _fmt(v: Any, fmt: str = ".3g") -> str:
 
 
 def _network_text(policy: PolicyController | None, logs: Mapping[str, Mapping[str, Any]]) -> str:
-    from sebic.rl.training import PAPER_PARAMETERS, mlp_parameter_count
+    from sebic.rl.config import PAPER_PARAMETERS
+    from sebic.rl.training import mlp_parameter_count
 
     n = network_size(policy, logs)
     arch = None
@@ -252,10 +253,10 @@ def add_rl_section(
     one), the start of every evaluation and the source of the open loop and LQR. ``eval_strides``
     strides are run per controller; the gait comparison uses the last ``cycle_strides`` of them.
     """
-    from sebic.analysis.controllers import baseline_controllers
+    from sebic.control import baseline_controllers
+    from sebic.control.evaluation import evaluate_controller
     from sebic.report.comparison_figures import comparison_figures, comparison_table
     from sebic.report.rl_figures import load_training_logs
-    from sebic.rl.evaluation import evaluate_controller
 
     timings: dict[str, float] = {}
     t = time.perf_counter()
@@ -296,7 +297,7 @@ def add_rl_section(
     doc.add(
         f"### Evaluation over {eval_strides} strides\n\n"
         f"Each controller from the baseline's fixed point, without noise, for {eval_strides} strides "
-        "(`sebic.rl.evaluation.evaluate_controller`, the training env's metrics and reward terms; R_t under the "
+        "(`sebic.control.evaluation.evaluate_controller`, the training env's metrics and reward terms; R_t under the "
         f"phase-3 weights; mean velocity is hip travel over time; v_ref = {v_ref:g} m/s). The targets: no "
         f"termination, mean velocity within 5 % of v_ref, R_s = 2 on every stride. The policy {verdict}.{end}\n\n"
         + _targets_table(evaluations)

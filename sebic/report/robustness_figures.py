@@ -22,7 +22,8 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, PulseSweep, RobustnessResults, state_distance
+from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, PulseSweep, RobustnessResults
+from sebic.model import scaled_distance
 
 #: Line colours per controller, in order of appearance.
 COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
@@ -60,7 +61,7 @@ def case_traces(results: RobustnessResults, key: str, direction: int = 1) -> Fig
         top.plot(k, run.R_t, color=color, lw=1.5, marker=".", ms=3, label=f"{name}: {_outcome(c)}")
         if not c.survived and c.failed_at is not None:
             top.plot([k[-1]], [run.R_t[-1]], "x", color=color, ms=9, mew=2)
-        dev = state_distance(run.impact_states, ref.impact_states)
+        dev = scaled_distance(run.impact_states, ref.impact_states)
         bottom.semilogy(np.arange(len(dev)), np.maximum(dev, 1e-12), color=color, lw=1.5, marker=".", ms=3)
         if c.recovery is not None:
             bottom.semilogy([c.recovery], [max(dev[c.recovery], 1e-12)], "o", color=color, ms=7, mfc="none", mew=2)

@@ -1,7 +1,7 @@
 """sebic.rl: the hopper as a reinforcement-learning problem, one decision per stride.
 
-- :mod:`sebic.rl.rewards`: the paper's per-stride reward terms (R_s, R_f, R_v, R_e) and the
-  three training phases' weights (Table 2).
+- The reward terms (R_s, R_f, R_v, R_e), Table 2's phase weights and the controller evaluation
+  live in the torch-free :mod:`sebic.control` (re-exported here).
 - :mod:`sebic.rl.env`: :class:`SebicEnv`, a Gymnasium env whose step is one stride (observation:
   the 6-D impact state; action: the six pulse parameters scaled to ``[-1, 1]``).
 - :mod:`sebic.rl.vec_env`: :class:`SebicVecEnv`, an SB3 ``VecEnv`` of ``n`` envs simulated in one
@@ -10,8 +10,7 @@
 - :mod:`sebic.rl.training`: three-phase TD3 (:func:`train_phases`, :class:`TrainingConfig`), with the
   warm start of :mod:`sebic.rl.warm_start`, :class:`~sebic.rl.td3_bc.TD3BC`, and run directories
   (:mod:`sebic.rl.checkpoints`).
-- :mod:`sebic.rl.evaluation` / :mod:`sebic.rl.policy`: a policy's gait against the targets, and the
-  shipped policy (:func:`load_policy`).
+- :mod:`sebic.rl.policy`: a trained policy as a stride controller, and the shipped one (:func:`load_policy`).
 
 >>> from sebic.rl import SebicEnv
 >>> env = SebicEnv()
@@ -21,11 +20,12 @@
 'ok'
 """
 
+from sebic.control.evaluation import PolicyEvaluation, evaluate_controller
+from sebic.control.rewards import PHASES, SWITCH_DISTANCE, TERMS, RewardWeights, reward_terms, total
+from sebic.rl.config import PhaseConfig, TrainingConfig, TrainingResult
 from sebic.rl.env import DEFAULT_RESET_NOISE, OBSERVATION_HIGH, OBSERVATION_NAMES, EnvConfig, SebicEnv
-from sebic.rl.evaluation import PolicyEvaluation, evaluate_controller
 from sebic.rl.policy import PolicyController, load_policy
-from sebic.rl.rewards import PHASES, SWITCH_DISTANCE, TERMS, RewardWeights, reward_terms, total
-from sebic.rl.training import PhaseConfig, TrainingConfig, TrainingResult, train_phases
+from sebic.rl.training import train_phases
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig
 

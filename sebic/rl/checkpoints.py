@@ -23,18 +23,16 @@ import pickle
 import random
 import shutil
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
 import numpy as np
 import torch as th
 from stable_baselines3 import TD3
 
 from sebic.optim import Gait
+from sebic.rl.config import PhaseResult, TrainingConfig, TrainingResult
 from sebic.rl.td3_bc import TD3BC
 from sebic.rl.vec_env import SebicVecEnv
-
-if TYPE_CHECKING:
-    from sebic.rl.training import PhaseResult, TrainingConfig, TrainingResult
 
 STAGES = ("warm", "phase1", "phase2", "phase3")
 EPISODE_COLUMNS = ("phase", "end", "return", "length", "R_s", "R_f", "R_v", "R_e")
@@ -110,10 +108,7 @@ class RunDirectory:
         (folder / "stage.json").unlink(missing_ok=True)
         model.save(folder / "model.zip")
         model.save_replay_buffer(folder / "buffer.pkl")
-        envs = [
-            {"rng": e.np_random.bit_generator.state, "visited": e._visited.copy(), "n_visited": e._n_visited}
-            for e in env.envs
-        ]
+        envs = [e.get_state() for e in env.envs]
         # SB3's action noise draws from NumPy's legacy global generator, so its state is saved too.
         rng = {
             "python": random.getstate(),
@@ -134,8 +129,6 @@ class RunDirectory:
 
         Returns ``(model, finished phase results, warm-start record or None)``.
         """
-        from sebic.rl.training import PhaseResult
-
         done = self.finished()
         if not done:
             return None
@@ -150,9 +143,7 @@ class RunDirectory:
         np.random.set_state(rng["numpy"])  # noqa: NPY002
         th.set_rng_state(rng["torch"])
         for e, state in zip(env.envs, rng["envs"], strict=True):
-            e.np_random.bit_generator.state = state["rng"]
-            e._visited[:] = state["visited"]
-            e._n_visited = state["n_visited"]
+            e.set_state(state)
         env.sim_seconds = rng["sim_seconds"]
         env._reset_seeds()  # TD3.load re-seeded the env; its RNG states above are the ones to continue from
         results = [

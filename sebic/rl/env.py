@@ -3,13 +3,13 @@
 The agent acts once per stride, at touchdown: it reads the impact state and chooses the two
 Gaussian foot-force pulses of the coming stance (paper sections 2-2 to 2-4). The simulator
 (:meth:`sebic.model.Leg.stride`) then runs to the next touchdown, where the reward is computed
-(:mod:`sebic.rl.rewards`) and the next decision is due.
+(:mod:`sebic.control.rewards`) and the next decision is due.
 """
 
 from __future__ import annotations
 
+import dataclasses
 import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -18,14 +18,14 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sebic.model import ACTION_NAMES, HipDisturbance, Leg, StrideResult
+from sebic.control.episode import EpisodeProgress, score_stride
+from sebic.control.rewards import RewardWeights
+from sebic.model import ACTION_NAMES, IMPACT_NAMES, STATE_SCALE, HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
-from sebic.optim.stride_feedback import STATE_SCALE
-from sebic.rl.rewards import RewardWeights, reward_terms, total
 
-#: Names of the observation's entries (the impact state, DESIGN.md conventions).
-OBSERVATION_NAMES: tuple[str, ...] = ("theta_hip", "theta_knee", "omega_hip", "omega_knee", "v_x", "v_y")
+#: Names of the observation's entries: the impact state's (:data:`sebic.model.IMPACT_NAMES`).
+OBSERVATION_NAMES: tuple[str, ...] = IMPACT_NAMES
 #: Observation box half-widths: angles (rad), joint rates (rad/s), hip velocity (m/s).
 OBSERVATION_HIGH = np.array([2 * np.pi, 2 * np.pi, 200.0, 200.0, 50.0, 50.0], dtype=np.float32)
 #: Default reset noise (standard deviations, rad, rad, rad/s, rad/s, m/s, m/s): half the stride
@@ -84,10 +84,8 @@ class EnvConfig:
         if np.any(noise < 0):
             raise ValueError(f"EnvConfig.reset_noise must be non-negative, got {noise.tolist()}")
         object.__setattr__(self, "reset_noise", tuple(float(x) for x in noise))
-        limit = self.f_v_limit
-        if not (isinstance(limit, numbers.Real) and not isinstance(limit, bool) and limit > 0):
-            raise ValueError(f"EnvConfig.f_v_limit must be a positive number (or math.inf), got {limit!r}")
-        object.__setattr__(self, "f_v_limit", float(limit))
+        limit = check.real("EnvConfig", "f_v_limit", self.f_v_limit, low=0.0, high=math.inf, high_open=False)
+        object.__setattr__(self, "f_v_limit", limit)
         check.choice("EnvConfig", "observation", self.observation, OBSERVATIONS)
         if self.disturbance is not None and not isinstance(self.disturbance, HipDisturbance):
             raise ValueError(f"EnvConfig.disturbance must be a HipDisturbance, got {type(self.disturbance).__name__}")
@@ -96,6 +94,19 @@ class EnvConfig:
     def reward_weights(self) -> RewardWeights:
         """``weights`` if given, else the weights of ``phase``."""
         return self.weights if self.weights is not None else RewardWeights.phase(self.phase)
+
+
+@dataclass(frozen=True)
+class StrideRequest:
+    """A stride to simulate (:meth:`SebicEnv.begin_step`): from ``impact_state`` (6,) with action
+    ``theta`` (6,, physical units) at episode time ``t0`` (s) under ``disturbance``; ``clipped``
+    says whether the scaled action had to be clipped into ``[-1, 1]``."""
+
+    impact_state: np.ndarray
+    theta: np.ndarray
+    t0: float
+    clipped: bool
+    disturbance: HipDisturbance | None = None
 
 
 class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
@@ -140,9 +151,9 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     clipped to it (``info["action_clipped"]``); a NaN entry raises ``ValueError``; so does a wrong
     shape. The pulses act at the foot only while it is in contact.
 
-    **Reward** ``R_t = w_s R_s + w_f R_f + w_v R_v + w_e R_e`` per stride (:mod:`sebic.rl.rewards`),
+    **Reward** ``R_t = w_s R_s + w_f R_f + w_v R_v + w_e R_e`` per stride (:mod:`sebic.control.rewards`),
     weights from ``config.phase`` / ``config.weights`` or :meth:`set_weights`. ``info`` holds each
-    term, so any phase's reward can be recomputed exactly with :func:`sebic.rl.rewards.total`.
+    term, so any phase's reward can be recomputed exactly with :func:`sebic.control.rewards.total`.
 
     **Start state** ``reset_mode="baseline"``: the baseline gait's fixed point plus
     ``N(0, reset_noise^2)`` noise per entry from ``self.np_random`` (same seed, same start).
@@ -199,9 +210,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._visited = np.zeros((self.config.visited_capacity, 6))
         self._n_visited = 0  # total ever stored; the buffer holds min(n, capacity)
         self._state: np.ndarray | None = None
-        self._t = 0.0
-        self._distance = 0.0
-        self._strides = 0
+        self._progress = EpisodeProgress()
         self._done = True
 
     # ---- public helpers ---------------------------------------------------------------------
@@ -255,25 +264,28 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             state = self._start + self._noise * self.np_random.standard_normal(6)
             source = "baseline"
         self._state = state
-        self._t = 0.0
-        self._distance = 0.0
-        self._strides = 0
+        self._progress = EpisodeProgress()
         self._done = False
         obs, _ = self._observe(state)
         return obs, {"impact_state": state.copy(), "reset_source": source}
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        theta, clipped = self._begin_step(action)
-        result = self.leg.stride(self._state, theta, t0=self._t, disturbance=self.config.disturbance)
-        return self._end_step(theta, clipped, result)
+        request = self.begin_step(action)
+        result = self.leg.stride(request.impact_state, request.theta, t0=request.t0, disturbance=request.disturbance)
+        return self.end_step(request, result)
 
     def close(self) -> None:
         """Nothing to release."""
 
     # ---- the step, in two halves (SebicVecEnv simulates between them, batched) ----------------
 
-    def _begin_step(self, action: np.ndarray) -> tuple[np.ndarray, bool]:
-        """Validate ``action`` (6,) and map it to physical units; returns ``(theta (6,), clipped)``."""
+    def begin_step(self, action: np.ndarray) -> StrideRequest:
+        """First half of :meth:`step`: validate ``action`` (6,) and return the stride to simulate.
+
+        ``step(a)`` is ``end_step(req, leg.stride(req.impact_state, req.theta, t0=req.t0,
+        disturbance=req.disturbance))`` with ``req = begin_step(a)``; a batched caller
+        (:class:`~sebic.rl.vec_env.SebicVecEnv`) simulates many requests in one call in between.
+        """
         if self._done or self._state is None:
             raise RuntimeError("the episode has ended (or never started); call reset()")
         try:
@@ -287,26 +299,21 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             names = [ACTION_NAMES[i] for i in np.flatnonzero(bad)]
             raise ValueError(f"action has NaN in {names}: {a.tolist()}")
         clipped = bool(np.any(np.abs(a) > 1.0))
-        return self.bounds.from_unit(a), clipped
+        return StrideRequest(
+            self._state.copy(), self.bounds.from_unit(a), self._progress.t, clipped, self.config.disturbance
+        )
 
-    def _end_step(
-        self, theta: np.ndarray, clipped: bool, result: StrideResult
+    def end_step(
+        self, request: StrideRequest, result: StrideResult
     ) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
-        """Score the stride ``result``, advance the episode and build the step's return."""
+        """Second half of :meth:`step`: score ``result`` (the simulated ``request``), advance the episode
+        and return ``(observation, reward, terminated, truncated, info)``."""
+        theta, clipped = request.theta, request.clipped
         cfg = self.config
-        terms = reward_terms(result, self._distance, cfg.v_ref)
-        reward = total(terms, self._weights)
-        length = result.stride_length if math.isfinite(result.stride_length) else 0.0
-        self._distance += length
-        self._t += result.stride_time if math.isfinite(result.stride_time) else 0.0
-        self._strides += 1
-        termination = ""
-        if not result.ok:
-            termination = "status"
-        elif not result.int_hip_surface <= cfg.f_v_limit:
-            termination = "f_v_limit"
-        terminated = termination != ""
-        truncated = not terminated and self._strides >= cfg.max_strides
+        scored = score_stride(result, self._progress, v_ref=cfg.v_ref, weights=self._weights, f_v_limit=cfg.f_v_limit)
+        terms, reward, termination = scored.terms, scored.reward, scored.termination
+        terminated = scored.terminated
+        truncated = not terminated and self._progress.strides >= cfg.max_strides
         state = np.asarray(result.impact_state, dtype=float).copy()
         obs, obs_clipped = self._observe(state)
         if not terminated and not obs_clipped:
@@ -330,11 +337,39 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             action_clipped=clipped,
             observation_clipped=obs_clipped,
             impact_state=state.copy(),
-            distance=self._distance,
-            t=self._t,
-            stride=self._strides,
+            distance=self._progress.distance,
+            t=self._progress.t,
+            stride=self._progress.strides,
         )
         return obs, float(reward), bool(terminated), bool(truncated), info
+
+    # ---- the env's complete state (checkpoints) -----------------------------------------------
+
+    def get_state(self) -> dict[str, Any]:
+        """Everything that makes this env's future: its RNG, visited-state buffer, reward weights and
+        episode (a picklable dict; :meth:`set_state` restores it exactly)."""
+        return {
+            "rng": self.np_random.bit_generator.state,
+            "visited": self._visited.copy(),
+            "n_visited": self._n_visited,
+            "weights": self._weights.as_array().tolist(),
+            "state": None if self._state is None else self._state.copy(),
+            "progress": dataclasses.asdict(self._progress),
+            "done": self._done,
+        }
+
+    def set_state(self, state: dict[str, Any]) -> None:
+        """Restore what :meth:`get_state` returned (from an env of the same config)."""
+        visited = np.asarray(state["visited"], dtype=float)
+        if visited.shape != self._visited.shape:
+            raise ValueError(f"visited buffer has shape {visited.shape}, this env's is {self._visited.shape}")
+        self.np_random.bit_generator.state = state["rng"]
+        self._visited[:] = visited
+        self._n_visited = int(state["n_visited"])
+        self._weights = RewardWeights.of(state["weights"])
+        self._state = None if state["state"] is None else np.asarray(state["state"], dtype=float).copy()
+        self._progress = EpisodeProgress(**state["progress"])
+        self._done = bool(state["done"])
 
     def _observe(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
         """The float32 observation (6,) of impact state ``state`` and whether it had to be clipped."""

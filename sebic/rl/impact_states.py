@@ -44,8 +44,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from sebic.model import Leg
-from sebic.optim.stride_feedback import STATE_SCALE, StrideFeedback, action_scales
+from sebic.model import STATE_SCALE, Leg
+from sebic.optim.stride_feedback import StrideFeedback, action_scales
 
 #: Size of the set the shipped state encoder is trained on (70 / 30 split: 10 500 / 4 500).
 DEFAULT_SIZE = 15_000

@@ -17,305 +17,33 @@ One "stride" is one env step of one sub-env (SB3's ``num_timesteps``).
 from __future__ import annotations
 
 import math
-import numbers
 import random
 import time
 from collections.abc import Sequence
-from dataclasses import asdict, dataclass, field
+from dataclasses import asdict
 from pathlib import Path
 from typing import Any
 
 import numpy as np
 import torch as th
-from gymnasium import spaces
 from stable_baselines3 import TD3
-from stable_baselines3.common.buffers import ReplayBuffer
 from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 from tqdm.auto import tqdm
 
-from sebic.model import serialisation
-from sebic.model import validation as check
+from sebic.control.evaluation import evaluate_controller
+from sebic.control.rewards import PHASES, TERMS, RewardWeights
 from sebic.optim import Gait, load_baseline
 from sebic.rl.checkpoints import RunDirectory
+from sebic.rl.config import PhaseResult, TrainingConfig, TrainingResult
 from sebic.rl.env import EnvConfig
-from sebic.rl.evaluation import evaluate_controller
 from sebic.rl.policy import PolicyController, features_kwargs
-from sebic.rl.rewards import PHASES, TERMS, RewardWeights
+from sebic.rl.replay import ReweightableReplayBuffer
 from sebic.rl.td3_bc import TD3BC, FeedbackReference
 from sebic.rl.vec_env import SebicVecEnv
-from sebic.rl.warm_start import WarmStartConfig, clone_actor, collect_demonstrations, warm_up_critics
-
-#: The paper's network size (actor and critics), for comparison with :func:`parameter_count`.
-PAPER_PARAMETERS = 136_500
-
-
-# ---- replay buffer ------------------------------------------------------------------------------
-
-
-def weighted_rewards(terms: np.ndarray, weights: RewardWeights | int | Sequence[float]) -> np.ndarray:
-    """``w . terms`` over the last axis of ``terms`` (..., 4), float64, bit for bit as :func:`sebic.rl.rewards.total`.
-
-    Each row goes through the same ``np.dot`` of two length-4 float64 vectors that
-    :func:`~sebic.rl.rewards.total` uses: vectorised sums (``terms @ w``, an explicit left-to-right
-    sum) differ from it in the last bit for general weights, since ``np.dot`` sums in its own order.
-    About 1 us per row (1 s per million transitions), paid once per phase change.
-    """
-    w = RewardWeights.of(weights).as_array()
-    t = np.asarray(terms, dtype=float)
-    if t.shape[-1:] != (len(TERMS),):
-        raise ValueError(f"terms must have shape (..., {len(TERMS)}), got {t.shape}")
-    flat = t.reshape(-1, len(TERMS))
-    out = np.fromiter((np.dot(w, row) for row in flat), dtype=float, count=len(flat))
-    return out.reshape(t.shape[:-1])
-
-
-class ReweightableReplayBuffer(ReplayBuffer):
-    """A :class:`ReplayBuffer` that keeps each transition's reward terms, ``terms`` (buffer_size, n_envs, 4) float64.
-
-    :meth:`add` reads the terms from ``infos`` (each info must hold :data:`TERMS`); :meth:`reweight`
-    sets ``rewards = float32(w . terms)`` for every stored transition, which is what the env (its
-    reward is :func:`~sebic.rl.rewards.total`, cast to float32 by the VecEnv) would have given.
-    """
-
-    terms: np.ndarray
-
-    def __init__(
-        self, buffer_size: int, observation_space: spaces.Space, action_space: spaces.Space, *args: Any, **kwargs: Any
-    ) -> None:
-        super().__init__(buffer_size, observation_space, action_space, *args, **kwargs)
-        self.terms = np.zeros((self.buffer_size, self.n_envs, len(TERMS)), dtype=np.float64)
-
-    def add(
-        self,
-        obs: np.ndarray,
-        next_obs: np.ndarray,
-        action: np.ndarray,
-        reward: np.ndarray,
-        done: np.ndarray,
-        infos: list[dict[str, Any]],
-    ) -> None:
-        if len(infos) != self.n_envs:
-            raise ValueError(f"expected {self.n_envs} infos, got {len(infos)}")
-        missing = [name for info in infos for name in TERMS if name not in info]
-        if missing:
-            raise ValueError(f"infos lack the reward terms {sorted(set(missing))}")
-        self.terms[self.pos] = [[float(info[name]) for name in TERMS] for info in infos]
-        super().add(obs, next_obs, action, reward, done, infos)
-
-    @property
-    def n_stored(self) -> int:
-        """Number of stored time indices (each holds ``n_envs`` transitions)."""
-        return self.buffer_size if self.full else self.pos
-
-    def reweight(self, weights: RewardWeights | int | Sequence[float]) -> None:
-        """Recompute every stored reward for ``weights`` (a phase, a :class:`RewardWeights` or four numbers)."""
-        n = self.n_stored
-        self.rewards[:n] = weighted_rewards(self.terms[:n], weights).astype(np.float32)
-
-
-# ---- configuration --------------------------------------------------------------------------------
-
-
-@dataclass(frozen=True)
-class PhaseConfig:
-    """Stopping rule of one phase.
-
-    - ``max_strides``: the cap on the phase's strides.
-    - Plateau: every ``patience`` strides (once ``window`` episodes of the phase have ended) the mean
-      return of the last ``window`` episodes is compared with its value ``patience`` strides earlier;
-      if it rose by less than ``tolerance`` and the phase has run ``min_strides``, the phase stops.
-      ``tolerance=-math.inf`` disables it.
-    """
-
-    max_strides: int = 40_000
-    window: int = 50
-    patience: int = 5_000
-    tolerance: float = 0.5
-    min_strides: int = 20_000
-
-    def __post_init__(self) -> None:
-        object.__setattr__(self, "min_strides", check.integer("PhaseConfig", "min_strides", self.min_strides, 0))
-        for name in ("max_strides", "window", "patience"):
-            object.__setattr__(self, name, check.integer("PhaseConfig", name, getattr(self, name)))
-        tol = self.tolerance
-        if not isinstance(tol, numbers.Real) or isinstance(tol, bool) or math.isnan(tol) or tol == math.inf:
-            raise ValueError(f"PhaseConfig.tolerance must be a real number (or -inf), got {tol!r}")
-        object.__setattr__(self, "tolerance", float(tol))
-
-
-@dataclass(frozen=True)
-class TrainingConfig:
-    """Settings of :func:`train_phases`.
-
-    - ``phases``: one :class:`PhaseConfig` per phase 1, 2, 3 (the weights are Table 2's).
-    - ``warm_start``: how to start from the baseline (:class:`~sebic.rl.warm_start.WarmStartConfig`);
-      ``None`` is a cold start, with ``learning_starts`` random-action strides before phase 1.
-    - ``net_arch``: hidden layers of the actor and of each of the twin critics (the paper's 256, 256).
-    - ``n_envs``: sub-envs stepped in one batched simulator call; one gradient step per stride.
-    - ``env``: the env's config (its ``phase`` / ``weights`` are overridden per phase). Training
-      resets from visited impact states, as the paper does.
-    - ``action_noise``: std of TD3's Gaussian exploration noise on the scaled action (0.05: the
-      baseline's stride feedback survives it; 0.1 often falls, see the warm start).
-    - ``eval_every`` / ``eval_strides``: every so many strides the deterministic policy runs
-      ``eval_strides`` strides from the baseline's fixed point (:func:`~sebic.rl.evaluation.evaluate_controller`).
-    - ``torch_threads``: threads for torch (1 is fastest for these small networks on 2 cores).
-    - ``encoder``: a saved :class:`~sebic.rl.encoder.StateEncoder` (``.pt`` path): the networks then
-      see the paper's 3-D code of the impact state (:class:`~sebic.rl.policy.EncodedImpactState`,
-      saved inside the policy); ``None``: the 6-D impact state, normalised.
-    - ``bc_alpha``: with a warm start, the actor is also pulled towards the baseline's stride
-      feedback (:class:`~sebic.rl.td3_bc.TD3BC`, TD3+BC's ``alpha``; smaller pulls harder relative
-      to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
-    """
-
-    seed: int = 0
-    phases: tuple[PhaseConfig, PhaseConfig, PhaseConfig] = (PhaseConfig(), PhaseConfig(), PhaseConfig())
-    warm_start: WarmStartConfig | None = field(default_factory=WarmStartConfig)
-    learning_starts: int = 1_000
-    net_arch: tuple[int, ...] = (256, 256)
-    n_envs: int = 4
-    env: EnvConfig = field(default_factory=lambda: EnvConfig(reset_mode="visited"))
-    buffer_size: int = 300_000
-    batch_size: int = 256
-    learning_rate: float = 3e-4
-    gamma: float = 0.99
-    tau: float = 0.005
-    action_noise: float = 0.05
-    eval_every: int = 5_000
-    eval_strides: int = 100
-    torch_threads: int = 1
-    bc_alpha: float | None = 2.5
-    encoder: str | None = None
-
-    def __post_init__(self) -> None:
-        if self.encoder is not None and not isinstance(self.encoder, str | Path):
-            raise ValueError(f"TrainingConfig.encoder must be a path to a state encoder file, got {self.encoder!r}")
-        if self.encoder is not None:
-            object.__setattr__(self, "encoder", str(self.encoder))
-        if self.bc_alpha is not None:
-            alpha = self.bc_alpha
-            if isinstance(alpha, bool) or not isinstance(alpha, numbers.Real) or not 0 < alpha < math.inf:
-                raise ValueError(f"TrainingConfig.bc_alpha must be a positive number or None, got {alpha!r}")
-            object.__setattr__(self, "bc_alpha", float(alpha))
-        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
-            raise ValueError(f"TrainingConfig.seed must be an integer, got {self.seed!r}")
-        object.__setattr__(self, "seed", int(self.seed))
-        phases = tuple(self.phases)
-        if len(phases) != len(PHASES) or not all(isinstance(p, PhaseConfig) for p in phases):
-            raise ValueError(f"TrainingConfig.phases must be {len(PHASES)} PhaseConfig, got {self.phases!r}")
-        object.__setattr__(self, "phases", phases)
-        if self.warm_start is not None and not isinstance(self.warm_start, WarmStartConfig):
-            raise ValueError(f"TrainingConfig.warm_start must be a WarmStartConfig or None, got {self.warm_start!r}")
-        object.__setattr__(
-            self, "learning_starts", check.integer("TrainingConfig", "learning_starts", self.learning_starts, 0)
-        )
-        arch = tuple(self.net_arch)
-        if not arch:
-            raise ValueError("TrainingConfig.net_arch must have at least one hidden layer")
-        object.__setattr__(self, "net_arch", tuple(check.integer("TrainingConfig", "net_arch", h) for h in arch))
-        for name in ("n_envs", "buffer_size", "batch_size", "eval_every", "eval_strides", "torch_threads"):
-            object.__setattr__(self, name, check.integer("TrainingConfig", name, getattr(self, name)))
-        if not isinstance(self.env, EnvConfig):
-            raise ValueError(f"TrainingConfig.env must be an EnvConfig, got {type(self.env).__name__}")
-        for name, low, high in (("learning_rate", 0.0, math.inf), ("gamma", 0.0, 1.0), ("tau", 0.0, 1.0)):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (low < value <= high):
-                raise ValueError(f"TrainingConfig.{name} must be in ({low}, {high}], got {value!r}")
-            object.__setattr__(self, name, float(value))
-        noise = self.action_noise
-        if isinstance(noise, bool) or not isinstance(noise, numbers.Real) or not (0.0 <= noise < math.inf):
-            raise ValueError(f"TrainingConfig.action_noise must be a finite number >= 0, got {noise!r}")
-        object.__setattr__(self, "action_noise", float(noise))
-
-    def to_dict(self) -> dict[str, Any]:
-        """Plain dict (JSON-ready; infinities stay floats)."""
-        return serialisation.to_dict(self)
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> TrainingConfig:
-        """Inverse of :meth:`to_dict`; unknown or ill-typed entries raise ``ValueError`` naming them."""
-        return serialisation.from_dict(cls, data)
-
-
-# ---- results --------------------------------------------------------------------------------------
-
-
-@dataclass
-class PhaseResult:
-    """One phase: ``strides`` used, whether it stopped on the ``plateau`` (else at the cap), its
-    ``episodes`` (each a dict ``phase, end, return, length, R_s, R_f, R_v, R_e``: ``end`` is the
-    agent's stride count when the episode ended, the rest sums over the episode's strides), the
-    plateau ``checkpoints`` ``(strides, mean return)`` and the periodic ``evaluations`` (each the
-    :meth:`~sebic.rl.evaluation.PolicyEvaluation.summary` of the deterministic policy plus ``end``)."""
-
-    phase: int
-    weights: RewardWeights
-    strides: int
-    plateau: bool
-    episodes: list[dict[str, float]]
-    checkpoints: list[tuple[int, float]]
-    evaluations: list[dict[str, Any]] = field(default_factory=list)
-    seconds: float = 0.0
-
-    def to_dict(self) -> dict[str, Any]:
-        return {
-            "phase": self.phase,
-            "weights": self.weights.as_array().tolist(),
-            "strides": self.strides,
-            "plateau": self.plateau,
-            "episodes": self.episodes,
-            "checkpoints": [list(c) for c in self.checkpoints],
-            "evaluations": self.evaluations,
-            "seconds": self.seconds,
-        }
-
-    @classmethod
-    def from_dict(cls, data: dict[str, Any]) -> PhaseResult:
-        return cls(
-            int(data["phase"]),
-            RewardWeights.of(data["weights"]),
-            int(data["strides"]),
-            bool(data["plateau"]),
-            list(data["episodes"]),
-            [(int(a), float(b)) for a, b in data["checkpoints"]],
-            list(data.get("evaluations", [])),
-            float(data.get("seconds", 0.0)),
-        )
-
-
-@dataclass
-class TrainingResult:
-    """The trained ``model`` (its ``replay_buffer`` re-weighted to the last phase), one :class:`PhaseResult`
-    per phase, the network size, the warm start's report (``None`` for a cold start) and timings:
-    ``seconds`` (wall time of this call, resumed parts excluded), ``sim_seconds`` (time inside the
-    env's step, i.e. simulating and scoring strides)."""
-
-    model: TD3
-    phases: list[PhaseResult]
-    parameters: int
-    warm_start: dict[str, Any] | None = None
-    seconds: float = 0.0
-    sim_seconds: float = 0.0
-    best_policy: Path | None = None
-
-    @property
-    def episodes(self) -> list[dict[str, float]]:
-        """Every phase's episode log, in order."""
-        return [ep for p in self.phases for ep in p.episodes]
-
-    def summary(self) -> dict[str, Any]:
-        """JSON-ready: per-phase strides, plateau, episodes, final evaluation; warm start; timings."""
-        return {
-            "parameters": self.parameters,
-            "paper_parameters": PAPER_PARAMETERS,
-            "warm_start": self.warm_start,
-            "seconds": self.seconds,
-            "sim_seconds": self.sim_seconds,
-            "sim_share": self.sim_seconds / self.seconds if self.seconds > 0 else math.nan,
-            "phases": [p.to_dict() for p in self.phases],
-        }
+from sebic.rl.warm_start import clone_actor, collect_demonstrations, warm_up_critics
 
 
 def parameter_count(model: TD3) -> int:

@@ -21,10 +21,10 @@ import gymnasium as gym
 import numpy as np
 from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices, VecEnvObs, VecEnvStepReturn
 
+from sebic.control.rewards import RewardWeights
 from sebic.model import Leg
 from sebic.optim import Gait, load_baseline
 from sebic.rl.env import EnvConfig, SebicEnv
-from sebic.rl.rewards import RewardWeights
 
 
 class SebicVecEnv(VecEnv):
@@ -80,17 +80,17 @@ class SebicVecEnv(VecEnv):
             raise RuntimeError("step_wait() without step_async()")
         actions, self._actions = self._actions, None
         t = time.perf_counter()
-        begun = [env._begin_step(actions[i]) for i, env in enumerate(self.envs)]
-        states = np.stack([env._state for env in self.envs])
-        thetas = np.stack([theta for theta, _ in begun])
-        t0s = np.array([env._t for env in self.envs])
+        requests = [env.begin_step(actions[i]) for i, env in enumerate(self.envs)]
+        states = np.stack([r.impact_state for r in requests])
+        thetas = np.stack([r.theta for r in requests])
+        t0s = np.array([r.t0 for r in requests])
         results = self.leg.strides(states, thetas, t0=t0s, disturbance=self.config.disturbance)
         obs = np.zeros((self.num_envs, 6), dtype=np.float32)
         rewards = np.zeros(self.num_envs, dtype=np.float32)
         dones = np.zeros(self.num_envs, dtype=bool)
         infos: list[dict[str, Any]] = []
         for i, env in enumerate(self.envs):
-            o, r, terminated, truncated, info = env._end_step(begun[i][0], begun[i][1], results[i])
+            o, r, terminated, truncated, info = env.end_step(requests[i], results[i])
             info["TimeLimit.truncated"] = truncated and not terminated
             dones[i] = terminated or truncated
             rewards[i] = r

@@ -20,7 +20,6 @@ Then TD3 trains as usual, with no random-action phase (``learning_starts = 0``).
 from __future__ import annotations
 
 import math
-import numbers
 import time
 from dataclasses import asdict, dataclass
 from typing import Any
@@ -34,12 +33,6 @@ from stable_baselines3.common.utils import polyak_update
 from sebic.model import validation as check
 from sebic.optim.stride_feedback import StrideFeedback
 from sebic.rl.vec_env import SebicVecEnv
-
-
-def _real(name: str, value: Any, low: float, high: float = math.inf) -> float:
-    if isinstance(value, bool) or not isinstance(value, numbers.Real) or not (low < value < high):
-        raise ValueError(f"WarmStartConfig.{name} must be a number in ({low}, {high}), got {value!r}")
-    return float(value)
 
 
 @dataclass(frozen=True)
@@ -70,11 +63,14 @@ class WarmStartConfig:
         if isinstance(noise, str | bytes) or not hasattr(noise, "__iter__"):
             raise ValueError(f"WarmStartConfig.demo_noise must be a sequence of numbers, got {noise!r}")
         values = tuple(noise)
-        if not values or any(isinstance(v, bool) or not isinstance(v, numbers.Real) or not 0 <= v < 1 for v in values):
-            raise ValueError(f"WarmStartConfig.demo_noise must be non-empty numbers in [0, 1), got {noise!r}")
+        if not values:
+            raise ValueError("WarmStartConfig.demo_noise must not be empty")
+        values = tuple(
+            check.real("WarmStartConfig", "demo_noise", v, low=0.0, high=1.0, low_open=False) for v in values
+        )
         object.__setattr__(self, "demo_noise", tuple(float(v) for v in values))
-        object.__setattr__(self, "tolerance", _real("tolerance", self.tolerance, 0.0))
-        object.__setattr__(self, "clone_lr", _real("clone_lr", self.clone_lr, 0.0))
+        object.__setattr__(self, "tolerance", check.real("WarmStartConfig", "tolerance", self.tolerance, low=0.0))
+        object.__setattr__(self, "clone_lr", check.real("WarmStartConfig", "clone_lr", self.clone_lr, low=0.0))
 
     def to_dict(self) -> dict[str, Any]:
         return asdict(self)

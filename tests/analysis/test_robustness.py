@@ -12,14 +12,10 @@ from pathlib import Path
 import numpy as np
 import pytest
 
-from sebic.analysis.controllers import OpenLoop, baseline_controllers
 from sebic.analysis.robustness import (
     PAPER_PUSHES,
     PAPER_TABLE3,
-    PHASE3_WEIGHTS,
-    PUSH_CLOCK,
     QUICK_PROTOCOL,
-    STEADY_DISTANCE,
     CaseResult,
     PulseGrid,
     PulseSweep,
@@ -28,22 +24,24 @@ from sebic.analysis.robustness import (
     RobustnessProtocol,
     RobustnessResults,
     RunSeries,
-    case_metrics,
+    compute_robustness,
     constant_push_limits,
     paper_cases,
-    parallel_map,
-    period_distance,
     run_paper_cases,
     run_pushes,
-    run_robustness,
+    save_results,
     sweep_pulses,
     table3,
-    table3_rows,
-    warm_start,
 )
+from sebic.analysis.robustness.metrics import case_metrics, period_distance
+from sebic.analysis.robustness.protocol import PHASE3_WEIGHTS, PUSH_CLOCK, STEADY_DISTANCE
+from sebic.analysis.robustness.results import table3_rows, write_csv
+from sebic.analysis.robustness.runs import warm_start
+from sebic.control import OpenLoop, baseline_controllers
+from sebic.control.rewards import PHASES, reward_terms, total
 from sebic.model import Leg
 from sebic.optim import Gait, load_baseline
-from sebic.rl.rewards import PHASES, reward_terms, total
+from sebic.parallel import parallel_map
 
 #: A short protocol for the tests: 2 warmup strides, 20 after the push's onset.
 SHORT = RobustnessProtocol(warmup=2, n_strides=22, window=10, steady_window=5)
@@ -424,7 +422,6 @@ def test_determinism_and_n_jobs(gait: Gait, bw: float) -> None:
 
 
 def test_section_and_files(small_results: RobustnessResults, tmp_path: Path) -> None:
-    from sebic.analysis.robustness import write_csv
     from sebic.report.document import Document
     from sebic.report.robustness_figures import write_figures
     from sebic.report.robustness_section import add_robustness_section
@@ -456,11 +453,12 @@ def test_section_and_files(small_results: RobustnessResults, tmp_path: Path) -> 
     assert {"settled", "cycle_period", "final_deviation"} <= set(sweep[0])
 
 
-def test_run_robustness_writes_its_files(tmp_path: Path) -> None:
-    """The command-line entry, quick, on the baseline's open loop only (2 jobs)."""
-    paths = run_robustness(tmp_path, quick=True, n_jobs=2, controllers=["open-loop"], progress=False)
+def test_save_results_writes_its_files(tmp_path: Path) -> None:
+    """Quick study on the baseline's open loop only (2 jobs), saved as JSON and CSV."""
+    results = compute_robustness(["open-loop"], quick=True, n_jobs=2, progress=False)
+    paths = save_results(results, tmp_path)
     names = {p.name for p in paths}
-    assert {"robustness.json", "table3.csv", "pulse_sweep.csv", "push_limits.csv", "pulse_sweep.png"} <= names
+    assert {"robustness.json", "table3.csv", "pulse_sweep.csv", "push_limits.csv"} <= names
     back = RobustnessResults.load(tmp_path / "robustness.json")
     assert back.quick and back.controllers == ("open-loop",) and len(back.cases) == 6
     assert all(p.exists() for p in paths)

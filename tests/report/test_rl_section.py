@@ -16,13 +16,13 @@ from typing import Any
 import numpy as np
 import pytest
 
-from sebic.analysis.controllers import baseline_controllers
+from sebic.control import baseline_controllers
+from sebic.control.evaluation import evaluate_controller
 from sebic.optim import load_baseline
 from sebic.report import comparison_figures as cf
 from sebic.report import rl_figures as rf
 from sebic.report.document import Document
 from sebic.report.rl_section import add_rl_section, reach_table
-from sebic.rl.evaluation import evaluate_controller
 from tests.rl.conftest import tiny_config
 
 FIGURES = {"rl_training_curves", "rl_evaluations", "rl_limit_cycles", "rl_foot_path", "rl_joint_cycle", "rl_grf_cycle"}

@@ -6,8 +6,8 @@ import math
 
 import pytest
 
+from sebic.rl.config import PhaseConfig, TrainingConfig
 from sebic.rl.env import EnvConfig
-from sebic.rl.training import PhaseConfig, TrainingConfig
 from sebic.rl.warm_start import WarmStartConfig
 
 

@@ -7,11 +7,12 @@ import pytest
 import torch as th
 from gymnasium import spaces
 
-from sebic.analysis.controllers import StrideController
+from sebic.control.controllers import StrideController
 from sebic.optim import load_baseline
+from sebic.rl.config import TrainingConfig
 from sebic.rl.env import OBSERVATION_HIGH
 from sebic.rl.policy import INPUT_SCALE, ImpactStateFeatures, PolicyController
-from sebic.rl.training import TrainingConfig, make_model
+from sebic.rl.training import make_model
 from sebic.rl.vec_env import SebicVecEnv
 
 BOX = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, dtype=np.float32)

@@ -4,10 +4,10 @@ from __future__ import annotations
 
 import pytest
 
+from sebic.control.evaluation import evaluate_controller
 from sebic.optim import load_baseline
-from sebic.rl.evaluation import evaluate_controller
+from sebic.rl.config import TrainingConfig
 from sebic.rl.policy import load_policy
-from sebic.rl.training import TrainingConfig
 
 
 @pytest.fixture(scope="module")

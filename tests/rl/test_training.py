@@ -9,12 +9,11 @@ import numpy as np
 import pytest
 import torch as th
 
+from sebic.control.rewards import PHASES, TERMS, RewardWeights, total
+from sebic.rl.config import PhaseConfig, TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
-from sebic.rl.rewards import PHASES, TERMS, RewardWeights, total
+from sebic.rl.replay import ReweightableReplayBuffer
 from sebic.rl.training import (
-    PhaseConfig,
-    ReweightableReplayBuffer,
-    TrainingConfig,
     evaluate,
     make_model,
     mlp_parameter_count,

@@ -6,12 +6,13 @@ import numpy as np
 import pytest
 import torch as th
 
+from sebic.control.evaluation import evaluate_controller
+from sebic.control.rewards import TERMS, total
 from sebic.optim import load_baseline
+from sebic.rl.config import TrainingConfig
 from sebic.rl.env import EnvConfig
-from sebic.rl.evaluation import evaluate_controller
 from sebic.rl.policy import PolicyController
-from sebic.rl.rewards import TERMS, total
-from sebic.rl.training import TrainingConfig, make_model, seed_everything
+from sebic.rl.training import make_model, seed_everything
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import (
     WarmStartConfig,

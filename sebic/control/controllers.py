@@ -1,4 +1,4 @@
-"""Stride controllers for the analyses: one decision per stride, batched.
+"""Stride controllers: one decision per stride, batched.
 
 A stride controller (:class:`StrideController`) is any object with
 
@@ -28,20 +28,13 @@ or ``scheduler``); both here do.
 
 from __future__ import annotations
 
-from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Protocol, runtime_checkable
+from typing import Protocol, runtime_checkable
 
 import numpy as np
 
 from sebic.model import validation as check
 from sebic.optim.stride_feedback import StrideFeedback
-
-if TYPE_CHECKING:
-    from sebic.optim import Gait
-
-#: Names of :func:`baseline_controllers`, in order.
-BASELINE_NAMES: tuple[str, ...] = ("open-loop", "LQR")
 
 
 @runtime_checkable
@@ -111,19 +104,6 @@ class Feedback:
         return fb.bounds.clip(fb.theta_star + du)
 
 
-def baseline_controllers(gait: Gait | None = None) -> dict[str, StrideController]:
-    """``{"open-loop": OpenLoop(theta*), "LQR": Feedback(gait.controller())}`` of ``gait``
-    (default: the shipped baseline, :func:`sebic.optim.load_baseline`)."""
-    from sebic.optim import Gait, load_baseline
-
-    gait = load_baseline() if gait is None else gait
-    if not isinstance(gait, Gait):
-        raise ValueError(f"gait must be a Gait, got {type(gait).__name__}")
-    if not gait.ok:
-        raise ValueError(f"gait is a failed gait: {gait.message}")
-    return {"open-loop": OpenLoop(gait.theta), "LQR": Feedback(gait.controller())}
-
-
 def validate_controller(controller: object) -> StrideController:
     """``controller`` itself if it has a non-empty ``name`` string and a callable ``actions``; else ``ValueError``."""
     name = getattr(controller, "name", None)
@@ -136,49 +116,4 @@ def validate_controller(controller: object) -> StrideController:
     return controller
 
 
-def resolve_controllers(
-    controllers: Mapping[str, StrideController] | Iterable[StrideController | str] | None,
-    gait: Gait | None = None,
-) -> tuple[StrideController, ...]:
-    """Controllers as a tuple, in order, names unique.
-
-    ``None`` is :func:`baseline_controllers` of ``gait``; a mapping contributes its values; a
-    sequence may mix controller objects and names of :data:`BASELINE_NAMES` (resolved on
-    ``gait``). An unknown name, a duplicate name, an object that is not a stride controller, or an
-    empty selection raise ``ValueError`` naming it.
-    """
-    if controllers is None:
-        return tuple(baseline_controllers(gait).values())
-    if isinstance(controllers, str):
-        controllers = [controllers]
-    items = list(controllers.values()) if isinstance(controllers, Mapping) else list(controllers)
-    if not items:
-        raise ValueError("no controllers given")
-    baseline: dict[str, StrideController] | None = None
-    out: list[StrideController] = []
-    for item in items:
-        if isinstance(item, str):
-            if item not in BASELINE_NAMES:
-                raise ValueError(
-                    f"unknown controller {item!r}; known by name: {list(BASELINE_NAMES)} "
-                    "(pass other controllers as objects with name and actions)"
-                )
-            baseline = baseline if baseline is not None else baseline_controllers(gait)
-            item = baseline[item]
-        out.append(validate_controller(item))
-    names = [c.name for c in out]
-    dupes = sorted({n for n in names if names.count(n) > 1})
-    if dupes:
-        raise ValueError(f"controller names must be unique, repeated: {dupes}")
-    return tuple(out)
-
-
-__all__ = [
-    "BASELINE_NAMES",
-    "Feedback",
-    "OpenLoop",
-    "StrideController",
-    "baseline_controllers",
-    "resolve_controllers",
-    "validate_controller",
-]
+__all__ = ["Feedback", "OpenLoop", "StrideController", "validate_controller"]

@@ -1,4 +1,4 @@
-"""sebic.rl.evaluation: a controller's gait measured from the fixed point, failures reported not raised."""
+"""sebic.control.evaluation: a controller's gait measured from the fixed point, failures reported not raised."""
 
 from __future__ import annotations
 
@@ -7,10 +7,10 @@ import json
 import numpy as np
 import pytest
 
-from sebic.analysis.controllers import OpenLoop
+from sebic.control.controllers import OpenLoop
+from sebic.control.evaluation import evaluate_controller
+from sebic.control.rewards import TERMS, total
 from sebic.optim import load_baseline
-from sebic.rl.evaluation import evaluate_controller
-from sebic.rl.rewards import TERMS, total
 
 
 @pytest.fixture(scope="module")
@@ -54,8 +54,10 @@ def test_trajectories_re_simulate_the_recorded_strides(gait):
 def test_bad_arguments(gait):
     with pytest.raises(ValueError, match="strides"):
         evaluate_controller(OpenLoop(gait.theta), 0, gait=gait)
-    with pytest.raises(ValueError, match="actions"):
+    with pytest.raises(ValueError, match="stride controller needs a non-empty name"):
         evaluate_controller(object(), 3, gait=gait)
+    with pytest.raises(ValueError, match="no callable actions"):
+        evaluate_controller(type("NoActions", (), {"name": "x"})(), 3, gait=gait)
 
     class Broken:
         name = "broken"

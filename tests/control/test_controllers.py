@@ -6,14 +6,9 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
-from sebic.analysis.controllers import (
-    BASELINE_NAMES,
-    Feedback,
-    OpenLoop,
-    StrideController,
-    baseline_controllers,
-    resolve_controllers,
-)
+from sebic.control import registry
+from sebic.control.controllers import Feedback, OpenLoop, StrideController
+from sebic.control.registry import BASELINE_NAMES, baseline_controllers, resolve, resolve_controllers
 from sebic.optim import Gait, load_baseline
 
 SPREAD = np.array([0.03, 0.03, 0.3, 0.3, 0.2, 0.2])
@@ -65,19 +60,40 @@ def test_actions_reject_bad_states(gait: Gait) -> None:
 
 def test_baseline_controllers_and_resolution(gait: Gait) -> None:
     ctrls = baseline_controllers(gait)
-    assert tuple(ctrls) == BASELINE_NAMES and all(c.name == n for n, c in ctrls.items())
-    assert [c.name for c in resolve_controllers(None, gait)] == list(BASELINE_NAMES)
-    assert [c.name for c in resolve_controllers(["LQR"], gait)] == ["LQR"]
-    assert [c.name for c in resolve_controllers("open-loop", gait)] == ["open-loop"]
-    mixed = resolve_controllers([OpenLoop(gait.theta, name="mine"), "LQR"], gait)
+    assert tuple(ctrls) == ("open-loop", "LQR") and all(c.name == n for n, c in ctrls.items())
+    assert BASELINE_NAMES == ("open-loop", "lqr")
+    assert [c.name for c in resolve_controllers(None, gait=gait)] == ["open-loop", "LQR"]
+    assert [c.name for c in resolve_controllers(["LQR"], gait=gait)] == ["LQR"]
+    assert [c.name for c in resolve_controllers("open-loop", gait=gait)] == ["open-loop"]
+    mixed = resolve_controllers([OpenLoop(gait.theta, name="mine"), "lqr"], gait=gait)
     assert [c.name for c in mixed] == ["mine", "LQR"]
-    with pytest.raises(ValueError, match="unknown controller 'PPO'"):
-        resolve_controllers(["open-loop", "PPO"], gait)
+    with pytest.raises(ValueError, match="unknown controller 'PPO'; known: open-loop, lqr, rl"):
+        resolve_controllers(["open-loop", "PPO"], gait=gait)
     with pytest.raises(ValueError, match="unique.*open-loop"):
-        resolve_controllers(["open-loop", OpenLoop(gait.theta)], gait)
+        resolve_controllers(["open-loop", OpenLoop(gait.theta)], gait=gait)
     with pytest.raises(ValueError, match="no callable actions"):
-        resolve_controllers([type("NoActions", (), {"name": "x"})()], gait)
+        resolve_controllers([type("NoActions", (), {"name": "x"})()], gait=gait)
     with pytest.raises(ValueError, match="name"):
-        resolve_controllers([object()], gait)
+        resolve_controllers([object()], gait=gait)
     with pytest.raises(ValueError, match="no controllers"):
-        resolve_controllers([], gait)
+        resolve_controllers([], gait=gait)
+
+
+def test_registry_names_files_and_plugins(gait: Gait, tmp_path) -> None:
+    """The registry resolves names case-insensitively, files by suffix, and string factories lazily."""
+    lqr = resolve("LQR", gait=gait)
+    assert isinstance(lqr, Feedback) and np.array_equal(lqr.feedback.K, gait.lqr_gain)
+    assert isinstance(resolve(" Open-Loop ", gait=gait), OpenLoop)
+    with pytest.raises(ValueError, match="does not exist"):
+        resolve(tmp_path / "missing.pt", gait=gait)
+    with pytest.raises(ValueError, match="unknown controller .*policy.zip"):
+        resolve(tmp_path / "policy.zip", gait=gait)
+    with pytest.raises(ValueError, match="already registered"):
+        registry.register("lqr", lambda g: OpenLoop(g.theta))
+    # a plugin registered by "module:attribute" is imported only when resolved
+    registry.register("half-open-loop", "tests.control.plugin_controller:half_open_loop")
+    try:
+        ctrl = resolve("half-open-loop", gait=gait)
+        assert ctrl.name == "half" and np.allclose(ctrl.theta, gait.theta / 2)
+    finally:
+        registry._NAMED.pop("half-open-loop")

@@ -1,7 +1,7 @@
 """The per-stride reward of the paper (section 2-3) and its three-phase weights (Table 2).
 
 One stride (touchdown to the next touchdown) earns four terms, computed when it ends
-(DESIGN.md, "Rewards"):
+(the "Rewards" section of the design page, docs/design.md):
 
 ======  ====================================================  ===========================================
 term    value                                                 from :class:`~sebic.model.StrideResult`

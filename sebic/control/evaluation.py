@@ -1,9 +1,10 @@
 """``sebic evaluate``: run a stride controller for a number of strides and measure its gait.
 
 Any stride controller (``actions(states (n, 6)) -> theta (n, 6)`` in physical units: the trained
-policy, the open-loop baseline, the LQR stride feedback) is run in :class:`~sebic.rl.env.SebicEnv`
-from the baseline's fixed point without noise, so the metrics and reward terms are exactly those
-of training. The shipped policy's targets (issue 4) are checked by :meth:`PolicyEvaluation.targets`:
+policy, the open-loop baseline, the LQR stride feedback) is run from the gait's fixed point without
+noise, each stride scored by :func:`sebic.control.episode.score_stride`, the scoring of the
+learning environment, so the metrics and reward terms are exactly those of training. The targets
+of a walking controller are checked by :meth:`PolicyEvaluation.targets`:
 
 - no termination over the strides run (100 for the targets);
 - mean forward velocity within 5 % of ``v_ref`` (the distance-weighted mean: total hip travel over
@@ -19,12 +20,12 @@ from typing import Any
 
 import numpy as np
 
-from sebic.analysis.controllers import StrideController
+from sebic.control.controllers import StrideController, validate_controller
+from sebic.control.episode import EpisodeProgress, score_stride
+from sebic.control.rewards import TERMS, RewardWeights
 from sebic.model import StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
-from sebic.rl.env import EnvConfig, SebicEnv
-from sebic.rl.rewards import TERMS, RewardWeights
 
 #: Relative speed error allowed by the targets.
 SPEED_TOLERANCE = 0.05
@@ -35,7 +36,7 @@ class PolicyEvaluation:
     """``strides`` strides of one controller; per-stride arrays have length ``strides`` (fewer if it ended).
 
     ``impact_states`` (k+1, 6): the start state and each stride's end state; ``thetas`` (k, 6);
-    ``terms`` (k, 4) in :data:`~sebic.rl.rewards.TERMS` order; ``velocity``, ``stance_fraction``,
+    ``terms`` (k, 4) in :data:`~sebic.control.rewards.TERMS` order; ``velocity``, ``stance_fraction``,
     ``effort`` (N s/m), ``friction`` (max |F_x|/F_y over stance), ``peak_grf_bw``, ``stride_time``
     (s), ``stride_length`` (m): each (k,).
     """
@@ -148,56 +149,54 @@ def evaluate_controller(
     start: np.ndarray | None = None,
     weights: RewardWeights | int = 3,
 ) -> PolicyEvaluation:
-    """Run ``controller`` for ``strides`` strides from ``start`` (default: the baseline fixed point).
+    """Run ``controller`` for ``strides`` strides from ``start`` (default: the gait's fixed point).
 
-    The episode ends early (``termination`` says why) when a stride fails; nothing raises.
+    Each stride is simulated on ``gait.leg`` (default gait: the shipped baseline) with the
+    controller's action clipped to the leg's bounds, and scored by
+    :func:`~sebic.control.episode.score_stride` exactly as in training. The run ends early
+    (``termination`` says why) when a stride fails; nothing raises.
     """
-    if isinstance(strides, bool) or not isinstance(strides, int | np.integer) or strides < 1:
-        raise ValueError(f"strides must be a positive integer, got {strides!r}")
-    if not callable(getattr(controller, "actions", None)):
-        raise ValueError(f"controller must have an actions(states) method, got {type(controller).__name__}")
+    strides = check.integer("evaluate_controller", "strides", strides, 1)
+    controller = validate_controller(controller)
     gait = gait or load_baseline()
-    env = SebicEnv(
-        EnvConfig(v_ref=v_ref, max_strides=int(strides), reset_noise=(0.0,) * 6, f_v_limit=math.inf), gait=gait
-    )
+    leg = gait.leg
+    bounds = leg.actuation.bounds
     w = RewardWeights.of(weights)
-    env.set_weights(w)
-    s0 = gait.impact_state if start is None else check.vector("start", start, 6)
-    env.reset(options={"impact_state": s0})
-    states, thetas, rows = [np.asarray(s0, dtype=float)], [], []
+    s = np.asarray(gait.impact_state if start is None else check.vector("start", start, 6), dtype=float).copy()
+    progress = EpisodeProgress()
+    states, thetas, rows = [s.copy()], [], []
     termination = ""
-    for _ in range(int(strides)):
-        theta = np.asarray(controller.actions(env.impact_state[None, :]), dtype=float).reshape(6)
+    for _ in range(strides):
+        theta = np.asarray(controller.actions(s[None, :]), dtype=float).reshape(6)
         if not np.all(np.isfinite(theta)):
             raise ValueError(f"controller {controller.name!r} returned a non-finite action {theta.tolist()}")
-        _, _, terminated, truncated, info = env.step(env.bounds.to_unit(theta))
-        thetas.append(info["theta"])
-        states.append(info["impact_state"])
-        rows.append(info)
-        if terminated:
-            termination = info["termination"] or "status"
-            if info["status"] != "ok":
-                termination = info["status"]
-            break
-        if truncated:
+        theta = bounds.clip(theta)
+        result = leg.stride(s, theta, t0=progress.t)
+        scored = score_stride(result, progress, v_ref=v_ref, weights=w)
+        s = np.asarray(result.impact_state, dtype=float).copy()
+        thetas.append(theta)
+        states.append(s.copy())
+        rows.append((result, scored))
+        if scored.terminated:
+            termination = result.status.label if not result.ok else scored.termination
             break
 
     def col(key: str) -> np.ndarray:
-        return np.array([r[key] for r in rows], dtype=float)
+        return np.array([getattr(r, key) for r, _ in rows], dtype=float)
 
     return PolicyEvaluation(
-        name=getattr(controller, "name", type(controller).__name__),
+        name=controller.name,
         v_ref=float(v_ref),
-        requested=int(strides),
+        requested=strides,
         termination=termination,
         impact_states=np.array(states),
         thetas=np.array(thetas).reshape(-1, 6),
-        terms=np.array([[r[t] for t in TERMS] for r in rows], dtype=float).reshape(-1, 4),
+        terms=np.array([[sc.terms[t] for t in TERMS] for _, sc in rows], dtype=float).reshape(-1, 4),
         velocity=col("mean_velocity"),
         stance_fraction=col("stance_fraction"),
         effort=col("effort"),
         friction=col("peak_friction"),
-        peak_grf_bw=col("peak_grf_bw"),
+        peak_grf_bw=col("peak_grf") / leg.body_weight,
         stride_time=col("stride_time"),
         stride_length=col("stride_length"),
         weights=w,

@@ -1,0 +1,71 @@
+"""An episode of strides as the rewards see it: running totals, the score of each stride, its end.
+
+The learning environment (:class:`sebic.rl.SebicEnv`) and the controller evaluation
+(:func:`sebic.control.evaluate_controller`) both score strides through :func:`score_stride`, so the
+reward terms and terminations of an evaluation are exactly those of training.
+
+A stride *terminates* the episode when its status is not ``ok`` (``"status"``) or when its
+``int f_v dt`` (the virtual hip surface's push, N s) exceeds ``f_v_limit`` (``"f_v_limit"``).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+from sebic.control.rewards import RewardWeights, reward_terms, total
+from sebic.model import StrideResult
+
+#: Reasons an episode ends early, as :attr:`ScoredStride.termination` gives them ("" = it goes on).
+TERMINATIONS: tuple[str, ...] = ("", "status", "f_v_limit")
+
+
+@dataclass
+class EpisodeProgress:
+    """Running totals of an episode: ``distance`` (m, the foot's world x), ``t`` (s since the
+    episode's first touchdown) and ``strides`` taken."""
+
+    distance: float = 0.0
+    t: float = 0.0
+    strides: int = 0
+
+
+@dataclass(frozen=True)
+class ScoredStride:
+    """One stride's reward ``terms`` (``R_s, R_f, R_v, R_e``), its weighted ``reward`` and
+    ``termination`` (one of :data:`TERMINATIONS`)."""
+
+    terms: dict[str, float]
+    reward: float
+    termination: str
+
+    @property
+    def terminated(self) -> bool:
+        return self.termination != ""
+
+
+def score_stride(
+    result: StrideResult,
+    progress: EpisodeProgress,
+    *,
+    v_ref: float,
+    weights: RewardWeights | int | Sequence[float],
+    f_v_limit: float = math.inf,
+) -> ScoredStride:
+    """Score ``result`` (the stride that started at ``progress``) and advance ``progress`` past it.
+
+    The terms use the foot's distance before the stride (:func:`~sebic.control.rewards.reward_terms`);
+    non-finite stride lengths and times (a diverged stride) add nothing to the totals.
+    """
+    terms = reward_terms(result, progress.distance, v_ref)
+    reward = total(terms, weights)
+    progress.distance += result.stride_length if math.isfinite(result.stride_length) else 0.0
+    progress.t += result.stride_time if math.isfinite(result.stride_time) else 0.0
+    progress.strides += 1
+    termination = ""
+    if not result.ok:
+        termination = "status"
+    elif not result.int_hip_surface <= f_v_limit:
+        termination = "f_v_limit"
+    return ScoredStride(terms, float(reward), termination)

@@ -1,0 +1,213 @@
+"""Configuration and result types of three-phase training (:func:`sebic.rl.training.train_phases`)."""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from stable_baselines3 import TD3
+
+from sebic.control.rewards import PHASES, RewardWeights
+from sebic.model import serialisation
+from sebic.model import validation as check
+from sebic.rl.env import EnvConfig
+from sebic.rl.warm_start import WarmStartConfig
+
+#: The paper's network size (actor and critics), for comparison with the trained model's parameter count.
+PAPER_PARAMETERS = 136_500
+
+
+@dataclass(frozen=True)
+class PhaseConfig:
+    """Stopping rule of one phase.
+
+    - ``max_strides``: the cap on the phase's strides.
+    - Plateau: every ``patience`` strides (once ``window`` episodes of the phase have ended) the mean
+      return of the last ``window`` episodes is compared with its value ``patience`` strides earlier;
+      if it rose by less than ``tolerance`` and the phase has run ``min_strides``, the phase stops.
+      ``tolerance=-math.inf`` disables it.
+    """
+
+    max_strides: int = 40_000
+    window: int = 50
+    patience: int = 5_000
+    tolerance: float = 0.5
+    min_strides: int = 20_000
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "min_strides", check.integer("PhaseConfig", "min_strides", self.min_strides, 0))
+        for name in ("max_strides", "window", "patience"):
+            object.__setattr__(self, name, check.integer("PhaseConfig", name, getattr(self, name)))
+        tol = check.real("PhaseConfig", "tolerance", self.tolerance, low=-math.inf, low_open=False)
+        object.__setattr__(self, "tolerance", tol)
+
+
+@dataclass(frozen=True)
+class TrainingConfig:
+    """Settings of :func:`train_phases`.
+
+    - ``phases``: one :class:`PhaseConfig` per phase 1, 2, 3 (the weights are Table 2's).
+    - ``warm_start``: how to start from the baseline (:class:`~sebic.rl.warm_start.WarmStartConfig`);
+      ``None`` is a cold start, with ``learning_starts`` random-action strides before phase 1.
+    - ``net_arch``: hidden layers of the actor and of each of the twin critics (the paper's 256, 256).
+    - ``n_envs``: sub-envs stepped in one batched simulator call; one gradient step per stride.
+    - ``env``: the env's config (its ``phase`` / ``weights`` are overridden per phase). Training
+      resets from visited impact states, as the paper does.
+    - ``action_noise``: std of TD3's Gaussian exploration noise on the scaled action (0.05: the
+      baseline's stride feedback survives it; 0.1 often falls, see the warm start).
+    - ``eval_every`` / ``eval_strides``: every so many strides the deterministic policy runs
+      ``eval_strides`` strides from the baseline's fixed point (:func:`~sebic.control.evaluation.evaluate_controller`).
+    - ``torch_threads``: threads for torch (1 is fastest for these small networks on 2 cores).
+    - ``encoder``: a saved :class:`~sebic.rl.encoder.StateEncoder` (``.pt`` path): the networks then
+      see the paper's 3-D code of the impact state (:class:`~sebic.rl.policy.EncodedImpactState`,
+      saved inside the policy); ``None``: the 6-D impact state, normalised.
+    - ``bc_alpha``: with a warm start, the actor is also pulled towards the baseline's stride
+      feedback (:class:`~sebic.rl.td3_bc.TD3BC`, TD3+BC's ``alpha``; smaller pulls harder relative
+      to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
+    """
+
+    seed: int = 0
+    phases: tuple[PhaseConfig, PhaseConfig, PhaseConfig] = (PhaseConfig(), PhaseConfig(), PhaseConfig())
+    warm_start: WarmStartConfig | None = field(default_factory=WarmStartConfig)
+    learning_starts: int = 1_000
+    net_arch: tuple[int, ...] = (256, 256)
+    n_envs: int = 4
+    env: EnvConfig = field(default_factory=lambda: EnvConfig(reset_mode="visited"))
+    buffer_size: int = 300_000
+    batch_size: int = 256
+    learning_rate: float = 3e-4
+    gamma: float = 0.99
+    tau: float = 0.005
+    action_noise: float = 0.05
+    eval_every: int = 5_000
+    eval_strides: int = 100
+    torch_threads: int = 1
+    bc_alpha: float | None = 2.5
+    encoder: str | None = None
+
+    def __post_init__(self) -> None:
+        if self.encoder is not None and not isinstance(self.encoder, str | Path):
+            raise ValueError(f"TrainingConfig.encoder must be a path to a state encoder file, got {self.encoder!r}")
+        if self.encoder is not None:
+            object.__setattr__(self, "encoder", str(self.encoder))
+        if self.bc_alpha is not None:
+            object.__setattr__(self, "bc_alpha", check.real("TrainingConfig", "bc_alpha", self.bc_alpha, low=0.0))
+        object.__setattr__(self, "seed", check.integer("TrainingConfig", "seed", self.seed, 0))
+        phases = tuple(self.phases)
+        if len(phases) != len(PHASES) or not all(isinstance(p, PhaseConfig) for p in phases):
+            raise ValueError(f"TrainingConfig.phases must be {len(PHASES)} PhaseConfig, got {self.phases!r}")
+        object.__setattr__(self, "phases", phases)
+        if self.warm_start is not None and not isinstance(self.warm_start, WarmStartConfig):
+            raise ValueError(f"TrainingConfig.warm_start must be a WarmStartConfig or None, got {self.warm_start!r}")
+        object.__setattr__(
+            self, "learning_starts", check.integer("TrainingConfig", "learning_starts", self.learning_starts, 0)
+        )
+        arch = tuple(self.net_arch)
+        if not arch:
+            raise ValueError("TrainingConfig.net_arch must have at least one hidden layer")
+        object.__setattr__(self, "net_arch", tuple(check.integer("TrainingConfig", "net_arch", h) for h in arch))
+        for name in ("n_envs", "buffer_size", "batch_size", "eval_every", "eval_strides", "torch_threads"):
+            object.__setattr__(self, name, check.integer("TrainingConfig", name, getattr(self, name)))
+        if not isinstance(self.env, EnvConfig):
+            raise ValueError(f"TrainingConfig.env must be an EnvConfig, got {type(self.env).__name__}")
+        for name, high in (("learning_rate", math.inf), ("gamma", 1.0), ("tau", 1.0)):
+            object.__setattr__(
+                self,
+                name,
+                check.real("TrainingConfig", name, getattr(self, name), low=0.0, high=high, high_open=high == math.inf),
+            )
+        object.__setattr__(
+            self,
+            "action_noise",
+            check.real("TrainingConfig", "action_noise", self.action_noise, low=0.0, low_open=False),
+        )
+
+    def to_dict(self) -> dict[str, Any]:
+        """Plain dict (JSON-ready; infinities stay floats)."""
+        return serialisation.to_dict(self)
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> TrainingConfig:
+        """Inverse of :meth:`to_dict`; unknown or ill-typed entries raise ``ValueError`` naming them."""
+        return serialisation.from_dict(cls, data)
+
+
+# ---- results --------------------------------------------------------------------------------------
+
+
+@dataclass
+class PhaseResult:
+    """One phase: ``strides`` used, whether it stopped on the ``plateau`` (else at the cap), its
+    ``episodes`` (each a dict ``phase, end, return, length, R_s, R_f, R_v, R_e``: ``end`` is the
+    agent's stride count when the episode ended, the rest sums over the episode's strides), the
+    plateau ``checkpoints`` ``(strides, mean return)`` and the periodic ``evaluations`` (each the
+    :meth:`~sebic.control.evaluation.PolicyEvaluation.summary` of the deterministic policy plus ``end``)."""
+
+    phase: int
+    weights: RewardWeights
+    strides: int
+    plateau: bool
+    episodes: list[dict[str, float]]
+    checkpoints: list[tuple[int, float]]
+    evaluations: list[dict[str, Any]] = field(default_factory=list)
+    seconds: float = 0.0
+
+    def to_dict(self) -> dict[str, Any]:
+        return {
+            "phase": self.phase,
+            "weights": self.weights.as_array().tolist(),
+            "strides": self.strides,
+            "plateau": self.plateau,
+            "episodes": self.episodes,
+            "checkpoints": [list(c) for c in self.checkpoints],
+            "evaluations": self.evaluations,
+            "seconds": self.seconds,
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict[str, Any]) -> PhaseResult:
+        return cls(
+            int(data["phase"]),
+            RewardWeights.of(data["weights"]),
+            int(data["strides"]),
+            bool(data["plateau"]),
+            list(data["episodes"]),
+            [(int(a), float(b)) for a, b in data["checkpoints"]],
+            list(data.get("evaluations", [])),
+            float(data.get("seconds", 0.0)),
+        )
+
+
+@dataclass
+class TrainingResult:
+    """The trained ``model`` (its ``replay_buffer`` re-weighted to the last phase), one :class:`PhaseResult`
+    per phase, the network size, the warm start's report (``None`` for a cold start) and timings:
+    ``seconds`` (wall time of this call, resumed parts excluded), ``sim_seconds`` (time inside the
+    env's step, i.e. simulating and scoring strides)."""
+
+    model: TD3
+    phases: list[PhaseResult]
+    parameters: int
+    warm_start: dict[str, Any] | None = None
+    seconds: float = 0.0
+    sim_seconds: float = 0.0
+    best_policy: Path | None = None
+
+    @property
+    def episodes(self) -> list[dict[str, float]]:
+        """Every phase's episode log, in order."""
+        return [ep for p in self.phases for ep in p.episodes]
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready: per-phase strides, plateau, episodes, final evaluation; warm start; timings."""
+        return {
+            "parameters": self.parameters,
+            "paper_parameters": PAPER_PARAMETERS,
+            "warm_start": self.warm_start,
+            "seconds": self.seconds,
+            "sim_seconds": self.sim_seconds,
+            "sim_share": self.sim_seconds / self.seconds if self.seconds > 0 else math.nan,
+            "phases": [p.to_dict() for p in self.phases],
+        }
