@@ -5,7 +5,9 @@ The action ``theta = [A_x, A_y, sigma_x, sigma_y, mu_x, mu_y]`` (paper order) de
 ``t`` (s) from touchdown, ``A`` in N, ``sigma`` in 1/s^2 and ``mu`` in s. A pulse's full width at
 half maximum is ``2 sqrt(ln 2 / sigma)``.
 
-Actuation models (``ActuationParams.model``):
+Actuation models (``ActuationParams.model``), defined once in :data:`ACTUATION_TABLE` (a new model
+is a new row there: its name, its map from the foot force to generalised forces, and whether the
+ground contact carries the pulse):
 
 - ``"external"`` (the paper's): ``F_ag`` is an external force at the contact point, entering the
   dynamics as ``E^T F_ag``. Its power is ``F_ag . v_foot``: on a planted foot it does little work
@@ -23,15 +25,64 @@ touchdown for ``window`` seconds regardless of contact (in flight too).
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 import numpy as np
 
 from sebic.model import validation as check
+from sebic.model.fields import FieldMap
+
+if TYPE_CHECKING:
+    import casadi as ca
+
+    #: A CasADi value (SX for the compiled model, MX or DM elsewhere).
+    CaValue = ca.SX | ca.MX | ca.DM
+
+
+def _external(E: CaValue, force: CaValue) -> CaValue:
+    """``E^T F``: the pulse is an external force at the contact point."""
+    return E.T @ force
+
+
+def _joint_torque(E: CaValue, force: CaValue) -> CaValue:
+    """``[-J_q^T F, 0, 0]``: joint torques making the foot push with ``F`` (``J_q = E[:, 0:2]``)."""
+    from casadi import vertcat
+
+    return vertcat(-(E[:, 0:2].T @ force), 0, 0)
+
+
+@dataclass(frozen=True)
+class ActuationModel:
+    """One way of producing the pulses.
+
+    - ``generalised_force(E, F) -> tau``: ``E`` (2, 4) the contact Jacobian, ``F`` (2,) the gated
+      pulse force (N) at the foot, ``tau`` (4,) generalised forces (N m on the joints, N on the hip).
+    - ``pulse_on_contact``: the pulse acts at the contact point, so the ground contact carries it in
+      addition to the ground's own force (friction demand and peak GRF count it).
+    """
+
+    name: str
+    generalised_force: Callable[[CaValue, CaValue], CaValue]
+    pulse_on_contact: bool
+
+
+#: The actuation models; the packed ``model`` field (:data:`ACTUATION_FIELDS`) is the row index.
+ACTUATION_TABLE: tuple[ActuationModel, ...] = (
+    ActuationModel("external", _external, pulse_on_contact=True),
+    ActuationModel("joint_torque", _joint_torque, pulse_on_contact=False),
+)
 
 ACTION_NAMES = ("A_x", "A_y", "sigma_x", "sigma_y", "mu_x", "mu_y")
-ACTUATION_MODELS = ("external", "joint_torque")
+ACTUATION_MODELS = tuple(m.name for m in ACTUATION_TABLE)
 GATES = ("contact", "window")
+
+#: Order of the packed actuation vector (:meth:`ActuationParams.vector`): ``model`` the index in
+#: ``ACTUATION_MODELS``, ``window_gate`` 1 for the ``"window"`` gate else 0, ``window`` (s).
+ACTUATION_FIELDS: tuple[str, ...] = ("model", "window_gate", "window")
+ACTUATION = FieldMap(ACTUATION_FIELDS)
+ACTUATION_VECTOR_SIZE = len(ACTUATION_FIELDS)
 
 
 def pulse_width(sigma: float | np.ndarray) -> float | np.ndarray:
@@ -115,12 +166,76 @@ class ActuationParams:
         if not isinstance(self.bounds, ActionBounds):
             raise ValueError("ActuationParams.bounds must be an ActionBounds")
 
+    @property
+    def flag(self) -> int:
+        """The model's index in ``ACTUATION_MODELS`` (the packed ``model`` field)."""
+        return ACTUATION_MODELS.index(self.model)
+
+    @property
+    def pulse_on_contact(self) -> bool:
+        """Whether the ground contact carries the pulse (see :class:`ActuationModel`)."""
+        return ACTUATION_TABLE[self.flag].pulse_on_contact
+
     def vector(self) -> np.ndarray:
-        """``[joint_torque (0/1), window_gate (0/1), window]``, shape (3,)."""
-        return np.array([float(self.model == "joint_torque"), float(self.gate == "window"), self.window], dtype=float)
+        """The packed settings in ``ACTUATION_FIELDS`` order, shape (``ACTUATION_VECTOR_SIZE``,)."""
+        values = {"model": self.flag, "window_gate": float(self.gate == "window"), "window": self.window}
+        return np.array(ACTUATION.pack(values), dtype=float)
 
 
-ACTUATION_VECTOR_SIZE = 3
+def _resolve(model: str | ActuationParams | float | CaValue) -> ActuationModel | None:
+    """The table row of a known model, or None for a symbolic (SX/MX) flag."""
+    import casadi as ca
+
+    if isinstance(model, ActuationParams):
+        return ACTUATION_TABLE[model.flag]
+    if isinstance(model, str):
+        check.choice("actuation", "model", model, ACTUATION_MODELS)
+        return ACTUATION_TABLE[ACTUATION_MODELS.index(model)]
+    if isinstance(model, (ca.SX, ca.MX)) and not model.is_constant():
+        return None
+    try:
+        flag = round(float(ca.evalf(model)) if isinstance(model, (ca.SX, ca.MX)) else float(model))
+    except (TypeError, ValueError):
+        flag = -1
+    if not 0 <= flag < len(ACTUATION_TABLE):
+        raise ValueError(f"actuation model flag must be an index in {ACTUATION_MODELS}, got {model!r}")
+    return ACTUATION_TABLE[flag]
+
+
+def _select(flag: CaValue, values: list[CaValue]) -> CaValue:
+    """``values[i]`` for the flag nearest ``i`` (an ``if_else`` chain; above the table: the last)."""
+    from casadi import if_else
+
+    out = values[-1]
+    for i in range(len(values) - 2, -1, -1):
+        out = if_else(flag < i + 0.5, values[i], out)
+    return out
+
+
+def generalised_force(model: str | ActuationParams | float | CaValue, E: CaValue, force: CaValue) -> CaValue:
+    """Generalised forces ``tau`` (4,) of the gated pulse force ``force`` (2,) N, ``E`` (2, 4).
+
+    ``model`` is a known model (a name, an :class:`ActuationParams`, or the numeric flag: the map
+    of that model alone) or the packed symbolic flag ``ap["model"]`` (SX/MX: every model's map,
+    chosen at run time with ``if_else``).
+    """
+    row = _resolve(model)
+    if row is not None:
+        return row.generalised_force(E, force)
+    return _select(model, [m.generalised_force(E, force) for m in ACTUATION_TABLE])
+
+
+def contact_pulse(model: str | ActuationParams | float | CaValue, force: CaValue | np.ndarray) -> CaValue | np.ndarray:
+    """The part (2,) of the pulse force ``force`` (N) that the ground contact carries: ``force`` for
+    a model with ``pulse_on_contact``, else zero (for a known model a scalar 0, which broadcasts).
+    ``model`` as in :func:`generalised_force`."""
+    row = _resolve(model)
+    if row is not None:
+        return force if row.pulse_on_contact else 0.0
+    from casadi import DM
+
+    zero = DM.zeros(force.shape[0])
+    return _select(model, [force if m.pulse_on_contact else zero for m in ACTUATION_TABLE])
 
 
 def gaussian_force(t, theta):

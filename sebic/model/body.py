@@ -7,7 +7,18 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
+from sebic.model.fields import FieldMap
 from sebic.model.symbolic import PARAM_NAMES
+
+#: Order of the packed leg vector (:meth:`LegParams.vector`, the generated equations' order):
+#: kg, kg, m, m, m, m/s^2.
+LEG = FieldMap(PARAM_NAMES)
+
+
+def body_weight(lp):
+    """``BW = (m1 + m2) g`` (N) of a packed leg vector ``lp`` (NumPy or CasADi)."""
+    m1, m2, g = LEG.of(lp).get("m1", "m2", "g")
+    return (m1 + m2) * g
 
 
 @dataclass(frozen=True)

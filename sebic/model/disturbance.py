@@ -11,9 +11,21 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
+from sebic.model.fields import FieldMap
 
 #: The compiled model has room for this many square pulses.
 MAX_PULSES = 4
+
+#: One pulse's packed entries: amplitude (N), onset and end times (s).
+PULSE_FIELDS: tuple[str, ...] = ("amplitude", "onset", "end")
+#: Order of the packed disturbance vector (:meth:`HipDisturbance.vector`): the constant push (N),
+#: then ``amplitude_i, onset_i, end_i`` for pulse slots ``i = 0 .. MAX_PULSES - 1``.
+DISTURBANCE_FIELDS: tuple[str, ...] = (
+    "constant",
+    *(f"{name}_{i}" for i in range(MAX_PULSES) for name in PULSE_FIELDS),
+)
+DISTURBANCE = FieldMap(DISTURBANCE_FIELDS)
+DISTURBANCE_VECTOR_SIZE = len(DISTURBANCE_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -57,12 +69,37 @@ class HipDisturbance:
         return f
 
     def vector(self) -> np.ndarray:
-        """``[constant, (amplitude, onset, end) * MAX_PULSES]``, unused pulses zero, shape (1 + 3 MAX_PULSES,)."""
-        out = np.zeros(1 + 3 * MAX_PULSES)
-        out[0] = self.constant
+        """The packed push in ``DISTURBANCE_FIELDS`` order, unused pulse slots zero, shape
+        (``DISTURBANCE_VECTOR_SIZE``,) = (1 + 3 MAX_PULSES,)."""
+        values = dict.fromkeys(DISTURBANCE_FIELDS, 0.0)
+        values["constant"] = self.constant
         for i, p in enumerate(self.pulses):
-            out[1 + 3 * i : 4 + 3 * i] = (p.amplitude, p.onset, p.onset + p.width)
-        return out
+            values.update(zip(_slot(i), (p.amplitude, p.onset, p.onset + p.width), strict=True))
+        return np.array(DISTURBANCE.pack(values), dtype=float)
 
 
-DISTURBANCE_VECTOR_SIZE = 1 + 3 * MAX_PULSES
+def _slot(i: int) -> tuple[str, ...]:
+    """Field names of pulse slot ``i``: ``("amplitude_i", "onset_i", "end_i")``."""
+    return tuple(f"{name}_{i}" for name in PULSE_FIELDS)
+
+
+def constant_push(dv):
+    """The constant push (N) of a packed disturbance vector ``dv`` (NumPy or CasADi)."""
+    return DISTURBANCE.of(dv)["constant"]
+
+
+def pulse_slots(dv) -> list[tuple]:
+    """``[(amplitude (N), onset (s), end (s))] * MAX_PULSES`` of a packed vector ``dv``; unused slots are 0."""
+    d = DISTURBANCE.of(dv)
+    return [d.get(*_slot(i)) for i in range(MAX_PULSES)]
+
+
+def push_force(t, dv):
+    """The horizontal hip push (N) at time ``t`` (s), CasADi: the constant plus the pulses on at ``t``
+    (``onset <= t < end``)."""
+    from casadi import if_else, logic_and
+
+    force = constant_push(dv)
+    for amp, onset, end in pulse_slots(dv):
+        force = force + if_else(logic_and(t >= onset, t < end), amp, 0)
+    return force

@@ -1,8 +1,9 @@
 """The leg's continuous dynamics as CasADi expressions, assembled from the generated equations.
 
-``D(q) v' + C(q, v) + G(q) = E^T (F_ag + F_pg) + tau_passive + [0, 0, F_dist, f_v]`` for the
-paper's external actuation; with ``joint_torque`` actuation ``E^T F_ag`` becomes
-``[-J_q^T F_ag, 0, 0]``. All functions take the packed state and parameters of
+``D(q) v' + C(q, v) + G(q) = E^T F_pg + tau_ag + tau_passive + [0, 0, F_dist, f_v]``, with
+``tau_ag`` the actuation model's generalised force of the gated pulse ``F_ag``
+(:func:`sebic.model.actuation.generalised_force`: ``E^T F_ag`` for the paper's external actuation,
+``[-J_q^T F_ag, 0, 0]`` for ``joint_torque``). All functions take the packed state and parameters of
 :mod:`sebic.model.layout` and return SX expressions.
 """
 
@@ -10,7 +11,8 @@ from __future__ import annotations
 
 import casadi as ca
 
-from sebic.model.actuation import gaussian_force
+from sebic.model.actuation import ACTUATION, gaussian_force, generalised_force
+from sebic.model.disturbance import push_force
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import horizontal_force, vertical_force
 from sebic.model.hip_surface import hip_surface_force
@@ -20,12 +22,7 @@ from sebic.model.passive import passive_torque
 
 def disturbance_force(t_mid, P_):
     """Horizontal hip push (N) at time ``t_mid``; pulses switch only at step boundaries."""
-    dv = P_[P["disturbance"]]
-    force = dv[0]
-    for i in range((dv.shape[0] - 1) // 3):
-        amp, start, end = dv[1 + 3 * i], dv[2 + 3 * i], dv[3 + 3 * i]
-        force = force + ca.if_else(ca.logic_and(t_mid >= start, t_mid < end), amp, 0)
-    return force
+    return push_force(t_mid, P_[P["disturbance"]])
 
 
 def forces(x, d, theta, P_, t, t_mid):
@@ -37,7 +34,7 @@ def forces(x, d, theta, P_, t, t_mid):
     q, v = x[0:4], x[4:8]
     leg = P_[P["leg"]]
     gp = P_[P["ground"]]
-    ap = P_[P["actuation"]]
+    ap = ACTUATION.of(P_[P["actuation"]])
     foot = eqs.foot_position(q, leg)
     foot_vel = eqs.foot_velocity(q, v, leg)
     E = eqs.contact_jacobian(q, leg)
@@ -49,14 +46,13 @@ def forces(x, d, theta, P_, t, t_mid):
     ground = ca.vertcat(f_x, f_y)
 
     tau_clock = t - d[Z["t_touchdown"]]
-    window_gate = ap[1] > 0.5
-    in_window = t_mid - d[Z["t_touchdown"]] < ap[2]
+    window_gate = ap["window_gate"] > 0.5
+    in_window = t_mid - d[Z["t_touchdown"]] < ap["window"]
     contact_on = ca.logic_and(d[Z["contact"]] > 0.5, d[Z["lifted"]] < 0.5)
     gate = ca.if_else(window_gate, in_window, contact_on)
     actuation = ca.if_else(gate, gaussian_force(tau_clock, theta), ca.DM.zeros(2))
 
-    joint_torque = ap[0] > 0.5
-    tau_act = ca.if_else(joint_torque, ca.vertcat(-(E[:, 0:2].T @ actuation), 0, 0), E.T @ actuation)
+    tau_act = generalised_force(ap["model"], E, actuation)
     f_v = hip_surface_force(q[3], v[3], P_[P["surface"]])
     f_dist = disturbance_force(t_mid, P_)
     tau = E.T @ ground + tau_act + passive_torque(q, v, P_[P["passive"]]) + ca.vertcat(0, 0, f_dist, f_v)

@@ -20,6 +20,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
+from sebic.model.fields import FieldMap
+
+#: Order of the packed ground vector (:meth:`GroundParams.vector`): N/m, N/m, m/s, m/s, -, -, m/s.
+GROUND_FIELDS: tuple[str, ...] = ("k_y", "k_x", "v_y_max", "v_x_max", "mu_slide", "mu_stick", "v_limit")
+GROUND = FieldMap(GROUND_FIELDS)
+GROUND_VECTOR_SIZE = len(GROUND_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -59,19 +65,17 @@ class GroundParams:
         return k_y, k_x
 
     def vector(self, body_weight: float) -> np.ndarray:
-        """``[k_y, k_x, v_y_max, v_x_max, mu_slide, mu_stick, v_limit]``, shape (7,)."""
+        """The packed constants in ``GROUND_FIELDS`` order, shape (``GROUND_VECTOR_SIZE``,)."""
         k_y, k_x = self.stiffness(body_weight)
-        return np.array([k_y, k_x, self.v_y_max, self.v_x_max, self.mu_slide, self.mu_stick, self.v_limit], dtype=float)
-
-
-GROUND_VECTOR_SIZE = 7
+        values = {n: getattr(self, n) for n in GROUND_FIELDS if n not in ("k_y", "k_x")}
+        return np.array(GROUND.pack({**values, "k_y": k_y, "k_x": k_x}), dtype=float)
 
 
 def vertical_force(y_foot, vy_foot, gp):
     """``F_y >= 0`` (N)."""
     from casadi import fmax
 
-    k_y, v_y_max = gp[0], gp[2]
+    k_y, v_y_max = GROUND.of(gp).get("k_y", "v_y_max")
     return k_y * fmax(-y_foot, 0) * fmax(1 - vy_foot / v_y_max, 0)
 
 
@@ -79,7 +83,7 @@ def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):
     """``F_x`` (N) for the discrete mode ``stick`` (1 stick, 0 slide), ``anchor`` (m), ``direction`` (+-1)."""
     from casadi import if_else, sign
 
-    k_x, v_x_max, mu_slide = gp[1], gp[3], gp[4]
+    k_x, v_x_max, mu_slide = GROUND.of(gp).get("k_x", "v_x_max", "mu_slide")
     dx = x_foot - anchor
     f_stick = -k_x * dx * (1 + sign(dx) * vx_foot / v_x_max)
     f_slide = -direction * mu_slide * f_y
@@ -97,7 +101,7 @@ def vertical_force_smooth(y_foot, vy_foot, gp, eps=1e-3):
     """Smoothed :func:`vertical_force` for gradient-based optimisation (the clip of
     ``1 - ydot / v_y_max`` at zero becomes :func:`smooth_max0` with width ``eps``); exact otherwise.
     Valid while the foot is in the ground (``y_foot <= 0``), as in a collocated stance."""
-    k_y, v_y_max = gp[0], gp[2]
+    k_y, v_y_max = GROUND.of(gp).get("k_y", "v_y_max")
     return k_y * (-y_foot) * smooth_max0(1 - vy_foot / v_y_max, eps)
 
 
@@ -105,5 +109,5 @@ def stick_force_smooth(dx, vx_foot, gp, eps=1e-4):
     """Smoothed sticking force: ``sign(dx)`` becomes ``dx / sqrt(dx^2 + eps^2)`` (``eps`` in m)."""
     from casadi import sqrt
 
-    k_x, v_x_max = gp[1], gp[3]
+    k_x, v_x_max = GROUND.of(gp).get("k_x", "v_x_max")
     return -k_x * dx * (1 + dx / sqrt(dx**2 + eps**2) * vx_foot / v_x_max)

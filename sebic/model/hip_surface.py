@@ -11,6 +11,12 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
+from sebic.model.fields import FieldMap
+
+#: Order of the packed surface vector (:meth:`HipSurfaceParams.vector`): m, N/m, N s/m.
+SURFACE_FIELDS: tuple[str, ...] = ("height", "stiffness", "damping")
+SURFACE = FieldMap(SURFACE_FIELDS)
+SURFACE_VECTOR_SIZE = len(SURFACE_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -32,14 +38,14 @@ class HipSurfaceParams:
         check.non_negative("HipSurfaceParams", "damping", self.damping)
 
     def vector(self) -> np.ndarray:
-        """``[height, stiffness, damping]``, shape (3,)."""
-        return np.array([self.height, self.stiffness, self.damping], dtype=float)
+        """The packed constants in ``SURFACE_FIELDS`` order, shape (``SURFACE_VECTOR_SIZE``,)."""
+        return np.array(SURFACE.pack({n: getattr(self, n) for n in SURFACE_FIELDS}), dtype=float)
 
 
 def hip_surface_force(y_hip, v_y, sp):
     """``f_v >= 0`` (N), the vertical push of the virtual surface on the hip."""
     from casadi import fmax, if_else
 
-    height, stiffness, damping = sp[0], sp[1], sp[2]
+    height, stiffness, damping = SURFACE.of(sp).get("height", "stiffness", "damping")
     depth = height - y_hip
     return if_else(depth > 0, fmax(stiffness * depth - damping * v_y, 0), 0)

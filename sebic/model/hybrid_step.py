@@ -32,8 +32,12 @@ from __future__ import annotations
 
 import casadi as ca
 
+from sebic.model.actuation import ACTUATION, contact_pulse
+from sebic.model.body import body_weight
+from sebic.model.disturbance import pulse_slots
 from sebic.model.dynamics import continuous_rhs, forces, magnitude, solve_inertia
 from sebic.model.generated import leg_equations as eqs
+from sebic.model.ground import GROUND
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, S, Status, Z
 
 N_EVENTS = 5
@@ -57,8 +61,7 @@ def _guards(xc, d, theta, P_, t, t_mid):
     x = xc[0:NX]
     f = forces(x, d, theta, P_, t, t_mid)
     y_f, xd_f = f["foot"][1], f["foot_vel"][0]
-    gp = P_[P["ground"]]
-    mu_stick, v_limit = gp[5], gp[6]
+    mu_stick, v_limit = GROUND.of(P_[P["ground"]]).get("mu_stick", "v_limit")
     ground_on = P_[S["ground_on"]] > 0.5
     air = ca.logic_and(d[Z["phase"]] > 0.5, ground_on)
     ground_phase = ca.logic_and(d[Z["phase"]] < 0.5, ground_on)
@@ -82,7 +85,7 @@ def _start_contact(z, xc, P_):
     leg = P_[P["leg"]]
     foot = eqs.foot_position(xc[0:4], leg)
     xd = eqs.foot_velocity(xc[0:4], xc[4:8], leg)[0]
-    v_limit = P_[P["ground"]][6]
+    v_limit = GROUND.of(P_[P["ground"]])["v_limit"]
     slow = ca.fabs(xd) < v_limit
     z = _set(z, "contact", 1)
     z = _set(z, "stick", ca.if_else(slow, 1, 0))
@@ -147,12 +150,12 @@ def _stiffness_rate(z, P_):
     coefficients, ``M = E D^-1 E^T`` the foot's inverse operational-space inertia.
     """
     q = z[0:4]
-    leg, gp = P_[P["leg"]], P_[P["ground"]]
+    leg, gp = P_[P["leg"]], GROUND.of(P_[P["ground"]])
     foot = eqs.foot_position(q, leg)
     E = eqs.contact_jacobian(q, leg)
     M = E @ solve_inertia(eqs.mass_matrix(q, leg), E.T)
-    c_y = gp[0] * ca.fmax(-foot[1], 0) / gp[2]
-    c_x = ca.if_else(z[Z["stick"]] > 0.5, gp[1] * ca.fabs(foot[0] - z[Z["anchor"]]) / gp[3], 0)
+    c_y = gp["k_y"] * ca.fmax(-foot[1], 0) / gp["v_y_max"]
+    c_x = ca.if_else(z[Z["stick"]] > 0.5, gp["k_x"] * ca.fabs(foot[0] - z[Z["anchor"]]) / gp["v_x_max"], 0)
     return c_y * M[1, 1] + c_x * M[0, 0]
 
 
@@ -163,10 +166,9 @@ def _step_size(z, P_):
     rate = _stiffness_rate(z, P_)
     h_ground = ca.fmin(P_[S["h_ground"]], P_[S["stiff_factor"]] / ca.fmax(rate, 1e-9))
     h = ca.if_else(z[Z["phase"]] < 0.5, h_ground, P_[S["h_air"]])
-    dv = P_[P["disturbance"]]
-    edges = [dv[1 + 3 * i + j] for i in range((dv.shape[0] - 1) // 3) for j in (1, 2)]
-    ap = P_[P["actuation"]]
-    edges.append(ca.if_else(ap[1] > 0.5, z[Z["t_touchdown"]] + ap[2], _BIG))
+    edges = [e for _, onset, end in pulse_slots(P_[P["disturbance"]]) for e in (onset, end)]
+    ap = ACTUATION.of(P_[P["actuation"]])
+    edges.append(ca.if_else(ap["window_gate"] > 0.5, z[Z["t_touchdown"]] + ap["window"], _BIG))
     edges.append(ca.if_else(P_[S["stride_mode"]] > 0.5, _BIG, P_[S["t_stop"]]))
     for e in edges:
         ahead = e - t
@@ -237,9 +239,8 @@ def build_step_parts() -> dict[str, ca.Function]:
     x = zn[0:NX]
     f = forces(x, zn, theta, P_, zn[Z["t"]], zn[Z["t"]])
     leg = P_[P["leg"]]
-    bw = (leg[0] + leg[1]) * leg[5]
-    ext = P_[P["actuation"]][0] < 0.5
-    grf = f["ground"] + ca.if_else(ext, f["actuation"], ca.DM.zeros(2))
+    bw = body_weight(leg)
+    grf = f["ground"] + contact_pulse(ACTUATION.of(P_[P["actuation"]])["model"], f["actuation"])
     loaded = grf[1] > P_[S["grf_floor"]] * bw
     friction = ca.if_else(loaded, ca.fabs(grf[0]) / ca.fmax(grf[1], 1e-12), 0)
     lift = ca.logic_and(ca.logic_and(zn[Z["phase"]] < 0.5, zn[Z["contact"]] < 0.5), f["foot"][1] > P_[S["clearance"]])

@@ -11,13 +11,11 @@ from enum import IntEnum
 
 from sebic.model.actuation import ACTUATION_VECTOR_SIZE
 from sebic.model.disturbance import DISTURBANCE_VECTOR_SIZE
+from sebic.model.fields import FieldMap
 from sebic.model.ground import GROUND_VECTOR_SIZE
+from sebic.model.hip_surface import SURFACE_VECTOR_SIZE
 from sebic.model.passive import PASSIVE_VECTOR_SIZE
-
-
-def _index(names: tuple[str, ...]) -> dict[str, int]:
-    return {n: i for i, n in enumerate(names)}
-
+from sebic.model.symbolic import PARAM_NAMES
 
 #: Continuous state and integrals, then discrete state.
 Z_NAMES: tuple[str, ...] = (
@@ -48,7 +46,7 @@ Z_NAMES: tuple[str, ...] = (
     "peak_actuation",  # max |F_ag| (N)
     "events",  # number of located events (diagnostic)
 )
-Z = _index(Z_NAMES)
+Z = FieldMap(Z_NAMES)
 NZ = len(Z_NAMES)
 NX = 8
 N_CONTINUOUS = 11  # x plus the three integrals, integrated together
@@ -68,10 +66,10 @@ SETTING_NAMES: tuple[str, ...] = (
 )
 
 P_BLOCKS: tuple[tuple[str, int], ...] = (
-    ("leg", 6),
+    ("leg", len(PARAM_NAMES)),
     ("passive", PASSIVE_VECTOR_SIZE),
     ("ground", GROUND_VECTOR_SIZE),
-    ("surface", 3),
+    ("surface", SURFACE_VECTOR_SIZE),
     ("actuation", ACTUATION_VECTOR_SIZE),
     ("disturbance", DISTURBANCE_VECTOR_SIZE),
     ("settings", len(SETTING_NAMES)),
@@ -88,7 +86,9 @@ def _blocks() -> dict[str, slice]:
 
 P = _blocks()
 NP = sum(size for _, size in P_BLOCKS)
-S = {n: P["settings"].start + i for i, n in enumerate(SETTING_NAMES)}
+#: Settings by name: ``SETTINGS`` indexes the settings block, ``S`` the whole of ``P``.
+SETTINGS = FieldMap(SETTING_NAMES)
+S = {n: P["settings"].start + i for n, i in SETTINGS.items()}
 
 
 class Status(IntEnum):

@@ -18,8 +18,23 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
+from sebic.model.fields import FieldMap
 
 SPRING_FAMILIES = ("linear", "stiffening")
+
+#: Order of the packed passive vector (:meth:`PassiveParams.vector`): N m/rad, N m s/rad, rad, rad^-2.
+PASSIVE_FIELDS: tuple[str, ...] = (
+    "k_hip",
+    "k_knee",
+    "b_hip",
+    "b_knee",
+    "rest_hip",
+    "rest_knee",
+    "cubic_hip",
+    "cubic_knee",
+)
+PASSIVE = FieldMap(PASSIVE_FIELDS)
+PASSIVE_VECTOR_SIZE = len(PASSIVE_FIELDS)
 
 
 @dataclass(frozen=True)
@@ -52,23 +67,23 @@ class PassiveParams:
             raise ValueError("PassiveParams.cubic_hip/cubic_knee need spring='stiffening'")
 
     def vector(self) -> np.ndarray:
-        """``[k_hip, k_knee, b_hip, b_knee, rest_hip, rest_knee, cubic_hip, cubic_knee]``, shape (8,)."""
-        cubic = (self.cubic_hip, self.cubic_knee) if self.spring == "stiffening" else (0.0, 0.0)
-        return np.array(
-            [self.k_hip, self.k_knee, self.b_hip, self.b_knee, self.rest_hip, self.rest_knee, *cubic], dtype=float
-        )
+        """The packed constants in ``PASSIVE_FIELDS`` order, shape (``PASSIVE_VECTOR_SIZE``,).
 
-
-PASSIVE_VECTOR_SIZE = 8
+        The cubic coefficients are packed as 0 for a ``"linear"`` spring."""
+        values = {n: getattr(self, n) for n in PASSIVE_FIELDS}
+        if self.spring != "stiffening":
+            values["cubic_hip"] = values["cubic_knee"] = 0.0
+        return np.array(PASSIVE.pack(values), dtype=float)
 
 
 def passive_torque(q, v, pp):
     """Generalised passive force (4,) from the packed ``PassiveParams.vector()`` ``pp``."""
     from casadi import vertcat
 
-    k_h, k_k, b_h, b_k, r_h, r_k, c_h, c_k = (pp[i] for i in range(PASSIVE_VECTOR_SIZE))
-    e_h = q[0] - r_h
-    e_k = q[1] - r_k
+    p = PASSIVE.of(pp)
+    e_h = q[0] - p["rest_hip"]
+    e_k = q[1] - p["rest_knee"]
+    k_h, k_k, b_h, b_k, c_h, c_k = p.get("k_hip", "k_knee", "b_hip", "b_knee", "cubic_hip", "cubic_knee")
     tau_h = -k_h * (e_h + c_h * e_h**3) - b_h * v[0]
     tau_k = -k_k * (e_k + c_k * e_k**3) - b_k * v[1]
     return vertcat(tau_h, tau_k, 0, 0)
@@ -76,7 +91,8 @@ def passive_torque(q, v, pp):
 
 def spring_energy(q, pp):
     """Potential energy stored in both springs (J)."""
-    k_h, k_k, _, _, r_h, r_k, c_h, c_k = (pp[i] for i in range(PASSIVE_VECTOR_SIZE))
-    e_h = q[0] - r_h
-    e_k = q[1] - r_k
+    p = PASSIVE.of(pp)
+    e_h = q[0] - p["rest_hip"]
+    e_k = q[1] - p["rest_knee"]
+    k_h, k_k, c_h, c_k = p.get("k_hip", "k_knee", "cubic_hip", "cubic_knee")
     return k_h * (e_h**2 / 2 + c_h * e_h**4 / 4) + k_k * (e_k**2 / 2 + c_k * e_k**4 / 4)

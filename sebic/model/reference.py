@@ -61,9 +61,12 @@ import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from sebic.model.disturbance import HipDisturbance
+from sebic.model.actuation import ACTUATION, contact_pulse
+from sebic.model.body import body_weight
+from sebic.model.disturbance import HipDisturbance, pulse_slots
 from sebic.model.dynamics import continuous_rhs, forces
 from sebic.model.generated import leg_equations as eqs
+from sebic.model.ground import GROUND
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, S, Status, Z
 from sebic.model.leg import IMPACT_INDEX, Leg
 from sebic.model.results import Rollout, StrideResult, Trajectory
@@ -147,8 +150,8 @@ def _flag(z: np.ndarray, name: str) -> bool:
 
 
 def _ground_constants(params: np.ndarray) -> dict[str, float]:
-    gp = params[P["ground"]]
-    return {"mu_stick": float(gp[5]), "v_limit": float(gp[6])}
+    gp = GROUND.of(params[P["ground"]])
+    return {"mu_stick": float(gp["mu_stick"]), "v_limit": float(gp["v_limit"])}
 
 
 def _guard_values(z: np.ndarray, sig: np.ndarray, params: np.ndarray) -> dict[int, float]:
@@ -255,11 +258,10 @@ def _liftoff(z: np.ndarray) -> None:
 
 def _time_edges(z: np.ndarray, params: np.ndarray) -> list[float]:
     """Times at which the time-switched inputs change (disturbance edges, window end, rollout end)."""
-    dv = params[P["disturbance"]]
-    edges = [float(dv[1 + 3 * i + j]) for i in range((len(dv) - 1) // 3) for j in (1, 2)]
-    ap = params[P["actuation"]]
-    if ap[1] > 0.5:
-        edges.append(float(z[Z["t_touchdown"]] + ap[2]))
+    edges = [float(e) for _, onset, end in pulse_slots(params[P["disturbance"]]) for e in (onset, end)]
+    ap = ACTUATION.of(params[P["actuation"]])
+    if ap["window_gate"] > 0.5:
+        edges.append(float(z[Z["t_touchdown"]] + ap["window"]))
     if params[S["stride_mode"]] < 0.5:
         edges.append(float(params[S["t_stop"]]))
     return edges
@@ -292,12 +294,10 @@ class _Peaks:
     actuation: float = 0.0
 
     def update(self, sig: np.ndarray, params: np.ndarray) -> None:
-        """``sig`` (12, n): the same measures as the fast path (GRF includes an external actuation)."""
-        external = params[P["actuation"]][0] < 0.5
-        leg = params[P["leg"]]
-        bw = (leg[0] + leg[1]) * leg[5]
+        """``sig`` (12, n): the same measures as the fast path (GRF includes a pulse on the contact)."""
+        bw = body_weight(params[P["leg"]])
         act = sig[[_SIG["act_x"], _SIG["act_y"]]]
-        grf = sig[[_SIG["f_x"], _SIG["f_y"]]] + (act if external else 0.0)
+        grf = sig[[_SIG["f_x"], _SIG["f_y"]]] + contact_pulse(ACTUATION.of(params[P["actuation"]])["model"], act)
         loaded = grf[1] > params[S["grf_floor"]] * bw
         friction = np.where(loaded, np.abs(grf[0]) / np.maximum(grf[1], 1e-12), 0.0)
         self.friction = max(self.friction, float(np.max(friction, initial=0.0)))

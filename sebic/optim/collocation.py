@@ -41,17 +41,17 @@ import numpy as np
 
 from sebic.model import Leg, PassiveParams
 from sebic.model import validation as check
-from sebic.model.actuation import gaussian_force
+from sebic.model.actuation import contact_pulse, gaussian_force, generalised_force
 from sebic.model.dynamics import solve_inertia
 from sebic.model.generated import leg_equations as eqs
-from sebic.model.ground import stick_force_smooth, vertical_force_smooth
+from sebic.model.ground import GROUND, stick_force_smooth, vertical_force_smooth
 from sebic.model.leg import IMPACT_INDEX
-from sebic.model.passive import passive_torque
+from sebic.model.passive import PASSIVE_FIELDS, PASSIVE_VECTOR_SIZE, passive_torque
 from sebic.model.results import StrideResult
 
 SCHEMES = ("radau", "legendre")
 OBJECTIVES = ("effort", "force_squared", "peak_force")
-PASSIVE_NAMES = ("k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee", "cubic_hip", "cubic_knee")
+PASSIVE_NAMES = PASSIVE_FIELDS
 
 #: Default bounds for passive parameters that are decision variables.
 PASSIVE_BOUNDS: dict[str, tuple[float, float]] = {
@@ -151,7 +151,7 @@ def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
     once that force reaches the cone ``mu_slide F_y`` while the foot moves outwards (sliding).
     """
     n = 9 if stance else 8
-    x, t, theta, pp = ca.SX.sym("x", n), ca.SX.sym("t"), ca.SX.sym("theta", 6), ca.SX.sym("pp", 8)
+    x, t, theta, pp = ca.SX.sym("x", n), ca.SX.sym("t"), ca.SX.sym("theta", 6), ca.SX.sym("pp", PASSIVE_VECTOR_SIZE)
     q, v = x[0:4], x[4:8]
     lp = ca.DM(leg.leg.vector())
     gp = ca.DM(leg.ground.vector(leg.body_weight))
@@ -163,7 +163,7 @@ def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
     if stance:
         f_y = vertical_force_smooth(foot[1], foot_vel[1], gp)
         dx = foot[0] - x[8]
-        k_x, mu = gp[1], leg.ground.mu_slide
+        k_x, mu = GROUND.of(gp)["k_x"], leg.ground.mu_slide
         ratio = k_x * ca.fabs(dx) / (mu * f_y + 1.0)
         outward = 0.5 * (1 + ca.tanh(dx * foot_vel[0] / 1e-6))
         drag = 0.5 * (1 + ca.tanh((ratio - 1) / 0.02)) * outward
@@ -171,8 +171,7 @@ def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
         f_x = stick_force_smooth(dx, foot_vel[0] - anchor_rate, gp)
         ground = ca.vertcat(f_x, f_y)
         act = gaussian_force(t, theta)
-        tau_act = ca.vertcat(-(E[:, 0:2].T @ act), 0, 0) if leg.actuation.model == "joint_torque" else E.T @ act
-        tau = tau + E.T @ ground + tau_act
+        tau = tau + E.T @ ground + generalised_force(leg.actuation, E, act)
         extra = [anchor_rate]
     else:
         ground = ca.DM.zeros(2)
@@ -257,7 +256,7 @@ class GaitNLP:
             opti.subject_to(foot[1] <= 0)
             opti.subject_to(xc[3] >= h_v)
             if opt.friction is not None:
-                total = ground + (act if leg.actuation.model == "external" else 0)
+                total = ground + contact_pulse(leg.actuation, act)
                 opti.subject_to(ca.fabs(total[0]) <= opt.friction * total[1] + 0.1 * bw * opt.friction)
         flight_nodes = self.phases["flight"]["nodes"]
         for xc, _, _ in flight_nodes:
