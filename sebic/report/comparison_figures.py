@@ -154,20 +154,21 @@ def joint_cycle_figure(runs: Mapping[str, Sequence[StrideResult]]) -> Figure:
     return fig
 
 
-def foot_force(stride: StrideResult, external: bool = True) -> np.ndarray:
-    """Force on the foot from below (n, 2) N: the ground's ``F_pg`` plus, under the paper's external
-    actuation (``external``), the pulses ``F_ag``, which act at the contact as a force from the ground.
+def foot_force(stride: StrideResult, pulse_on_contact: bool = True) -> np.ndarray:
+    """Force on the foot from below (n, 2) N: the ground's ``F_pg`` plus, under an actuation whose
+    pulses act at the contact (``ActuationParams.pulse_on_contact``, the paper's external one), the
+    pulses ``F_ag``, a force from the ground.
 
     This is the force the simulator's ``peak_grf`` and friction demand are computed from; with the
     joint-torque actuation it is the ground force alone.
     """
     tr = stride.trajectory
     assert tr is not None
-    return tr.ground + tr.actuation if external else tr.ground
+    return tr.ground + tr.actuation if pulse_on_contact else tr.ground
 
 
 def grf_cycle_figure(
-    runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *, external: bool = True
+    runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *, pulse_on_contact: bool = True
 ) -> Figure:
     """Ground reaction force ``F_x``, ``F_y`` / ``body_weight`` (N) (:func:`foot_force`), mean ± std over
     the strides, against the gait cycle (%); the stance shaded."""
@@ -179,7 +180,7 @@ def grf_cycle_figure(
         ax = axes[0, c]
         _stance_line(ax, strides)
         grid, mean, std = cycle_mean_std(
-            [s.trajectory.t for s in strides], [foot_force(s, external) / body_weight for s in strides]
+            [s.trajectory.t for s in strides], [foot_force(s, pulse_on_contact) / body_weight for s in strides]
         )
         for j, label in enumerate(("$F_x$", "$F_y$")):
             ax.fill_between(grid, mean[:, j] - std[:, j], mean[:, j] + std[:, j], color=f"C{j}", alpha=0.3)
@@ -187,22 +188,22 @@ def grf_cycle_figure(
         ax.axhline(0.0, color="0.5", lw=0.8)
         ax.set_xlabel("gait cycle [%]")
         ax.set_ylabel("GRF / BW")
-        ax.set_title(f"{name}: ground reaction force" + (" (ground + pulses)" if external else ""), fontsize=10)
+        ax.set_title(f"{name}: ground reaction force" + (" (ground + pulses)" if pulse_on_contact else ""), fontsize=10)
         ax.grid(alpha=0.3)
         ax.legend(fontsize=7, loc="best")
     return fig
 
 
 def comparison_figures(
-    runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *, external: bool = True
+    runs: Mapping[str, Sequence[StrideResult]], body_weight: float, *, pulse_on_contact: bool = True
 ) -> dict[str, Figure]:
     """All four comparison figures by name: ``limit_cycles``, ``foot_path``, ``joint_cycle``, ``grf_cycle``
-    (``external``: the paper's actuation model, see :func:`foot_force`)."""
+    (``pulse_on_contact``: the GRF includes the pulses, see :func:`foot_force`)."""
     return {
         "limit_cycles": limit_cycle_figure(runs),
         "foot_path": foot_path_figure(runs),
         "joint_cycle": joint_cycle_figure(runs),
-        "grf_cycle": grf_cycle_figure(runs, body_weight, external=external),
+        "grf_cycle": grf_cycle_figure(runs, body_weight, pulse_on_contact=pulse_on_contact),
     }
 
 

@@ -324,14 +324,15 @@ def add_rl_section(
         "joint_cycle": "Hip and knee angles over the gait cycle, mean ± std (grey: stance, dashed: mean toe-off).",
         "grf_cycle": "Ground reaction force / BW over the gait cycle, mean ± std (grey: stance)"
         + (
-            "; with the paper's external actuation the pulses act at the contact as a force from the ground, so "
-            "this is ground force plus pulses, the force the peak GRF and friction demand above are taken from."
-            if gait.leg.actuation.model == "external"
+            f"; with the {gait.leg.actuation.model} actuation the pulses act at the contact as a force from the "
+            "ground, so this is ground force plus pulses, the force the peak GRF and friction demand above are "
+            "taken from."
+            if gait.leg.actuation.pulse_on_contact
             else "."
         ),
     }
-    external = gait.leg.actuation.model == "external"
-    for name, fig in comparison_figures(runs, gait.leg.body_weight, external=external).items():
+    on_contact = gait.leg.actuation.pulse_on_contact
+    for name, fig in comparison_figures(runs, gait.leg.body_weight, pulse_on_contact=on_contact).items():
         doc.figure(fig, f"rl_{name}", f"{' against '.join(runs)}: {captions[name][0].lower()}{captions[name][1:]}")
     timings["comparison"] = time.perf_counter() - t
     return timings
