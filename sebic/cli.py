@@ -461,5 +461,55 @@ def evaluate(
         raise typer.Exit(1)
 
 
+@app.command()
+def export(
+    mjcf: Annotated[Path | None, typer.Option("--mjcf", help="Write the leg as MuJoCo MJCF (.xml) here.")] = None,
+    urdf: Annotated[
+        Path | None, typer.Option("--urdf", help="Write the leg as URDF here (no springs: URDF has none).")
+    ] = None,
+    timestep: Annotated[float, typer.Option("--timestep", help="MuJoCo's fixed RK4 step (s).")] = 1e-4,
+) -> None:
+    """Export the leg (paper defaults, free flight: no ground, pulses, hip surface) as MJCF and/or URDF.
+
+    Exit codes: 0 written, 2 no output given or a bad option or output path (nothing written).
+    """
+    import os
+
+    from sebic.model import Leg
+    from sebic.model.mjcf import leg_mjcf, leg_urdf
+
+    outputs = [(p, kind) for p, kind in ((mjcf, "mjcf"), (urdf, "urdf")) if p is not None]
+    try:
+        if not outputs:
+            raise ValueError("give at least one of --mjcf PATH and --urdf PATH")
+        if mjcf is not None and urdf is not None and mjcf.resolve() == urdf.resolve():
+            raise ValueError(f"--mjcf and --urdf name the same file {mjcf}")
+        for path, _ in outputs:
+            if path.is_dir():
+                raise ValueError(f"{path} is a directory, not a file")
+            folder = path.parent if str(path.parent) else Path(".")
+            if not folder.is_dir():
+                raise ValueError(f"the folder of {path} does not exist")
+            if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+                raise ValueError(f"{path} is not writable")
+        leg = Leg()
+        texts = [leg_mjcf(leg, timestep=timestep) if kind == "mjcf" else leg_urdf(leg) for _, kind in outputs]
+    except ValueError as exc:
+        typer.echo(f"error: {exc}", err=True)
+        raise typer.Exit(2) from None
+    written: list[Path] = []
+    for (path, _), text in zip(outputs, texts, strict=True):
+        try:
+            path.write_text(text)
+        except OSError as exc:
+            for done in written:
+                done.unlink(missing_ok=True)
+            typer.echo(f"error: cannot write {path}: {exc.strerror or exc}", err=True)
+            raise typer.Exit(2) from None
+        written.append(path)
+    for path in written:
+        typer.echo(f"wrote {path}")
+
+
 if __name__ == "__main__":
     app()
