@@ -67,7 +67,7 @@ def test_evaluate_prints_and_writes_the_comparison(trained):
         (["train", "--phases", "1,x"], "--phases"),
         (["train", "--phases", "2,1"], "phases must be increasing"),
         (["train", "--warm-start", "/nonexistent/gait.json"], "gait.json"),
-        (["evaluate", "/nonexistent/policy.pt"], "no policy file"),
+        (["evaluate", "/nonexistent/policy.pt"], "/nonexistent/policy.pt does not exist"),
         (["evaluate", "--strides", "0"], "--strides"),
     ],
 )

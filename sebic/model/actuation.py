@@ -29,14 +29,14 @@ from collections.abc import Callable
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+import casadi as ca
 import numpy as np
+from casadi import DM, exp, if_else, vertcat
 
 from sebic.model import validation as check
 from sebic.model.fields import FieldMap
 
 if TYPE_CHECKING:
-    import casadi as ca
-
     #: A CasADi value (SX for the compiled model, MX or DM elsewhere).
     CaValue = ca.SX | ca.MX | ca.DM
 
@@ -48,8 +48,6 @@ def _external(E: CaValue, force: CaValue) -> CaValue:
 
 def _joint_torque(E: CaValue, force: CaValue) -> CaValue:
     """``[-J_q^T F, 0, 0]``: joint torques making the foot push with ``F`` (``J_q = E[:, 0:2]``)."""
-    from casadi import vertcat
-
     return vertcat(-(E[:, 0:2].T @ force), 0, 0)
 
 
@@ -184,8 +182,6 @@ class ActuationParams:
 
 def _resolve(model: str | ActuationParams | float | CaValue) -> ActuationModel | None:
     """The table row of a known model, or None for a symbolic (SX/MX) flag."""
-    import casadi as ca
-
     if isinstance(model, ActuationParams):
         return ACTUATION_TABLE[model.flag]
     if isinstance(model, str):
@@ -204,8 +200,6 @@ def _resolve(model: str | ActuationParams | float | CaValue) -> ActuationModel |
 
 def _select(flag: CaValue, values: list[CaValue]) -> CaValue:
     """``values[i]`` for the flag nearest ``i`` (an ``if_else`` chain; above the table: the last)."""
-    from casadi import if_else
-
     out = values[-1]
     for i in range(len(values) - 2, -1, -1):
         out = if_else(flag < i + 0.5, values[i], out)
@@ -232,7 +226,6 @@ def contact_pulse(model: str | ActuationParams | float | CaValue, force: CaValue
     row = _resolve(model)
     if row is not None:
         return force if row.pulse_on_contact else 0.0
-    from casadi import DM
 
     zero = DM.zeros(force.shape[0])
     return _select(model, [force if m.pulse_on_contact else zero for m in ACTUATION_TABLE])
@@ -240,7 +233,5 @@ def contact_pulse(model: str | ActuationParams | float | CaValue, force: CaValue
 
 def gaussian_force(t, theta):
     """``[F_x, F_y]`` (N) of the pulses at time ``t`` (s) since touchdown, before gating."""
-    from casadi import exp, vertcat
-
     a_x, a_y, s_x, s_y, m_x, m_y = (theta[i] for i in range(6))
     return vertcat(a_x * exp(-s_x * (t - m_x) ** 2), a_y * exp(-s_y * (t - m_y) ** 2))

@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from casadi import if_else, logic_and
 
 from sebic.model import validation as check
 from sebic.model.fields import FieldMap
@@ -97,8 +98,6 @@ def pulse_slots(dv) -> list[tuple]:
 def push_force(t, dv):
     """The horizontal hip push (N) at time ``t`` (s), CasADi: the constant plus the pulses on at ``t``
     (``onset <= t < end``)."""
-    from casadi import if_else, logic_and
-
     force = constant_push(dv)
     for amp, onset, end in pulse_slots(dv):
         force = force + if_else(logic_and(t >= onset, t < end), amp, 0)

@@ -17,7 +17,7 @@ from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import horizontal_force, vertical_force
 from sebic.model.hip_surface import hip_surface_force
 from sebic.model.layout import NX, P, S, Z
-from sebic.model.passive import passive_torque
+from sebic.model.passive import passive_torque, spring_energy
 
 
 def disturbance_force(t_mid, P_):
@@ -109,8 +109,6 @@ def continuous_rhs(xc, d, theta, P_, t, t_mid):
 
 def energy(x, P_):
     """``(kinetic, potential)`` (J): potential is gravity plus both springs."""
-    from sebic.model.passive import spring_energy
-
     q, v = x[0:4], x[4:8]
     leg = P_[P["leg"]]
     kinetic = eqs.kinetic_energy(q, v, leg)

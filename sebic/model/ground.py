@@ -18,6 +18,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from casadi import fmax, if_else, sign, sqrt
 
 from sebic.model import validation as check
 from sebic.model.fields import FieldMap
@@ -73,16 +74,12 @@ class GroundParams:
 
 def vertical_force(y_foot, vy_foot, gp):
     """``F_y >= 0`` (N)."""
-    from casadi import fmax
-
     k_y, v_y_max = GROUND.of(gp).get("k_y", "v_y_max")
     return k_y * fmax(-y_foot, 0) * fmax(1 - vy_foot / v_y_max, 0)
 
 
 def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):
     """``F_x`` (N) for the discrete mode ``stick`` (1 stick, 0 slide), ``anchor`` (m), ``direction`` (+-1)."""
-    from casadi import if_else, sign
-
     k_x, v_x_max, mu_slide = GROUND.of(gp).get("k_x", "v_x_max", "mu_slide")
     dx = x_foot - anchor
     f_stick = -k_x * dx * (1 + sign(dx) * vx_foot / v_x_max)
@@ -92,8 +89,6 @@ def horizontal_force(x_foot, vx_foot, f_y, stick, anchor, direction, gp):
 
 def smooth_max0(a, eps):
     """A smooth ``max(a, 0)``: ``(a + sqrt(a^2 + eps^2)) / 2`` (within ``eps / 2`` of it)."""
-    from casadi import sqrt
-
     return (a + sqrt(a**2 + eps**2)) / 2
 
 
@@ -107,7 +102,5 @@ def vertical_force_smooth(y_foot, vy_foot, gp, eps=1e-3):
 
 def stick_force_smooth(dx, vx_foot, gp, eps=1e-4):
     """Smoothed sticking force: ``sign(dx)`` becomes ``dx / sqrt(dx^2 + eps^2)`` (``eps`` in m)."""
-    from casadi import sqrt
-
     k_x, v_x_max = GROUND.of(gp).get("k_x", "v_x_max")
     return -k_x * dx * (1 + dx / sqrt(dx**2 + eps**2) * vx_foot / v_x_max)

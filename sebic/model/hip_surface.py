@@ -9,6 +9,7 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+from casadi import fmax, if_else
 
 from sebic.model import validation as check
 from sebic.model.fields import FieldMap
@@ -44,8 +45,6 @@ class HipSurfaceParams:
 
 def hip_surface_force(y_hip, v_y, sp):
     """``f_v >= 0`` (N), the vertical push of the virtual surface on the hip."""
-    from casadi import fmax, if_else
-
     height, stiffness, damping = SURFACE.of(sp).get("height", "stiffness", "damping")
     depth = height - y_hip
     return if_else(depth > 0, fmax(stiffness * depth - damping * v_y, 0), 0)

@@ -16,6 +16,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from casadi import vertcat
 
 from sebic.model import validation as check
 from sebic.model.fields import FieldMap
@@ -78,8 +79,6 @@ class PassiveParams:
 
 def passive_torque(q, v, pp):
     """Generalised passive force (4,) from the packed ``PassiveParams.vector()`` ``pp``."""
-    from casadi import vertcat
-
     p = PASSIVE.of(pp)
     e_h = q[0] - p["rest_hip"]
     e_k = q[1] - p["rest_knee"]

@@ -33,6 +33,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 
 import numpy as np
+from tqdm import tqdm
 
 from sebic.model import validation as check
 from sebic.model.actuation import ActuationParams
@@ -312,8 +313,6 @@ def run_scenario(scenario: Scenario, progress: bool = False) -> ScenarioResult:
     n_samples = 0
     bar = None
     if progress:
-        from tqdm import tqdm
-
         bar = tqdm(total=spec.count, desc="strides", unit="stride", leave=False)
     try:
         for k in range(spec.count):

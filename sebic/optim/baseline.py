@@ -21,6 +21,7 @@ import dataclasses
 import json
 import time
 from dataclasses import dataclass, field
+from importlib.resources import files
 from pathlib import Path
 
 import numpy as np
@@ -301,6 +302,4 @@ def optimise_gait(
 
 def load_baseline() -> Gait:
     """The shipped default baseline gait (``sebic/data/baseline.json``; ``make baseline`` rewrites it)."""
-    from importlib.resources import files
-
     return Gait.load(files("sebic.data").joinpath(BASELINE_RESOURCE))

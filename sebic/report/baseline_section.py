@@ -4,11 +4,13 @@ its stride feedback against the open loop."""
 from __future__ import annotations
 
 import time
+from importlib.resources import files
 
 import numpy as np
 
 from sebic.optim import Gait, load_baseline, simulate_strides
 from sebic.report.document import Document
+from sebic.report.gait_figures import gait_figures
 
 #: Impact-state perturbations for the feedback comparison (rad, rad, rad/s, rad/s, m/s, m/s).
 PERTURBATIONS = (
@@ -41,8 +43,6 @@ def feedback_table(gait: Gait) -> str:
 
 def add_baseline_section(doc: Document, gait: Gait | None = None) -> dict[str, float]:
     """Append the baseline section; returns timings (s)."""
-    from sebic.report.gait_figures import gait_figures
-
     t = time.perf_counter()
     gait = gait or load_baseline()
     r = gait.leg.stride(gait.impact_state, gait.theta)
@@ -84,8 +84,6 @@ def add_baseline_section(doc: Document, gait: Gait | None = None) -> dict[str, f
 
 def add_codesign(doc: Document, baseline: Gait) -> None:
     """The shipped co-designed gait (``sebic/data/codesign.json``) beside the baseline."""
-    from importlib.resources import files
-
     path = files("sebic.data").joinpath("codesign.json")
     if not path.is_file():
         return

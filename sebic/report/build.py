@@ -5,38 +5,41 @@ from __future__ import annotations
 import platform
 import time
 from datetime import UTC, datetime
+from importlib.metadata import version
 from pathlib import Path
-from typing import TYPE_CHECKING, Any
+from typing import Any
 
+from sebic.analysis.robustness import compute_robustness
+from sebic.control import baseline_controllers
 from sebic.model import Leg
+from sebic.optim import load_baseline
+from sebic.report.baseline_section import add_baseline_section
 from sebic.report.document import Document
-
-if TYPE_CHECKING:
-    from sebic.rl.policy import PolicyController
+from sebic.report.model_section import add_model_section
+from sebic.report.passive_section import add_passive_section
+from sebic.report.rl_figures import load_training_logs, read_training_log
+from sebic.report.rl_section import add_rl_section, resolve_policy
+from sebic.report.robustness_section import add_robustness_section
+from sebic.report.survey_section import add_survey_section
+from sebic.rl.config import TrainingConfig
+from sebic.rl.policy import PolicyController
+from sebic.rl.training import train_phases
 
 
 def metadata_section(timings: dict[str, float]) -> str:
     """Versions, machine and timings of this build, as Markdown."""
-    import casadi
-    import gymnasium
-    import numpy
-    import scipy
-    import stable_baselines3
-    import sympy
-    import torch
-
-    import sebic
-
+    v = {
+        name: version(name)
+        for name in ("sebic", "casadi", "sympy", "numpy", "scipy", "torch", "stable-baselines3", "gymnasium")
+    }
     rows = [
         "| item | value |",
         "|---|---|",
         f"| built | {datetime.now(UTC).strftime('%Y-%m-%d %H:%M UTC')} |",
-        f"| sebic | {sebic.__version__} |",
+        f"| sebic | {v['sebic']} |",
         f"| python | {platform.python_version()} ({platform.machine()}) |",
-        f"| casadi / sympy / numpy / scipy | {casadi.__version__} / {sympy.__version__} / {numpy.__version__} / "
-        f"{scipy.__version__} |",
-        f"| torch / stable-baselines3 / gymnasium | {torch.__version__} / {stable_baselines3.__version__} / "
-        f"{gymnasium.__version__} |",
+        f"| casadi / sympy / numpy / scipy | {v['casadi']} / {v['sympy']} / {v['numpy']} / {v['scipy']} |",
+        f"| torch / stable-baselines3 / gymnasium | {v['torch']} / {v['stable-baselines3']} / {v['gymnasium']} |",
     ]
     rows += [f"| time: {name} | {seconds:.2f} s |" for name, seconds in timings.items()]
     return "## Run metadata\n\n" + "\n".join(rows)
@@ -51,20 +54,11 @@ def _policy_step(
     state: dict[str, Any],
 ) -> dict[str, float]:
     """Load the policy into ``state`` (``controller``, ``where``, ``logs``); with ``retrain``, train it first."""
-    from sebic.report.rl_section import resolve_policy
-
     if retrain:
-        from sebic.report.rl_figures import load_training_logs, read_training_log
-        from sebic.rl.config import TrainingConfig
-        from sebic.rl.training import train_phases
-
         run_dir = Path(out_dir) / "training"
         result = train_phases(TrainingConfig(), progress=progress, out_dir=run_dir)
         policy = result.best_policy
         if policy is None:
-            from sebic.optim import load_baseline
-            from sebic.rl.policy import PolicyController
-
             policy = PolicyController(result.model.policy, load_baseline().leg.actuation.bounds)
         # The retrained (warm-start) run replaces the shipped warm log; the shipped cold log stays for comparison.
         state["logs"] = {**load_training_logs(), "warm": read_training_log(run_dir / "training.json")}
@@ -78,10 +72,6 @@ def _robustness_step(
     doc: Document, controller: PolicyController | None, n_jobs: int, progress: bool
 ) -> dict[str, float]:
     """The robustness section for open loop, LQR and (if it walks) the policy; returns the study's timings."""
-    from sebic.analysis.robustness import compute_robustness
-    from sebic.control import baseline_controllers
-    from sebic.report.robustness_section import add_robustness_section
-
     ctrls: list[Any] = list(baseline_controllers().values())
     note = ""
     results = None
@@ -117,12 +107,6 @@ def build_report(
     :class:`~sebic.rl.training.TrainingConfig`, into ``out_dir/training``, tens of minutes) and use
     it instead; ``n_jobs``: worker processes of the robustness study.
     """
-    from sebic.report.baseline_section import add_baseline_section
-    from sebic.report.model_section import add_model_section
-    from sebic.report.passive_section import add_passive_section
-    from sebic.report.rl_section import add_rl_section
-    from sebic.report.survey_section import add_survey_section
-
     leg = leg or Leg()
     doc = Document(out_dir=Path(out_dir), title="sebic report")
     doc.add(

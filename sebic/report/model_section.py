@@ -10,6 +10,8 @@ import numpy as np
 
 from sebic.model import Leg, Status
 from sebic.model.codegen import EQUATIONS_DOC, GENERATED_DIR
+from sebic.model.results import Trajectory
+from sebic.report import leg_figures
 from sebic.report.document import Document
 
 #: Where each default comes from: the paper, Geyer & Herr's ground model, DESIGN.md, or sebic's choice.
@@ -85,8 +87,6 @@ def hop_sequence(leg: Leg, count: int = 6):
 
 def add_model_section(doc: Document, leg: Leg) -> dict[str, float]:
     """Append the model part to ``doc``; returns timings (s) by step."""
-    from sebic.report import leg_figures
-
     timings: dict[str, float] = {}
     doc.add(
         "## The model\n\nA planar two-link leg with a massless hip point, joint springs and dampers, the "
@@ -144,8 +144,6 @@ def add_model_section(doc: Document, leg: Leg) -> dict[str, float]:
 
 def _stitch(trajs: list, lengths: list[float]):
     """Concatenate stride trajectories into world x (each stride starts with its foot at x = 0)."""
-    from sebic.model.results import Trajectory
-
     offset, parts = 0.0, []
     for tr, length in zip(trajs, lengths, strict=False):
         x = tr.x.copy()

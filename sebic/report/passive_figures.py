@@ -20,7 +20,7 @@ from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 from matplotlib.patches import Rectangle
 
-from sebic.optim.passive_designs import DesignTable
+from sebic.optim.passive_designs import PAPER_DESIGN, DesignTable
 
 #: Axis labels with units.
 LABELS = {
@@ -161,8 +161,6 @@ def effort_vs_stability(table: DesignTable) -> Figure:
     """``E_t`` (N s/m) against ``max |lambda|`` of each feasible design, linear and stiffening
     springs marked apart, a dashed line at ``|lambda| = 1``; the best design and the paper's
     design (if on the grid) are labelled; the count of failed designs is in the title."""
-    from sebic.optim.passive_designs import PAPER_DESIGN
-
     fig = _figure(figsize=(6.4, 4.6), layout="constrained")
     ax = fig.add_subplot()
     ok = table.ok_rows()

@@ -19,7 +19,10 @@ from typing import Any
 
 import numpy as np
 
+from sebic.control import baseline_controllers
+from sebic.control.evaluation import evaluate_controller
 from sebic.optim import Gait, load_baseline
+from sebic.report.comparison_figures import comparison_figures, comparison_table
 from sebic.report.document import Document
 from sebic.report.rl_figures import (
     DEFAULT_WINDOW,
@@ -27,10 +30,13 @@ from sebic.report.rl_figures import (
     demonstration_strides,
     episode_length,
     evaluations_figure,
+    load_training_logs,
     strides_to_reach,
     training_curves_figure,
 )
+from sebic.rl.config import PAPER_PARAMETERS
 from sebic.rl.policy import DEFAULT_POLICY, PolicyController, load_policy
+from sebic.rl.training import mlp_parameter_count, parameter_count
 
 #: Strides of the evaluation against the baselines (the targets are stated for 100).
 EVAL_STRIDES = 100
@@ -57,8 +63,6 @@ def resolve_policy(policy: PolicyController | str | Path | None) -> tuple[Policy
 
 def network_size(policy: PolicyController | None, logs: Mapping[str, Mapping[str, Any]]) -> int | None:
     """Trainable parameters of the actor and twin critics: of ``policy`` if given, else from a log."""
-    from sebic.rl.training import parameter_count
-
     if policy is not None:
         return parameter_count(SimpleNamespace(policy=policy.policy))
     for log in logs.values():
@@ -76,9 +80,6 @@ def _fmt(v: Any, fmt: str = ".3g") -> str:
 
 
 def _network_text(policy: PolicyController | None, logs: Mapping[str, Mapping[str, Any]]) -> str:
-    from sebic.rl.config import PAPER_PARAMETERS
-    from sebic.rl.training import mlp_parameter_count
-
     n = network_size(policy, logs)
     arch = None
     for log in logs.values():
@@ -253,11 +254,6 @@ def add_rl_section(
     one), the start of every evaluation and the source of the open loop and LQR. ``eval_strides``
     strides are run per controller; the gait comparison uses the last ``cycle_strides`` of them.
     """
-    from sebic.control import baseline_controllers
-    from sebic.control.evaluation import evaluate_controller
-    from sebic.report.comparison_figures import comparison_figures, comparison_table
-    from sebic.report.rl_figures import load_training_logs
-
     timings: dict[str, float] = {}
     t = time.perf_counter()
     gait = gait or load_baseline()

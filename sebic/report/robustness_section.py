@@ -14,6 +14,7 @@ import numpy as np
 
 from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, RobustnessResults, Table3Row, compute_robustness
 from sebic.report.document import Document
+from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
 
 __all__ = ["add_robustness_section", "compute_robustness", "table3_markdown"]
 
@@ -74,8 +75,6 @@ def _limits_markdown(results: RobustnessResults) -> str:
 
 def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[str, float]:
     """Append the robustness section for ``results``; returns timings (s) of building it."""
-    from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
-
     if not isinstance(results, RobustnessResults):
         raise ValueError(f"results must be a RobustnessResults, got {type(results).__name__}")
     t = time.perf_counter()

@@ -25,11 +25,15 @@ from sebic.control.rewards import PHASES, SWITCH_DISTANCE, TERMS, RewardWeights,
 from sebic.rl.config import PhaseConfig, TrainingConfig, TrainingResult
 from sebic.rl.env import DEFAULT_RESET_NOISE, OBSERVATION_HIGH, OBSERVATION_NAMES, EnvConfig, SebicEnv
 from sebic.rl.policy import PolicyController, load_policy
+from sebic.rl.registration import ENV_ID, register_envs
 from sebic.rl.training import train_phases
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig
 
+register_envs()
+
 __all__ = [
+    "ENV_ID",
     "DEFAULT_RESET_NOISE",
     "OBSERVATION_HIGH",
     "OBSERVATION_NAMES",

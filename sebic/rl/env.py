@@ -112,9 +112,34 @@ class StrideRequest:
 class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     """The one-legged hopper, one step per stride (touchdown to touchdown).
 
-    ``SebicEnv(config=None, *, leg=None, gait=None)``: ``gait`` (default: the shipped baseline,
-    :func:`sebic.optim.load_baseline`) gives the start state, ``leg`` (default ``gait.leg``) the
-    model and the action bounds.
+    Registered with Gymnasium as ``sebic/Stride-v0`` when :mod:`sebic.rl` is imported
+    (``gymnasium.make("sebic/Stride-v0", phase=3)``, or ``gymnasium.make("sebic.rl:sebic/Stride-v0")``
+    to import it on the way).
+
+    **Arguments** ``SebicEnv(config=None, *, leg=None, gait=None, render_mode=None, **options)``:
+
+    ====================  ======================  ==================================================
+    argument              default                 meaning
+    ====================  ======================  ==================================================
+    ``config``            ``EnvConfig()``         all settings (:class:`EnvConfig`)
+    ``gait``              the shipped baseline    the gait whose fixed point starts episodes
+    ``leg``               ``gait.leg``            the model and its action bounds
+    ``v_ref``             1.5                     reference speed of R_v (m/s)
+    ``phase``             1                       Table 2's reward weights of phase 1, 2 or 3
+    ``weights``           None                    four weights overriding ``phase``
+    ``max_strides``       30                      strides before truncation
+    ``reset_mode``        ``"baseline"``          start at the fixed point plus noise, or ``"visited"``
+    ``reset_noise``       half of STATE_SCALE     start-state noise (6,), observation units
+    ``f_v_limit``         5.0                     N s of hip-surface push that ends an episode
+    ``visited_capacity``  10000                   visited impact states kept for resets
+    ``disturbance``       None                    a hip push (:class:`~sebic.model.HipDisturbance`)
+    ====================  ======================  ==================================================
+
+    Keyword ``options`` are :class:`EnvConfig` fields; they replace those of ``config``.
+
+    **Version history**
+
+    - v0: one step per stride; 6-D impact-state observation; rewards of the paper's Table 2.
 
     **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
 
@@ -188,13 +213,18 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         leg: Leg | None = None,
         gait: Gait | None = None,
         render_mode: str | None = None,
+        **options: Any,
     ) -> None:
         if render_mode is not None:
             raise ValueError(f"SebicEnv does not render; render_mode must be None, got {render_mode!r}")
         self.render_mode = None
-        self.config = config if config is not None else EnvConfig()
-        if not isinstance(self.config, EnvConfig):
-            raise ValueError(f"config must be an EnvConfig, got {type(self.config).__name__}")
+        config = config if config is not None else EnvConfig()
+        if not isinstance(config, EnvConfig):
+            raise ValueError(f"config must be an EnvConfig, got {type(config).__name__}")
+        unknown = sorted(set(options) - {f.name for f in dataclasses.fields(EnvConfig)})
+        if unknown:
+            raise ValueError(f"SebicEnv: unknown options {unknown}; options are EnvConfig fields")
+        self.config = dataclasses.replace(config, **options) if options else config
         self.gait = gait if gait is not None else load_baseline()
         if not isinstance(self.gait, Gait) or not self.gait.ok:
             raise ValueError("gait must be an ok sebic.optim.Gait")

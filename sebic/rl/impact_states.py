@@ -45,6 +45,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import STATE_SCALE, Leg
+from sebic.optim import load_baseline
 from sebic.optim.stride_feedback import StrideFeedback, action_scales
 
 #: Size of the set the shipped state encoder is trained on (70 / 30 split: 10 500 / 4 500).
@@ -94,8 +95,6 @@ def generate_impact_states(
     max_batches: int = 50,
 ) -> ImpactStateSet:
     """``n`` feasible impact states grown from the baseline gait (see the module docstring)."""
-    from sebic.optim import load_baseline
-
     n = _check_count("n", n, 1)
     generations = _check_count("generations", generations, 1)
     chunk = _check_count("chunk", chunk, 1)

@@ -148,7 +148,7 @@ def test_dask_cluster_gives_the_joblib_table(table: DesignTable) -> None:
             prefixes = client.run_on_scheduler(lambda dask_scheduler: list(dask_scheduler.task_prefixes))
     finally:
         cluster.close()
-    assert any("solve_chain" in p for p in prefixes), prefixes
+    assert any("_indexed" in p for p in prefixes), prefixes  # the executor's tasks
     assert same_tables(on_dask, table)
 
 

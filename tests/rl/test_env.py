@@ -427,3 +427,45 @@ def test_td3_runs_on_the_vec_env(gait):
     model.learn(total_timesteps=24)
     assert model.replay_buffer.size() == 12
     assert np.all(np.isfinite(model.replay_buffer.rewards[:12]))
+
+
+def test_registered_env_passes_both_checkers_with_options_as_keywords() -> None:
+    import gymnasium as gym
+    from gymnasium.utils.env_checker import check_env as gym_check
+    from stable_baselines3.common.env_checker import check_env as sb3_check
+
+    import sebic.rl  # registers sebic/Stride-v0
+
+    env = gym.make(sebic.rl.ENV_ID, phase=3, max_strides=4, v_ref=1.2)
+    assert env.unwrapped.config.phase == 3 and env.unwrapped.config.max_strides == 4
+    assert env.unwrapped.config.v_ref == 1.2 and env.unwrapped.weights.as_array().tolist() == [1, 0, 4, 1]
+    gym_check(env.unwrapped, skip_render_check=True)
+    sb3_check(env.unwrapped, warn=True)
+    _, info = env.reset(seed=3)
+    steps = 0
+    truncated = terminated = False
+    while not (truncated or terminated):
+        _, _, terminated, truncated, _ = env.step(env.unwrapped.baseline_action)
+        steps += 1
+    assert truncated and steps == 4
+    with pytest.raises(ValueError, match="unknown options"):
+        gym.make(sebic.rl.ENV_ID, speed=2.0)
+
+
+def test_state_round_trip_continues_identically() -> None:
+    """get_state/set_state carry the RNG and the visited states: both envs then reset and step alike."""
+    a, b = SebicEnv(EnvConfig(reset_mode="visited")), SebicEnv(EnvConfig(reset_mode="visited"))
+    a.reset(seed=5)
+    for _ in range(3):
+        a.step(a.baseline_action)
+    b.set_state(a.get_state())
+    out = []
+    for env in (a, b):
+        obs, info = env.reset()
+        nxt = env.step(env.baseline_action)[0]
+        out.append((obs, info["reset_source"], nxt))
+    assert out[0][1] == out[1][1] == "visited"
+    np.testing.assert_array_equal(out[0][0], out[1][0])
+    np.testing.assert_array_equal(out[0][2], out[1][2])
+    with pytest.raises(ValueError, match="visited buffer"):
+        SebicEnv(EnvConfig(visited_capacity=3)).set_state(a.get_state())
