@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format derive report bench baseline policy clean
+.PHONY: help install test lint format docs derive report bench baseline policy clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -22,6 +22,7 @@ install: $(STAMP) ## Create the venv and install sebic[dev] from constraints.txt
 test: $(STAMP) ## Lint and format check, check generated code is current, run pytest (extra args: PYTEST_ARGS=...)
 	$(VENV)/bin/ruff check sebic tests bench
 	$(VENV)/bin/ruff format --check sebic tests bench
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir $$(mktemp -d)
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/sebic derive --check
 	$(PY) -m pytest -q -n 2 $(PYTEST_ARGS)
@@ -33,6 +34,9 @@ lint: $(STAMP) ## ruff check and ruff format --check
 format: $(STAMP) ## Format the code (ruff format) and apply ruff's safe fixes
 	$(VENV)/bin/ruff format sebic tests bench
 	$(VENV)/bin/ruff check --fix sebic tests bench
+
+docs: $(STAMP) ## Build the documentation (docs/, mkdocs.yml) into site/, warnings as errors
+	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict
 
 derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 	$(VENV)/bin/sebic derive
@@ -57,6 +61,6 @@ policy: $(STAMP) ## Retrain the shipped policy and its training logs (sebic/data
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench
 
-clean: ## Remove the venv, caches and report/
-	rm -rf $(VENV) report build .pytest_cache .ruff_cache .hypothesis *.egg-info
+clean: ## Remove the venv, caches, report/ and site/
+	rm -rf $(VENV) report site build .pytest_cache .ruff_cache .hypothesis *.egg-info
 	find . -name __pycache__ -type d -prune -exec rm -rf {} +
