@@ -102,7 +102,7 @@ class ActionBounds:
     The single definition shared by the simulator, the optimiser and the RL environment (which
     maps ``[-1, 1]^6`` affinely onto it). The paper gives none. The default set is wide on
     purpose: amplitudes up to 4 kN and pulses down to 1.7 ms wide admit the short "kick-bounce"
-    gaits that reach 1.5 m/s with the paper's literal actuation (DESIGN.md). ``hardware()`` is a
+    gaits that reach 1.5 m/s with the paper's literal actuation (docs/design.md, "Actuation"). ``hardware()`` is a
     set a designer would accept: |A| <= 1.5 kN, pulses at least 10 ms wide.
     """
 

@@ -3,7 +3,7 @@
 This module is the single symbolic source of the leg's equations of motion. Everything numerical
 in sebic is generated from :func:`derive`; nothing is typed by hand.
 
-Coordinates (DESIGN.md): ``q = [theta_hip, theta_knee, x, y]`` with ``(x, y)`` the massless hip
+Coordinates (docs/design.md, "Conventions"): ``q = [theta_hip, theta_knee, x, y]`` with ``(x, y)`` the massless hip
 point, ``theta_hip`` the thigh's absolute angle from +x (counter-clockwise positive) and
 ``theta_knee`` the shank's angle relative to the thigh; ``v = dq/dt``. Links are uniform bars of
 width ``d`` with their centres of mass at mid-length and inertia ``m (l^2 + d^2) / 12``.

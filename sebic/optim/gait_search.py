@@ -221,7 +221,7 @@ class GaitConstraints:
 
     @classmethod
     def paper_like(cls, min_stick_fraction: float = 0.0) -> GaitConstraints:
-        """Stance 30 to 60 % of the stride and friction demand at most 0.8 (DESIGN.md)."""
+        """Stance 30 to 60 % of the stride and friction demand at most 0.8 (docs/design.md, "Actuation")."""
         return cls(stance_fraction=(0.3, 0.6), max_friction=0.8, min_stick_fraction=min_stick_fraction)
 
     @property

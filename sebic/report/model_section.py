@@ -12,7 +12,7 @@ from sebic.model import Leg, Status
 from sebic.model.codegen import EQUATIONS_DOC, GENERATED_DIR
 from sebic.report.document import Document
 
-#: Where each default comes from: the paper, Geyer & Herr's ground model, DESIGN.md, or sebic's choice.
+#: Where each default comes from: the paper, Geyer & Herr's ground model, docs/design.md, or sebic's choice.
 SOURCES: dict[str, str] = {
     "leg.m1": "paper",
     "leg.m2": "paper",
@@ -31,8 +31,8 @@ SOURCES: dict[str, str] = {
     "ground.mu_slide": "Geyer & Herr 2010",
     "ground.mu_stick": "Geyer & Herr 2010",
     "ground.v_limit": "Geyer & Herr 2010",
-    "ground.static_penetration": "DESIGN.md: k_y = BW / 1 cm",
-    "ground.horizontal_deflection": "DESIGN.md: k_x = BW / 0.1 m",
+    "ground.static_penetration": "docs/design.md, Ground contact: k_y = BW / 1 cm",
+    "ground.horizontal_deflection": "docs/design.md, Ground contact: k_x = BW / 0.1 m",
     "surface.height": "sebic (paper silent): 60 % of leg length",
     "surface.stiffness": "sebic: BW sinks 2 cm",
     "actuation.model": "paper (external force at the contact)",

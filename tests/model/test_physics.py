@@ -59,7 +59,7 @@ def _perp(angle: float) -> np.ndarray:
 
 
 def independent_kinetic(p: LegParams, q: np.ndarray, v: np.ndarray) -> float:
-    """Kinetic energy (J) of the two uniform bars from DESIGN.md's kinematics, written out by hand."""
+    """Kinetic energy (J) of the two uniform bars from the kinematics of docs/design.md, written out by hand."""
     th, tk = q[0], q[1]
     w1, w2 = v[0], v[0] + v[1]
     hip_v = v[2:4]
