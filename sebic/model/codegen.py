@@ -13,6 +13,7 @@ from pathlib import Path
 import sympy as sp
 from sympy.printing.pycode import PythonCodePrinter
 
+from sebic.model.errata import errata_markdown
 from sebic.model.symbolic import PARAM_NAMES, LegEquations, derive
 
 GENERATED_DIR = Path(__file__).parent / "generated"
@@ -117,8 +118,6 @@ def _latex_matrix(name: str, m: sp.Matrix) -> list[str]:
 
 def equations_markdown(eq: LegEquations | None = None) -> str:
     """The equations document (Markdown with LaTeX): D, C, G, E, energies and kinematics."""
-    from sebic.model.errata import errata_markdown
-
     eq = eq or derive()
     lines = [
         f"<!-- {_HEADER} -->",

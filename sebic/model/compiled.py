@@ -40,7 +40,8 @@ def find_compiler() -> str | None:
 
 
 @lru_cache(maxsize=8)
-def _vm_functions(chunk: int) -> tuple[ca.Function, ca.Function]:
+def vm_functions(chunk: int) -> tuple[ca.Function, ca.Function]:
+    """``(fold, accum)`` of ``chunk`` steps on CasADi's virtual machine (MX; differentiable)."""
     step = build_step()
     z, theta, params = step.mx_in()
     args = [z, ca.repmat(theta, 1, chunk), ca.repmat(params, 1, chunk)]
@@ -83,7 +84,7 @@ def _compile(functions: list[ca.Function], name: str) -> Path:
 
 @lru_cache(maxsize=8)
 def _compiled_functions(chunk: int) -> tuple[ca.Function, ca.Function]:
-    fold, accum = _vm_functions(chunk)
+    fold, accum = vm_functions(chunk)
     name = f"sebic_chunk{chunk}"
     lib = _compile([fold, accum], name)
     return ca.external(fold.name(), str(lib)), ca.external(accum.name(), str(lib))
@@ -94,11 +95,11 @@ def chunk_functions(chunk: int, backend: str = "auto") -> tuple[ca.Function, ca.
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
     if backend == "vm":
-        return _vm_functions(chunk)
+        return vm_functions(chunk)
     try:
         return _compiled_functions(chunk)
     except RuntimeError as exc:
         if backend == "compiled":
             raise
         warnings.warn(f"sebic: falling back to CasADi's virtual machine ({exc})", RuntimeWarning, stacklevel=2)
-        return _vm_functions(chunk)
+        return vm_functions(chunk)

@@ -15,38 +15,18 @@ from sebic.model.compiled import BACKENDS, chunk_functions
 from sebic.model.disturbance import HipDisturbance
 from sebic.model.dynamics import energy as energy_expr
 from sebic.model.dynamics import forces as forces_expr
-from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
+from sebic.model.kinematics import kinematics as _kinematics
+from sebic.model.kinematics import mapped as _mapped
 from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, Status, Z
 from sebic.model.passive import PassiveParams
 from sebic.model.results import Rollout, StrideResult, Trajectory
+from sebic.model.sensitivity import StrideJacobian, stride_jacobian
 from sebic.model.settings import SimulationSettings
+from sebic.model.stride_state import IMPACT_INDEX, initial_z, stride_result
 
-#: Index of the impact observation's entries in the full state ``x``.
-IMPACT_INDEX = np.array([0, 1, 4, 5, 6, 7])
-
-
-@lru_cache(maxsize=1)
-def _kinematics() -> dict[str, ca.Function]:
-    q, v, p = ca.SX.sym("q", 4), ca.SX.sym("v", 4), ca.SX.sym("p", 6)
-    return {
-        "mass_matrix": ca.Function("D", [q, p], [eqs.mass_matrix(q, p)]),
-        "coriolis": ca.Function("C", [q, v, p], [eqs.coriolis(q, v, p)]),
-        "coriolis_matrix": ca.Function("Cmat", [q, v, p], [eqs.coriolis_matrix(q, v, p)]),
-        "gravity": ca.Function("G", [q, p], [eqs.gravity(q, p)]),
-        "contact_jacobian": ca.Function("E", [q, p], [eqs.contact_jacobian(q, p)]),
-        "foot_position": ca.Function("foot", [q, p], [eqs.foot_position(q, p)]),
-        "foot_velocity": ca.Function("foot_vel", [q, v, p], [eqs.foot_velocity(q, v, p)]),
-        "knee_position": ca.Function("knee", [q, p], [eqs.knee_position(q, p)]),
-        "com_position": ca.Function("com", [q, p], [eqs.com_position(q, p)]),
-    }
-
-
-@lru_cache(maxsize=64)
-def _mapped(fn: ca.Function, n: int) -> ca.Function:
-    """``fn`` evaluated column-wise over ``n`` columns (cached: building a map is not free)."""
-    return fn if n == 1 else fn.map(n)
+__all__ = ["IMPACT_INDEX", "Leg"]
 
 
 @lru_cache(maxsize=1)
@@ -175,25 +155,15 @@ class Leg:
 
     def _initial_z(self, x0: np.ndarray, t0: np.ndarray, *, in_stride: bool, ground: bool) -> np.ndarray:
         """Packed hybrid states (NZ, n) for full states ``x0`` (n, 8) starting at times ``t0`` (n,)."""
-        n = x0.shape[0]
-        z = np.zeros((NZ, n))
-        z[0:NX] = x0.T
-        z[Z["t"]] = t0
-        z[Z["t_touchdown"]] = t0
-        kin = _kinematics()
-        p = np.repeat(self.leg.vector()[:, None], n, axis=1)
-        foot = np.asarray(_mapped(kin["foot_position"], n)(x0[:, 0:4].T, p))
-        foot_vel = np.asarray(_mapped(kin["foot_velocity"], n)(x0[:, 0:4].T, x0[:, 4:8].T, p))
-        touching = ground & (in_stride | (foot[1] <= 0.0))
-        near = ground & (foot[1] <= self.settings.clearance)
-        z[Z["phase"]] = np.where(touching | near, 0.0, 1.0)
-        slow = np.abs(foot_vel[0]) < self.ground.v_limit
-        z[Z["contact"]] = touching
-        z[Z["stick"]] = touching & slow
-        z[Z["anchor"]] = np.where(touching, foot[0], 0.0)
-        z[Z["direction"]] = np.where(foot_vel[0] >= 0, 1.0, -1.0)
-        z[Z["armed"]] = touching & ~slow
-        return z
+        return initial_z(
+            x0,
+            t0,
+            self.leg.vector(),
+            clearance=self.settings.clearance,
+            v_limit=self.ground.v_limit,
+            in_stride=in_stride,
+            ground=ground,
+        )
 
     def full_states(self, impact_states: np.ndarray) -> np.ndarray:
         """Full states (n, 8) of impact states (n, 6), each with its foot at the origin."""
@@ -327,12 +297,12 @@ class Leg:
             for i in range(n):
                 z, samples = self._advance(z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, True)
                 traj = self._trajectory(samples, th[i][:, None], pm[:, i : i + 1])
-                results.append(self._stride_result(z0[:, i], z[:, 0], self.foot_position(z[0:4, 0])[0], traj))
+                results.append(stride_result(z0[:, i], z[:, 0], self.foot_position(z[0:4, 0])[0], traj))
             return results
         z, _ = self._advance(z0, th.T.copy(), pm, max_steps, trajectory=False)
         p = np.repeat(self.leg.vector()[:, None], n, axis=1)
         feet = np.asarray(_mapped(_kinematics()["foot_position"], n)(z[0:4], p))
-        return [self._stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]
+        return [stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]
 
     def stride(
         self,
@@ -349,32 +319,6 @@ class Leg:
         t0 = check.finite("stride", "t0", t0)
         return self.strides(s, th, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
 
-    def _stride_result(self, z0: np.ndarray, z: np.ndarray, foot_x: float, traj: Trajectory | None) -> StrideResult:
-        status = Status(int(z[Z["status"]]))
-        x = z[0:NX].copy()
-        t_start = z0[Z["t"]]
-        t_end = z[Z["t"]]
-        stride_time = t_end - t_start
-        lifted = z[Z["lifted"]] > 0.5
-        stance_time = (z[Z["t_contact_end"]] - t_start) if lifted else stride_time
-        return StrideResult(
-            status=status,
-            impact_state=x[IMPACT_INDEX],
-            state=x,
-            stride_time=float(stride_time),
-            stance_time=float(stance_time),
-            stride_length=float(foot_x),
-            mean_velocity=float((x[2] - z0[2]) / stride_time) if stride_time > 0 else float("nan"),
-            int_actuation=float(z[Z["int_actuation"]]),
-            int_hip_surface=float(z[Z["int_hip_surface"]]),
-            actuation_work=float(z[Z["actuation_work"]]),
-            peak_friction=float(z[Z["peak_friction"]]),
-            peak_grf=float(z[Z["peak_grf"]]),
-            peak_actuation=float(z[Z["peak_actuation"]]),
-            events=int(z[Z["events"]]),
-            trajectory=traj,
-        )
-
     def stride_jacobian(
         self,
         impact_state: np.ndarray,
@@ -383,8 +327,6 @@ class Leg:
         method: str = "ad",
         rel_step: float = 1e-4,
         passive: bool = False,
-    ):
+    ) -> StrideJacobian:
         """Jacobians of the stride map (see :func:`sebic.model.sensitivity.stride_jacobian`)."""
-        from sebic.model.sensitivity import stride_jacobian
-
         return stride_jacobian(self, impact_state, theta, method=method, rel_step=rel_step, passive=passive)

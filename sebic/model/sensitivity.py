@@ -15,21 +15,44 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 from functools import lru_cache
+from typing import Protocol
 
 import casadi as ca
 import numpy as np
 
 from sebic.model import validation as check
-from sebic.model.compiled import _vm_functions
+from sebic.model.actuation import ActuationParams
+from sebic.model.body import LegParams
+from sebic.model.compiled import vm_functions
+from sebic.model.ground import GroundParams
 from sebic.model.layout import NP, NZ, P, Status, Z
-from sebic.model.leg import IMPACT_INDEX, Leg
 from sebic.model.passive import PASSIVE_VECTOR_SIZE
 from sebic.model.results import StrideResult
+from sebic.model.settings import SimulationSettings
+from sebic.model.stride_state import IMPACT_INDEX, initial_z, stride_result
 
 #: Stride metrics whose derivatives are returned beside the state's, in this order.
 METRIC_NAMES = ("stride_time", "stride_length", "mean_velocity", "int_actuation", "int_hip_surface")
 METHODS = ("ad", "fd")
 _N_DIR = 12
+
+
+class StrideModel(Protocol):
+    """What the sensitivities need of a leg model (:class:`sebic.model.leg.Leg` is one)."""
+
+    @property
+    def leg(self) -> LegParams: ...
+    @property
+    def ground(self) -> GroundParams: ...
+    @property
+    def actuation(self) -> ActuationParams: ...
+    @property
+    def settings(self) -> SimulationSettings: ...
+    def full_states(self, impact_states: np.ndarray) -> np.ndarray: ...
+    def param_vector(self, *, stride_mode: bool) -> np.ndarray: ...
+    def contact_jacobian(self, q: np.ndarray) -> np.ndarray: ...
+    def foot_position(self, q: np.ndarray) -> np.ndarray: ...
+    def strides(self, impact_states: np.ndarray, thetas: np.ndarray) -> list[StrideResult]: ...
 
 
 @dataclass(frozen=True)
@@ -53,7 +76,7 @@ class StrideJacobian:
 @lru_cache(maxsize=8)
 def _forward_chunk(chunk: int, n_dir: int) -> ca.Function:
     """``(z, theta, P, dz (NZ, n), dtheta (6, n), dP (NP, n)) -> (z_next, dz_next)`` over ``chunk`` steps."""
-    fold, _ = _vm_functions(chunk)
+    fold, _ = vm_functions(chunk)
     z, theta, params = fold.mx_in()
     dz, dth, dp = ca.MX.sym("dz", NZ, n_dir), ca.MX.sym("dtheta", 6, n_dir), ca.MX.sym("dP", NP, n_dir)
     zn = fold(z, theta, params)
@@ -65,12 +88,20 @@ def _metrics(r: StrideResult) -> np.ndarray:
     return np.array([getattr(r, n) for n in METRIC_NAMES])
 
 
-def _ad(leg: Leg, s: np.ndarray, th: np.ndarray, passive: bool = False) -> StrideJacobian:
+def _ad(leg: StrideModel, s: np.ndarray, th: np.ndarray, passive: bool = False) -> StrideJacobian:
     chunk = leg.settings.chunk
     n_dir = _N_DIR + (PASSIVE_VECTOR_SIZE if passive else 0)
     fwd = _forward_chunk(chunk, n_dir)
     x0 = leg.full_states(s[None, :])
-    z0 = leg._initial_z(x0, np.zeros(1), in_stride=True, ground=True)[:, 0]
+    z0 = initial_z(
+        x0,
+        np.zeros(1),
+        leg.leg.vector(),
+        clearance=leg.settings.clearance,
+        v_limit=leg.ground.v_limit,
+        in_stride=True,
+        ground=True,
+    )[:, 0]
     params = leg.param_vector(stride_mode=True)
     E0 = leg.contact_jacobian(x0[0, 0:4])
     dz = np.zeros((NZ, n_dir))
@@ -92,7 +123,7 @@ def _ad(leg: Leg, s: np.ndarray, th: np.ndarray, passive: bool = False) -> Strid
     else:
         z[Z["status"]] = Status.DIVERGED
     foot_x = leg.foot_position(z[0:4])[0]
-    nominal = leg._stride_result(z0, z, foot_x, None)
+    nominal = stride_result(z0, z, foot_x, None)
     J = dz[IMPACT_INDEX]
     T = nominal.stride_time
     d_time = dz[Z["t"]]
@@ -113,7 +144,7 @@ def _ad(leg: Leg, s: np.ndarray, th: np.ndarray, passive: bool = False) -> Strid
     )
 
 
-def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacobian:
+def _fd(leg: StrideModel, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacobian:
     step_s = rel_step * np.maximum(np.abs(s), 1.0)
     span = leg.actuation.bounds.high - leg.actuation.bounds.low
     step_t = rel_step * np.maximum(np.abs(th), 1e-3 * np.where(span > 0, span, 1.0))
@@ -144,7 +175,7 @@ def _fd(leg: Leg, s: np.ndarray, th: np.ndarray, rel_step: float) -> StrideJacob
 
 
 def stride_jacobian(
-    leg: Leg,
+    leg: StrideModel,
     impact_state: np.ndarray,
     theta: np.ndarray,
     *,
