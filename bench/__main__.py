@@ -4,10 +4,11 @@ from __future__ import annotations
 
 import sys
 
-from bench import optimiser, passive, stride_throughput, training
+from bench import optimiser, passive, rollout, stride_throughput, training
 
 BENCHMARKS = {
     "strides": stride_throughput.main,
+    "rollout": rollout.main,
     "optimiser": optimiser.main,
     "passive": passive.main,
     "training": training.main,

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -11,33 +12,39 @@ import numpy as np
 from sebic.model import validation as check
 from sebic.model.actuation import ActuationParams
 from sebic.model.body import LegParams
-from sebic.model.compiled import BACKENDS, chunk_functions
+from sebic.model.compiled import BACKENDS, Simulator, chunk_functions, evaluate
 from sebic.model.disturbance import HipDisturbance
 from sebic.model.dynamics import energy as energy_expr
-from sebic.model.dynamics import forces as forces_expr
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
 from sebic.model.kinematics import kinematics as _kinematics
 from sebic.model.kinematics import mapped as _mapped
-from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, Status, Z
+from sebic.model.layout import NP, NX, P, Status, Z
 from sebic.model.passive import PassiveParams
 from sebic.model.results import Rollout, StrideResult, Trajectory
 from sebic.model.sensitivity import StrideJacobian, stride_jacobian
 from sebic.model.settings import SimulationSettings
 from sebic.model.stride_state import IMPACT_INDEX, initial_z, stride_result
+from sebic.model.trajectory import Samples, assemble, estimated_bytes, output_function
 
-__all__ = ["IMPACT_INDEX", "Leg"]
+__all__ = ["DEFAULT_MAX_BYTES", "IMPACT_INDEX", "Leg"]
+
+#: Default memory cap (bytes) of a rollout's trajectory: 2 GiB.
+DEFAULT_MAX_BYTES = 2 * 2**30
+
+
+@lru_cache(maxsize=16)
+def _shared_map(fn: ca.Function, n: int) -> ca.Function:
+    """``fn(z, theta, P)`` over ``n`` columns of ``z`` with one ``theta`` and ``P`` shared by all."""
+    return fn.map(n, [False, True, True], [False])
 
 
 @lru_cache(maxsize=1)
 def _state_functions() -> dict[str, ca.Function]:
-    z, theta, params = ca.SX.sym("z", NZ), ca.SX.sym("theta", 6), ca.SX.sym("P", NP)
-    x = z[0:NX]
-    f = forces_expr(x, z, theta, params, z[Z["t"]], z[Z["t"]])
+    x, params = ca.SX.sym("x", NX), ca.SX.sym("P", NP)
     kinetic, potential = energy_expr(x, params)
-    out = ca.vertcat(f["ground"], f["actuation"], f["f_v"], f["disturbance"], f["foot"])
     return {
-        "outputs": ca.Function("outputs", [z, theta, params], [out]),
+        "outputs": output_function(),
         "energy": ca.Function("energy", [x, params], [ca.vertcat(kinetic, potential)]),
     }
 
@@ -175,62 +182,49 @@ class Leg:
         return np.column_stack([s[:, 0], s[:, 1], -foot[0], -foot[1], s[:, 2:]])
 
     def _advance(
-        self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int, trajectory: bool
-    ) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Run chunks until every column's status is non-zero. ``z`` (NZ, n)."""
+        self,
+        sim: Simulator,
+        z: np.ndarray,
+        theta: np.ndarray,
+        params: np.ndarray,
+        max_steps: int,
+        samples: Samples | None = None,
+    ) -> np.ndarray:
+        """Run chunks until every column's status is non-zero; ``z`` (NZ, n), returns the final (NZ, n).
+
+        With ``samples`` (one column only) every chunk's steps are fed to it. Columns still running
+        after ``max_steps`` steps or ``settings.max_wall_time`` seconds end ``diverged``.
+        """
         k = self.settings.chunk
-        fold, accum = chunk_functions(k, self.backend)
         n = z.shape[1]
-        fn = _mapped(accum if trajectory else fold, n)
-        samples: list[np.ndarray] = [z.copy()] if trajectory else []
+        fn = _mapped(sim.fold if samples is None else sim.accum, n)
+        deadline = time.monotonic() + self.settings.max_wall_time
         for _ in range(max(1, max_steps // k + 2)):
-            if trajectory:
-                out = np.asarray(fn(z, theta, params))
-                samples.append(out)
+            if samples is not None:
+                (out,) = evaluate(fn, z, theta, params)
+                samples.add(out)
                 z = out[:, -1:]
             else:
                 running = z[Z["status"]] == Status.RUNNING
                 if np.all(running):
-                    z = np.asarray(fn(z, theta, params))
+                    (z,) = evaluate(fn, z, theta, params)
                 else:  # finished columns are frozen: advance only the others (same numbers, less work)
                     idx = np.flatnonzero(running)
                     z = z.copy()
-                    z[:, idx] = np.asarray(_mapped(fold, len(idx))(z[:, idx], theta[:, idx], params[:, idx]))
-            if np.all(z[Z["status"]] != Status.RUNNING):
+                    z[:, idx] = evaluate(_mapped(sim.fold, len(idx)), z[:, idx], theta[:, idx], params[:, idx])[0]
+            if np.all(z[Z["status"]] != Status.RUNNING) or time.monotonic() > deadline:
                 break
-        # Out of step budget (steps shrink without bound only when the stiffness cap keeps cutting them).
+        # Out of budget (steps shrink without bound only when the stiffness cap keeps cutting them).
         z[Z["status"], z[Z["status"]] == Status.RUNNING] = Status.DIVERGED
-        return z, samples
+        return z
 
-    def _trajectory(self, samples: list[np.ndarray], theta: np.ndarray, params: np.ndarray) -> Trajectory:
-        zs = np.hstack(samples)
-        t = zs[Z["t"]]
-        changed = np.diff(t) > 0
-        changed |= zs[Z["events"], 1:] != zs[Z["events"], :-1]
-        keep = np.concatenate([[True], changed])
-        zs = zs[:, keep]
-        # At a located event, add the left limit (the state with the pre-event discrete state) so
-        # forces that switch there (ground, gated actuation) show their jump at one time.
-        ev = np.flatnonzero(zs[Z["events"], 1:] != zs[Z["events"], :-1]) + 1
-        pre = zs[:, ev].copy()
-        pre[N_CONTINUOUS:] = zs[N_CONTINUOUS:, ev - 1]
-        pre[Z["t"]] = zs[Z["t"], ev]
-        zs = np.insert(zs, ev, pre, axis=1)
+    @staticmethod
+    def _trajectory(sim: Simulator, samples: Samples, theta: np.ndarray, params: np.ndarray) -> Trajectory:
+        """The trajectory of the kept samples, outputs evaluated by ``sim.outputs`` in one call."""
+        zs = samples.array()
         n = zs.shape[1]
-        out = np.asarray(
-            _mapped(_state_functions()["outputs"], n)(zs, np.repeat(theta, n, axis=1), np.repeat(params, n, axis=1))
-        )
-        return Trajectory(
-            t=zs[Z["t"]].copy(),
-            x=zs[0:NX].T.copy(),
-            ground=out[0:2].T,
-            actuation=out[2:4].T,
-            f_v=out[4],
-            disturbance=out[5],
-            contact=zs[Z["contact"]] > 0.5,
-            stick=zs[Z["stick"]] > 0.5,
-            foot=out[6:8].T,
-        )
+        (out,) = evaluate(_shared_map(sim.outputs, n), zs, theta, params)
+        return assemble(zs, out)
 
     def rollout(
         self,
@@ -240,23 +234,44 @@ class Leg:
         ground: bool = True,
         passive: bool = True,
         disturbance: HipDisturbance | None = None,
+        *,
+        sample_every: int = 1,
+        max_bytes: int = DEFAULT_MAX_BYTES,
     ) -> Rollout:
         """Simulate from full state ``x0`` (8,) for ``duration`` (s).
 
         ``theta`` (6,) fires the Gaussian pulses at every touchdown (clock from that touchdown;
         pulses start at t = 0 if the foot starts in contact). ``ground=False`` removes the ground,
-        ``passive=False`` the springs and dampers. The trajectory holds every step's end.
+        ``passive=False`` the springs and dampers.
+
+        The trajectory holds every ``sample_every``-th step's end, and always the start, the end,
+        every located event and its left limit (see :class:`sebic.model.trajectory.Samples`).
+        Memory cap: a trajectory whose worst-case size (``duration / h`` steps, ``h`` the
+        ground step, or the air step without ground, times ``trajectory.BYTES_PER_SAMPLE`` bytes, divided
+        by ``sample_every``) exceeds ``max_bytes`` (default 2 GiB) is refused with ``ValueError``
+        before simulating.
         """
         x0 = check.vector("x0", x0, 8)
         duration = check.positive("rollout", "duration", duration)
+        sample_every = check.integer("rollout", "sample_every", sample_every)
+        max_bytes = check.integer("rollout", "max_bytes", max_bytes)
+        h_min = self.settings.h_ground if ground else self.settings.h_air
+        estimate = estimated_bytes(duration, h_min, sample_every)
+        if estimate > max_bytes:
+            raise ValueError(
+                f"rollout: the trajectory may need up to {estimate / 2**20:.0f} MiB ({duration:g} s at steps of "
+                f"{h_min:g} s, every {sample_every}-th kept), above max_bytes = {max_bytes / 2**20:.0f} MiB; "
+                "raise sample_every, shorten the duration, or raise max_bytes"
+            )
         th = np.zeros(6) if theta is None else check.vector("theta", theta, 6)
         params = self.param_vector(
             stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground, passive=passive
         )
         z0 = self._initial_z(x0[None, :], np.zeros(1), in_stride=False, ground=ground)
-        max_steps = 20 * int(duration / self.settings.h_ground) + 10_000
-        z, samples = self._advance(z0, th[:, None], params[:, None], max_steps, trajectory=True)
-        traj = self._trajectory(samples, th[:, None], params[:, None])
+        sim = chunk_functions(self.settings.chunk, self.backend)
+        samples = Samples(z0[:, 0], sample_every)
+        z = self._advance(sim, z0, th[:, None], params[:, None], self.settings.step_budget(duration), samples)
+        traj = self._trajectory(sim, samples, th[:, None], params[:, None])
         zf = z[:, 0]
         status = Status(int(zf[Z["status"]]))
         return Rollout(
@@ -290,16 +305,18 @@ class Leg:
         t0s = np.broadcast_to(t0_arr, (n,))
         params = self.param_vector(stride_mode=True, disturbance=disturbance)
         z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
-        max_steps = 20 * int(self.settings.t_max / self.settings.h_ground) + 10_000
+        max_steps = self.settings.step_budget(self.settings.t_max)
         pm = np.repeat(params[:, None], n, axis=1)
+        sim = chunk_functions(self.settings.chunk, self.backend)
         if trajectory:
             results = []
             for i in range(n):
-                z, samples = self._advance(z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, True)
-                traj = self._trajectory(samples, th[i][:, None], pm[:, i : i + 1])
+                samples = Samples(z0[:, i])
+                z = self._advance(sim, z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, samples)
+                traj = self._trajectory(sim, samples, th[i][:, None], pm[:, i : i + 1])
                 results.append(stride_result(z0[:, i], z[:, 0], self.foot_position(z[0:4, 0])[0], traj))
             return results
-        z, _ = self._advance(z0, th.T.copy(), pm, max_steps, trajectory=False)
+        z = self._advance(sim, z0, th.T.copy(), pm, max_steps)
         p = np.repeat(self.leg.vector()[:, None], n, axis=1)
         feet = np.asarray(_mapped(_kinematics()["foot_position"], n)(z[0:4], p))
         return [stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]

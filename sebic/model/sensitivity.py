@@ -76,7 +76,7 @@ class StrideJacobian:
 @lru_cache(maxsize=8)
 def _forward_chunk(chunk: int, n_dir: int) -> ca.Function:
     """``(z, theta, P, dz (NZ, n), dtheta (6, n), dP (NP, n)) -> (z_next, dz_next)`` over ``chunk`` steps."""
-    fold, _ = vm_functions(chunk)
+    fold = vm_functions(chunk).fold
     z, theta, params = fold.mx_in()
     dz, dth, dp = ca.MX.sym("dz", NZ, n_dir), ca.MX.sym("dtheta", 6, n_dir), ca.MX.sym("dP", NP, n_dir)
     zn = fold(z, theta, params)

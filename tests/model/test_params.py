@@ -30,6 +30,7 @@ from sebic.model import (
     sigma_for_width,
 )
 from sebic.model import serialisation as ser
+from sebic.model.settings import H_AIR_RANGE, H_GROUND_RANGE, T_LIMIT
 
 #: Every parameter dataclass, with the arguments it needs besides its defaults.
 PARAM_CLASSES: dict[type, dict[str, object]] = {
@@ -287,13 +288,13 @@ DISTURBANCE = st.builds(HipDisturbance, constant=FINITE, pulses=st.lists(PULSE, 
 
 @st.composite
 def simulation_settings(draw: st.DrawFn) -> SimulationSettings:
-    h_air = draw(st.floats(1e-6, 1e-1))
+    h_air = draw(st.floats(*H_AIR_RANGE))
     return SimulationSettings(
-        h_ground=h_air * draw(st.floats(1e-3, 1.0)),
+        h_ground=draw(st.floats(H_GROUND_RANGE[0], min(h_air, H_GROUND_RANGE[1]))),
         h_air=h_air,
         clearance=draw(POS),
-        t_stance_max=draw(POS),
-        t_max=draw(POS),
+        t_stance_max=draw(st.floats(0.0, T_LIMIT, exclude_min=True)),
+        t_max=draw(st.floats(0.0, T_LIMIT, exclude_min=True)),
         fall_height=draw(POS),
         grf_floor=draw(NONNEG),
         chunk=draw(st.integers(1, 4096)),
