@@ -25,7 +25,7 @@ from sebic.model.results import Rollout, StrideResult, Trajectory
 from sebic.model.sensitivity import StrideJacobian, stride_jacobian
 from sebic.model.settings import SimulationSettings
 from sebic.model.stride_state import IMPACT_INDEX, initial_z, stride_result
-from sebic.model.trajectory import Samples, assemble, estimated_bytes, output_function
+from sebic.model.trajectory import Samples, assemble, estimated_bytes
 
 __all__ = ["DEFAULT_MAX_BYTES", "IMPACT_INDEX", "Leg"]
 
@@ -40,13 +40,11 @@ def _shared_map(fn: ca.Function, n: int) -> ca.Function:
 
 
 @lru_cache(maxsize=1)
-def _state_functions() -> dict[str, ca.Function]:
+def _energy_function() -> ca.Function:
+    """``energy(x (8,), P (NP,)) -> (kinetic, potential)`` (J)."""
     x, params = ca.SX.sym("x", NX), ca.SX.sym("P", NP)
     kinetic, potential = energy_expr(x, params)
-    return {
-        "outputs": output_function(),
-        "energy": ca.Function("energy", [x, params], [ca.vertcat(kinetic, potential)]),
-    }
+    return ca.Function("energy", [x, params], [ca.vertcat(kinetic, potential)])
 
 
 @dataclass(frozen=True)
@@ -149,7 +147,7 @@ class Leg:
     def energy(self, x: np.ndarray, *, passive: bool = True) -> tuple[float, float]:
         """``(kinetic, potential)`` (J) of full state ``x`` (8,); potential is gravity plus springs."""
         params = self.param_vector(stride_mode=False, passive=passive)
-        e = np.asarray(_state_functions()["energy"](check.vector("x", x, 8), params)).ravel()
+        e = np.asarray(_energy_function()(check.vector("x", x, 8), params)).ravel()
         return float(e[0]), float(e[1])
 
     # ---- states ------------------------------------------------------------------------------
@@ -246,10 +244,10 @@ class Leg:
 
         The trajectory holds every ``sample_every``-th step's end, and always the start, the end,
         every located event and its left limit (see :class:`sebic.model.trajectory.Samples`).
-        Memory cap: a trajectory whose worst-case size (``duration / h`` steps, ``h`` the
-        ground step, or the air step without ground, times ``trajectory.BYTES_PER_SAMPLE`` bytes, divided
-        by ``sample_every``) exceeds ``max_bytes`` (default 2 GiB) is refused with ``ValueError``
-        before simulating.
+        Memory cap: a trajectory whose worst-case size (``duration / h`` steps, ``h`` the ground
+        step, or the air step without ground, times ``trajectory.BYTES_PER_SAMPLE`` = 346 bytes,
+        divided by ``sample_every``) exceeds ``max_bytes`` (default 2 GiB: about 20 simulated
+        minutes at the default 0.2 ms ground step) is refused with ``ValueError`` before simulating.
         """
         x0 = check.vector("x0", x0, 8)
         duration = check.positive("rollout", "duration", duration)
@@ -260,7 +258,7 @@ class Leg:
         if estimate > max_bytes:
             raise ValueError(
                 f"rollout: the trajectory may need up to {estimate / 2**20:.0f} MiB ({duration:g} s at steps of "
-                f"{h_min:g} s, every {sample_every}-th kept), above max_bytes = {max_bytes / 2**20:.0f} MiB; "
+                f"{h_min:g} s, one step in {sample_every} kept), above max_bytes = {max_bytes / 2**20:.0f} MiB; "
                 "raise sample_every, shorten the duration, or raise max_bytes"
             )
         th = np.zeros(6) if theta is None else check.vector("theta", theta, 6)
