@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import time
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -11,53 +12,39 @@ import numpy as np
 from sebic.model import validation as check
 from sebic.model.actuation import ActuationParams
 from sebic.model.body import LegParams
-from sebic.model.compiled import BACKENDS, chunk_functions
+from sebic.model.compiled import BACKENDS, Simulator, chunk_functions, evaluate
 from sebic.model.disturbance import HipDisturbance
 from sebic.model.dynamics import energy as energy_expr
-from sebic.model.dynamics import forces as forces_expr
-from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import GroundParams
 from sebic.model.hip_surface import HipSurfaceParams
-from sebic.model.impact_state import IMPACT_INDEX
-from sebic.model.layout import N_CONTINUOUS, NP, NX, NZ, P, Status, Z
+from sebic.model.kinematics import kinematics as _kinematics
+from sebic.model.kinematics import mapped as _mapped
+from sebic.model.layout import NP, NX, P, Status, Z
 from sebic.model.passive import PassiveParams
 from sebic.model.results import Rollout, StrideResult, Trajectory
+from sebic.model.sensitivity import StrideJacobian, stride_jacobian
 from sebic.model.settings import SimulationSettings
+from sebic.model.stride_state import IMPACT_INDEX, initial_z, stride_result
+from sebic.model.trajectory import Samples, assemble, estimated_bytes
+
+__all__ = ["DEFAULT_MAX_BYTES", "IMPACT_INDEX", "Leg"]
+
+#: Default memory cap (bytes) of a rollout's trajectory: 2 GiB.
+DEFAULT_MAX_BYTES = 2 * 2**30
+
+
+@lru_cache(maxsize=16)
+def _shared_map(fn: ca.Function, n: int) -> ca.Function:
+    """``fn(z, theta, P)`` over ``n`` columns of ``z`` with one ``theta`` and ``P`` shared by all."""
+    return fn.map(n, [False, True, True], [False])
 
 
 @lru_cache(maxsize=1)
-def _kinematics() -> dict[str, ca.Function]:
-    q, v, p = ca.SX.sym("q", 4), ca.SX.sym("v", 4), ca.SX.sym("p", 6)
-    return {
-        "mass_matrix": ca.Function("D", [q, p], [eqs.mass_matrix(q, p)]),
-        "coriolis": ca.Function("C", [q, v, p], [eqs.coriolis(q, v, p)]),
-        "coriolis_matrix": ca.Function("Cmat", [q, v, p], [eqs.coriolis_matrix(q, v, p)]),
-        "gravity": ca.Function("G", [q, p], [eqs.gravity(q, p)]),
-        "contact_jacobian": ca.Function("E", [q, p], [eqs.contact_jacobian(q, p)]),
-        "foot_position": ca.Function("foot", [q, p], [eqs.foot_position(q, p)]),
-        "foot_velocity": ca.Function("foot_vel", [q, v, p], [eqs.foot_velocity(q, v, p)]),
-        "knee_position": ca.Function("knee", [q, p], [eqs.knee_position(q, p)]),
-        "com_position": ca.Function("com", [q, p], [eqs.com_position(q, p)]),
-    }
-
-
-@lru_cache(maxsize=64)
-def _mapped(fn: ca.Function, n: int) -> ca.Function:
-    """``fn`` evaluated column-wise over ``n`` columns (cached: building a map is not free)."""
-    return fn if n == 1 else fn.map(n)
-
-
-@lru_cache(maxsize=1)
-def _state_functions() -> dict[str, ca.Function]:
-    z, theta, params = ca.SX.sym("z", NZ), ca.SX.sym("theta", 6), ca.SX.sym("P", NP)
-    x = z[0:NX]
-    f = forces_expr(x, z, theta, params, z[Z["t"]], z[Z["t"]])
+def _energy_function() -> ca.Function:
+    """``energy(x (8,), P (NP,)) -> (kinetic, potential)`` (J)."""
+    x, params = ca.SX.sym("x", NX), ca.SX.sym("P", NP)
     kinetic, potential = energy_expr(x, params)
-    out = ca.vertcat(f["ground"], f["actuation"], f["f_v"], f["disturbance"], f["foot"])
-    return {
-        "outputs": ca.Function("outputs", [z, theta, params], [out]),
-        "energy": ca.Function("energy", [x, params], [ca.vertcat(kinetic, potential)]),
-    }
+    return ca.Function("energy", [x, params], [ca.vertcat(kinetic, potential)])
 
 
 @dataclass(frozen=True)
@@ -160,7 +147,7 @@ class Leg:
     def energy(self, x: np.ndarray, *, passive: bool = True) -> tuple[float, float]:
         """``(kinetic, potential)`` (J) of full state ``x`` (8,); potential is gravity plus springs."""
         params = self.param_vector(stride_mode=False, passive=passive)
-        e = np.asarray(_state_functions()["energy"](check.vector("x", x, 8), params)).ravel()
+        e = np.asarray(_energy_function()(check.vector("x", x, 8), params)).ravel()
         return float(e[0]), float(e[1])
 
     # ---- states ------------------------------------------------------------------------------
@@ -173,25 +160,15 @@ class Leg:
 
     def _initial_z(self, x0: np.ndarray, t0: np.ndarray, *, in_stride: bool, ground: bool) -> np.ndarray:
         """Packed hybrid states (NZ, n) for full states ``x0`` (n, 8) starting at times ``t0`` (n,)."""
-        n = x0.shape[0]
-        z = np.zeros((NZ, n))
-        z[0:NX] = x0.T
-        z[Z["t"]] = t0
-        z[Z["t_touchdown"]] = t0
-        kin = _kinematics()
-        p = np.repeat(self.leg.vector()[:, None], n, axis=1)
-        foot = np.asarray(_mapped(kin["foot_position"], n)(x0[:, 0:4].T, p))
-        foot_vel = np.asarray(_mapped(kin["foot_velocity"], n)(x0[:, 0:4].T, x0[:, 4:8].T, p))
-        touching = ground & (in_stride | (foot[1] <= 0.0))
-        near = ground & (foot[1] <= self.settings.clearance)
-        z[Z["phase"]] = np.where(touching | near, 0.0, 1.0)
-        slow = np.abs(foot_vel[0]) < self.ground.v_limit
-        z[Z["contact"]] = touching
-        z[Z["stick"]] = touching & slow
-        z[Z["anchor"]] = np.where(touching, foot[0], 0.0)
-        z[Z["direction"]] = np.where(foot_vel[0] >= 0, 1.0, -1.0)
-        z[Z["armed"]] = touching & ~slow
-        return z
+        return initial_z(
+            x0,
+            t0,
+            self.leg.vector(),
+            clearance=self.settings.clearance,
+            v_limit=self.ground.v_limit,
+            in_stride=in_stride,
+            ground=ground,
+        )
 
     def full_states(self, impact_states: np.ndarray) -> np.ndarray:
         """Full states (n, 8) of impact states (n, 6), each with its foot at the origin."""
@@ -203,62 +180,49 @@ class Leg:
         return np.column_stack([s[:, 0], s[:, 1], -foot[0], -foot[1], s[:, 2:]])
 
     def _advance(
-        self, z: np.ndarray, theta: np.ndarray, params: np.ndarray, max_steps: int, trajectory: bool
-    ) -> tuple[np.ndarray, list[np.ndarray]]:
-        """Run chunks until every column's status is non-zero. ``z`` (NZ, n)."""
+        self,
+        sim: Simulator,
+        z: np.ndarray,
+        theta: np.ndarray,
+        params: np.ndarray,
+        max_steps: int,
+        samples: Samples | None = None,
+    ) -> np.ndarray:
+        """Run chunks until every column's status is non-zero; ``z`` (NZ, n), returns the final (NZ, n).
+
+        With ``samples`` (one column only) every chunk's steps are fed to it. Columns still running
+        after ``max_steps`` steps or ``settings.max_wall_time`` seconds end ``diverged``.
+        """
         k = self.settings.chunk
-        fold, accum = chunk_functions(k, self.backend)
         n = z.shape[1]
-        fn = _mapped(accum if trajectory else fold, n)
-        samples: list[np.ndarray] = [z.copy()] if trajectory else []
+        fn = _mapped(sim.fold if samples is None else sim.accum, n)
+        deadline = time.monotonic() + self.settings.max_wall_time
         for _ in range(max(1, max_steps // k + 2)):
-            if trajectory:
-                out = np.asarray(fn(z, theta, params))
-                samples.append(out)
+            if samples is not None:
+                (out,) = evaluate(fn, z, theta, params)
+                samples.add(out)
                 z = out[:, -1:]
             else:
                 running = z[Z["status"]] == Status.RUNNING
                 if np.all(running):
-                    z = np.asarray(fn(z, theta, params))
+                    (z,) = evaluate(fn, z, theta, params)
                 else:  # finished columns are frozen: advance only the others (same numbers, less work)
                     idx = np.flatnonzero(running)
                     z = z.copy()
-                    z[:, idx] = np.asarray(_mapped(fold, len(idx))(z[:, idx], theta[:, idx], params[:, idx]))
-            if np.all(z[Z["status"]] != Status.RUNNING):
+                    z[:, idx] = evaluate(_mapped(sim.fold, len(idx)), z[:, idx], theta[:, idx], params[:, idx])[0]
+            if np.all(z[Z["status"]] != Status.RUNNING) or time.monotonic() > deadline:
                 break
-        # Out of step budget (steps shrink without bound only when the stiffness cap keeps cutting them).
+        # Out of budget (steps shrink without bound only when the stiffness cap keeps cutting them).
         z[Z["status"], z[Z["status"]] == Status.RUNNING] = Status.DIVERGED
-        return z, samples
+        return z
 
-    def _trajectory(self, samples: list[np.ndarray], theta: np.ndarray, params: np.ndarray) -> Trajectory:
-        zs = np.hstack(samples)
-        t = zs[Z["t"]]
-        changed = np.diff(t) > 0
-        changed |= zs[Z["events"], 1:] != zs[Z["events"], :-1]
-        keep = np.concatenate([[True], changed])
-        zs = zs[:, keep]
-        # At a located event, add the left limit (the state with the pre-event discrete state) so
-        # forces that switch there (ground, gated actuation) show their jump at one time.
-        ev = np.flatnonzero(zs[Z["events"], 1:] != zs[Z["events"], :-1]) + 1
-        pre = zs[:, ev].copy()
-        pre[N_CONTINUOUS:] = zs[N_CONTINUOUS:, ev - 1]
-        pre[Z["t"]] = zs[Z["t"], ev]
-        zs = np.insert(zs, ev, pre, axis=1)
+    @staticmethod
+    def _trajectory(sim: Simulator, samples: Samples, theta: np.ndarray, params: np.ndarray) -> Trajectory:
+        """The trajectory of the kept samples, outputs evaluated by ``sim.outputs`` in one call."""
+        zs = samples.array()
         n = zs.shape[1]
-        out = np.asarray(
-            _mapped(_state_functions()["outputs"], n)(zs, np.repeat(theta, n, axis=1), np.repeat(params, n, axis=1))
-        )
-        return Trajectory(
-            t=zs[Z["t"]].copy(),
-            x=zs[0:NX].T.copy(),
-            ground=out[0:2].T,
-            actuation=out[2:4].T,
-            f_v=out[4],
-            disturbance=out[5],
-            contact=zs[Z["contact"]] > 0.5,
-            stick=zs[Z["stick"]] > 0.5,
-            foot=out[6:8].T,
-        )
+        (out,) = evaluate(_shared_map(sim.outputs, n), zs, theta, params)
+        return assemble(zs, out)
 
     def rollout(
         self,
@@ -268,23 +232,44 @@ class Leg:
         ground: bool = True,
         passive: bool = True,
         disturbance: HipDisturbance | None = None,
+        *,
+        sample_every: int = 1,
+        max_bytes: int = DEFAULT_MAX_BYTES,
     ) -> Rollout:
         """Simulate from full state ``x0`` (8,) for ``duration`` (s).
 
         ``theta`` (6,) fires the Gaussian pulses at every touchdown (clock from that touchdown;
         pulses start at t = 0 if the foot starts in contact). ``ground=False`` removes the ground,
-        ``passive=False`` the springs and dampers. The trajectory holds every step's end.
+        ``passive=False`` the springs and dampers.
+
+        The trajectory holds every ``sample_every``-th step's end, and always the start, the end,
+        every located event and its left limit (see :class:`sebic.model.trajectory.Samples`).
+        Memory cap: a trajectory whose worst-case size (``duration / h`` steps, ``h`` the ground
+        step, or the air step without ground, times ``trajectory.BYTES_PER_SAMPLE`` = 346 bytes,
+        divided by ``sample_every``) exceeds ``max_bytes`` (default 2 GiB: about 20 simulated
+        minutes at the default 0.2 ms ground step) is refused with ``ValueError`` before simulating.
         """
         x0 = check.vector("x0", x0, 8)
         duration = check.positive("rollout", "duration", duration)
+        sample_every = check.integer("rollout", "sample_every", sample_every)
+        max_bytes = check.integer("rollout", "max_bytes", max_bytes)
+        h_min = self.settings.h_ground if ground else self.settings.h_air
+        estimate = estimated_bytes(duration, h_min, sample_every)
+        if estimate > max_bytes:
+            raise ValueError(
+                f"rollout: the trajectory may need up to {estimate / 2**20:.0f} MiB ({duration:g} s at steps of "
+                f"{h_min:g} s, one step in {sample_every} kept), above max_bytes = {max_bytes / 2**20:.0f} MiB; "
+                "raise sample_every, shorten the duration, or raise max_bytes"
+            )
         th = np.zeros(6) if theta is None else check.vector("theta", theta, 6)
         params = self.param_vector(
             stride_mode=False, disturbance=disturbance, t_stop=duration, ground=ground, passive=passive
         )
         z0 = self._initial_z(x0[None, :], np.zeros(1), in_stride=False, ground=ground)
-        max_steps = 20 * int(duration / self.settings.h_ground) + 10_000
-        z, samples = self._advance(z0, th[:, None], params[:, None], max_steps, trajectory=True)
-        traj = self._trajectory(samples, th[:, None], params[:, None])
+        sim = chunk_functions(self.settings.chunk, self.backend)
+        samples = Samples(z0[:, 0], sample_every)
+        z = self._advance(sim, z0, th[:, None], params[:, None], self.settings.step_budget(duration), samples)
+        traj = self._trajectory(sim, samples, th[:, None], params[:, None])
         zf = z[:, 0]
         status = Status(int(zf[Z["status"]]))
         return Rollout(
@@ -318,19 +303,21 @@ class Leg:
         t0s = np.broadcast_to(t0_arr, (n,))
         params = self.param_vector(stride_mode=True, disturbance=disturbance)
         z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
-        max_steps = 20 * int(self.settings.t_max / self.settings.h_ground) + 10_000
+        max_steps = self.settings.step_budget(self.settings.t_max)
         pm = np.repeat(params[:, None], n, axis=1)
+        sim = chunk_functions(self.settings.chunk, self.backend)
         if trajectory:
             results = []
             for i in range(n):
-                z, samples = self._advance(z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, True)
-                traj = self._trajectory(samples, th[i][:, None], pm[:, i : i + 1])
-                results.append(self._stride_result(z0[:, i], z[:, 0], self.foot_position(z[0:4, 0])[0], traj))
+                samples = Samples(z0[:, i])
+                z = self._advance(sim, z0[:, i : i + 1], th[i][:, None], pm[:, i : i + 1], max_steps, samples)
+                traj = self._trajectory(sim, samples, th[i][:, None], pm[:, i : i + 1])
+                results.append(stride_result(z0[:, i], z[:, 0], self.foot_position(z[0:4, 0])[0], traj))
             return results
-        z, _ = self._advance(z0, th.T.copy(), pm, max_steps, trajectory=False)
+        z = self._advance(sim, z0, th.T.copy(), pm, max_steps)
         p = np.repeat(self.leg.vector()[:, None], n, axis=1)
         feet = np.asarray(_mapped(_kinematics()["foot_position"], n)(z[0:4], p))
-        return [self._stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]
+        return [stride_result(z0[:, i], z[:, i], feet[0, i], None) for i in range(n)]
 
     def stride(
         self,
@@ -347,32 +334,6 @@ class Leg:
         t0 = check.finite("stride", "t0", t0)
         return self.strides(s, th, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
 
-    def _stride_result(self, z0: np.ndarray, z: np.ndarray, foot_x: float, traj: Trajectory | None) -> StrideResult:
-        status = Status(int(z[Z["status"]]))
-        x = z[0:NX].copy()
-        t_start = z0[Z["t"]]
-        t_end = z[Z["t"]]
-        stride_time = t_end - t_start
-        lifted = z[Z["lifted"]] > 0.5
-        stance_time = (z[Z["t_contact_end"]] - t_start) if lifted else stride_time
-        return StrideResult(
-            status=status,
-            impact_state=x[IMPACT_INDEX],
-            state=x,
-            stride_time=float(stride_time),
-            stance_time=float(stance_time),
-            stride_length=float(foot_x),
-            mean_velocity=float((x[2] - z0[2]) / stride_time) if stride_time > 0 else float("nan"),
-            int_actuation=float(z[Z["int_actuation"]]),
-            int_hip_surface=float(z[Z["int_hip_surface"]]),
-            actuation_work=float(z[Z["actuation_work"]]),
-            peak_friction=float(z[Z["peak_friction"]]),
-            peak_grf=float(z[Z["peak_grf"]]),
-            peak_actuation=float(z[Z["peak_actuation"]]),
-            events=int(z[Z["events"]]),
-            trajectory=traj,
-        )
-
     def stride_jacobian(
         self,
         impact_state: np.ndarray,
@@ -381,8 +342,6 @@ class Leg:
         method: str = "ad",
         rel_step: float = 1e-4,
         passive: bool = False,
-    ):
+    ) -> StrideJacobian:
         """Jacobians of the stride map (see :func:`sebic.model.sensitivity.stride_jacobian`)."""
-        from sebic.model.sensitivity import stride_jacobian
-
         return stride_jacobian(self, impact_state, theta, method=method, rel_step=rel_step, passive=passive)
