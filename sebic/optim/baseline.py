@@ -103,7 +103,9 @@ class Gait:
     ``impact_state`` (6,) and ``theta`` (6,) are the fixed point (``leg.stride(s, theta)`` returns
     ``s``); ``metrics`` the simulated stride's (speed m/s, times s, ``effort`` E_t N s/m,
     ``peak_grf_bw``, ``peak_friction``); ``collocation`` and ``polish`` the solver records;
-    ``multipliers`` (6,) complex; ``lqr_gain`` (6, 6) the stride-feedback gain.
+    ``multipliers`` (6,) complex; ``lqr_gain`` (6, 6) the stride-feedback gain; ``profile`` the
+    name of the :mod:`sebic.profiles` profile it was made for (``None``: made before profiles, the
+    ``paper`` profile).
     """
 
     ok: bool
@@ -117,6 +119,7 @@ class Gait:
     polish: dict[str, float] = field(default_factory=dict)
     multipliers: np.ndarray | None = None
     lqr_gain: np.ndarray | None = None
+    profile: str | None = None
 
     @property
     def max_multiplier(self) -> float:
@@ -145,6 +148,8 @@ class Gait:
             "collocation": self.collocation,
             "polish": self.polish,
         }
+        if self.profile is not None:
+            out["profile"] = self.profile
         if self.ok:
             out["impact_state"] = self.impact_state.tolist()
             out["theta"] = self.theta.tolist()
@@ -186,6 +191,7 @@ class Gait:
             polish=data["polish"],
             multipliers=np.array(mult["real"]) + 1j * np.array(mult["imag"]) if mult else None,
             lqr_gain=np.array(data["lqr_gain"]) if "lqr_gain" in data else None,
+            profile=data.get("profile"),
         )
 
 

@@ -288,8 +288,7 @@ def test_robustness_step_leaves_out_a_policy_that_does_not_walk(
     monkeypatch: pytest.MonkeyPatch, tmp_path: Path
 ) -> None:
     """A policy the study refuses (ValueError) is dropped, the baselines still run, and the section says so."""
-    import sebic.analysis.robustness as rob
-    import sebic.report.robustness_section as rs
+    import sebic.report.build as build
     from sebic.report.build import _robustness_step
 
     calls: list[list[str]] = []
@@ -306,8 +305,8 @@ def test_robustness_step_leaves_out_a_policy_that_does_not_walk(
         doc.add("### Pulse sweep")
         return {"robustness section": 0.25}
 
-    monkeypatch.setattr(rob, "compute_robustness", compute)
-    monkeypatch.setattr(rs, "add_robustness_section", section)
+    monkeypatch.setattr(build, "compute_robustness", compute)
+    monkeypatch.setattr(build, "add_robustness_section", section)
     doc = Document(tmp_path, "t")
     doc.add("before")
     timings = _robustness_step(doc, SimpleNamespace(name="RL"), 2, False)

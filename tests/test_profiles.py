@@ -1,0 +1,59 @@
+"""Profiles: the shipped ones are what they say, files load and fail clearly, artefacts are checked."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+
+import pytest
+
+from sebic import profiles
+from sebic.model import ActionBounds, ActuationParams, Leg
+from sebic.optim import load_baseline
+
+
+def test_shipped_profiles() -> None:
+    assert profiles.available() == ("paper", "realisable")
+    paper = profiles.load("paper")
+    assert paper.leg == Leg() and paper.leg.actuation == ActuationParams()
+    assert paper.gait.v_ref == 1.5 and paper.gait.stance_fraction == (0.0, 1.0) and math.isinf(paper.gait.max_friction)
+    real = profiles.load("realisable")
+    assert real.leg.actuation.model == "joint_torque"
+    assert real.leg.actuation.bounds == ActionBounds.hardware()
+    assert real.leg.with_(actuation=ActuationParams()) == Leg()  # only the actuation differs
+    c = real.gait.constraints()
+    assert c.stance_fraction == (0.3, 0.6) and c.max_friction == 0.8
+
+
+def test_the_paper_profile_owns_the_shipped_baseline() -> None:
+    gait = profiles.load("paper").baseline_gait()
+    assert gait.leg == load_baseline().leg
+    with pytest.raises(ValueError, match="ships no baseline"):
+        profiles.load("realisable").baseline_gait()
+
+
+def test_artefacts_of_another_profile_are_refused() -> None:
+    real, paper = profiles.load("realisable"), profiles.load("paper")
+    paper.check(None, "old.json")  # made before profiles: the paper's
+    paper.check("paper", "x.json")
+    with pytest.raises(ValueError, match=r"gait\.json belongs to profile 'paper', not to 'realisable'"):
+        real.check("paper", "gait.json")
+
+
+def test_profile_files(tmp_path: Path) -> None:
+    good = tmp_path / "soft.toml"
+    good.write_text('name = "soft"\n[leg.ground]\nstatic_penetration = 0.02\n[gait]\nv_ref = 1.2\n')
+    p = profiles.load(good)
+    assert p.name == "soft" and p.leg.ground.static_penetration == 0.02 and p.gait.v_ref == 1.2
+    assert profiles.load(str(good)) == p
+    bad = tmp_path / "bad.toml"
+    bad.write_text('name = "bad"\n[leg.ground]\nstiffnes = 3\n')
+    with pytest.raises(ValueError, match=r"bad\.toml.*unknown field.*stiffnes"):
+        profiles.load(bad)
+    bad.write_text('name = "bad"\n[gait]\nv_ref = -1\n')
+    with pytest.raises(ValueError, match=r"bad\.toml.*v_ref must be positive"):
+        profiles.load(bad)
+    with pytest.raises(ValueError, match="unknown profile 'fast'; shipped: paper, realisable"):
+        profiles.load("fast")
+    with pytest.raises(ValueError, match="no such file"):
+        profiles.load(tmp_path / "missing.toml")
