@@ -32,10 +32,12 @@ from dataclasses import dataclass, field
 from importlib import resources
 from pathlib import Path
 
+import numpy as np
+
 from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.model.serialisation import from_dict, read_table
-from sebic.optim import Gait
+from sebic.optim import BaselineOptions, Gait
 from sebic.optim.gait_search import GaitConstraints
 
 #: The profile commands use when none is given.
@@ -46,17 +48,53 @@ _RESOURCES = ("data", "profiles")
 @dataclass(frozen=True)
 class GaitSpec:
     """The gait a profile walks: speed ``v_ref`` (m/s), ``stance_fraction`` bounds (share of the
-    stride), ``max_friction`` (friction demand ``|F_x| / F_y`` at most; ``inf``: no limit) and
-    ``min_stick_fraction`` (share of the contact time the foot must stick; 0 admits skating)."""
+    stride), ``max_friction`` (friction demand ``|F_x| / F_y`` at most; ``inf``: no limit),
+    ``min_stick_fraction`` (share of the contact time the foot must stick; 0 admits skating),
+    ``max_peak_bw`` (peak vertical force in body weights; ``inf``: no limit), and the optimiser's
+    cold start ``start_impact_state`` / ``start_theta`` (6 numbers each; empty: sebic's default).
+    """
 
     v_ref: float = 1.5
     stance_fraction: tuple[float, float] = (0.0, 1.0)
     max_friction: float = math.inf
     min_stick_fraction: float = 0.0
+    max_peak_bw: float = math.inf
+    start_impact_state: tuple[float, ...] = ()
+    start_theta: tuple[float, ...] = ()
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v_ref", check.positive("GaitSpec", "v_ref", self.v_ref))
+        check.real("GaitSpec", "max_peak_bw", self.max_peak_bw, low=0.0, high=math.inf, high_open=False)
         self.constraints()  # validates the rest
+        if len(self.start_impact_state) != len(self.start_theta):
+            raise ValueError("GaitSpec: give both start_impact_state and start_theta, or neither")
+        if self.start_theta:
+            object.__setattr__(
+                self,
+                "start_impact_state",
+                tuple(check.vector("GaitSpec.start_impact_state", self.start_impact_state, 6)),
+            )
+            object.__setattr__(self, "start_theta", tuple(check.vector("GaitSpec.start_theta", self.start_theta, 6)))
+
+    @property
+    def limited(self) -> bool:
+        """Whether any gait limit restricts anything."""
+        c = self.constraints()
+        return c.limits_shape or c.min_stick_fraction > 0 or math.isfinite(self.max_peak_bw)
+
+    def start(self) -> tuple[np.ndarray, np.ndarray] | None:
+        """The optimiser's cold start ``(impact_state (6,), theta (6,))``, or ``None`` for sebic's default."""
+        return (np.array(self.start_impact_state), np.array(self.start_theta)) if self.start_theta else None
+
+    def options(self, **changes: object) -> BaselineOptions:
+        """:class:`~sebic.optim.BaselineOptions` for this gait (``changes`` override fields)."""
+        limits: dict[str, object] = {}
+        if self.limited:
+            limits = {
+                "constraints": self.constraints(),
+                "max_peak_bw": self.max_peak_bw if math.isfinite(self.max_peak_bw) else None,
+            }
+        return BaselineOptions(**{"v_ref": self.v_ref, **limits, **changes})
 
     def constraints(self) -> GaitConstraints:
         """These limits as the optimiser's :class:`~sebic.optim.gait_search.GaitConstraints`."""

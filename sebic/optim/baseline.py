@@ -32,8 +32,10 @@ from sebic.model.actuation import sigma_for_width
 from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
 from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, GaitNLP, solve_from_stride
+from sebic.optim.constrained import optimise_constrained
 from sebic.optim.fixed_point import polish_fixed_point
 from sebic.optim.floquet import multipliers_of
+from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.shooting import optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback
 
@@ -77,13 +79,18 @@ BASELINE_RESOURCE = "baseline.json"
 class BaselineOptions:
     """What :func:`optimise_gait` solves: speed ``v_ref`` (m/s), ``method``, the collocation NLP's
     options (its ``v_ref`` and ``free_passive`` are replaced by these), the simulator method's
-    iteration limit, and ``free_passive``: passive parameters to co-design with the gait."""
+    iteration limit, ``free_passive``: passive parameters to co-design with the gait, and the gait
+    limits: ``constraints`` (stance fraction, friction demand, foot sticking) and ``max_peak_bw``
+    (peak vertical force, body weights). With limits the simulator method is the constrained SQP of
+    :mod:`sebic.optim.constrained`."""
 
     v_ref: float = 1.5
     method: str = "simulator"
     collocation: CollocationOptions = CollocationOptions()
     max_iter: int = 40
     free_passive: tuple[str, ...] = ()
+    constraints: GaitConstraints | None = None
+    max_peak_bw: float | None = None
 
     def __post_init__(self) -> None:
         check.positive("BaselineOptions", "v_ref", self.v_ref)
@@ -92,6 +99,14 @@ class BaselineOptions:
             raise ValueError("BaselineOptions.collocation must be a CollocationOptions")
         for name in self.free_passive:
             check.choice("BaselineOptions", "free_passive", name, PASSIVE_NAMES)
+        if self.constraints is not None and not isinstance(self.constraints, GaitConstraints):
+            raise ValueError(f"BaselineOptions.constraints must be a GaitConstraints, got {self.constraints!r}")
+        if self.max_peak_bw is not None:
+            check.positive("BaselineOptions", "max_peak_bw", self.max_peak_bw)
+        if (self.constraints is not None or self.max_peak_bw is not None) and (
+            self.method != "simulator" or self.free_passive
+        ):
+            raise ValueError("BaselineOptions: gait constraints need method='simulator' and no free_passive")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 0:
             raise ValueError(f"BaselineOptions.max_iter must be a non-negative integer, got {self.max_iter!r}")
 
@@ -267,6 +282,29 @@ def optimise_gait(
         leg = leg.with_(passive=col.passive)
         fp = polish_fixed_point(leg, col.impact_state, col.theta, v_ref=options.v_ref)
         pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
+    elif options.constraints is not None or options.max_peak_bw is not None:
+        con = optimise_constrained(
+            leg,
+            s0,
+            th0,
+            v_ref=options.v_ref,
+            constraints=options.constraints,
+            max_peak_bw=options.max_peak_bw,
+            max_iter=options.max_iter,
+        )
+        pol_rec = {
+            "method": "SQP on the fixed-point family under the gait constraints",
+            "ok": con.ok,
+            "message": con.message + (f" (violated: {'; '.join(con.violations)})" if con.violations else ""),
+            "iterations": con.iterations,
+            "solve_time": con.solve_time,
+            "effort_history": list(con.history),
+        }
+        if con.gait is None:
+            return failed(f"no gait of the simulator: {pol_rec['message']}", polish=pol_rec)
+        fp = con.gait
+        if progress:
+            print(f"[optimise] E_t {' -> '.join(f'{e:.2f}' for e in con.history)} ({con.message})", flush=True)
     else:
         res = optimise_on_simulator(
             leg, s0, th0, v_ref=options.v_ref, max_iter=options.max_iter, free_passive=options.free_passive

@@ -1,0 +1,222 @@
+"""Minimum-effort gaits under gait constraints, directly on the simulator's stride map (SQP).
+
+The unknowns are ``z = [s, theta]`` (12, scaled by :func:`~sebic.optim.fixed_point.variable_scales`).
+Each outer iteration solves, with SciPy's SLSQP (a sequential quadratic programme), the problem
+
+    min  E_t(z)
+    s.t. S(s, theta) - s = 0 (6),  mean_velocity(z) = v_ref,
+         stance_lo <= stance_fraction(z) <= stance_hi,  friction(z) <= max_friction,
+         peak_force(z) <= max_peak_bw BW  (optional),  theta in the leg's bounds,
+         |z - z_k| <= trust  (a box around the current gait, in scaled units)
+
+with every function and its forward-difference gradient from **one batched call** of 13 strides
+(:meth:`sebic.model.Leg.strides`), then polishes the result into an exact fixed point at ``v_ref``
+(:func:`~sebic.optim.fixed_point.polish_fixed_point`) and accepts it only if a fresh stride meets
+every constraint and lowers ``E_t``; otherwise the trust box halves. Every accepted iterate is a
+gait of the simulator itself, so the result needs no correction.
+
+``friction`` is the stride's friction demand ``StrideResult.peak_friction``; for the joint-torque
+actuation it is the ground's own ``|F_x| / F_y``. A start that violates the constraints is first
+moved onto them (the same SQP with the distance to the start as the objective).
+"""
+
+from __future__ import annotations
+
+import math
+import time
+from dataclasses import dataclass
+
+import numpy as np
+from scipy.optimize import minimize
+
+from sebic.model import Leg
+from sebic.model import validation as check
+from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
+from sebic.optim.gait_search import GaitConstraints
+
+_FD_STEP = 1e-6  # forward-difference step, scaled units
+#: Rows of the function vector: periodicity (6), speed, stance fraction, friction, peak force (BW), E_t.
+_ROWS = 11
+
+
+@dataclass(frozen=True)
+class ConstrainedResult:
+    """Outcome of :func:`optimise_constrained`: ``ok`` when a gait meeting every constraint was
+    found; the gait (:class:`~sebic.optim.fixed_point.FixedPointResult`, ``None`` if none),
+    ``history`` of E_t (N s/m) over accepted iterations, ``violations`` of the last point when not
+    ``ok`` (each names the constraint), ``iterations`` and wall time ``solve_time`` (s)."""
+
+    ok: bool
+    message: str
+    gait: FixedPointResult | None
+    history: tuple[float, ...]
+    violations: tuple[str, ...]
+    iterations: int
+    solve_time: float
+
+    @property
+    def effort(self) -> float:
+        return self.gait.stride.effort if self.gait is not None else math.nan
+
+
+class _Problem:
+    """Functions (11,) and their forward-difference Jacobian (11, 12) at scaled points, cached."""
+
+    def __init__(self, leg: Leg, scale: np.ndarray) -> None:
+        self.leg, self.scale = leg, scale
+        b = leg.actuation.bounds
+        self.lo = np.concatenate([np.full(6, -np.inf), b.low]) / scale
+        self.hi = np.concatenate([np.full(6, np.inf), b.high]) / scale
+        self.bw = leg.body_weight
+        self._key: bytes | None = None
+        self._val: tuple[np.ndarray, np.ndarray] | None = None
+        self.evaluations = 0
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._key == x.tobytes():
+            return self._val
+        sign = np.where(x + _FD_STEP <= self.hi, 1.0, -1.0)
+        X = np.vstack([x, x + _FD_STEP * np.diag(sign)])
+        Z = X * self.scale
+        F = np.full((13, _ROWS), np.nan)
+        for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
+            if r.ok:
+                F[i] = np.concatenate(
+                    [
+                        r.impact_state - z[:6],
+                        [r.mean_velocity, r.stance_fraction, r.peak_friction, r.peak_grf / self.bw, r.effort],
+                    ]
+                )
+        J = ((F[1:] - F[0]) / (_FD_STEP * sign)[:, None]).T
+        self.evaluations += 1
+        self._key, self._val = x.tobytes(), (F[0], J)
+        return self._val
+
+
+def _constraints(problem: _Problem, v_ref: float, c: GaitConstraints, max_peak_bw: float | None) -> list[dict]:
+    lo, hi = c.stance_fraction
+    fr = c.max_friction if math.isfinite(c.max_friction) else 1e9
+    pk = max_peak_bw if max_peak_bw is not None else 1e9
+    # inequality rows g(x) >= 0: stance - lo, hi - stance, fr - friction, pk - peak
+    A = np.zeros((4, _ROWS))
+    A[0, 7], A[1, 7], A[2, 8], A[3, 9] = 1.0, -1.0, -1.0, -1.0
+    b = np.array([-lo, hi, fr, pk])
+
+    def eq(x: np.ndarray) -> np.ndarray:
+        f = problem.values(x)[0]
+        return np.nan_to_num(np.append(f[:6], f[6] - v_ref), nan=10.0)
+
+    def eq_jac(x: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(problem.values(x)[1][:7])
+
+    def ineq(x: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(A @ problem.values(x)[0] + b, nan=-10.0)
+
+    def ineq_jac(x: np.ndarray) -> np.ndarray:
+        return np.nan_to_num(A @ problem.values(x)[1])
+
+    return [{"type": "eq", "fun": eq, "jac": eq_jac}, {"type": "ineq", "fun": ineq, "jac": ineq_jac}]
+
+
+def violations(
+    leg: Leg, s: np.ndarray, theta: np.ndarray, constraints: GaitConstraints, max_peak_bw: float | None = None
+) -> tuple[str, ...]:
+    """The constraints the stride from ``(s, theta)`` violates, each named (empty: none)."""
+    out = list(constraints.violations(leg, s, theta))
+    if max_peak_bw is not None and not out:
+        peak = leg.stride(s, theta).peak_grf / leg.body_weight
+        if peak > max_peak_bw + 1e-9:
+            out.append(f"peak vertical force {peak:.3f} BW above {max_peak_bw} BW")
+    return tuple(out)
+
+
+def optimise_constrained(
+    leg: Leg,
+    impact_state: np.ndarray,
+    theta: np.ndarray,
+    *,
+    v_ref: float = 1.5,
+    constraints: GaitConstraints | None = None,
+    max_peak_bw: float | None = None,
+    max_iter: int = 30,
+    trust: float = 0.2,
+    tol: float = 1e-4,
+) -> ConstrainedResult:
+    """Lowest-``E_t`` fixed point of ``leg`` at ``v_ref`` meeting ``constraints`` near the start.
+
+    ``max_peak_bw`` bounds the peak vertical force (in body weights); ``trust`` is the first trust
+    box (scaled units); ``tol`` stops on a relative E_t decrease below it. A failure never raises:
+    it is a result with ``ok=False``, the reason and the violated constraints.
+    """
+    s = check.vector("impact_state", impact_state, 6).copy()
+    th = leg.actuation.bounds.clip(check.vector("theta", theta, 6))
+    v_ref = check.positive("optimise_constrained", "v_ref", v_ref)
+    max_iter = check.integer("optimise_constrained", "max_iter", max_iter, 0)
+    trust = check.positive("optimise_constrained", "trust", trust)
+    if max_peak_bw is not None:
+        max_peak_bw = check.positive("optimise_constrained", "max_peak_bw", max_peak_bw)
+    constraints = constraints or GaitConstraints()
+    t_start = time.perf_counter()
+
+    def done(ok: bool, message: str, fp: FixedPointResult | None, history: list[float], it: int) -> ConstrainedResult:
+        bad = violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw) if fp is not None else ()
+        return ConstrainedResult(ok, message, fp, tuple(history), bad, it, time.perf_counter() - t_start)
+
+    scale = variable_scales(leg, th)
+    problem = _Problem(leg, scale)
+    cons = _constraints(problem, v_ref, constraints, max_peak_bw)
+
+    def solve(x0: np.ndarray, objective: str, box: float) -> np.ndarray:
+        lo = np.maximum(problem.lo, x0 - box)
+        hi = np.minimum(problem.hi, x0 + box)
+
+        def fun(x: np.ndarray) -> float:
+            if objective == "effort":
+                return float(np.nan_to_num(problem.values(x)[0][10], nan=1e6))
+            return float(np.sum((x - x0) ** 2))
+
+        def jac(x: np.ndarray) -> np.ndarray:
+            return np.nan_to_num(problem.values(x)[1][10]) if objective == "effort" else 2.0 * (x - x0)
+
+        bounds = list(zip(lo, hi, strict=True))
+        opts = {"maxiter": 50, "ftol": 1e-10}
+        res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=bounds, constraints=cons, options=opts)
+        return np.clip(res.x, lo, hi)
+
+    def polish(x: np.ndarray) -> FixedPointResult:
+        z = x * scale
+        return polish_fixed_point(leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=v_ref, max_iter=20)
+
+    fp = polish_fixed_point(leg, s, th, v_ref=v_ref)
+    if not fp.ok or violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw):
+        # move the start onto the constraints: the nearest feasible point, then polish
+        x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th]) / scale
+        for box in (trust, 2 * trust, 4 * trust):
+            cand = polish(solve(x0, "distance", box))
+            if cand.ok and not violations(leg, cand.impact_state, cand.theta, constraints, max_peak_bw):
+                fp = cand
+                break
+        else:
+            last = cand if cand.ok else (fp if fp.ok else None)
+            why = "no gait meeting the constraints near the start"
+            return done(False, why, last, [], 0)
+    history = [fp.stride.effort]
+    message, it, box = f"stopped after {max_iter} iterations", 0, trust
+    for it in range(1, max_iter + 1):  # noqa: B007
+        x0 = np.concatenate([fp.impact_state, fp.theta]) / scale
+        cand = polish(solve(x0, "effort", box))
+        good = cand.ok and cand.stride.effort < fp.stride.effort and cand.stride.int_hip_surface == 0.0
+        if good and not violations(leg, cand.impact_state, cand.theta, constraints, max_peak_bw):
+            gain = (fp.stride.effort - cand.stride.effort) / fp.stride.effort
+            fp = cand
+            history.append(fp.stride.effort)
+            if gain < tol:
+                message = f"relative decrease {gain:.1e} below {tol:g}"
+                break
+            box = min(2 * box, 1.0)
+        else:
+            box /= 2
+            if box < 1e-3:
+                message = "no feasible descent step (a constrained local minimum at this resolution)"
+                break
+    return done(True, message, fp, history, it)

@@ -1,0 +1,51 @@
+"""The constrained SQP on the fixed-point family: feasible fixed points, lower E_t, infeasibility reported."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sebic import profiles
+from sebic.optim import BaselineOptions
+from sebic.optim.constrained import optimise_constrained, violations
+from sebic.optim.gait_search import GaitConstraints
+
+
+@pytest.fixture(scope="module")
+def realisable() -> profiles.Profile:
+    return profiles.load("realisable")
+
+
+def test_descends_while_keeping_every_constraint(realisable: profiles.Profile) -> None:
+    leg, spec = realisable.leg, realisable.gait
+    s0, th0 = spec.start()
+    start = leg.stride(s0, th0)
+    res = optimise_constrained(leg, s0, th0, v_ref=1.5, constraints=spec.constraints(), max_iter=2)
+    assert res.ok and res.violations == (), res.message
+    fp = res.gait
+    r = leg.stride(fp.impact_state, fp.theta)  # a fresh stride of the simulator
+    assert r.ok and np.max(np.abs(r.impact_state - fp.impact_state)) <= 1e-8
+    assert abs(r.mean_velocity - 1.5) <= 1.5e-4
+    assert 0.3 <= r.stance_fraction <= 0.6 and r.peak_friction <= 0.8 + 1e-6
+    assert leg.actuation.bounds.contains(fp.theta)
+    assert res.history[0] == pytest.approx(start.effort, rel=1e-6)
+    assert r.effort < start.effort and list(res.history) == sorted(res.history, reverse=True)
+
+
+def test_an_infeasible_set_is_a_reported_failure(realisable: profiles.Profile) -> None:
+    leg, spec = realisable.leg, realisable.gait
+    s0, th0 = spec.start()
+    tight = GaitConstraints(stance_fraction=(0.9, 1.0), max_friction=0.8)
+    res = optimise_constrained(leg, s0, th0, v_ref=1.5, constraints=tight, max_iter=1)
+    assert not res.ok and "no gait meeting the constraints" in res.message
+    assert res.violations and any("stance fraction" in v for v in res.violations)
+    assert violations(leg, s0, th0, tight)  # the start violates it too
+
+
+def test_options_refuse_constraints_where_they_cannot_apply() -> None:
+    with pytest.raises(ValueError, match="need method='simulator'"):
+        BaselineOptions(method="collocation", constraints=GaitConstraints.paper_like())
+    with pytest.raises(ValueError, match="max_peak_bw must be positive"):
+        BaselineOptions(max_peak_bw=0.0)
+    assert profiles.load("realisable").gait.options().constraints == GaitConstraints.paper_like()
+    assert profiles.load("paper").gait.options() == BaselineOptions()
