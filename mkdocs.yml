@@ -23,6 +23,7 @@ nav:
   - API reference:
       - sebic.model: api/model.md
       - sebic.optim: api/optim.md
+      - sebic.profiles: api/profiles.md
       - sebic.control: api/control.md
       - sebic.rl: api/rl.md
       - sebic.analysis.robustness: api/robustness.md
