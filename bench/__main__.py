@@ -4,12 +4,13 @@ from __future__ import annotations
 
 import sys
 
-from bench import optimiser, passive, rollout, stride_throughput, training
+from bench import constrained, optimiser, passive, rollout, stride_throughput, training
 
 BENCHMARKS = {
     "strides": stride_throughput.main,
     "rollout": rollout.main,
     "optimiser": optimiser.main,
+    "constrained": constrained.main,
     "passive": passive.main,
     "training": training.main,
 }

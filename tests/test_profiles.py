@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 
+import numpy as np
 import pytest
 
 from sebic import profiles
@@ -29,7 +31,22 @@ def test_the_paper_profile_owns_the_shipped_baseline() -> None:
     gait = profiles.load("paper").baseline_gait()
     assert gait.leg == load_baseline().leg
     with pytest.raises(ValueError, match="ships no baseline"):
-        profiles.load("realisable").baseline_gait()
+        dataclasses.replace(profiles.load("realisable"), baseline="").baseline_gait()
+
+
+def test_the_realisable_baseline_is_a_constrained_fixed_point() -> None:
+    """The shipped realisable gait, re-simulated: periodic, at 1.5 m/s, inside its limits and bounds."""
+    p = profiles.load("realisable")
+    gait = p.baseline_gait()
+    assert gait.profile == "realisable" and gait.leg == p.leg
+    r = p.leg.stride(gait.impact_state, gait.theta)
+    assert r.ok and np.max(np.abs(r.impact_state - gait.impact_state)) <= 1e-8
+    assert abs(r.mean_velocity - 1.5) <= 1.5e-4
+    assert p.gait.constraints().violations(p.leg, gait.impact_state, gait.theta) == ()
+    assert p.leg.actuation.bounds.contains(gait.theta)
+    assert gait.max_multiplier < 1.0  # open-loop stable
+    start = p.leg.stride(*p.gait.start())
+    assert r.effort < start.effort  # the SQP lowered E_t from the cold start
 
 
 def test_artefacts_of_another_profile_are_refused() -> None:

@@ -1,0 +1,35 @@
+"""The realisable profile's constrained baseline (SQP on the fixed-point family): cold from the
+profile's start and warm at another speed, in seconds and in AD stride Jacobians measured in the
+same run (the polish's unit of work)."""
+
+from __future__ import annotations
+
+import time
+
+from sebic import profiles
+from sebic.optim import optimise_gait
+
+
+def main() -> None:
+    p = profiles.load("realisable")
+    leg, spec = p.leg, p.gait
+    s0, th0 = spec.start()
+    leg.stride_jacobian(s0, th0)  # build and load once
+    t = time.perf_counter()
+    for _ in range(3):
+        leg.stride_jacobian(s0, th0)
+    jac = (time.perf_counter() - t) / 3
+    t = time.perf_counter()
+    g = optimise_gait(leg, spec.options(), guess=(s0, th0))
+    cold = time.perf_counter() - t
+    t = time.perf_counter()
+    g16 = optimise_gait(leg, spec.options(v_ref=1.6), guess=(g.impact_state, g.theta)) if g.ok else g
+    warm = time.perf_counter() - t
+    print("== constrained baseline (realisable profile) ==")
+    print(f"AD stride Jacobian (reference unit): {jac * 1e3:.0f} ms")
+    print(
+        f"cold, from the profile's start: {cold:6.1f} s = {cold / jac:5.0f} Jacobians, ok={g.ok}, "
+        f"E_t {g.metrics.get('effort', float('nan')):.3f}, stance {g.metrics.get('stance_fraction', float('nan')):.3f}"
+        "  (target <= 10 s)"
+    )
+    print(f"warm, v_ref 1.5 -> 1.6:         {warm:6.1f} s = {warm / jac:5.0f} Jacobians, ok={g16.ok}  (target <= 1 s)")
