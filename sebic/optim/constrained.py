@@ -33,10 +33,7 @@ from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 from sebic.optim.gait_search import GaitConstraints
-
-_FD_STEP = 1e-6  # forward-difference step, scaled units
-#: Rows of the function vector: periodicity (6), speed, stance fraction, friction, peak force (BW), E_t.
-_ROWS = 11
+from sebic.optim.stride_functions import ROW, ROWS, StrideFunctions
 
 
 @dataclass(frozen=True)
@@ -59,52 +56,19 @@ class ConstrainedResult:
         return self.gait.stride.effort if self.gait is not None else math.nan
 
 
-class _Problem:
-    """Functions (11,) and their forward-difference Jacobian (11, 12) at scaled points, cached."""
-
-    def __init__(self, leg: Leg, scale: np.ndarray) -> None:
-        self.leg, self.scale = leg, scale
-        b = leg.actuation.bounds
-        self.lo = np.concatenate([np.full(6, -np.inf), b.low]) / scale
-        self.hi = np.concatenate([np.full(6, np.inf), b.high]) / scale
-        self.bw = leg.body_weight
-        self._key: bytes | None = None
-        self._val: tuple[np.ndarray, np.ndarray] | None = None
-        self.evaluations = 0
-
-    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        if self._key == x.tobytes():
-            return self._val
-        sign = np.where(x + _FD_STEP <= self.hi, 1.0, -1.0)
-        X = np.vstack([x, x + _FD_STEP * np.diag(sign)])
-        Z = X * self.scale
-        F = np.full((13, _ROWS), np.nan)
-        for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
-            if r.ok:
-                F[i] = np.concatenate(
-                    [
-                        r.impact_state - z[:6],
-                        [r.mean_velocity, r.stance_fraction, r.peak_friction, r.peak_grf / self.bw, r.effort],
-                    ]
-                )
-        J = ((F[1:] - F[0]) / (_FD_STEP * sign)[:, None]).T
-        self.evaluations += 1
-        self._key, self._val = x.tobytes(), (F[0], J)
-        return self._val
-
-
-def _constraints(problem: _Problem, v_ref: float, c: GaitConstraints, max_peak_bw: float | None) -> list[dict]:
+def _constraints(problem: StrideFunctions, v_ref: float, c: GaitConstraints, max_peak_bw: float | None) -> list[dict]:
     lo, hi = c.stance_fraction
     fr = c.max_friction if math.isfinite(c.max_friction) else 1e9
     pk = max_peak_bw if max_peak_bw is not None else 1e9
     # inequality rows g(x) >= 0: stance - lo, hi - stance, fr - friction, pk - peak
-    A = np.zeros((4, _ROWS))
-    A[0, 7], A[1, 7], A[2, 8], A[3, 9] = 1.0, -1.0, -1.0, -1.0
+    A = np.zeros((4, len(ROWS)))
+    A[0, ROW["stance_fraction"]], A[1, ROW["stance_fraction"]] = 1.0, -1.0
+    A[2, ROW["friction"]], A[3, ROW["peak_bw"]] = -1.0, -1.0
     b = np.array([-lo, hi, fr, pk])
 
     def eq(x: np.ndarray) -> np.ndarray:
         f = problem.values(x)[0]
-        return np.nan_to_num(np.append(f[:6], f[6] - v_ref), nan=10.0)
+        return np.nan_to_num(np.append(f[:6], f[ROW["speed"]] - v_ref), nan=10.0)
 
     def eq_jac(x: np.ndarray) -> np.ndarray:
         return np.nan_to_num(problem.values(x)[1][:7])
@@ -163,7 +127,7 @@ def optimise_constrained(
         return ConstrainedResult(ok, message, fp, tuple(history), bad, it, time.perf_counter() - t_start)
 
     scale = variable_scales(leg, th)
-    problem = _Problem(leg, scale)
+    problem = StrideFunctions(leg, scale)
     cons = _constraints(problem, v_ref, constraints, max_peak_bw)
 
     def solve(x0: np.ndarray, objective: str, box: float) -> np.ndarray:
@@ -172,11 +136,11 @@ def optimise_constrained(
 
         def fun(x: np.ndarray) -> float:
             if objective == "effort":
-                return float(np.nan_to_num(problem.values(x)[0][10], nan=1e6))
+                return float(np.nan_to_num(problem.values(x)[0][ROW["effort"]], nan=1e6))
             return float(np.sum((x - x0) ** 2))
 
         def jac(x: np.ndarray) -> np.ndarray:
-            return np.nan_to_num(problem.values(x)[1][10]) if objective == "effort" else 2.0 * (x - x0)
+            return np.nan_to_num(problem.values(x)[1][ROW["effort"]]) if objective == "effort" else 2.0 * (x - x0)
 
         bounds = list(zip(lo, hi, strict=True))
         opts = {"maxiter": 50, "ftol": 1e-10}

@@ -38,12 +38,12 @@ from sebic.model import Leg, StrideResult
 from sebic.model import validation as check
 from sebic.model.actuation import pulse_width
 from sebic.optim.fixed_point import polish_fixed_point, variable_scales
+from sebic.optim.stride_functions import StrideFunctions
 
 #: Targets at or below this speed (m/s) are polished without the speed row (``polish_fixed_point``
 #: needs a positive ``v_ref``) and accepted when within :data:`LOW_SPEED_TOL` of the target.
 LOW_SPEED = 0.05
 LOW_SPEED_TOL = 2e-3
-_FD_STEP = 1e-6  # forward-difference step in scaled variables
 
 
 @dataclass(frozen=True)
@@ -287,26 +287,13 @@ class _Step:
 
     def __init__(self, leg: Leg, scale: np.ndarray, constraints: GaitConstraints, margin: float) -> None:
         self.leg, self.scale, self.c, self.margin = leg, scale, constraints, margin
-        b = leg.actuation.bounds
-        self.lo = np.concatenate([np.full(6, -np.inf), b.low]) / scale
-        self.hi = np.concatenate([np.full(6, np.inf), b.high]) / scale
-        self._key: bytes | None = None
-        self._val: tuple[np.ndarray, np.ndarray] | None = None
+        self.functions = StrideFunctions(leg, scale)
+        self.lo, self.hi = self.functions.lo, self.functions.hi
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``f = [S(s) - s (6), speed, stance fraction, friction]`` and ``df/dx`` (9, 12) at ``x``."""
-        if self._key == x.tobytes():
-            return self._val
-        sign = np.where(x + _FD_STEP <= self.hi, 1.0, -1.0)
-        X = np.vstack([x, x + _FD_STEP * np.diag(sign)])
-        Z = X * self.scale
-        F = np.full((13, 9), np.nan)
-        for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
-            if r.ok:
-                F[i] = np.concatenate([r.impact_state - z[:6], [r.mean_velocity, r.stance_fraction, r.peak_friction]])
-        J = ((F[1:] - F[0]) / (_FD_STEP * sign)[:, None]).T
-        self._key, self._val = x.tobytes(), (F[0], J)
-        return self._val
+        f, J = self.functions.values(x)
+        return f[:9], J[:9]
 
     def solve(self, x0: np.ndarray, target: float, max_iter: int) -> np.ndarray:
         def eq(x: np.ndarray) -> np.ndarray:

@@ -1,0 +1,60 @@
+"""A stride's functions and their forward-difference Jacobian in one batched simulator call.
+
+For the SQP-type searches on the fixed-point family (:mod:`sebic.optim.constrained`,
+:func:`sebic.optim.gait_search.continue_in_speed`): at a point ``x`` of scaled unknowns
+``[s, theta] / scale`` (12,), :meth:`StrideFunctions.values` returns the function vector ``f`` (11,)
+of the stride from ``(s, theta)`` and ``df/dx`` (11, 12), both from one call of 13 strides
+(:meth:`sebic.model.Leg.strides`): the point and a forward step along each unknown (backwards where
+the step would leave the action bounds). Rows (:data:`ROWS`): the periodicity ``S(s) - s`` (6),
+the mean speed (m/s), the stance fraction, the friction demand, the peak vertical force (BW) and
+``E_t`` (N s/m). A stride that is not ok gives NaN rows. The last point's values are cached.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from sebic.model import Leg
+
+#: Row names of :meth:`StrideFunctions.values`.
+ROWS: tuple[str, ...] = (
+    *(f"periodicity_{i}" for i in range(6)),
+    "speed",
+    "stance_fraction",
+    "friction",
+    "peak_bw",
+    "effort",
+)
+ROW = {name: i for i, name in enumerate(ROWS)}
+#: Forward-difference step (scaled units).
+FD_STEP = 1e-6
+
+
+class StrideFunctions:
+    """Values and forward-difference Jacobians of :data:`ROWS` for ``leg`` at scaled points (``scale`` (12,))."""
+
+    def __init__(self, leg: Leg, scale: np.ndarray) -> None:
+        self.leg, self.scale = leg, np.asarray(scale, dtype=float)
+        b = leg.actuation.bounds
+        #: Scaled box of the unknowns: free impact state, the action inside the bounds.
+        self.lo = np.concatenate([np.full(6, -np.inf), b.low]) / self.scale
+        self.hi = np.concatenate([np.full(6, np.inf), b.high]) / self.scale
+        self._key: bytes | None = None
+        self._val: tuple[np.ndarray, np.ndarray] | None = None
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(f (11,), df/dx (11, 12))`` at ``x`` (12,)."""
+        if self._key == x.tobytes():
+            return self._val
+        sign = np.where(x + FD_STEP <= self.hi, 1.0, -1.0)
+        X = np.vstack([x, x + FD_STEP * np.diag(sign)])
+        Z = X * self.scale
+        F = np.full((13, len(ROWS)), np.nan)
+        bw = self.leg.body_weight
+        for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
+            if r.ok:
+                extra = [r.mean_velocity, r.stance_fraction, r.peak_friction, r.peak_grf / bw, r.effort]
+                F[i] = np.concatenate([r.impact_state - z[:6], extra])
+        J = ((F[1:] - F[0]) / (FD_STEP * sign)[:, None]).T
+        self._key, self._val = x.tobytes(), (F[0], J)
+        return self._val
