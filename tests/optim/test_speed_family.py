@@ -1,0 +1,48 @@
+"""Speed families: every row a fixed point at its speed; a failed speed stops the continuation, reported."""
+
+from __future__ import annotations
+
+import dataclasses
+
+import numpy as np
+import pytest
+
+import sebic.optim.speed_family as family_module
+from sebic.optim import load_baseline
+from sebic.optim.speed_family import COLUMNS, SpeedFamily, speed_family
+
+
+def test_rows_are_fixed_points_at_their_speeds() -> None:
+    gait = load_baseline()
+    fam = speed_family(gait, [1.4, 1.5, 1.6])
+    assert [r["v_ref"] for r in fam.rows] == [1.4, 1.5, 1.6] and all(r["ok"] for r in fam.rows)
+    for row in fam.rows:
+        s, th = np.array(row["impact_state"]), np.array(row["theta"])
+        r = gait.leg.stride(s, th)
+        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-8
+        assert r.mean_velocity == pytest.approx(row["v_ref"], rel=1e-4)
+        assert row["effort"] == pytest.approx(r.effort, rel=1e-9)
+        assert row["cost_of_transport"] == pytest.approx(r.actuation_work / (gait.leg.body_weight * r.stride_length))
+    assert fam.rows[1]["effort"] <= gait.metrics["effort"] + 1e-9  # re-solved from the shipped gait: no worse
+    back = SpeedFamily.from_dict(fam.to_dict())
+    assert back.rows == fam.rows and set(COLUMNS) <= set(back.rows[0])
+
+
+def test_a_failing_speed_stops_that_direction(monkeypatch: pytest.MonkeyPatch) -> None:
+    gait = load_baseline()
+    calls: list[float] = []
+
+    def fake(leg: object, options: object, guess: object) -> object:
+        calls.append(options.v_ref)
+        if options.v_ref > 1.62:
+            return dataclasses.replace(gait, ok=False, message="no gait near the start")
+        return dataclasses.replace(gait, options=options)
+
+    monkeypatch.setattr(family_module, "optimise_gait", fake)
+    fam = speed_family(gait, [1.5, 1.6, 1.7, 1.8], min_step=0.02)
+    oks = [r["ok"] for r in fam.rows]
+    assert oks == [True, True, False, False]
+    assert "continuation stopped at 1.6" in fam.rows[2]["message"] and fam.rows[3]["message"] == fam.rows[2]["message"]
+    assert 1.65 in calls  # the failed step was halved before giving up
+    with pytest.raises(ValueError, match="speeds must be positive"):
+        speed_family(gait, [0.0])
