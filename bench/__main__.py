@@ -4,13 +4,14 @@ from __future__ import annotations
 
 import sys
 
-from bench import constrained, optimiser, passive, rollout, stride_throughput, training
+from bench import constrained, optimiser, passive, rollout, speed_family, stride_throughput, training
 
 BENCHMARKS = {
     "strides": stride_throughput.main,
     "rollout": rollout.main,
     "optimiser": optimiser.main,
     "constrained": constrained.main,
+    "speed_family": speed_family.main,
     "passive": passive.main,
     "training": training.main,
 }

@@ -17,6 +17,7 @@ from sebic.report.baseline_section import add_baseline_section
 from sebic.report.document import Document
 from sebic.report.model_section import add_model_section
 from sebic.report.passive_section import add_passive_section
+from sebic.report.profile_section import add_profile_section
 from sebic.report.rl_figures import load_training_logs, read_training_log
 from sebic.report.rl_section import add_rl_section, resolve_policy
 from sebic.report.robustness_section import add_robustness_section
@@ -118,6 +119,7 @@ def build_report(
     steps = [
         ("model", lambda: add_model_section(doc, leg)),
         ("baseline", lambda: add_baseline_section(doc)),
+        ("profiles", lambda: add_profile_section(doc)),
         ("survey", lambda: add_survey_section(doc)),
         ("passive", lambda: add_passive_section(doc)),
         ("policy", lambda: _policy_step(doc, Path(out_dir), policy, retrain, progress, state)),

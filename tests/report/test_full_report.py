@@ -13,6 +13,7 @@ SECTIONS = (
     "## The model",
     "## Equations of motion",
     "## The baseline gait",
+    "## Profiles: the paper's leg and a realisable one",
     "## Passive-element designs",
     "## The learned policy (TD3)",
     "## Robustness to pushes at the hip",
@@ -39,6 +40,10 @@ def test_report_has_every_section_and_figure(report):
     # the shipped policy meets its targets in the evaluation table (RL is the last column)
     rows = [ln for ln in md.splitlines() if ln.startswith("| no termination over 100 strides")]
     assert rows and rows[0].rstrip(" |").endswith("yes")
+    prof = md[md.index("## Profiles") : md.index("## Which gaits exist")]
+    assert "| paper | external |" in prof and "| realisable | joint_torque |" in prof
+    realisable_row = next(ln for ln in prof.splitlines() if ln.startswith("| realisable"))
+    assert realisable_row.rstrip(" |").endswith("yes")  # the shipped gait meets its profile's limits
     robustness = md[md.index("## Robustness to pushes at the hip") :]
     for controller in ("open-loop", "LQR", "RL"):
         assert f"| {controller} |" in robustness, controller
