@@ -26,6 +26,16 @@ step). Contact starts sliding, or sticking at once when ``|xdot| < v_limit``.
 Liftoff rule (robust to chatter): the stance of a stride ends, and the stride's flight begins,
 only when the foot is out of contact and has risen above ``clearance``. Bounces below that height
 stay part of the stance. The stride ends at the first touchdown after that (event 0).
+
+Metrics, updated when a step finishes (the floor is ``grf_floor`` BW):
+
+- ``peak_grf``, ``peak_friction``: the contact force, ground plus the pulse where the actuation
+  model puts it on the contact (``contact_pulse``), sampled at step ends after the transition.
+- ``peak_ground_force``, ``ground_friction``: the ground force alone, sampled at step ends and at
+  each step's left limit (its end with the step's own discrete state), so a located event's
+  instant counts: at a stick -> slide event the friction reaches ``mu_stick``.
+- ``bearing_time``: time with the ground's vertical force above the floor, its crossings
+  interpolated linearly between the step's start and its left limit.
 """
 
 from __future__ import annotations
@@ -127,6 +137,22 @@ def _transition(z, xc, k, theta, P_, t_mid):
 
     out = ca.if_else(k < 0.5, z0, ca.if_else(k < 1.5, z1, ca.if_else(k < 2.5, z2, ca.if_else(k < 3.5, z3, z4))))
     return _set(out, "events", z[Z["events"]] + 1)
+
+
+def _friction(force, floor):
+    """``|F_x| / F_y`` (1) of a contact force ``force`` (2,) N where ``F_y > floor`` (N), else 0."""
+    return ca.if_else(force[1] > floor, ca.fabs(force[0]) / ca.fmax(force[1], 1e-12), 0)
+
+
+def _time_above(g0, g1, dt):
+    """Time (s) of a step of length ``dt`` (s) with ``g > 0``, ``g`` linear from ``g0`` to ``g1``.
+
+    The vertical ground force is continuous in time (events switch only the horizontal force and the
+    gate), so a crossing of the floor inside a step is interpolated between the step's two ends.
+    """
+    above0, above1 = g0 > 0, g1 > 0
+    partial = dt * (ca.fmax(g0, 0) + ca.fmax(g1, 0)) / ca.fmax(ca.fabs(g0 - g1), 1e-300)
+    return ca.if_else(ca.logic_and(above0, above1), dt, ca.if_else(ca.logic_or(above0, above1), partial, 0))
 
 
 def _first(values):
@@ -240,15 +266,28 @@ def build_step_parts() -> dict[str, ca.Function]:
     f = forces(x, zn, theta, P_, zn[Z["t"]], zn[Z["t"]])
     leg = P_[P["leg"]]
     bw = body_weight(leg)
+    floor = P_[S["grf_floor"]] * bw
+    # Ground + contact pulse (the pulse counts in the external model), sampled at step ends.
     grf = f["ground"] + contact_pulse(ACTUATION.of(P_[P["actuation"]])["model"], f["actuation"])
-    loaded = grf[1] > P_[S["grf_floor"]] * bw
-    friction = ca.if_else(loaded, ca.fabs(grf[0]) / ca.fmax(grf[1], 1e-12), 0)
+    friction = _friction(grf, floor)
+    # Ground only, at the step's end and at its left limit: the end's continuous state with the
+    # step's own (pre-transition) discrete state, where a located event such as a slip happens.
+    t_n = zn[Z["t"]]
+    g_end = f["ground"]
+    g_left = forces(x, z, theta, P_, t_n, t_n)["ground"]
+    g_start = forces(z[0:NX], z, theta, P_, z[Z["t"]], z[Z["t"]])["ground"]
     lift = ca.logic_and(ca.logic_and(zn[Z["phase"]] < 0.5, zn[Z["contact"]] < 0.5), f["foot"][1] > P_[S["clearance"]])
     zf = _set(zn, "phase", ca.if_else(lift, 1, zn[Z["phase"]]))
     zf = _set(zf, "lifted", ca.if_else(lift, 1, zn[Z["lifted"]]))
     zf = _set(zf, "peak_friction", ca.fmax(zn[Z["peak_friction"]], friction))
     zf = _set(zf, "peak_grf", ca.fmax(zn[Z["peak_grf"]], grf[1]))
     zf = _set(zf, "peak_actuation", ca.fmax(zn[Z["peak_actuation"]], magnitude(f["actuation"])))
+    peak_ground = ca.fmax(g_left[1], g_end[1])
+    ground_friction = ca.fmax(_friction(g_left, floor), _friction(g_end, floor))
+    zf = _set(zf, "peak_ground_force", ca.fmax(zn[Z["peak_ground_force"]], peak_ground))
+    zf = _set(zf, "ground_friction", ca.fmax(zn[Z["ground_friction"]], ground_friction))
+    bearing = _time_above(g_start[1] - floor, g_left[1] - floor, t_n - z[Z["t"]])
+    zf = _set(zf, "bearing_time", zn[Z["bearing_time"]] + bearing)
 
     knee = eqs.knee_position(x[0:4], leg)
     finite = ca.logic_and(ca.mmax(ca.fabs(zn[0:N_CONTINUOUS])) < 1e6, zn[Z["t"]] == zn[Z["t"]])

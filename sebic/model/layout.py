@@ -41,9 +41,12 @@ Z_NAMES: tuple[str, ...] = (
     "lifted",  # 1 once the foot has cleared the ground after the stride's stance
     "status",  # Status code; non-zero freezes the simulation
     "t_contact_end",  # time the foot last left the ground (s)
-    "peak_friction",  # max |F_x| / F_y over contact with F_y above 10 % BW
-    "peak_grf",  # max vertical force on the foot from below (N)
+    "peak_friction",  # max |F_x| / F_y of ground + contact pulse, where F_y > grf_floor BW (step ends)
+    "peak_grf",  # max vertical force of ground + contact pulse (N) (step ends)
     "peak_actuation",  # max |F_ag| (N)
+    "peak_ground_force",  # max vertical ground force F_pg,y (N) (step ends and event left limits)
+    "ground_friction",  # max |F_pg,x| / F_pg,y where F_pg,y > grf_floor BW (idem)
+    "bearing_time",  # time with F_pg,y > grf_floor BW (s), crossings interpolated within a step
     "events",  # number of located events (diagnostic)
 )
 Z = FieldMap(Z_NAMES)

@@ -45,9 +45,13 @@ mode: every touchdown restarts the actuation clock, and reaching ``duration`` is
 Always: hip below ``fall_height`` or knee below the ground is ``fell`` (located events), a
 non-finite or unbounded state, or a solver failure, is ``diverged``.
 
-Peaks (``peak_friction``, ``peak_grf``, ``peak_actuation``) are maxima over the solver's step
-points, which are dense in contact; they are diagnostics, not part of the agreement with the
-fast path.
+Metrics. Peaks (``peak_friction``, ``peak_grf``, ``peak_actuation``, and the ground-only
+``peak_ground_force``, ``ground_friction``) are maxima over the solver's step points, which are
+dense in contact and include each located event's left limit (the root, before its transition).
+``bearing_time`` integrates the time with the vertical ground force above the floor, each crossing
+located on the dense output. The fast path samples only step ends and left limits, so its peaks
+may lie slightly below these; the ground-only ones and the bearing time are part of the agreement
+tests (tests/model/test_reference.py).
 """
 
 from __future__ import annotations
@@ -60,6 +64,7 @@ from functools import lru_cache
 import casadi as ca
 import numpy as np
 from scipy.integrate import solve_ivp
+from scipy.optimize import brentq
 
 from sebic.model.actuation import ACTUATION, contact_pulse
 from sebic.model.body import body_weight
@@ -287,22 +292,58 @@ def _make_event(model: _Model, z: np.ndarray, params: np.ndarray, k: int) -> Cal
     return event
 
 
+def _friction(force: np.ndarray, floor: float) -> np.ndarray:
+    """``|F_x| / F_y`` of forces ``force`` (2, n) N where ``F_y > floor`` (N), else 0."""
+    return np.where(force[1] > floor, np.abs(force[0]) / np.maximum(force[1], 1e-12), 0.0)
+
+
 @dataclass
 class _Peaks:
+    """Peaks and the bearing time (the fast path's metrics, :mod:`sebic.model.hybrid_step`)."""
+
     friction: float = 0.0
     grf: float = 0.0
     actuation: float = 0.0
+    ground_force: float = 0.0
+    ground_friction: float = 0.0
+    bearing_time: float = 0.0
 
     def update(self, sig: np.ndarray, params: np.ndarray) -> None:
-        """``sig`` (12, n): the same measures as the fast path (GRF includes a pulse on the contact)."""
-        bw = body_weight(params[P["leg"]])
+        """``sig`` (12, n): the same measures as the fast path. The contact force includes a pulse on
+        the contact; the ground-only ones are the ground's own, the points include located events."""
+        floor = params[S["grf_floor"]] * body_weight(params[P["leg"]])
         act = sig[[_SIG["act_x"], _SIG["act_y"]]]
-        grf = sig[[_SIG["f_x"], _SIG["f_y"]]] + contact_pulse(ACTUATION.of(params[P["actuation"]])["model"], act)
-        loaded = grf[1] > params[S["grf_floor"]] * bw
-        friction = np.where(loaded, np.abs(grf[0]) / np.maximum(grf[1], 1e-12), 0.0)
-        self.friction = max(self.friction, float(np.max(friction, initial=0.0)))
+        ground = sig[[_SIG["f_x"], _SIG["f_y"]]]
+        grf = ground + contact_pulse(ACTUATION.of(params[P["actuation"]])["model"], act)
+        self.friction = max(self.friction, float(np.max(_friction(grf, floor), initial=0.0)))
         self.grf = max(self.grf, float(np.max(grf[1], initial=0.0)))
         self.actuation = max(self.actuation, float(np.max(np.hypot(act[0], act[1]), initial=0.0)))
+        self.ground_friction = max(self.ground_friction, float(np.max(_friction(ground, floor), initial=0.0)))
+        self.ground_force = max(self.ground_force, float(np.max(ground[1], initial=0.0)))
+
+    def bear(self, sol: object, model: _Model, sig: np.ndarray, params: np.ndarray) -> None:
+        """Add the time of the solved segment ``sol`` (``sig`` its signals at ``sol.t``) with the
+        vertical ground force above the floor.
+
+        Between solver points the force is followed on the dense output; a crossing of the floor is
+        located by Brent's method (the points are dense in contact, ``max_step``).
+        """
+        floor = params[S["grf_floor"]] * body_weight(params[P["leg"]])
+
+        def g(t: float) -> float:
+            return float(model.signals(t, sol.sol(t))[_SIG["f_y"]] - floor)
+
+        ts = sol.t
+        if len(ts) < 2:
+            return
+        gs = sig[_SIG["f_y"]] - floor
+        for i in range(len(ts) - 1):
+            a, b, ga, gb = ts[i], ts[i + 1], gs[i], gs[i + 1]
+            if ga > 0 and gb > 0:
+                self.bearing_time += b - a
+            elif ga > 0 or gb > 0:
+                root = brentq(g, a, b, xtol=1e-14, rtol=4 * np.finfo(float).eps)
+                self.bearing_time += (root - a) if ga > 0 else (b - root)
 
 
 @dataclass
@@ -425,6 +466,7 @@ def _simulate(
             break
         sig_many = model.signals_many(sol.t, sol.y)
         peaks.update(sig_many, params)
+        peaks.bear(sol, model, sig_many, params)
         if samples is not None:
             samples.add(sol.t, sol.y, z, sig_many)
 
@@ -529,6 +571,9 @@ def reference_stride(
         peak_grf=peaks.grf,
         peak_actuation=peaks.actuation,
         events=int(z[Z["events"]]),
+        peak_ground_force=peaks.ground_force,
+        ground_friction=peaks.ground_friction,
+        bearing_time=peaks.bearing_time,
         trajectory=samples.trajectory() if samples is not None else None,
     )
 

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass, field
 
 import numpy as np
@@ -58,10 +59,29 @@ class StrideResult:
     ``impact_state`` (6,) is the next touchdown's ``[theta_hip, theta_knee, omega_hip, omega_knee,
     v_x, v_y]``; ``state`` (8,) the full state there (foot at ``(stride_length, 0)``). Times in s,
     lengths in m, ``mean_velocity`` (m/s) is the hip's displacement over the stride time, integrals
-    in N s, ``effort`` is ``E_t`` = integral |F_ag| dt / distance (N s/m), ``peak_friction`` is the
-    largest ``|F_x| / F_y`` over contact (where ``F_y`` exceeds the settings' floor), ``peak_grf``
-    (N) the largest vertical force on the foot from below, ``actuation_work`` (J). When ``status``
-    is not ``ok``, the metrics describe the partial stride up to where it stopped.
+    in N s, ``actuation_work`` (J), ``effort`` is ``E_t`` = integral |F_ag| dt / distance (N s/m).
+    When ``status`` is not ``ok``, the metrics describe the partial stride up to where it stopped.
+
+    Two families of force metrics; "loaded" means a vertical force above the settings' floor
+    (``SimulationSettings.grf_floor`` x BW, 10 % by default):
+
+    - contact force, ground + pulses (ground only in the ``joint_torque`` model, which puts no pulse
+      on the contact), sampled at the ends of integration steps after their transitions:
+      ``peak_grf`` (N) the largest vertical force, ``peak_friction`` (1) the largest
+      ``|F_x| / F_y`` while loaded; alias properties :attr:`peak_contact_force`,
+      :attr:`contact_friction`. The names are kept for compatibility.
+    - ground force ``F_pg`` alone, the force the ground's friction must supply, sampled at step ends
+      and at located events' left limits (the instant of a slip): ``peak_ground_force`` (N) the
+      largest vertical ground force, ``ground_friction`` (1) the largest ``|F_pg,x| / F_pg,y`` while
+      the ground force is loaded (the friction demand on the ground; at most ``mu_stick``).
+
+    Stance: ``stance_time`` (s) from the touchdown to the end of the last contact before the foot
+    cleared the ground (the time with the foot at or below the surface, bounces included);
+    ``bearing_time`` (s) the time within it with the ground's vertical force loaded (the foot
+    bearing weight), floor crossings interpolated within a step; :attr:`stance_fraction` and
+    :attr:`bearing_fraction` are each over ``stride_time``. In the ``joint_torque`` model the two
+    families coincide up to the extra left-limit samples of the ground-only ones. The ground-only
+    fields default to NaN for records built without them.
     """
 
     status: Status
@@ -78,6 +98,9 @@ class StrideResult:
     peak_grf: float
     peak_actuation: float
     events: int
+    peak_ground_force: float = math.nan
+    ground_friction: float = math.nan
+    bearing_time: float = math.nan
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     @property
@@ -86,7 +109,23 @@ class StrideResult:
 
     @property
     def stance_fraction(self) -> float:
+        """``stance_time / stride_time`` (1): foot at or below the surface."""
         return self.stance_time / self.stride_time if self.stride_time > 0 else float("nan")
+
+    @property
+    def bearing_fraction(self) -> float:
+        """``bearing_time / stride_time`` (1): the ground's vertical force above the floor."""
+        return self.bearing_time / self.stride_time if self.stride_time > 0 else float("nan")
+
+    @property
+    def peak_contact_force(self) -> float:
+        """``peak_grf`` (N): the largest vertical contact force, ground + pulses on the contact."""
+        return self.peak_grf
+
+    @property
+    def contact_friction(self) -> float:
+        """``peak_friction`` (1): the largest ``|F_x| / F_y`` of ground + pulses on the contact."""
+        return self.peak_friction
 
     @property
     def effort(self) -> float:

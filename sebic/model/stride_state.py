@@ -75,5 +75,8 @@ def stride_result(z0: np.ndarray, z: np.ndarray, foot_x: float, trajectory: Traj
         peak_grf=float(z[Z["peak_grf"]]),
         peak_actuation=float(z[Z["peak_actuation"]]),
         events=int(z[Z["events"]]),
+        peak_ground_force=float(z[Z["peak_ground_force"]]),
+        ground_friction=float(z[Z["ground_friction"]]),
+        bearing_time=float(z[Z["bearing_time"]]),
         trajectory=trajectory,
     )

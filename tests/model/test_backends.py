@@ -35,6 +35,9 @@ SCALARS = (
     "peak_friction",
     "peak_grf",
     "peak_actuation",
+    "peak_ground_force",
+    "ground_friction",
+    "bearing_time",
 )
 
 

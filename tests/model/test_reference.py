@@ -3,7 +3,8 @@
 The reference integrates the same generated model with an adaptive implicit method and located
 events, and implements the discrete logic in plain Python. At the DEFAULT ``SimulationSettings()``
 the fast path must agree with it within 1e-4 per component of the next impact state and 1e-5 s in
-stride time, with the same status, the same number of events and of stick/slip transitions.
+stride, stance and bearing time, with the same status, the same number of events and of stick/slip
+transitions; the ground friction demand within 1e-6 and the peak vertical ground force within 0.1 %.
 
 Run with ``-s`` to see the agreement table (worst difference per case, and run times).
 """
@@ -34,7 +35,9 @@ TH0 = np.array([100.0, 900.0, W(0.05), W(0.05), 0.05, 0.05])
 BW = Leg().body_weight
 
 STATE_TOL = 1e-4  # per component of the impact state (rad, rad/s, m/s)
-TIME_TOL = 1e-5  # stride time (s)
+TIME_TOL = 1e-5  # stride time, stance and bearing times (s)
+FRICTION_TOL = 1e-6  # ground friction demand (1)
+GROUND_FORCE_RTOL = 1e-3  # peak vertical ground force, relative
 
 #: id -> (leg, impact state, action, disturbance, t0)
 CASES = {
@@ -105,6 +108,7 @@ def test_fast_path_agrees_with_reference(case: str, record_property) -> None:
     _REPORT.append(
         f"  {case:17s} status {fast.status.label}/{ref.status.label}  max|d state| {diff.max():.2e} "
         f"(per component {np.array2string(diff, precision=1)})  |d T| {dt:.1e}  events {fast.events}/{ref.events}"
+        f"  |d bearing| {abs(fast.bearing_time - ref.bearing_time):.1e}"
         f"  fast {1e3 * t_fast:.1f} ms, reference {t_ref:.2f} s"
     )
     assert ref.status == Status.OK, "every case is a complete stride"
@@ -117,6 +121,12 @@ def test_fast_path_agrees_with_reference(case: str, record_property) -> None:
     assert abs(fast.int_actuation - ref.int_actuation) <= 1e-3 * max(1.0, ref.int_actuation)
     assert fast.events == ref.events
     assert _fast_stick_slip(fast_traj.trajectory) == len(log.stick_slip)
+    # Ground-only metrics: the bearing time, the friction demand (both simulators sample located
+    # events' instants) and the vertical peak (the fast path samples step ends and events only).
+    assert abs(fast.bearing_time - ref.bearing_time) <= TIME_TOL
+    assert 0 < ref.bearing_time <= ref.stance_time
+    assert abs(fast.ground_friction - ref.ground_friction) <= FRICTION_TOL
+    assert fast.peak_ground_force == pytest.approx(ref.peak_ground_force, rel=GROUND_FORCE_RTOL)
 
 
 def test_cases_exercise_stick_and_slip() -> None:

@@ -63,6 +63,57 @@ def test_metrics_agree_with_the_trajectory(leg):
     assert np.max(grf[:, 1]) == pytest.approx(hop.peak_grf, rel=1e-9)
 
 
+def _time_above(t: np.ndarray, g: np.ndarray) -> float:
+    """Time with ``g > 0`` of samples ``g`` (n,) at ``t`` (n,), crossings interpolated linearly."""
+    dt, g0, g1 = np.diff(t), g[:-1], g[1:]
+    both, one = (g0 > 0) & (g1 > 0), (g0 > 0) != (g1 > 0)
+    part = np.where(one, dt * (np.maximum(g0, 0) + np.maximum(g1, 0)) / np.where(one, np.abs(g0 - g1), 1.0), 0.0)
+    return float(np.sum(np.where(both, dt, part)))
+
+
+def test_ground_only_metrics_agree_with_the_trajectory(leg, hop):
+    """The ground-only peaks are the maxima over the samples, event left limits included."""
+    tr = hop.trajectory
+    floor = leg.settings.grf_floor * leg.body_weight
+    ground = tr.ground
+    loaded = ground[:, 1] > floor
+    assert np.max(np.abs(ground[loaded, 0]) / ground[loaded, 1]) == pytest.approx(hop.ground_friction, rel=1e-12)
+    assert np.max(ground[:, 1]) == pytest.approx(hop.peak_ground_force, rel=1e-12)
+    # The pulse pushes down on the planted foot (A_y > 0): the contact carries more than the ground.
+    assert hop.peak_contact_force == hop.peak_grf > hop.peak_ground_force
+    assert hop.contact_friction == hop.peak_friction
+    # Bearing: the floor crossings interpolated between samples, within the stance.
+    assert hop.bearing_time == pytest.approx(_time_above(tr.t, ground[:, 1] - floor), abs=1e-9)
+    assert 0 < hop.bearing_time < hop.stance_time
+    assert hop.bearing_fraction == pytest.approx(hop.bearing_time / hop.stride_time)
+    assert hop.bearing_fraction < hop.stance_fraction
+
+
+def test_ground_friction_reaches_mu_stick_at_the_slip():
+    """A loaded stick -> slide event: the ground friction at the event's instant is mu_stick.
+
+    With joint torques the contact carries no pulse, so ``peak_friction`` is the ground's own
+    friction too, but sampled only at step ends after the transition (the foot already sliding at
+    ``mu_slide``): it stays below ``mu_stick``.
+    """
+    leg = Leg(actuation=ActuationParams(model="joint_torque"))
+    theta = np.array([50.0, 300.0, sigma_for_width(0.05), sigma_for_width(0.05), 0.03, 0.03])
+    r = leg.stride(S0, theta, trajectory=True)
+    assert r.ok
+    mu_stick = leg.ground.mu_stick
+    assert r.ground_friction == pytest.approx(mu_stick, abs=1e-6)
+    assert r.peak_friction < mu_stick - 0.01  # 0.8845 at the default settings
+    # The slip is loaded (above the floor) and its left limit is the trajectory's sample at mu_stick.
+    tr = r.trajectory
+    slip = np.flatnonzero(tr.stick[:-1] & ~tr.stick[1:] & tr.contact[1:])
+    assert len(slip) == 1
+    f_x, f_y = tr.ground[slip[0]]
+    assert f_y > leg.settings.grf_floor * leg.body_weight
+    assert abs(f_x) / f_y == pytest.approx(mu_stick, abs=1e-6)
+    # Otherwise the two families coincide in this model (the vertical peak is not at an event).
+    assert r.peak_ground_force == pytest.approx(r.peak_grf, rel=1e-12)
+
+
 def test_same_input_same_result_and_batch_equals_single(leg):
     rng = np.random.default_rng(0)
     s = S0 + rng.normal(scale=0.01, size=(5, 6))
