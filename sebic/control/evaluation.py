@@ -36,9 +36,13 @@ class PolicyEvaluation:
     """``strides`` strides of one controller; per-stride arrays have length ``strides`` (fewer if it ended).
 
     ``impact_states`` (k+1, 6): the start state and each stride's end state; ``thetas`` (k, 6);
-    ``terms`` (k, 4) in :data:`~sebic.control.rewards.TERMS` order; ``velocity``, ``stance_fraction``,
-    ``effort`` (N s/m), ``friction`` (max |F_x|/F_y over stance), ``peak_grf_bw``, ``stride_time``
-    (s), ``stride_length`` (m): each (k,).
+    ``terms`` (k, 4) in :data:`~sebic.control.rewards.TERMS` order; ``velocity`` (m/s),
+    ``stance_fraction``, ``effort`` (N s/m), ``friction`` and ``peak_grf_bw`` (the contact force's
+    max |F_x|/F_y and vertical peak in BW: ground + pulses in the external model, the simulator's
+    ``peak_friction`` and ``peak_grf``), ``ground_friction`` and ``peak_ground_bw`` (the same of the
+    ground force alone, the friction the ground must supply), ``bearing_fraction`` (share of the
+    stride with the ground's vertical force above the floor), ``stride_time`` (s), ``stride_length``
+    (m): each (k,). See :class:`sebic.model.StrideResult` for the definitions.
     """
 
     name: str
@@ -53,6 +57,9 @@ class PolicyEvaluation:
     effort: np.ndarray
     friction: np.ndarray
     peak_grf_bw: np.ndarray
+    ground_friction: np.ndarray
+    peak_ground_bw: np.ndarray
+    bearing_fraction: np.ndarray
     stride_time: np.ndarray
     stride_length: np.ndarray
     weights: RewardWeights = field(default_factory=lambda: RewardWeights.phase(3))
@@ -91,7 +98,9 @@ class PolicyEvaluation:
         }
 
     def summary(self) -> dict[str, Any]:
-        """Scalar metrics (JSON-ready)."""
+        """Scalar metrics (JSON-ready): means over the strides (``stance_fraction``, ``effort``,
+        ``bearing_fraction``) and maxima (``friction_demand`` and ``peak_grf_bw`` of the contact
+        force, ``ground_friction_demand`` and ``peak_ground_bw`` of the ground force alone)."""
         return {
             "controller": self.name,
             "strides": self.strides,
@@ -104,6 +113,9 @@ class PolicyEvaluation:
             "effort": float(np.mean(self.effort)),
             "friction_demand": float(np.max(self.friction)) if self.strides else math.nan,
             "peak_grf_bw": float(np.max(self.peak_grf_bw)) if self.strides else math.nan,
+            "ground_friction_demand": float(np.max(self.ground_friction)) if self.strides else math.nan,
+            "peak_ground_bw": float(np.max(self.peak_ground_bw)) if self.strides else math.nan,
+            "bearing_fraction": float(np.mean(self.bearing_fraction)),
             "mean_return": float(np.mean(self.returns)) if self.strides else math.nan,
             **{f"mean_{k}": v for k, v in self.mean_terms().items()},
             "targets": self.targets(),
@@ -122,6 +134,9 @@ class PolicyEvaluation:
                 "effort",
                 "friction",
                 "peak_grf_bw",
+                "ground_friction",
+                "peak_ground_bw",
+                "bearing_fraction",
                 "stride_time",
                 "stride_length",
             )
@@ -197,6 +212,9 @@ def evaluate_controller(
         effort=col("effort"),
         friction=col("peak_friction"),
         peak_grf_bw=col("peak_grf") / leg.body_weight,
+        ground_friction=col("ground_friction"),
+        peak_ground_bw=col("peak_ground_force") / leg.body_weight,
+        bearing_fraction=col("bearing_fraction"),
         stride_time=col("stride_time"),
         stride_length=col("stride_length"),
         weights=w,

@@ -81,6 +81,8 @@ STRIDE_METRICS: tuple[tuple[str, str], ...] = (
     ("stride_time", "s"),
     ("stance_time", "s"),
     ("stance_fraction", "1"),
+    ("bearing_time", "s"),
+    ("bearing_fraction", "1"),
     ("stride_length", "m"),
     ("mean_velocity", "m/s"),
     ("int_actuation", "N s"),
@@ -90,6 +92,8 @@ STRIDE_METRICS: tuple[tuple[str, str], ...] = (
     ("peak_friction", "1"),
     ("peak_grf", "N"),
     ("peak_actuation", "N"),
+    ("peak_ground_force", "N"),
+    ("ground_friction", "1"),
     ("offset", "m"),
 )
 

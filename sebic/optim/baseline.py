@@ -102,7 +102,8 @@ class Gait:
 
     ``impact_state`` (6,) and ``theta`` (6,) are the fixed point (``leg.stride(s, theta)`` returns
     ``s``); ``metrics`` the simulated stride's (speed m/s, times s, ``effort`` E_t N s/m,
-    ``peak_grf_bw``, ``peak_friction``); ``collocation`` and ``polish`` the solver records;
+    ``peak_grf_bw``, ``peak_friction``, ``peak_ground_bw``, ``ground_friction``, ``bearing_fraction``:
+    :func:`stride_metrics`); ``collocation`` and ``polish`` the solver records;
     ``multipliers`` (6,) complex; ``lqr_gain`` (6, 6) the stride-feedback gain.
     """
 
@@ -199,7 +200,13 @@ def _plain(value: object) -> object:
 
 
 def stride_metrics(leg: Leg, impact_state: np.ndarray, theta: np.ndarray) -> dict[str, float]:
-    """The simulated stride's metrics as plain floats."""
+    """The simulated stride's metrics as plain floats.
+
+    ``peak_grf_bw`` and ``peak_friction`` are the contact force's (ground + pulses in the external
+    model), ``peak_ground_bw`` and ``ground_friction`` the ground's alone; ``bearing_fraction`` the
+    share of the stride with the ground's vertical force above the floor, beside ``stance_fraction``
+    (see :class:`sebic.model.StrideResult`).
+    """
     r = leg.stride(impact_state, theta)
     return {
         "status": r.status.label,
@@ -213,6 +220,9 @@ def stride_metrics(leg: Leg, impact_state: np.ndarray, theta: np.ndarray) -> dic
         "int_hip_surface": r.int_hip_surface,
         "peak_grf_bw": r.peak_grf / leg.body_weight,
         "peak_friction": r.peak_friction,
+        "peak_ground_bw": r.peak_ground_force / leg.body_weight,
+        "ground_friction": r.ground_friction,
+        "bearing_fraction": r.bearing_fraction,
         "peak_actuation": r.peak_actuation,
         "actuation_work": r.actuation_work,
         "events": r.events,

@@ -26,6 +26,20 @@ def test_open_loop_at_its_fixed_point_repeats_the_baseline_stride(gait):
     assert ev.summary()["effort"] == pytest.approx(gait.metrics["effort"], rel=1e-4)
     assert ev.summary()["stance_fraction"] == pytest.approx(gait.metrics["stance_fraction"], rel=1e-4)
     assert all(ev.targets().values())
+    # Both force families, per stride and in the summary: the contact force (ground + pulses) and
+    # the ground's own; the bearing fraction within the stance fraction.
+    summary = ev.summary()
+    assert summary["friction_demand"] == pytest.approx(gait.metrics["peak_friction"], rel=1e-6)
+    assert summary["peak_grf_bw"] == pytest.approx(gait.metrics["peak_grf_bw"], rel=1e-6)
+    stride = gait.leg.stride(gait.impact_state, gait.theta)
+    np.testing.assert_allclose(ev.ground_friction, stride.ground_friction, rtol=1e-6)
+    np.testing.assert_allclose(ev.peak_ground_bw, stride.peak_ground_force / gait.leg.body_weight, rtol=1e-4)
+    np.testing.assert_allclose(ev.bearing_fraction, stride.bearing_fraction, rtol=1e-4)
+    assert summary["ground_friction_demand"] == pytest.approx(np.max(ev.ground_friction))
+    assert summary["peak_ground_bw"] == pytest.approx(np.max(ev.peak_ground_bw))
+    assert summary["bearing_fraction"] == pytest.approx(np.mean(ev.bearing_fraction))
+    assert summary["peak_ground_bw"] < summary["peak_grf_bw"]
+    assert 0 < summary["bearing_fraction"] < summary["stance_fraction"]
     # the per-stride return is the phase-3 total of the stored terms
     for row, r in zip(ev.terms, ev.returns, strict=True):
         assert r == pytest.approx(total(dict(zip(TERMS, row, strict=True)), 3))

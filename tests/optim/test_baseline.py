@@ -7,6 +7,7 @@ from typer.testing import CliRunner
 from sebic.cli import app
 from sebic.model import ActuationParams, Leg
 from sebic.optim import BaselineOptions, Gait, load_baseline, optimise_gait, simulate_strides
+from sebic.optim.baseline import stride_metrics
 
 
 @pytest.fixture(scope="module")
@@ -28,6 +29,18 @@ def test_shipped_baseline_is_a_fixed_point_of_the_simulator(shipped):
     assert r.int_hip_surface == 0.0  # R_s = 2
     assert shipped.leg.actuation.bounds.contains(shipped.theta)
     assert r.effort == pytest.approx(shipped.metrics["effort"], rel=1e-9)
+
+
+def test_stride_metrics_name_both_force_families(shipped):
+    """The contact force (ground + pulses, the shipped numbers) beside the ground's alone."""
+    m = stride_metrics(shipped.leg, shipped.impact_state, shipped.theta)
+    for key in ("peak_grf_bw", "peak_friction", "stance_fraction", "effort"):
+        assert m[key] == pytest.approx(shipped.metrics[key], rel=1e-9), key
+    # The pulse presses the planted foot down: the ground alone carries far less than the contact.
+    assert 10.0 < m["peak_ground_bw"] < m["peak_grf_bw"] / 2
+    # The foot slides at mu_slide under load; no loaded slip, so the demand stops there.
+    assert m["ground_friction"] == pytest.approx(shipped.leg.ground.mu_slide, abs=1e-9)
+    assert 0.5 * m["stance_fraction"] < m["bearing_fraction"] < m["stance_fraction"]
 
 
 def test_resolving_reproduces_the_shipped_baseline(shipped, resolved):
