@@ -50,7 +50,9 @@ class GaitSpec:
     """The gait a profile walks: speed ``v_ref`` (m/s), ``stance_fraction`` bounds (share of the
     stride), ``max_friction`` (friction demand ``|F_x| / F_y`` at most; ``inf``: no limit),
     ``min_stick_fraction`` (share of the contact time the foot must stick; 0 admits skating),
-    ``max_peak_bw`` (peak vertical force in body weights; ``inf``: no limit), and the optimiser's
+    ``max_peak_bw`` (peak vertical force in body weights; ``inf``: no limit), ``friction`` (which
+    friction demand is limited: ``"contact"`` or ``"ground"``, see
+    :class:`~sebic.optim.gait_search.GaitConstraints`), and the optimiser's
     cold start ``start_impact_state`` / ``start_theta`` (6 numbers each; empty: sebic's default).
     """
 
@@ -59,6 +61,7 @@ class GaitSpec:
     max_friction: float = math.inf
     min_stick_fraction: float = 0.0
     max_peak_bw: float = math.inf
+    friction: str = "contact"
     start_impact_state: tuple[float, ...] = ()
     start_theta: tuple[float, ...] = ()
 
@@ -102,6 +105,7 @@ class GaitSpec:
             stance_fraction=tuple(self.stance_fraction),
             max_friction=self.max_friction,
             min_stick_fraction=self.min_stick_fraction,
+            friction=self.friction,
         )
 
 

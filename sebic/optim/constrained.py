@@ -15,8 +15,9 @@ with every function and its forward-difference gradient from **one batched call*
 every constraint and lowers ``E_t``; otherwise the trust box halves. Every accepted iterate is a
 gait of the simulator itself, so the result needs no correction.
 
-``friction`` is the stride's friction demand ``StrideResult.peak_friction``; for the joint-torque
-actuation it is the ground's own ``|F_x| / F_y``. A start that violates the constraints is first
+The friction row is the demand the constraints name (``GaitConstraints.friction``): the contact
+force's at step ends, or the ground's own at step ends and located events. A start that violates
+the constraints is first
 moved onto them (the same SQP with the distance to the start as the objective).
 """
 
@@ -63,7 +64,7 @@ def _constraints(problem: StrideFunctions, v_ref: float, c: GaitConstraints, max
     # inequality rows g(x) >= 0: stance - lo, hi - stance, fr - friction, pk - peak
     A = np.zeros((4, len(ROWS)))
     A[0, ROW["stance_fraction"]], A[1, ROW["stance_fraction"]] = 1.0, -1.0
-    A[2, ROW["friction"]], A[3, ROW["peak_bw"]] = -1.0, -1.0
+    A[2, ROW["ground_friction" if c.friction == "ground" else "friction"]], A[3, ROW["peak_bw"]] = -1.0, -1.0
     b = np.array([-lo, hi, fr, pk])
 
     def eq(x: np.ndarray) -> np.ndarray:

@@ -38,7 +38,7 @@ from sebic.model import Leg, StrideResult
 from sebic.model import validation as check
 from sebic.model.actuation import pulse_width
 from sebic.optim.fixed_point import polish_fixed_point, variable_scales
-from sebic.optim.stride_functions import StrideFunctions
+from sebic.optim.stride_functions import ROW, StrideFunctions
 
 #: Targets at or below this speed (m/s) are polished without the speed row (``polish_fixed_point``
 #: needs a positive ``v_ref``) and accepted when within :data:`LOW_SPEED_TOL` of the target.
@@ -197,16 +197,31 @@ def stick_time_fraction(result: StrideResult) -> float:
     return float(dt[contact & tr.stick.astype(bool)].sum() / total) if total > 0 else float("nan")
 
 
+#: What :class:`GaitConstraints` can limit as the friction demand.
+FRICTION_MEASURES = ("contact", "ground")
+
+
 @dataclass(frozen=True)
 class GaitConstraints:
-    """Limits a gait must meet: ``stance_fraction`` in ``[low, high]``, ``peak_friction`` at most
+    """Limits a gait must meet: ``stance_fraction`` in ``[low, high]``, the friction demand at most
     ``max_friction`` (+ ``friction_tol``), and the foot sticking for at least
-    ``min_stick_fraction`` of the contact time (0 admits skating gaits)."""
+    ``min_stick_fraction`` of the contact time (0 admits skating gaits).
+
+    ``friction``: which friction demand is limited: ``"contact"``, the force on the foot from below
+    at step ends (``StrideResult.peak_friction``: ground plus pulses in the external model), or
+    ``"ground"``, the ground's own ``|F_x| / F_y`` at every step end and located event
+    (``StrideResult.ground_friction``; a loaded slip out of sticking reaches ``mu_stick`` there).
+    """
 
     stance_fraction: tuple[float, float] = (0.0, 1.0)
     max_friction: float = math.inf
     min_stick_fraction: float = 0.0
     friction_tol: float = 1e-6
+    friction: str = "contact"
+
+    def friction_of(self, result: StrideResult) -> float:
+        """The limited friction demand of a stride (see ``friction``)."""
+        return result.ground_friction if self.friction == "ground" else result.peak_friction
 
     def __post_init__(self) -> None:
         lo, hi = check.vector("GaitConstraints.stance_fraction", self.stance_fraction, 2)
@@ -218,6 +233,7 @@ class GaitConstraints:
         check.non_negative("GaitConstraints", "friction_tol", self.friction_tol)
         if self.min_stick_fraction > 1.0:
             raise ValueError("GaitConstraints.min_stick_fraction must be at most 1")
+        check.choice("GaitConstraints", "friction", self.friction, FRICTION_MEASURES)
 
     @classmethod
     def paper_like(cls, min_stick_fraction: float = 0.0) -> GaitConstraints:
@@ -239,8 +255,9 @@ class GaitConstraints:
         lo, hi = self.stance_fraction
         if not lo <= r.stance_fraction <= hi:
             out.append(f"stance fraction {r.stance_fraction:.4f} outside [{lo}, {hi}]")
-        if r.peak_friction > self.max_friction + self.friction_tol:
-            out.append(f"friction demand {r.peak_friction:.4f} above {self.max_friction}")
+        demand = self.friction_of(r)
+        if demand > self.max_friction + self.friction_tol:
+            out.append(f"{self.friction} friction demand {demand:.4f} above {self.max_friction}")
         if needs_traj:
             stick = stick_time_fraction(r)
             if not stick >= self.min_stick_fraction:
@@ -293,7 +310,8 @@ class _Step:
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``f = [S(s) - s (6), speed, stance fraction, friction]`` and ``df/dx`` (9, 12) at ``x``."""
         f, J = self.functions.values(x)
-        return f[:9], J[:9]
+        rows = [*range(8), ROW["ground_friction" if self.c.friction == "ground" else "friction"]]
+        return f[rows], J[rows]
 
     def solve(self, x0: np.ndarray, target: float, max_iter: int) -> np.ndarray:
         def eq(x: np.ndarray) -> np.ndarray:

@@ -6,8 +6,9 @@ For the SQP-type searches on the fixed-point family (:mod:`sebic.optim.constrain
 of the stride from ``(s, theta)`` and ``df/dx`` (11, 12), both from one call of 13 strides
 (:meth:`sebic.model.Leg.strides`): the point and a forward step along each unknown (backwards where
 the step would leave the action bounds). Rows (:data:`ROWS`): the periodicity ``S(s) - s`` (6),
-the mean speed (m/s), the stance fraction, the friction demand, the peak vertical force (BW) and
-``E_t`` (N s/m). A stride that is not ok gives NaN rows. The last point's values are cached.
+the mean speed (m/s), the stance fraction, the contact friction demand, the peak vertical force
+(BW), ``E_t`` (N s/m) and the ground's own friction demand. A stride that is not ok gives NaN
+rows. The last point's values are cached.
 """
 
 from __future__ import annotations
@@ -24,6 +25,7 @@ ROWS: tuple[str, ...] = (
     "friction",
     "peak_bw",
     "effort",
+    "ground_friction",
 )
 ROW = {name: i for i, name in enumerate(ROWS)}
 #: Forward-difference step (scaled units).
@@ -53,7 +55,14 @@ class StrideFunctions:
         bw = self.leg.body_weight
         for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
             if r.ok:
-                extra = [r.mean_velocity, r.stance_fraction, r.peak_friction, r.peak_grf / bw, r.effort]
+                extra = [
+                    r.mean_velocity,
+                    r.stance_fraction,
+                    r.peak_friction,
+                    r.peak_grf / bw,
+                    r.effort,
+                    r.ground_friction,
+                ]
                 F[i] = np.concatenate([r.impact_state - z[:6], extra])
         J = ((F[1:] - F[0]) / (FD_STEP * sign)[:, None]).T
         self._key, self._val = x.tobytes(), (F[0], J)
