@@ -33,7 +33,10 @@ def baseline_rows() -> list[dict]:
                 "stance": r.stance_fraction,
                 "effort": r.effort,
                 "friction": r.peak_friction,
+                "ground_friction": r.ground_friction,
                 "peak_bw": r.peak_grf / p.leg.body_weight,
+                "peak_ground_bw": r.peak_ground_force / p.leg.body_weight,
+                "bearing": r.bearing_fraction,
                 "max_lambda": gait.max_multiplier,
                 "violations": p.gait.constraints().violations(p.leg, gait.impact_state, gait.theta),
             }
@@ -56,24 +59,28 @@ def add_profile_section(doc: Document) -> dict[str, float]:
     t = time.perf_counter()
     rows = baseline_rows()
     table = [
-        "| profile | actuation | periodic residual | speed (m/s) | stance % | E_t (N s/m) | friction demand "
-        "| peak vertical force (BW) | max abs multiplier | profile limits met |",
+        "| profile | actuation | periodic residual | speed (m/s) | stance % (force-bearing %) | E_t (N s/m) "
+        "| friction demand: contact / ground | peak vertical force (BW): contact / ground | max abs multiplier "
+        "| profile limits met |",
         "|---|---|---|---|---|---|---|---|---|---|",
     ]
     for r in rows:
         met = "yes" if not r["violations"] else "no: " + "; ".join(r["violations"])
         table.append(
             f"| {r['profile']} | {r['actuation']} | {r['residual']:.1e} | {r['speed']:.3f} | {100 * r['stance']:.1f} "
-            f"| {r['effort']:.2f} | {r['friction']:.3f} | {r['peak_bw']:.1f} | {r['max_lambda']:.3f} | {met} |"
+            f"({100 * r['bearing']:.1f}) | {r['effort']:.2f} | {r['friction']:.3f} / {r['ground_friction']:.3f} "
+            f"| {r['peak_bw']:.1f} / {r['peak_ground_bw']:.1f} | {r['max_lambda']:.3f} | {met} |"
         )
     doc.add(
         "## Profiles: the paper's leg and a realisable one\n\n"
         "Every result belongs to a profile (`sebic.profiles`). `paper` is the paper's literal model: the pulses "
         "are an external force at the contact point. `realisable` makes the same foot force with joint torques, "
         "under hardware bounds (|A| <= 1.5 kN, pulses at least 10 ms wide), and asks for the paper's kind of gait "
-        "(stance 30-60 %, friction demand at most 0.8). Each profile's shipped baseline, re-simulated here (friction "
-        "demand and peak force are those of the force on the foot from below: ground plus pulses for `paper`, the "
-        "ground alone for `realisable`):\n\n" + "\n".join(table)
+        "(stance 30-60 %, the ground's friction demand at most 0.8). Each profile's shipped baseline, re-simulated "
+        "here. *Contact* values are those of the force on the foot from below at step ends (ground plus pulses in "
+        "the external model); *ground* values are the ground's own force, also at located events such as a slip "
+        "(the physical ones); force-bearing stance is the time the ground carries more than 10 % BW:\n\n"
+        + "\n".join(table)
     )
     families = shipped_families()
     if families:
