@@ -6,7 +6,8 @@ One stride (touchdown to the next touchdown) earns four terms, computed when it 
 ======  ====================================================  ===========================================
 term    value                                                 from :class:`~sebic.model.StrideResult`
 ======  ====================================================  ===========================================
-R_s     ``2 / (int f_v dt + 1)``, at most 2                   ``int_hip_surface`` (N s)
+R_s     ``2 / (int f_v dt + 1)``, at most 2; 0 when the       ``int_hip_surface`` (N s), ``status``
+        stride is not ``ok``
 R_f     ``sign(stride length)``: +1, -1 (0 if exactly 0)      ``stride_length`` (m, foot displacement)
 R_v     ``-(v - v_ref)^2`` while ``x_foot <= 1 m``,            ``mean_velocity`` (m/s) and the foot's
         else ``exp(-(v - v_ref)^2)``, at most 1               world x at the stride's end (see below)
@@ -26,8 +27,13 @@ Choices the paper leaves open, made here:
   grows), a non-finite stride length gives R_f = 0 and adds nothing to ``x_foot``, and a
   non-finite speed is taken as ``v = 0``. ``E_t`` is infinite (R_e = 0) when the foot has not moved.
 
-A failed stride (status not ``ok``) is scored on its partial metrics like any other; the
-environment ends the episode there, and there is no extra penalty.
+A failed stride (status not ``ok``: ``fell``, ``diverged``, ``no_liftoff``, ``timeout``) earns
+**R_s = 0**, whatever its partial ``int f_v dt``: the stride never reached its next touchdown, so
+its push of the virtual hip surface is a lower bound of an integral that a collapsing hip would make
+grow without bound, and ``2 / (int f_v dt + 1) -> 0`` is the limit of the paper's R_s as the hip
+collapses onto the surface. (Before, a diverged stride that stopped early with little push scored the
+full R_s = 2, more than any ok stride with contact.) Its other terms are scored on its partial
+metrics like any other stride's; the environment ends the episode there, with no further penalty.
 
 The total is a plain dot product, ``R_t = w . [R_s, R_f, R_v, R_e]``, so re-weighting stored
 terms (:func:`total`) reproduces the environment's reward exactly.
@@ -108,7 +114,8 @@ def reward_terms(stride: StrideResult, distance_before: float, v_ref: float) -> 
     length = _finite_or(stride.stride_length, 0.0)
     int_f_v = stride.int_hip_surface
     effort = stride.effort
-    r_s = 2.0 / (int_f_v + 1.0) if math.isfinite(int_f_v) else 0.0
+    # A stride that is not ok has no meaningful hip-surface integral: R_s = 0, its collapse limit.
+    r_s = 2.0 / (int_f_v + 1.0) if stride.ok and math.isfinite(int_f_v) else 0.0
     r_e = 2.0 / (effort + 1.0) if math.isfinite(effort) else 0.0
     r_f = float(np.sign(length))
     err2 = (_finite_or(stride.mean_velocity, 0.0) - v_ref) ** 2

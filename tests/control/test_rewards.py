@@ -1,0 +1,52 @@
+"""R_s of failed strides: a stride that is not ok earns no stability reward (sebic.control.rewards)."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sebic.control.episode import EpisodeProgress, score_stride
+from sebic.control.rewards import reward_terms
+from sebic.model import Status, StrideResult
+
+
+def _stride(**changes: object) -> StrideResult:
+    """A synthetic stride: 0.5 m at 1.2 m/s, 0.2 N s of hip-surface push, E_t = 20 N s/m."""
+    fields = dict(
+        status=Status.OK,
+        impact_state=np.zeros(6),
+        state=np.zeros(8),
+        stride_time=0.4,
+        stance_time=0.1,
+        stride_length=0.5,
+        mean_velocity=1.2,
+        int_actuation=10.0,
+        int_hip_surface=0.2,
+        actuation_work=0.0,
+        peak_friction=0.5,
+        peak_grf=100.0,
+        peak_actuation=1000.0,
+        events=4,
+    )
+    fields.update(changes)
+    return StrideResult(**fields)
+
+
+@pytest.mark.parametrize("status", [Status.FELL, Status.DIVERGED, Status.NO_LIFTOFF, Status.TIMEOUT])
+@pytest.mark.parametrize("int_f_v", [0.0, 0.2, math.nan])
+def test_failed_stride_earns_no_stability_reward(status: Status, int_f_v: float) -> None:
+    terms = reward_terms(_stride(status=status, int_hip_surface=int_f_v), 0.0, 1.5)
+    assert terms["R_s"] == 0.0
+    # the other terms are still those of the partial metrics
+    assert terms["R_f"] == 1.0 and terms["R_v"] == pytest.approx(-0.09) and terms["R_e"] == pytest.approx(2 / 21)
+    scored = score_stride(_stride(status=status), EpisodeProgress(), v_ref=1.5, weights=1)
+    assert scored.termination == "status" and scored.terms["R_s"] == 0.0 and scored.reward == 1.0
+
+
+def test_ok_stride_unchanged() -> None:
+    assert reward_terms(_stride(), 0.0, 1.5)["R_s"] == pytest.approx(2 / 1.2)
+    assert reward_terms(_stride(int_hip_surface=0.0), 0.0, 1.5)["R_s"] == 2.0
+    # a diverged stride no longer outscores an ok one with contact
+    assert reward_terms(_stride(status=Status.DIVERGED, int_hip_surface=0.0), 0.0, 1.5)["R_s"] < 2 / 1.2
