@@ -49,15 +49,52 @@ def choice(owner: str, name: str, value: str, allowed: Sequence[str]) -> str:
     return value
 
 
+#: Dtype kinds of arrays that hold real numbers: signed and unsigned integers, floats.
+_REAL_KINDS = "iuf"
+
+
+def _not_real(item: object) -> bool:
+    """Whether ``item`` (one element) is something other than a real number: a string, bytes, a
+    boolean (Python's or NumPy's), a complex number, ``None`` or any other non-number."""
+    return isinstance(item, str | bytes | bool | np.bool_) or not isinstance(item, numbers.Real)
+
+
+def _elements(value: object) -> list[object]:
+    """The leaves of nested lists / tuples / object arrays ``value`` (other arrays are leaves)."""
+    if isinstance(value, list | tuple):
+        return [leaf for v in value for leaf in _elements(v)]
+    if isinstance(value, np.ndarray) and value.dtype.kind == "O":
+        return [leaf for v in value.ravel().tolist() for leaf in _elements(v)]
+    if isinstance(value, np.ndarray):
+        return [value]
+    return [value]
+
+
+def numeric(name: str, value: object) -> np.ndarray:
+    """``value`` as a float64 array of any shape, non-finite entries kept; ``ValueError`` naming ``name``
+    unless every entry is a real number.
+
+    Refused: strings and bytes (also NumPy ``'U'`` / ``'S'`` arrays), booleans (also ``'b'`` arrays),
+    complex numbers (``'c'`` arrays: the imaginary part would be dropped), ``None``, dates and
+    object arrays holding any of those, and ragged nestings. Integers and floats of any width pass.
+    """
+    for leaf in _elements(value):
+        if isinstance(leaf, np.ndarray):
+            if leaf.dtype.kind not in _REAL_KINDS:
+                raise ValueError(f"{name} must hold real numbers, got an array of dtype {leaf.dtype}")
+        elif _not_real(leaf):
+            raise ValueError(f"{name} must hold real numbers, got {leaf!r} in {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise ValueError(f"{name} must be a numeric array, got {value!r}") from None
+
+
 def vector(name: str, value: object, size: int) -> np.ndarray:
     """``value`` as a finite float array of shape ``(size,)``; ``ValueError`` naming ``name`` otherwise
-    (strings and booleans are not numbers)."""
-    if isinstance(value, list | tuple) and any(isinstance(v, str | bool) for v in value):
-        raise ValueError(f"{name} must hold numbers, got {list(value)!r}")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be numeric, got {value!r}") from None
+    (strings, booleans and complex numbers are not real numbers, as lists or as NumPy arrays:
+    :func:`numeric`)."""
+    arr = numeric(name, value)
     if arr.shape != (size,):
         raise ValueError(f"{name} must have shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
@@ -66,17 +103,16 @@ def vector(name: str, value: object, size: int) -> np.ndarray:
 
 
 def batch(name: str, value: object, size: int) -> np.ndarray:
-    """``value`` as a finite float array of shape ``(n, size)`` (a single ``(size,)`` becomes ``(1, size)``)."""
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise ValueError(f"{name} must be numeric, got {value!r}") from None
+    """``value`` as a finite float array of shape ``(n, size)`` (a single ``(size,)`` becomes ``(1, size)``;
+    ``n`` may be 0); the elements checked as by :func:`numeric`."""
+    arr = numeric(name, value)
     if arr.ndim == 1:
         arr = arr[None, :]
     if arr.ndim != 2 or arr.shape[1] != size:
         raise ValueError(f"{name} must have shape ({size},) or (n, {size}), got {np.shape(value)}")
     if not np.all(np.isfinite(arr)):
-        raise ValueError(f"{name} must be finite")
+        rows = sorted({int(i) for i in np.argwhere(~np.isfinite(arr))[:, 0]})
+        raise ValueError(f"{name} must be finite (rows {rows[:10]} are not)")
     return arr
 
 

@@ -173,8 +173,9 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ===  ===========  =============================================  =======
 
     Times ``t`` and ``mu`` count from touchdown. Entries outside ``[-1, 1]`` (including +-inf) are
-    clipped to it (``info["action_clipped"]``); a NaN entry raises ``ValueError``; so does a wrong
-    shape. The pulses act at the foot only while it is in contact.
+    clipped to it (``info["action_clipped"]``); a NaN entry raises ``ValueError``; so do a wrong
+    shape and entries that are not real numbers (strings, booleans, complex numbers). The pulses
+    act at the foot only while it is in contact.
 
     **Reward** ``R_t = w_s R_s + w_f R_f + w_v R_v + w_e R_e`` per stride (:mod:`sebic.control.rewards`),
     weights from ``config.phase`` / ``config.weights`` or :meth:`set_weights`. ``info`` holds each
@@ -318,10 +319,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         """
         if self._done or self._state is None:
             raise RuntimeError("the episode has ended (or never started); call reset()")
-        try:
-            a = np.asarray(action, dtype=float)
-        except (TypeError, ValueError):
-            raise ValueError(f"action must be numeric, got {action!r}") from None
+        a = check.numeric("action", action)  # strings, booleans, complex numbers are refused
         if a.shape != (6,):
             raise ValueError(f"action must have shape (6,), got {a.shape}")
         bad = np.isnan(a)

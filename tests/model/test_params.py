@@ -587,3 +587,45 @@ def test_hardware_bounds_and_pulse_width() -> None:
     # Full width at half maximum: the pulse exp(-sigma t^2) is 1/2 at t = width / 2.
     sigma = sigma_for_width(0.02)
     assert math.exp(-sigma * 0.01**2) == pytest.approx(0.5, rel=1e-12)
+
+
+# ---- array inputs: sebic.model.validation.vector / batch / numeric ---------------------------------
+
+NOT_REAL_ARRAYS = [
+    np.array(["1", "2", "3", "4", "5", "6"]),  # 'U'
+    np.array([b"1", b"2", b"3", b"4", b"5", b"6"]),  # 'S'
+    np.ones(6, dtype=bool),  # 'b'
+    np.ones(6, dtype=complex),  # 'c': the imaginary part must not be dropped silently
+    np.array([1.0, 2.0, 3.0, 4.0, 5.0, 1j]),
+    np.array([1.0, 2.0, 3.0, 4.0, 5.0, "6"], dtype=object),  # 'O' holding a string
+    np.array([1.0, 2.0, 3.0, 4.0, 5.0, None], dtype=object),
+    [1.0, 2.0, 3.0, 4.0, 5.0, np.True_],
+    [1.0, 2.0, 3.0, 4.0, 5.0, 2 + 0j],
+    ["1", "2", "3", "4", "5", "6"],
+]
+
+
+@pytest.mark.parametrize("bad", NOT_REAL_ARRAYS, ids=lambda a: f"{type(a).__name__}-{getattr(a, 'dtype', '')}")
+def test_vector_and_batch_reject_arrays_that_are_not_real_numbers(bad: object) -> None:
+    from sebic.model import validation as check
+
+    with pytest.raises(ValueError, match="theta"):
+        check.vector("theta", bad, 6)
+    with pytest.raises(ValueError, match="thetas"):
+        check.batch("thetas", bad, 6)
+    with pytest.raises(ValueError, match="thetas"):
+        check.batch("thetas", [bad, bad] if not isinstance(bad, list) else [bad], 6)
+    with pytest.raises(ValueError, match="theta"):
+        Leg().stride(np.zeros(6), bad)
+
+
+def test_vector_and_batch_accept_real_numbers_of_any_width() -> None:
+    from sebic.model import validation as check
+
+    for good in (np.arange(6), np.arange(6, dtype=np.float32), np.arange(6, dtype=np.uint8), list(range(6))):
+        np.testing.assert_array_equal(check.vector("v", good, 6), np.arange(6.0))
+    obj = np.array([1, 2.5, np.float32(3), 4, 5, 6], dtype=object)
+    assert check.vector("v", obj, 6).dtype == np.float64
+    assert check.batch("b", np.zeros((0, 6)), 6).shape == (0, 6)
+    with pytest.raises(ValueError, match=r"rows \[1\]"):
+        check.batch("b", [[0.0] * 6, [math.inf] + [0.0] * 5], 6)

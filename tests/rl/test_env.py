@@ -227,6 +227,19 @@ def test_nan_action_raises_naming_it(gait):
     assert env.step(env.baseline_action)[4]["ok"]  # a rejected action leaves the episode intact
 
 
+@pytest.mark.parametrize(
+    "bad",
+    [["0.1"] * 6, np.array(["0.1"] * 6), np.zeros(6, dtype=bool), [0.0] * 5 + [True], np.zeros(6, dtype=complex)],
+    ids=["str-list", "str-array", "bool-array", "bool-entry", "complex"],
+)
+def test_actions_that_are_not_real_numbers_are_refused(gait, bad):
+    env = make(gait)
+    env.reset(seed=0)
+    with pytest.raises(ValueError, match="action must hold real numbers"):
+        env.step(bad)
+    assert env.step(env.baseline_action)[4]["ok"]
+
+
 def test_out_of_range_actions_are_clipped(gait):
     wild = np.array([3.0, 5.0, -2.0, 0.5, -np.inf, 0.1], dtype=np.float32)
     a, b = make(gait, EnvConfig()), make(gait, EnvConfig())
