@@ -10,7 +10,7 @@ import casadi as ca
 import numpy as np
 
 from sebic.model import validation as check
-from sebic.model.actuation import ActuationParams
+from sebic.model.actuation import ACTION_NAMES, ActuationParams
 from sebic.model.body import LegParams
 from sebic.model.compiled import BACKENDS, Simulator, chunk_functions, evaluate
 from sebic.model.disturbance import HipDisturbance
@@ -284,11 +284,21 @@ class Leg:
         disturbance: HipDisturbance | None = None,
         t0: float | np.ndarray = 0.0,
         trajectory: bool = False,
+        check_bounds: bool = True,
     ) -> list[StrideResult]:
         """Batched strides: ``impact_states`` and ``thetas`` of shape (n, 6) (or (6,)) in one compiled call.
 
         Each stride starts at a touchdown with its foot at the origin and ends at the next
-        touchdown. ``t0`` is the start time (s) used by ``disturbance``.
+        touchdown. ``t0`` is the start time (s) used by ``disturbance``. An empty batch (``n = 0``)
+        returns ``[]``.
+
+        Actions are checked before simulating (:meth:`check_actions`): a ``sigma <= 0`` of a pulse
+        with non-zero amplitude (a force that grows instead of decaying) is always refused, and with
+        ``check_bounds=True`` (default) so is any entry outside ``actuation.bounds`` (a pulse of
+        amplitude 0 is off: its ``sigma`` and ``mu`` are not checked). ``check_bounds=False`` admits actions outside
+        the box (finite-difference probes, exploration): amplitudes of any sign and size and
+        ``mu < 0`` (a pulse whose peak lies before touchdown, of which only the tail acts) are then
+        the caller's responsibility.
         """
         s = check.batch("impact_states", impact_states, 6)
         th = check.batch("thetas", thetas, 6)
@@ -300,6 +310,9 @@ class Leg:
         t0_arr = np.asarray(t0, dtype=float)
         if t0_arr.shape not in ((), (n,)) or not np.all(np.isfinite(t0_arr)):
             raise ValueError(f"t0 must be a finite number or an array of shape ({n},), got {t0!r}")
+        self.check_actions(th, check_bounds=check_bounds)
+        if n == 0:
+            return []
         t0s = np.broadcast_to(t0_arr, (n,))
         params = self.param_vector(stride_mode=True, disturbance=disturbance)
         z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
@@ -327,12 +340,49 @@ class Leg:
         disturbance: HipDisturbance | None = None,
         t0: float = 0.0,
         trajectory: bool = False,
+        check_bounds: bool = True,
     ) -> StrideResult:
-        """One stride from ``impact_state`` (6,) with action ``theta`` (6,)."""
+        """One stride from ``impact_state`` (6,) with action ``theta`` (6,); the action is checked as
+        in :meth:`strides` (``sigma > 0`` always, inside ``actuation.bounds`` unless ``check_bounds=False``)."""
         s = check.vector("impact_state", impact_state, 6)
         th = check.vector("theta", theta, 6)
         t0 = check.finite("stride", "t0", t0)
-        return self.strides(s, th, disturbance=disturbance, t0=t0, trajectory=trajectory)[0]
+        return self.strides(s, th, disturbance=disturbance, t0=t0, trajectory=trajectory, check_bounds=check_bounds)[0]
+
+    def check_actions(self, thetas: np.ndarray, *, check_bounds: bool = True) -> None:
+        """Refuse non-physical actions ``thetas`` (n, 6) with a ``ValueError`` naming the row and entry.
+
+        A pulse whose amplitude is exactly 0 is switched off: its ``sigma`` and ``mu`` are not
+        checked (``theta = 0`` is the passive leg). For every other pulse, always: its ``sigma``
+        must be positive (``A exp(-sigma t^2)`` with ``sigma <= 0`` is a constant or growing force,
+        not a pulse). With ``check_bounds``: every checked entry inside ``actuation.bounds``, up to a
+        tolerance of ``1e-6`` of the bound's scale (``max(1, |bound|, span)``), which admits
+        round-off of the affine maps and solvers' bound relaxations.
+        """
+        th = np.asarray(thetas, dtype=float).reshape(-1, 6)
+        on = th[:, 0:2] != 0.0  # (n, 2): pulse x, pulse y switched on
+        checked = np.column_stack([np.ones_like(on), on, on])  # A_x, A_y, sigma_x, sigma_y, mu_x, mu_y
+        sig = th[:, 2:4]
+        bad = np.argwhere(on & ~(sig > 0))
+        if bad.size:
+            i, j = (int(v) for v in bad[0])
+            raise ValueError(
+                f"thetas row {i}: {ACTION_NAMES[2 + j]} = {sig[i, j]!r} must be positive (a Gaussian pulse "
+                f"A exp(-sigma t^2) with A != 0 needs sigma > 0); {len(bad)} entr{'y' if len(bad) == 1 else 'ies'} "
+                "refused"
+            )
+        if not check_bounds:
+            return
+        b = self.actuation.bounds
+        tol = 1e-6 * np.maximum.reduce([np.ones(6), np.abs(b.low), np.abs(b.high), b.high - b.low])
+        outside = np.argwhere(checked & ((th < b.low - tol) | (th > b.high + tol)))
+        if outside.size:
+            i, j = (int(v) for v in outside[0])
+            raise ValueError(
+                f"thetas row {i}: {ACTION_NAMES[j]} = {th[i, j]!r} is outside the action bounds "
+                f"[{b.low[j]:g}, {b.high[j]:g}] ({len(outside)} entries outside); clip it "
+                "(ActionBounds.clip) or pass check_bounds=False to simulate outside the box"
+            )
 
     def stride_jacobian(
         self,

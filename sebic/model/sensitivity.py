@@ -52,7 +52,9 @@ class StrideModel(Protocol):
     def param_vector(self, *, stride_mode: bool) -> np.ndarray: ...
     def contact_jacobian(self, q: np.ndarray) -> np.ndarray: ...
     def foot_position(self, q: np.ndarray) -> np.ndarray: ...
-    def strides(self, impact_states: np.ndarray, thetas: np.ndarray) -> list[StrideResult]: ...
+    def strides(
+        self, impact_states: np.ndarray, thetas: np.ndarray, *, check_bounds: bool = True
+    ) -> list[StrideResult]: ...
 
 
 @dataclass(frozen=True)
@@ -157,7 +159,8 @@ def _fd(leg: StrideModel, s: np.ndarray, th: np.ndarray, rel_step: float) -> Str
             p[i] += sign * steps[i]
             pts.append(p)
     pts_arr = np.array(pts)
-    results = leg.strides(pts_arr[:, :6], pts_arr[:, 6:])
+    # The central differences of an action at its bound step outside the box: allowed here.
+    results = leg.strides(pts_arr[:, :6], pts_arr[:, 6:], check_bounds=False)
     cols, mcols = [], []
     for i in range(_N_DIR):
         rp, rm = results[1 + 2 * i], results[2 + 2 * i]
@@ -185,12 +188,17 @@ def stride_jacobian(
 ) -> StrideJacobian:
     """Jacobians of the stride map and its metrics at ``(impact_state, theta)``.
 
-    ``rel_step`` is the relative difference step of ``method="fd"`` (ignored by ``"ad"``);
-    ``passive`` adds the derivatives with respect to the passive parameters (AD only).
+    ``rel_step`` is the relative difference step of ``method="fd"``, in ``(0, 0.1]`` (checked for
+    either method: a zero step would divide by zero); ``passive`` adds the derivatives with respect
+    to the passive parameters (AD only). ``theta``'s sigmas must be positive; with ``"fd"`` they must
+    stay positive after the step.
     """
     s = check.vector("impact_state", impact_state, 6)
     th = check.vector("theta", theta, 6)
     check.choice("stride_jacobian", "method", method, METHODS)
+    rel_step = check.real("stride_jacobian", "rel_step", rel_step, low=0.0, high=0.1, high_open=False)
+    if not np.all(th[2:4] > 0):
+        raise ValueError(f"stride_jacobian: sigma_x and sigma_y must be positive, got {th[2:4].tolist()}")
     if passive and method != "ad":
         raise ValueError("stride_jacobian: passive=True needs method='ad'")
     return _ad(leg, s, th, passive) if method == "ad" else _fd(leg, s, th, rel_step)

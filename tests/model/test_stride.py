@@ -1,9 +1,12 @@
 """Stride simulator behaviour: statuses, determinism, batching, metrics against the trajectory."""
 
+import math
+
 import numpy as np
 import pytest
 
 from sebic.model import (
+    ACTION_NAMES,
     ActuationParams,
     HipDisturbance,
     HipSurfaceParams,
@@ -97,7 +100,10 @@ def test_long_flight_times_out():
 @pytest.mark.parametrize("model", ["external", "joint_torque"])
 def test_absurd_forces_give_a_diverged_status_not_an_exception(model):
     leg = Leg(actuation=ActuationParams(model=model))
-    r = leg.stride(S0, np.array([1e12, 1e12, 100.0, 100.0, 0.01, 0.01]))
+    absurd = np.array([1e12, 1e12, 100.0, 100.0, 0.01, 0.01])
+    with pytest.raises(ValueError, match="outside the action bounds"):
+        leg.stride(S0, absurd)
+    r = leg.stride(S0, absurd, check_bounds=False)  # outside the box on purpose
     assert r.status == Status.DIVERGED
     assert np.all(np.isfinite(r.state))
 
@@ -139,3 +145,50 @@ def test_joint_torque_actuation_does_work_on_a_planted_foot():
     external = Leg().stride(S0, theta)
     torque = Leg(actuation=ActuationParams(model="joint_torque")).stride(S0, theta)
     assert torque.actuation_work > 5 * abs(external.actuation_work)
+
+
+# ---- non-physical and degenerate requests ---------------------------------------------------------
+
+
+@pytest.mark.parametrize("check_bounds", [True, False])
+@pytest.mark.parametrize("sigma", [-100.0, 0.0, -0.0])
+def test_non_positive_sigma_is_always_refused(check_bounds, sigma):
+    leg = Leg()
+    bad = THETA.copy()
+    bad[3] = sigma
+    with pytest.raises(ValueError, match=r"row 0: sigma_y .* must be positive"):
+        leg.stride(S0, bad, check_bounds=check_bounds)
+    batch = np.stack([THETA, THETA, bad])
+    with pytest.raises(ValueError, match=r"row 2: sigma_y"):
+        leg.strides(np.stack([S0] * 3), batch, check_bounds=check_bounds)
+
+
+def test_actions_outside_the_bounds_are_refused_unless_asked():
+    leg = Leg()
+    b = leg.actuation.bounds
+    for j, value in ((0, b.high[0] * 1.5), (1, -1.0), (2, 1.0), (4, -0.01), (5, 0.31)):
+        bad = THETA.copy()
+        bad[j] = value
+        with pytest.raises(ValueError, match=rf"row 1: {ACTION_NAMES[j]} .* outside the action bounds"):
+            leg.strides(np.stack([S0, S0]), np.stack([THETA, bad]))
+    # check_bounds=False: exploration outside the box (a negative mu: the pulse peaks before touchdown)
+    early = THETA.copy()
+    early[4] = -0.01
+    assert leg.stride(S0, early, check_bounds=False).status in set(Status)
+    # the bounds themselves and round-off beyond them pass; a switched-off pulse (A = 0) is not checked
+    leg.check_actions(np.stack([b.low, b.high, b.high * (1 + 1e-12)]))
+    assert leg.stride(S0, np.zeros(6)).status == Status.NO_LIFTOFF  # simulated, not refused
+
+
+def test_empty_batches_give_an_empty_list():
+    leg = Leg()
+    assert leg.strides(np.zeros((0, 6)), np.zeros((0, 6))) == []
+    assert leg.strides(np.zeros((0, 6)), np.zeros((0, 6)), t0=np.zeros(0)) == []
+    with pytest.raises(ValueError, match="rows"):
+        leg.strides(np.zeros((0, 6)), np.zeros((2, 6)))
+
+
+@pytest.mark.parametrize("rel_step", [0.0, -1e-4, math.nan, 0.5])
+def test_degenerate_difference_steps_are_refused(rel_step):
+    with pytest.raises(ValueError, match="rel_step"):
+        Leg().stride_jacobian(S0, THETA, method="fd", rel_step=rel_step)
