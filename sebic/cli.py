@@ -381,7 +381,14 @@ def train(
         ),
     ] = "baseline",
     strides: Annotated[
-        int | None, typer.Option("--strides", help="Cap on each phase's strides (default: the config's, 40000).")
+        int | None,
+        typer.Option(
+            "--strides",
+            help=(
+                "Cap on each phase's agent strides (default: the config's, 40000); the warm start's "
+                "demonstration strides are capped at the same number. training.json records both."
+            ),
+        ),
     ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Random seed (default: the config's, 0).")] = None,
     config: Annotated[

@@ -1,7 +1,15 @@
 """sebic.optim: the model-based baseline: periodic impulsive gaits by collocation, polished into
 fixed points of the simulator, their Floquet multipliers, and LQR stride feedback."""
 
-from sebic.optim.baseline import DEFAULT_GUESS, BaselineOptions, Gait, load_baseline, optimise_gait
+from sebic.optim.baseline import (
+    DEFAULT_GUESS,
+    GAIT_RESIDUAL_TOL,
+    BaselineOptions,
+    Gait,
+    load_baseline,
+    optimise_gait,
+    validate_gait,
+)
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
@@ -24,6 +32,8 @@ __all__ = [
     "continue_in_speed",
     "floquet_multipliers",
     "load_baseline",
+    "validate_gait",
+    "GAIT_RESIDUAL_TOL",
     "max_multiplier",
     "multipliers_of",
     "optimise_gait",

@@ -163,30 +163,126 @@ class Gait:
 
     @classmethod
     def load(cls, path: str | Path) -> Gait:
-        data = json.loads(Path(path).read_text())
-        parts = data["leg"]
-        leg = Leg(
-            leg=from_dict(LegParams, parts["leg"]),
-            passive=from_dict(PassiveParams, parts["passive"]),
-            ground=from_dict(GroundParams, parts["ground"]),
-            surface=from_dict(HipSurfaceParams, parts["surface"]),
-            actuation=from_dict(ActuationParams, parts["actuation"]),
-            settings=from_dict(SimulationSettings, parts["settings"]),
-        )
-        mult = data.get("multipliers")
+        """Read a gait written by :meth:`save`, checking it as a gait: ``ValueError`` naming the file and
+        the field for a file that is not a JSON object, a missing or ill-typed field (``ok`` must be
+        a JSON boolean, ``message`` a string, the leg's parts and options tables), and for an ok gait
+        non-finite or ill-shaped ``impact_state`` (6,), ``theta`` (6,), ``multipliers`` (6 real, 6
+        imaginary parts) or ``lqr_gain`` (6, 6). The fixed point is not re-simulated here (see
+        :func:`validate_gait`)."""
+        where = str(path)
+        try:
+            data = json.loads(Path(path).read_text())
+        except (OSError, UnicodeDecodeError) as exc:
+            raise ValueError(f"gait file {where}: cannot be read ({exc})") from None
+        except json.JSONDecodeError as exc:
+            raise ValueError(f"gait file {where}: not valid JSON ({exc})") from None
+        if not isinstance(data, dict):
+            raise ValueError(f"gait file {where}: must hold a JSON object, got a {type(data).__name__}")
+
+        def need(key: str, kind: type | tuple[type, ...], label: str) -> object:
+            if key not in data:
+                raise ValueError(f"gait file {where}: field {key!r} is missing")
+            value = data[key]
+            if not isinstance(value, kind):
+                raise ValueError(f"gait file {where}: field {key!r} must be {label}, got {value!r:.80}")
+            return value
+
+        ok = need("ok", bool, "a JSON boolean (true/false)")
+        message = need("message", str, "a string")
+        parts = need("leg", dict, "a table of the leg's parameters")
+        for key in ("metrics", "collocation", "polish"):
+            need(key, dict, "a table")
+        kinds = {
+            "leg": LegParams,
+            "passive": PassiveParams,
+            "ground": GroundParams,
+            "surface": HipSurfaceParams,
+            "actuation": ActuationParams,
+            "settings": SimulationSettings,
+        }
+        built = {}
+        for name, kind in kinds.items():
+            if name not in parts:
+                raise ValueError(f"gait file {where}: field 'leg.{name}' is missing")
+            try:
+                built[name] = from_dict(kind, parts[name])
+            except (ValueError, TypeError) as exc:
+                raise ValueError(f"gait file {where}: field 'leg.{name}': {exc}") from None
+        try:
+            options = from_dict(BaselineOptions, need("options", dict, "a table"))
+        except (ValueError, TypeError) as exc:
+            raise ValueError(f"gait file {where}: field 'options': {exc}") from None
+
+        def array(key: str, value: object, shape: tuple[int, ...]) -> np.ndarray:
+            try:
+                arr = check.numeric(key, value)
+            except ValueError as exc:
+                raise ValueError(f"gait file {where}: field {key!r}: {exc}") from None
+            if arr.shape != shape or not np.all(np.isfinite(arr)):
+                raise ValueError(
+                    f"gait file {where}: field {key!r} must be a finite array of shape {shape}, got {value!r:.120}"
+                )
+            return arr
+
+        stored: dict[str, np.ndarray | None] = {"impact_state": None, "theta": None, "lqr_gain": None}
+        mult = None
+        if ok:
+            stored["impact_state"] = array("impact_state", need("impact_state", list, "a list of 6 numbers"), (6,))
+            stored["theta"] = array("theta", need("theta", list, "a list of 6 numbers"), (6,))
+            stored["lqr_gain"] = array("lqr_gain", need("lqr_gain", list, "a 6 x 6 list of numbers"), (6, 6))
+            m = need("multipliers", dict, "a table with 'real' and 'imag'")
+            if "real" not in m or "imag" not in m:
+                raise ValueError(f"gait file {where}: field 'multipliers' needs 'real' and 'imag'")
+            mult = array("multipliers.real", m["real"], (6,)) + 1j * array("multipliers.imag", m["imag"], (6,))
         return cls(
-            ok=data["ok"],
-            message=data["message"],
-            leg=leg,
-            options=from_dict(BaselineOptions, data["options"]),
-            impact_state=np.array(data["impact_state"]) if "impact_state" in data else None,
-            theta=np.array(data["theta"]) if "theta" in data else None,
+            ok=ok,
+            message=message,
+            leg=Leg(**built),
+            options=options,
             metrics=data["metrics"],
             collocation=data["collocation"],
             polish=data["polish"],
-            multipliers=np.array(mult["real"]) + 1j * np.array(mult["imag"]) if mult else None,
-            lqr_gain=np.array(data["lqr_gain"]) if "lqr_gain" in data else None,
+            multipliers=mult,
+            **stored,
         )
+
+
+#: Largest accepted re-simulated fixed-point residual ``max |S(s*, theta*) - s*|`` of a gait (rad, rad/s,
+#: m/s): the shipped baseline's is about 1e-12; Newton polishing stops far below this.
+GAIT_RESIDUAL_TOL = 1e-6
+
+
+def validate_gait(gait: object, *, tol: float = GAIT_RESIDUAL_TOL, source: str | Path | None = None) -> float:
+    """Check ``gait`` as a gait before anything trains or studies on it; returns its residual.
+
+    ``ValueError`` (naming ``source``, e.g. the file, when given) unless: it is an ok :class:`Gait`;
+    its ``impact_state`` and ``theta`` are finite (6,); ``theta`` is a physical action inside
+    ``leg.actuation.bounds`` (:meth:`sebic.model.Leg.check_actions`); and the stored fixed point
+    re-simulated ends ``ok`` with residual ``max |S(s*, theta*) - s*| <= tol`` (the error gives the
+    residual). Costs one stride.
+    """
+    what = f"gait {source}" if source is not None else "gait"
+    if not isinstance(gait, Gait):
+        raise ValueError(f"{what} must be a sebic.optim.Gait, got {type(gait).__name__}")
+    if gait.ok is not True:
+        raise ValueError(f"{what} is not an ok gait: {gait.message!r}")
+    try:
+        s = check.vector("impact_state", gait.impact_state, 6)
+        th = check.vector("theta", gait.theta, 6)
+        gait.leg.check_actions(th[None, :])
+    except ValueError as exc:
+        raise ValueError(f"{what}: {exc}") from None
+    tol = check.real("validate_gait", "tol", tol, low=0.0)
+    r = gait.leg.stride(s, th)
+    residual = float(np.max(np.abs(r.impact_state - s))) if r.ok else float("nan")
+    if not r.ok:
+        raise ValueError(f"{what}: its fixed point re-simulated ends {r.status.label!r}, not ok")
+    if not residual <= tol:
+        raise ValueError(
+            f"{what}: its fixed point re-simulated misses itself: residual max |S(s*) - s*| = {residual:.3g} "
+            f"> {tol:g} (rad, rad/s, m/s); it is not a gait of this leg"
+        )
+    return residual
 
 
 def _plain(value: object) -> object:

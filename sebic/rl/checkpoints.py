@@ -2,13 +2,16 @@
 
 Layout of ``out_dir`` (written by :func:`sebic.rl.training.train_phases`)::
 
-    config.json            the TrainingConfig and the gait's fixed point (a resume must match both)
+    .lock                  held (``fcntl.flock``) by the process running in the directory; holds its pid
+    config.json            the TrainingConfig and the gait's fixed point (a resume must match both),
+                           written atomically once the inputs have passed validation
     warm/ phase1/ ...      one folder per finished stage: model.zip (SB3, with optimiser states),
                            buffer.pkl (replay buffer, only the latest stage keeps it), rng.pkl (Python,
                            NumPy, torch and every sub-env's RNG and visited states), stage.json
                            (written last: a stage without it is unfinished and is redone)
     phaseK/best_policy.pt  the phase's best evaluated policy (and its .json)
-    logs/phaseK/           SB3's CSV (progress.csv) and TensorBoard event files
+    logs/phaseK/           SB3's CSV (progress.csv) and TensorBoard event files of the phase's last
+                           attempt (a restarted phase clears the interrupted attempt's)
     episodes.csv           every episode: phase, end (stride count), return, length, R_s, R_f, R_v, R_e
     evaluations.csv        every periodic evaluation of the deterministic policy
     policy.pt, policy.json the last phase's best policy: what `sebic evaluate` and the report read
@@ -18,7 +21,9 @@ Layout of ``out_dir`` (written by :func:`sebic.rl.training.train_phases`)::
 from __future__ import annotations
 
 import csv
+import fcntl
 import json
+import os
 import pickle
 import random
 import shutil
@@ -67,14 +72,34 @@ def _differences(a: Any, b: Any, where: str = "") -> list[str]:
     return [] if a == b else [where or "<root>"]
 
 
+def write_atomically(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``:
+    a reader sees the old file or the whole new one, never a partial one."""
+    tmp = path.with_name(f".{path.name}.{os.getpid()}.tmp")
+    try:
+        with open(tmp, "w") as fh:
+            fh.write(text)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    finally:
+        tmp.unlink(missing_ok=True)
+
+
 class RunDirectory:
-    """The folder of one training run (see the module docstring)."""
+    """The folder of one training run (see the module docstring).
+
+    Construct it only once the run's inputs have passed validation: it creates the folder, takes
+    its lock and writes ``config.json``. The lock (``fcntl.flock`` on ``.lock``, held until
+    :meth:`close`) refuses a second run directory on the same folder, from another process or from
+    this one, with ``ValueError("run directory X is in use by process P")``. Use it as a context
+    manager or call :meth:`close`.
+    """
 
     def __init__(self, path: str | Path, config: TrainingConfig, phases: tuple[int, ...], gait: Gait) -> None:
         self.path = Path(path)
         if self.path.exists() and not self.path.is_dir():
             raise ValueError(f"out_dir {self.path} exists and is not a directory")
-        self.path.mkdir(parents=True, exist_ok=True)
         self.config = config
         self.phases = phases
         identity = _normalised(
@@ -83,17 +108,73 @@ class RunDirectory:
                 "gait": {"impact_state": gait.impact_state.tolist(), "theta": gait.theta.tolist()},
             }
         )
-        stored = self.path / "config.json"
-        if stored.is_file():
-            previous = json.loads(stored.read_text())
-            diff = _differences(previous, identity)
-            if diff:
-                raise ValueError(
-                    f"{self.path} holds a run with a different configuration (differs in: "
-                    f"{', '.join(diff[:6])}); use another out_dir or delete it"
-                )
-        else:
-            stored.write_text(json.dumps(identity, indent=2) + "\n")
+        self.path.mkdir(parents=True, exist_ok=True)
+        self._lock = self._acquire()
+        try:
+            stored = self.path / "config.json"
+            if stored.is_file():
+                try:
+                    previous = json.loads(stored.read_text())
+                except json.JSONDecodeError:
+                    raise ValueError(f"{stored} is not valid JSON; delete {self.path} to start afresh") from None
+                diff = _differences(previous, identity)
+                if diff:
+                    raise ValueError(
+                        f"{self.path} holds a run with a different configuration (differs in: "
+                        f"{', '.join(diff[:6])}); use another out_dir or delete it"
+                    )
+            else:
+                write_atomically(stored, json.dumps(identity, indent=2) + "\n")
+        except BaseException:
+            self.close()
+            raise
+
+    # ---- the lock ---------------------------------------------------------------------------------
+
+    def _acquire(self) -> int:
+        """Take the folder's lock (non-blocking) and record this process's pid in it; the fd."""
+        fd = os.open(self.path / ".lock", os.O_RDWR | os.O_CREAT, 0o644)
+        try:
+            fcntl.flock(fd, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except BlockingIOError:
+            holder = os.pread(fd, 64, 0).decode(errors="replace").strip() or "unknown"
+            os.close(fd)
+            raise ValueError(
+                f"run directory {self.path} is in use by process {holder}; wait for it to finish or use another out_dir"
+            ) from None
+        except BaseException:
+            os.close(fd)
+            raise
+        os.ftruncate(fd, 0)
+        os.pwrite(fd, f"{os.getpid()}\n".encode(), 0)
+        return fd
+
+    def close(self) -> None:
+        """Release the lock (idempotent). The ``.lock`` file stays: removing it could race a new run."""
+        fd, self._lock = getattr(self, "_lock", None), None
+        if fd is not None:
+            try:
+                fcntl.flock(fd, fcntl.LOCK_UN)
+            finally:
+                os.close(fd)
+
+    def __enter__(self) -> RunDirectory:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+    def __del__(self) -> None:
+        self.close()
+
+    def clear_logs(self, phase: int) -> Path:
+        """Empty ``logs/phaseK/`` before phase ``K`` (re)starts: an interrupted attempt's partial
+        ``progress.csv`` and TensorBoard events would otherwise sit beside the new ones (two event
+        files of the same steps). Returns the folder."""
+        folder = self.path / "logs" / f"phase{phase}"
+        if folder.exists():
+            shutil.rmtree(folder)
+        return folder
 
     # ---- stages -----------------------------------------------------------------------------------
 

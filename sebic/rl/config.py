@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import math
+import os
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
@@ -17,6 +18,38 @@ from sebic.rl.warm_start import WarmStartConfig
 
 #: The paper's network size (actor and critics), for comparison with the trained model's parameter count.
 PAPER_PARAMETERS = 136_500
+#: Upper bounds of :class:`TrainingConfig`'s sizes (sane values are far below).
+MAX_N_ENVS = 1024
+MAX_EVAL_STRIDES = 100_000
+#: Bytes of one stored transition: SB3's ReplayBuffer (float32 observation and next observation (6 each),
+#: action (6), reward, done, timeout) plus the float64 reward terms (4) of
+#: :class:`~sebic.rl.replay.ReweightableReplayBuffer`: ``4 * (6 + 6 + 6 + 3) + 8 * 4 = 116``.
+TRANSITION_BYTES = 4 * (6 + 6 + 6 + 3) + 8 * 4
+#: Bytes of one visited impact state kept by a sub-env for ``reset_mode="visited"`` (6 float64).
+VISITED_BYTES = 6 * 8
+#: The environment variable that overrides :func:`memory_cap` (bytes).
+MEMORY_CAP_ENV = "SEBIC_MAX_BUFFER_BYTES"
+#: The fixed part of the default cap: 8 GiB.
+DEFAULT_MEMORY_CAP = 8 * 2**30
+
+
+def memory_cap() -> int:
+    """The largest replay buffer plus visited-state memory (bytes) a :class:`TrainingConfig` may ask for.
+
+    ``$SEBIC_MAX_BUFFER_BYTES`` when set (an integer), else the smaller of 8 GiB and half the
+    machine's physical RAM (``os.sysconf``; 8 GiB where that is unavailable).
+    """
+    override = os.environ.get(MEMORY_CAP_ENV)
+    if override is not None:
+        try:
+            return check.integer("environment", MEMORY_CAP_ENV, int(override))
+        except ValueError:
+            raise ValueError(f"${MEMORY_CAP_ENV} must be a positive integer (bytes), got {override!r}") from None
+    try:
+        ram = os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (ValueError, OSError, AttributeError):
+        return DEFAULT_MEMORY_CAP
+    return min(DEFAULT_MEMORY_CAP, ram // 2) if ram > 0 else DEFAULT_MEMORY_CAP
 
 
 @dataclass(frozen=True)
@@ -66,6 +99,13 @@ class TrainingConfig:
     - ``bc_alpha``: with a warm start, the actor is also pulled towards the baseline's stride
       feedback (:class:`~sebic.rl.td3_bc.TD3BC`, TD3+BC's ``alpha``; smaller pulls harder relative
       to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
+
+    Bounds: ``n_envs <= 1024`` (:data:`MAX_N_ENVS`), ``eval_strides <= 100000``
+    (:data:`MAX_EVAL_STRIDES`), and the memory the run allocates up front, :meth:`memory_bytes`
+    (the replay buffer's ``buffer_size`` transitions of :data:`TRANSITION_BYTES` each, plus every
+    sub-env's ``env.visited_capacity`` visited states), must not exceed :func:`memory_cap` (8 GiB or
+    half the RAM, ``$SEBIC_MAX_BUFFER_BYTES`` overrides): a ``ValueError`` naming the fields and the
+    estimate is raised on construction, before anything is allocated or written.
     """
 
     seed: int = 0
@@ -110,8 +150,20 @@ class TrainingConfig:
         object.__setattr__(self, "net_arch", tuple(check.integer("TrainingConfig", "net_arch", h) for h in arch))
         for name in ("n_envs", "buffer_size", "batch_size", "eval_every", "eval_strides", "torch_threads"):
             object.__setattr__(self, name, check.integer("TrainingConfig", name, getattr(self, name)))
+        for name, high in (("n_envs", MAX_N_ENVS), ("eval_strides", MAX_EVAL_STRIDES)):
+            if getattr(self, name) > high:
+                raise ValueError(f"TrainingConfig.{name} must be at most {high}, got {getattr(self, name)}")
         if not isinstance(self.env, EnvConfig):
             raise ValueError(f"TrainingConfig.env must be an EnvConfig, got {type(self.env).__name__}")
+        need, cap = self.memory_bytes(), memory_cap()
+        if need > cap:
+            raise ValueError(
+                f"TrainingConfig.buffer_size = {self.buffer_size} with n_envs = {self.n_envs} and "
+                f"env.visited_capacity = {self.env.visited_capacity} needs an estimated {need / 2**30:.3g} GiB "
+                f"(replay buffer {self._buffer_bytes() / 2**30:.3g} GiB at {TRANSITION_BYTES} bytes per transition, "
+                f"visited states {self._visited_bytes() / 2**30:.3g} GiB), above the cap of {cap / 2**30:.3g} GiB "
+                f"(half the RAM or 8 GiB; ${MEMORY_CAP_ENV} overrides): lower buffer_size"
+            )
         for name, high in (("learning_rate", math.inf), ("gamma", 1.0), ("tau", 1.0)):
             object.__setattr__(
                 self,
@@ -123,6 +175,18 @@ class TrainingConfig:
             "action_noise",
             check.real("TrainingConfig", "action_noise", self.action_noise, low=0.0, low_open=False),
         )
+
+    def _buffer_bytes(self) -> int:
+        # SB3 keeps buffer_size // n_envs rows (at least one) of n_envs transitions each.
+        return max(self.buffer_size // self.n_envs, 1) * self.n_envs * TRANSITION_BYTES
+
+    def _visited_bytes(self) -> int:
+        return self.n_envs * self.env.visited_capacity * VISITED_BYTES
+
+    def memory_bytes(self) -> int:
+        """Estimated bytes allocated up front: the replay buffer (as SB3 sizes it, plus the reward
+        terms) and the sub-envs' visited-state buffers. Networks and optimisers are not counted."""
+        return self._buffer_bytes() + self._visited_bytes()
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready; infinities stay floats)."""
@@ -194,6 +258,9 @@ class TrainingResult:
     seconds: float = 0.0
     sim_seconds: float = 0.0
     best_policy: Path | None = None
+    #: What bounded the run's strides: each phase's ``max_strides`` and the warm start's demonstration
+    #: strides, requested and as capped (:func:`sebic.rl.training.demo_strides`).
+    limits: dict[str, Any] = field(default_factory=dict)
 
     @property
     def episodes(self) -> list[dict[str, float]]:
@@ -209,5 +276,6 @@ class TrainingResult:
             "seconds": self.seconds,
             "sim_seconds": self.sim_seconds,
             "sim_share": self.sim_seconds / self.seconds if self.seconds > 0 else math.nan,
+            "limits": self.limits,
             "phases": [p.to_dict() for p in self.phases],
         }

@@ -32,6 +32,10 @@ OBSERVATION_HIGH = np.array([2 * np.pi, 2 * np.pi, 200.0, 200.0, 50.0, 50.0], dt
 #: feedback's "acceptable" deviations (``sebic.optim.stride_feedback.STATE_SCALE``).
 DEFAULT_RESET_NOISE: tuple[float, ...] = tuple(float(x) for x in 0.5 * STATE_SCALE)
 RESET_MODES = ("baseline", "visited")
+#: Upper bounds of :class:`EnvConfig`'s sizes: an episode of 100000 strides is about 11 hours of
+#: hopping; a million visited states are 48 MB per sub-env (allocated up front).
+MAX_EPISODE_STRIDES = 100_000
+MAX_VISITED_CAPACITY = 1_000_000
 OBSERVATIONS = ("impact",)
 
 
@@ -55,7 +59,8 @@ class EnvConfig:
       default, 5 N s, is about 70 ms of the full body weight (69 N) resting on the surface
       (``R_s`` = 0.33 there): the leg has collapsed.
     - ``visited_capacity``: the number of most recent visited impact states kept for
-      ``reset_mode="visited"`` (a ring buffer).
+      ``reset_mode="visited"`` (a ring buffer, allocated up front). ``max_strides`` is at most
+      :data:`MAX_EPISODE_STRIDES`, ``visited_capacity`` at most :data:`MAX_VISITED_CAPACITY`.
     - ``observation``: ``"impact"``, the 6-D impact state (the only kind so far).
     - ``disturbance``: an optional horizontal push at the hip; its times are seconds since the
       episode's first touchdown.
@@ -79,6 +84,9 @@ class EnvConfig:
             object.__setattr__(self, "weights", RewardWeights.of(self.weights))
         for name in ("max_strides", "visited_capacity"):
             object.__setattr__(self, name, check.integer("EnvConfig", name, getattr(self, name)))
+        for name, high in (("max_strides", MAX_EPISODE_STRIDES), ("visited_capacity", MAX_VISITED_CAPACITY)):
+            if getattr(self, name) > high:
+                raise ValueError(f"EnvConfig.{name} must be at most {high}, got {getattr(self, name)}")
         check.choice("EnvConfig", "reset_mode", self.reset_mode, RESET_MODES)
         noise = check.vector("EnvConfig.reset_noise", self.reset_noise, 6)
         if np.any(noise < 0):
@@ -227,7 +235,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             raise ValueError(f"SebicEnv: unknown options {unknown}; options are EnvConfig fields")
         self.config = dataclasses.replace(config, **options) if options else config
         self.gait = gait if gait is not None else load_baseline()
-        if not isinstance(self.gait, Gait) or not self.gait.ok:
+        if not isinstance(self.gait, Gait) or self.gait.ok is not True:
             raise ValueError("gait must be an ok sebic.optim.Gait")
         self.leg = leg if leg is not None else self.gait.leg
         if not isinstance(self.leg, Leg):

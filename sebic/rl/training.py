@@ -16,6 +16,7 @@ One "stride" is one env step of one sub-env (SB3's ``num_timesteps``).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import random
 import time
@@ -35,9 +36,10 @@ from tqdm.auto import tqdm
 
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import PHASES, TERMS, RewardWeights
-from sebic.optim import Gait, load_baseline
+from sebic.optim import Gait, load_baseline, validate_gait
 from sebic.rl.checkpoints import RunDirectory
 from sebic.rl.config import PhaseResult, TrainingConfig, TrainingResult
+from sebic.rl.encoder import StateEncoder
 from sebic.rl.env import EnvConfig
 from sebic.rl.policy import PolicyController, features_kwargs
 from sebic.rl.replay import ReweightableReplayBuffer
@@ -210,16 +212,30 @@ def seed_everything(seed: int) -> None:
     th.manual_seed(seed)
 
 
-def _warm_start(model: TD3, env: SebicVecEnv, gait: Gait, config: TrainingConfig, bar: tqdm | None) -> dict:
+def demo_strides(config: TrainingConfig, phases: Sequence[int]) -> int:
+    """Demonstration strides the warm start runs: ``warm_start.demo_strides`` capped at the largest
+    ``max_strides`` of the ``phases`` trained (0 for a cold start). A run whose phases are capped
+    at N strides (``sebic train --strides N``) thus also runs at most N demonstration strides."""
+    if config.warm_start is None:
+        return 0
+    return min(config.warm_start.demo_strides, max(config.phases[p - 1].max_strides for p in phases))
+
+
+def _warm_start(
+    model: TD3, env: SebicVecEnv, gait: Gait, config: TrainingConfig, n_demo: int, bar: tqdm | None
+) -> dict:
     ws = config.warm_start
     assert ws is not None
-    demos = collect_demonstrations(model, env, gait.controller(), ws, seed=config.seed, progress=bar)
+    capped = dataclasses.replace(ws, demo_strides=n_demo)
+    demos = collect_demonstrations(model, env, gait.controller(), capped, seed=config.seed, progress=bar)
     clone = clone_actor(model, demos, ws, seed=config.seed)
     critic = warm_up_critics(model, ws.critic_steps)
     env.sim_seconds = 0.0  # the demonstrations are reported on their own
     return {
         "config": ws.to_dict(),
         "demonstrations": {
+            "requested": ws.demo_strides,
+            "cap": n_demo,
             "strides": demos.strides,
             "episodes": demos.episodes,
             "terminations": demos.terminations,
@@ -251,6 +267,12 @@ def train_phases(
     policy (``phaseK/best_policy.pt``), ``policy.pt`` (the last phase's best) and
     ``training.json``. Calling again with the same ``out_dir`` and config resumes after the last
     finished stage (same numbers as an uninterrupted run); a different config is refused.
+
+    Nothing is written to ``out_dir`` before the inputs have passed validation: the config (on
+    construction), the gait (:func:`~sebic.optim.validate_gait`: an ok gait whose fixed point
+    re-simulates to itself) and the encoder file. The run directory is locked for the call
+    (a second concurrent run on it is refused), and a phase that is (re)started clears its
+    ``logs/phaseK/`` first.
     """
     config = config if config is not None else TrainingConfig()
     if not isinstance(config, TrainingConfig):
@@ -259,14 +281,39 @@ def train_phases(
     if not phases or any(isinstance(p, bool) or p not in PHASES for p in phases) or list(phases) != sorted(set(phases)):
         raise ValueError(f"phases must be increasing, distinct values of {sorted(PHASES)}, got {phases!r}")
     gait = gait if gait is not None else load_baseline()
+    # Every input is checked before anything is written to out_dir (RunDirectory creates it).
+    validate_gait(gait)
+    if config.encoder is not None:
+        _check_encoder(config.encoder)
+    run = RunDirectory(out_dir, config, phases, gait) if out_dir is not None else None
+    try:
+        return _train(config, phases, gait, run, progress)
+    finally:
+        if run is not None:
+            run.close()
+
+
+def _check_encoder(path: str | Path) -> None:
+    """``ValueError`` naming ``path`` unless it is a readable state encoder file."""
+    if not Path(path).is_file():
+        raise ValueError(f"TrainingConfig.encoder: no state encoder file at {path}")
+    try:
+        StateEncoder.load(path)
+    except Exception as exc:  # torch's unpickling errors have many types
+        raise ValueError(f"TrainingConfig.encoder: {path} is not a state encoder file ({exc})") from None
+
+
+def _train(
+    config: TrainingConfig, phases: tuple[int, ...], gait: Gait, run: RunDirectory | None, progress: bool
+) -> TrainingResult:
+    """The body of :func:`train_phases` once its inputs are checked and ``run`` (if any) is locked."""
     t_start = time.perf_counter()
     th.set_num_threads(config.torch_threads)
     seed_everything(config.seed)
-    run = RunDirectory(out_dir, config, phases, gait) if out_dir is not None else None
     env = SebicVecEnv(config.n_envs, config.env, seed=config.seed, gait=gait)
     env.set_weights(phases[0])
     caps = sum(config.phases[p - 1].max_strides for p in phases)
-    demo = config.warm_start.demo_strides if config.warm_start is not None else 0
+    demo = demo_strides(config, phases)
     bar = tqdm(total=caps + demo, unit="stride", desc="sebic train", disable=not progress, dynamic_ncols=True)
     results: list[PhaseResult] = []
     warm: dict[str, Any] | None = None
@@ -280,7 +327,7 @@ def train_phases(
         model = make_model(config, env)
         if config.warm_start is not None:
             bar.set_description("sebic train: warm start")
-            warm = _warm_start(model, env, gait, config, bar)
+            warm = _warm_start(model, env, gait, config, demo, bar)
             if run is not None:
                 run.save_stage("warm", model, env, {"warm_start": warm})
     buffer = model.replay_buffer
@@ -297,8 +344,8 @@ def train_phases(
         first = model.num_timesteps == 0
         best = run.path / f"phase{phase}" / "best_policy.pt" if run is not None else None
         bar.set_description(f"sebic train: phase {phase}")
-        if run is not None:
-            model.set_logger(configure(str(run.path / "logs" / f"phase{phase}"), ["csv", "tensorboard"]))
+        if run is not None:  # a restarted phase's logs replace the interrupted attempt's
+            model.set_logger(configure(str(run.clear_logs(phase)), ["csv", "tensorboard"]))
         callback = _PhaseCallback(phase, config, gait, bar if progress else None, best)
         pc = config.phases[phase - 1]
         # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
@@ -325,6 +372,11 @@ def train_phases(
             run.write_logs(results)
     bar.close()
     out = TrainingResult(model, results, parameter_count(model), warm, time.perf_counter() - t_start, env.sim_seconds)
+    out.limits = {
+        "phase_max_strides": {str(p): config.phases[p - 1].max_strides for p in phases},
+        "demo_strides_requested": config.warm_start.demo_strides if config.warm_start is not None else 0,
+        "demo_strides_cap": demo,
+    }
     if run is not None:
         out.best_policy = run.finish(out)
     return out

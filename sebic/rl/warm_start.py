@@ -39,7 +39,9 @@ from sebic.rl.vec_env import SebicVecEnv
 class WarmStartConfig:
     """Settings of the warm start.
 
-    - ``demo_strides``: demonstration strides stored in the replay buffer (over all sub-envs).
+    - ``demo_strides``: demonstration strides stored in the replay buffer (over all sub-envs);
+      :func:`~sebic.rl.training.train_phases` caps it at the largest ``max_strides`` of the phases it
+      trains (:func:`~sebic.rl.training.demo_strides`).
     - ``demo_noise``: standard deviations of the Gaussian noise on the scaled action, cycled over
       the sub-envs. 0.05 is survived for 30-stride episodes; 0.1 often falls within one.
     - ``tolerance``: the held-out MSE on scaled actions the cloned actor must reach.

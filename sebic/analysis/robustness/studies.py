@@ -28,7 +28,7 @@ from sebic.control import resolve_controllers
 from sebic.control.controllers import StrideController
 from sebic.model import Leg
 from sebic.model import validation as check
-from sebic.optim import Gait, load_baseline
+from sebic.optim import Gait, load_baseline, validate_gait
 from sebic.parallel import check_jobs, parallel_map
 
 #: What the studies accept as ``controllers``: stride controllers and/or registry specs
@@ -81,8 +81,7 @@ def _setup(
     controllers: Controllers, gait: Gait | None, protocol: RobustnessProtocol | None
 ) -> tuple[tuple[StrideController, ...], Gait, RobustnessProtocol]:
     gait = load_baseline() if gait is None else gait
-    if not isinstance(gait, Gait) or not gait.ok:
-        raise ValueError(f"gait must be an ok Gait, got {getattr(gait, 'message', type(gait).__name__)!r}")
+    validate_gait(gait)  # an ok Gait whose fixed point re-simulates to itself, before any push runs
     protocol = RobustnessProtocol() if protocol is None else protocol
     if not isinstance(protocol, RobustnessProtocol):
         raise ValueError(f"protocol must be a RobustnessProtocol, got {type(protocol).__name__}")
