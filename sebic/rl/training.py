@@ -294,9 +294,9 @@ def train_phases(
 
 
 def _check_encoder(path: str | Path) -> None:
-    """``ValueError`` naming ``path`` unless it is a readable state encoder file."""
+    """``FileNotFoundError`` if ``path`` is missing, ``ValueError`` naming it unless it is a state encoder file."""
     if not Path(path).is_file():
-        raise ValueError(f"TrainingConfig.encoder: no state encoder file at {path}")
+        raise FileNotFoundError(f"TrainingConfig.encoder: no state encoder file at {path}")
     try:
         StateEncoder.load(path)
     except Exception as exc:  # torch's unpickling errors have many types

@@ -119,8 +119,11 @@ def test_an_invalid_gait_leaves_no_directory(tmp_path):
     nan = dataclasses.replace(gait, impact_state=np.full(6, np.nan))
     with pytest.raises(ValueError, match="finite"):
         train_phases(tiny_config(), phases=(1,), gait=nan, out_dir=out)
-    with pytest.raises(ValueError, match="encoder"):
+    with pytest.raises(FileNotFoundError, match="encoder"):
         train_phases(dataclasses.replace(tiny_config(), encoder=str(tmp_path / "none.pt")), out_dir=out)
+    (tmp_path / "junk.pt").write_bytes(b"not a torch file")
+    with pytest.raises(ValueError, match="not a state encoder file"):
+        train_phases(dataclasses.replace(tiny_config(), encoder=str(tmp_path / "junk.pt")), out_dir=out)
     assert not out.exists()
     # an existing, empty out_dir stays empty
     out.mkdir()
