@@ -2,15 +2,36 @@
 
 Each command imports the layers it needs when it runs, so that ``sebic --help`` and the light
 commands never load torch, CasADi or matplotlib: the function-level imports below are deliberate.
+
+Exit codes, the same for every command: 0 success; 1 a reported domain failure (a fall, no gait,
+no feasible design, a policy that misses its targets); 2 bad input or environment (a missing,
+unreadable, corrupt or wrong-kind file, an unusable output path, a bad option), with exactly one
+``error:`` line on stderr naming the file or option; 130 interrupted (Ctrl-C), outputs left as
+they were. Outputs go through :mod:`sebic.outputs`: complete or absent.
 """
 
 from __future__ import annotations
 
+import contextlib
+import functools
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterator
 from enum import StrEnum
 from pathlib import Path
-from typing import Annotated
+from typing import Annotated, Any
 
 import typer
+from typer.core import TyperGroup
+
+from sebic.outputs import OutputError, OutputFolder, atomic_path, atomic_write, check_file, check_folder
+
+OVERWRITE_HELP = (
+    "Write into an --out folder that holds another command's outputs or files sebic did not write "
+    "(the old outputs its manifest lists are replaced; other files are left)."
+)
 
 
 class DataFormat(StrEnum):
@@ -41,14 +62,135 @@ class BoundSet(StrEnum):
     hardware = "hardware"
 
 
+# ---- the error contract -------------------------------------------------------------------------
+
+
+class InputError(Exception):
+    """Bad input or environment: the command exits 2 with ``error: <message>`` (one line)."""
+
+
+#: What input handling raises on a bad file or value (JSONDecodeError and UnicodeDecodeError are ValueErrors).
+INPUT_ERRORS: tuple[type[BaseException], ...] = (ValueError, OSError, KeyError, TypeError, EOFError)
+
+
+def _one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+def _reason(exc: BaseException) -> str:
+    """What is wrong, in words, for the common exceptions of reading a file."""
+    if isinstance(exc, UnicodeDecodeError):
+        return f"not a text file (a byte that is not UTF-8 at position {exc.start})"
+    if isinstance(exc, json.JSONDecodeError):
+        return f"not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
+    if isinstance(exc, KeyError):
+        return f"missing field {exc.args[0]!r}" if exc.args else "missing field"
+    if isinstance(exc, EOFError):
+        return f"truncated or empty file ({_one_line(exc) or 'unexpected end of file'})"
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror + (f" ({exc.filename})" if exc.filename else "")
+    return _one_line(exc) or type(exc).__name__
+
+
+@contextlib.contextmanager
+def _input(name: object = None, kinds: tuple[type[BaseException], ...] = INPUT_ERRORS) -> Iterator[None]:
+    """Input handling: an exception of ``kinds`` becomes an :class:`InputError` ``name: reason``
+    (``name``, the file or option, is left out when the reason already names it)."""
+    try:
+        yield
+    except InputError:
+        raise
+    except kinds as exc:
+        reason = _reason(exc)
+        if name is not None and str(name) not in reason:
+            reason = f"{name}: {reason}"
+        raise InputError(reason) from None
+
+
+@contextlib.contextmanager
+def _writing(out: Path, option: str = "--out") -> Iterator[None]:
+    """Writing the outputs: an ``OSError`` (disk full, permissions) becomes an exit-2 error naming ``out``."""
+    try:
+        yield
+    except OSError as exc:
+        raise InputError(f"{option} {out}: cannot write: {_reason(exc)}") from None
+
+
+def _readable_file(path: Path, what: str, *, missing_ok: bool = False) -> Path:
+    """``path`` if it is a readable file; :class:`InputError` naming ``what`` and ``path`` otherwise."""
+    if not path.exists():
+        if missing_ok:
+            return path
+        raise InputError(f"{what} {path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{what} {path}: is a directory, not a file")
+    if not os.access(path, os.R_OK):
+        raise InputError(f"{what} {path}: is not readable")
+    return path
+
+
+def _positive(option: str, value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be a positive number, got {value}")
+    return value
+
+
+def _contract(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Run a command under the exit-code contract: :class:`InputError` and
+    :class:`~sebic.outputs.OutputError` -> one ``error:`` line and exit 2; Ctrl-C -> exit 130."""
+
+    @functools.wraps(command)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except (InputError, OutputError) as exc:
+            typer.echo(f"error: {_one_line(exc)}", err=True)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt:
+            typer.echo("error: interrupted; the outputs are left as they were before this run", err=True)
+            raise typer.Exit(130) from None
+
+    return run
+
+
+class _Group(TyperGroup):
+    """The command group: click's own usage errors (an unknown option, a value of the wrong type)
+    follow the contract too: one ``error:`` line, exit 2."""
+
+    def main(
+        self,
+        args: Any = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except typer.TyperException as exc:  # click's usage errors (typer vendors click)
+            if type(exc).__name__ == "NoArgsIsHelpError":  # bare `sebic`: typer has printed the help
+                sys.exit(exc.exit_code)
+            typer.echo(f"error: {_one_line(exc.format_message())}", err=True)
+            sys.exit(getattr(exc, "exit_code", 2))
+        except typer.Abort:
+            typer.echo("error: aborted (end of input)", err=True)
+            sys.exit(2)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
 def _jobs(jobs: int, scheduler: str | None = None) -> tuple[int, str | None]:
     """The one validation of ``--jobs`` / ``--scheduler`` (:func:`sebic.parallel.check_jobs`)."""
     from sebic.parallel import check_jobs
 
-    return check_jobs(jobs, scheduler, owner="--jobs")
+    with _input():
+        return check_jobs(jobs, scheduler, owner="--jobs")
 
 
-app = typer.Typer(help="sebic: event-based impulsive control of a planar hopping leg.", no_args_is_help=True)
+app = typer.Typer(
+    cls=_Group, help="sebic: event-based impulsive control of a planar hopping leg.", no_args_is_help=True
+)
 
 
 @app.callback()
@@ -57,6 +199,7 @@ def main() -> None:
 
 
 @app.command()
+@_contract
 def derive(check: bool = typer.Option(False, "--check", help="Exit non-zero if generated files are stale.")) -> None:
     """Regenerate the CasADi functions and the equations document from the symbolic source."""
     from sebic.model import codegen
@@ -73,43 +216,48 @@ def derive(check: bool = typer.Option(False, "--check", help="Exit non-zero if g
 
 
 @app.command()
+@_contract
 def simulate(
     config: Annotated[Path, typer.Argument(help="Scenario file (.toml or .json): kind 'drop' or 'strides'.")],
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/simulate"),
     fmt: Annotated[DataFormat, typer.Option("--format", help="Data format.")] = DataFormat.npz,
     animate: Annotated[bool, typer.Option("--animate/--no-animate", help="Also write animation.gif.")] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
     """Simulate a scenario; write its data, figures (frames, states, forces) and a summary.
 
     Exit codes: 0 done, 1 the simulation stopped early (a fall, no liftoff, ...; what was simulated
-    is still written), 2 a bad config file or option (nothing written).
+    is still written), 2 a bad config file, option or --out (nothing written).
     """
     from sebic.model.scenario import load_scenario, run_scenario, save_data
 
-    try:
-        scenario = load_scenario(config)
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+    with _input(config):
+        scenario = load_scenario(_readable_file(config, "CONFIG"))
+    options = {"config": config, "format": fmt.value, "animate": animate}
+    folder = OutputFolder(out, "simulate", overwrite=overwrite, options=options)
 
     from sebic.report import leg_figures
 
     result = run_scenario(scenario, progress=not quiet)
     leg = scenario.leg_model()
-    paths = save_data(result, out, fmt=fmt.value)
     traj = result.trajectory
-    figures = {
-        "frames.png": leg_figures.frame_strip(leg, traj),
-        "states.png": leg_figures.states_figure(traj),
-        "grf.png": leg_figures.grf_figure(traj, leg.body_weight),
-    }
-    for name, fig in figures.items():
-        fig.savefig(out / name, dpi=110)
-        paths.append(out / name)
-    if animate:
-        leg_figures.animation(leg, traj, out / "animation.gif")
-        paths.append(out / "animation.gif")
+    with folder, _writing(out):
+        stage = folder.stage
+        staged = save_data(result, stage, fmt=fmt.value)
+        figures = {
+            "frames.png": leg_figures.frame_strip(leg, traj),
+            "states.png": leg_figures.states_figure(traj),
+            "grf.png": leg_figures.grf_figure(traj, leg.body_weight),
+        }
+        for name, fig in figures.items():
+            fig.savefig(stage / name, dpi=110)
+            staged.append(stage / name)
+        if animate:
+            leg_figures.animation(leg, traj, stage / "animation.gif")
+            staged.append(stage / "animation.gif")
+        paths = [folder.final(p) for p in staged]
+        folder.commit()
 
     for line in _simulate_summary(result):
         typer.echo(line)
@@ -144,6 +292,7 @@ def _simulate_summary(result) -> list[str]:
 
 
 @app.command()
+@_contract
 def report(
     out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("report"),
     retrain: Annotated[
@@ -156,23 +305,29 @@ def report(
     ] = False,
     jobs: Annotated[int, typer.Option("--jobs", help="Worker processes of the robustness study.")] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
     """Write the report: report/index.html (self-contained) and report/report.md with figures.
 
-    By default it re-evaluates the shipped baseline and policy (a few minutes); --retrain trains first.
+    By default it re-evaluates the shipped baseline and policy (a few minutes); --retrain trains first
+    (into OUT/training, a resumable run directory).
+
+    Exit codes: 0 written, 2 a bad option or --out (checked first; nothing written).
     """
     from sebic.report.build import build_report
 
-    try:
-        n_jobs, _ = _jobs(jobs)
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-    paths = build_report(out, progress=not quiet, retrain=retrain, n_jobs=n_jobs)
+    n_jobs, _ = _jobs(jobs)
+    options = {"retrain": retrain, "jobs": n_jobs}
+    folder = OutputFolder(out, "report", overwrite=overwrite, options=options, owned=("training",))
+    with folder, _writing(out):
+        staged = build_report(out, progress=not quiet, retrain=retrain, n_jobs=n_jobs, stage=folder.stage)
+        paths = [folder.final(p) for p in staged]
+        folder.commit()
     typer.echo(f"wrote {paths[1]} and {paths[0]} ({len(paths) - 2} figures)")
 
 
 @app.command()
+@_contract
 def optimise(
     vref: Annotated[float, typer.Option("--vref", help="Mean forward speed (m/s).")] = 1.5,
     out: Annotated[Path, typer.Option("--out", help="Gait JSON to write (only on success).")] = Path("baseline.json"),
@@ -190,25 +345,50 @@ def optimise(
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures beside OUT.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
-    """Find the baseline gait: an optimal periodic gait of the simulator, its multipliers and LQR gain."""
+    """Find the baseline gait: an optimal periodic gait of the simulator, its multipliers and LQR gain.
+
+    OUT and its figures folder OUT_figures/ are written together, only on success.
+
+    Exit codes: 0 found, 1 no gait found (nothing written), 2 a bad option or --out (nothing written).
+    """
     from sebic.model import ActionBounds, ActuationParams, Leg
     from sebic.optim import BaselineOptions, optimise_gait
 
-    try:
+    _positive("--vref", vref)
+    if max_iter < 1:
+        raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
+    with _input():
         box = ActionBounds.hardware() if bounds is BoundSet.hardware else ActionBounds()
         leg = Leg(actuation=ActuationParams(model=actuation.value, bounds=box))
         free = tuple(n.strip() for n in codesign.split(",") if n.strip())
         options = BaselineOptions(v_ref=vref, method=method.value, free_passive=free, max_iter=max_iter)
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+    check_file(out, "--out")
+    fig_dir = out.with_name(out.stem + "_figures")
+    settings = {"vref": vref, "method": method.value, "actuation": actuation.value, "out": out.name}
+    fig_folder = None
+    if figures or (fig_dir.is_dir() and (fig_dir / ".sebic-outputs.json").is_file()):
+        # --no-figures clears the figures of an earlier run, which would not match the new gait
+        fig_folder = OutputFolder(
+            fig_dir, "optimise", overwrite=overwrite, options=settings, option=f"--out {out}: its figures folder"
+        )
     gait = optimise_gait(leg, options, progress=not quiet)
     if not gait.ok:
         typer.echo(f"FAILED: {gait.message}", err=True)
         raise typer.Exit(1)
-    out.parent.mkdir(parents=True, exist_ok=True)
-    gait.save(out)
+    with contextlib.ExitStack() as stack, _writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = stack.enter_context(atomic_path(out))  # renamed to OUT when the block ends without error
+        gait.save(tmp)
+        if fig_folder is not None:
+            stack.enter_context(fig_folder)
+            if figures:
+                from sebic.report.gait_figures import gait_figures
+
+                for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
+                    fig.savefig(fig_folder.stage / f"{name}.png", dpi=110, bbox_inches="tight")
+            fig_folder.commit()
     m = gait.metrics
     typer.echo(
         f"gait at {m['mean_velocity']:.4f} m/s: stride {m['stride_time'] * 1e3:.1f} ms, stance "
@@ -216,16 +396,11 @@ def optimise(
         f"friction demand {m['peak_friction']:.2f}, max |lambda| {gait.max_multiplier:.3f} -> {out}"
     )
     if figures:
-        from sebic.report.gait_figures import gait_figures
-
-        fig_dir = out.with_name(out.stem + "_figures")
-        fig_dir.mkdir(exist_ok=True)
-        for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
-            fig.savefig(fig_dir / f"{name}.png", dpi=110, bbox_inches="tight")
         typer.echo(f"figures in {fig_dir}")
 
 
 @app.command()
+@_contract
 def passive(
     grid: Annotated[
         Path | None,
@@ -245,25 +420,28 @@ def passive(
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/passive"),
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
     """Passive-element designs: the optimal gait's E_t, peak GRF, stance, friction demand and stability
     per design; writes designs.csv, designs.json and figures.
 
-    Exit codes: 0 done, 1 no design feasible (files still written), 2 a bad grid file or option
-    (nothing written).
+    Exit codes: 0 done, 1 no design feasible (files still written), 2 a bad grid file, option or
+    --out, or an unreachable scheduler (nothing written).
     """
     from sebic.optim.passive_designs import DEFAULT_GRID, evaluate_designs, load_grid, summary_lines
 
-    try:
-        n_jobs, scheduler = _jobs(jobs, scheduler)
-        design_grid = DEFAULT_GRID if grid is None else load_grid(grid)
+    n_jobs, scheduler = _jobs(jobs, scheduler)
+    _positive("--vref", vref)
+    with _input(grid):
+        design_grid = DEFAULT_GRID if grid is None else load_grid(_readable_file(grid, "--grid"))
+    folder = OutputFolder(out, "passive", overwrite=overwrite, options={"grid": grid, "vref": vref})
+    with _input(kinds=(ValueError, OSError, TimeoutError)):  # an unreachable scheduler
         table = evaluate_designs(design_grid, v_ref=vref, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
-    except (ValueError, OSError, TimeoutError) as exc:  # a bad file or option, an unreachable scheduler
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
     from sebic.report.passive_figures import write_sweep
 
-    paths = write_sweep(table, out)
+    with folder, _writing(out):
+        paths = [folder.final(p) for p in write_sweep(table, folder.stage)]
+        folder.commit()
     for line in summary_lines(table):
         typer.echo(line)
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(p.name for p in paths)}")
@@ -272,6 +450,7 @@ def passive(
 
 
 @app.command()
+@_contract
 def robustness(
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/robustness"),
     quick: Annotated[
@@ -297,35 +476,33 @@ def robustness(
         ),
     ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
     """Robustness to horizontal pushes at the hip: the paper's Table 3 cases both ways, a pulse sweep and
     the constant-push limits, for the open loop, the LQR stride feedback and the RL policy; writes
     robustness.json, table3.csv, pulse_sweep.csv, push_limits.csv and figures/.
 
-    Exit codes: 0 done, 2 a bad option, a policy file that cannot be loaded or does not walk, or an
-    unreachable scheduler (no results written).
+    Exit codes: 0 done, 2 a bad option or --out, a policy file that cannot be loaded or does not walk,
+    or an unreachable scheduler (no results written).
     """
     from sebic.analysis.robustness import compute_robustness, save_results, summary_lines
     from sebic.control import baseline_controllers
     from sebic.report.robustness_figures import write_figures
 
-    try:
-        n_jobs, scheduler = _jobs(jobs, scheduler)
-        if out.exists() and not out.is_dir():
-            raise ValueError(f"--out {out} exists and is not a directory")
-        controllers = list(baseline_controllers().values())
-        rl = _robustness_policy(policy)
-        if rl is not None:
-            controllers.append(rl)
+    n_jobs, scheduler = _jobs(jobs, scheduler)
+    options = {"quick": quick, "policy": policy}
+    folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
+    controllers = list(baseline_controllers().values())
+    rl = _robustness_policy(policy)
+    if rl is not None:
+        controllers.append(rl)
+    with _input(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler
         results = compute_robustness(controllers, quick, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
-    except (ValueError, OSError, TimeoutError) as exc:  # a bad option or file, a policy that falls, no scheduler
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-    try:
-        paths = save_results(results, out) + write_figures(results, out / "figures")
-    except OSError as exc:
-        typer.echo(f"error: cannot write the results to {out}: {exc}", err=True)
-        raise typer.Exit(2) from None
+    with folder, _writing(out):
+        stage = folder.stage
+        staged = save_results(results, stage) + write_figures(results, stage / "figures")
+        paths = [folder.final(p) for p in staged]
+        folder.commit()
     for line in summary_lines(results):
         typer.echo(line)
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(str(p.relative_to(out)) for p in paths)}")
@@ -340,17 +517,17 @@ def _robustness_policy(policy: str | None):
     if policy is None:
         try:
             return resolve("rl")
-        except FileNotFoundError as exc:
+        except FileNotFoundError as exc:  # the shipped policy is optional here
             typer.echo(
                 f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
                 "and installs it; --policy PATH tests another one.",
                 err=True,
             )
             return None
-    try:
-        return resolve(Path(policy))
-    except ValueError as exc:
-        raise ValueError(f"--policy {policy}: {exc}") from None
+        except INPUT_ERRORS as exc:
+            raise InputError(f"the shipped RL policy: {_reason(exc)}") from None
+    with _input(f"--policy {policy}"):
+        return resolve(_readable_file(Path(policy), "--policy", missing_ok=True))
 
 
 def _parse_phases(text: str) -> tuple[int, ...]:
@@ -364,6 +541,7 @@ def _parse_phases(text: str) -> tuple[int, ...]:
 
 
 @app.command()
+@_contract
 def train(
     out: Annotated[
         Path,
@@ -396,31 +574,41 @@ def train(
     option or config (nothing trained).
     """
     import dataclasses
+    import pickle
+    import zipfile
 
     from sebic.model import serialisation
-    from sebic.optim import Gait, load_baseline
+    from sebic.optim import load_baseline
     from sebic.rl.config import TrainingConfig
     from sebic.rl.training import train_phases
 
-    try:
-        cfg = TrainingConfig() if config is None else serialisation.load(TrainingConfig, config)
+    check_folder(out, "--out")  # the run directory itself is the training layer's (resumable)
+    with _input(config):
+        cfg = (
+            TrainingConfig()
+            if config is None
+            else serialisation.load(TrainingConfig, _readable_file(config, "--config"))
+        )
+    with _input():
         if seed is not None:
             cfg = dataclasses.replace(cfg, seed=seed)
         if strides is not None:
+            if strides < 1:
+                raise ValueError(f"--strides must be a positive integer, got {strides}")
             cfg = dataclasses.replace(
                 cfg, phases=tuple(dataclasses.replace(p, max_strides=strides) for p in cfg.phases)
             )
-        if warm_start == "none":
-            cfg, gait = dataclasses.replace(cfg, warm_start=None), load_baseline()
-        else:
-            gait = load_baseline() if warm_start == "baseline" else Gait.load(warm_start)
-            if not gait.ok:
-                raise ValueError(f"--warm-start {warm_start}: the gait is not ok ({gait.message})")
         phase_list = _parse_phases(phases)
+    if warm_start == "none":
+        cfg, gait = dataclasses.replace(cfg, warm_start=None), load_baseline()
+    elif warm_start == "baseline":
+        gait = load_baseline()
+    else:
+        gait = _read_gait(Path(warm_start), "--warm-start")
+    # a bad phase list or config the trainer refuses, a run directory it cannot resume from
+    kinds = (ValueError, OSError, KeyError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile)
+    with _input(kinds=kinds):
         result = train_phases(cfg, progress=not quiet, phases=phase_list, gait=gait, out_dir=out)
-    except (ValueError, OSError, KeyError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
     for p in result.phases:
         last = p.evaluations[-1] if p.evaluations else {}
         typer.echo(
@@ -436,19 +624,36 @@ def train(
         raise typer.Exit(1)
 
 
+def _read_gait(path: Path, option: str):
+    """An ok :class:`sebic.optim.Gait` with a fixed point and an LQR gain from ``path``; exit 2 otherwise."""
+    from sebic.optim import Gait
+
+    what = f"{option} {path}"
+    _readable_file(path, option)
+    with _input(what):
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict):
+            raise ValueError(f"not a gait file: the top level is a JSON {type(data).__name__}, not an object")
+        gait = Gait.load(path)
+        if not gait.ok:
+            raise ValueError(f"the gait is not ok ({gait.message})")
+        for name, shape in (("impact_state", (6,)), ("theta", (6,)), ("lqr_gain", (6, 6))):
+            value = getattr(gait, name)
+            if value is None or value.shape != shape:
+                raise ValueError(f"{name!r} must be an array of shape {shape}, got {value!r}")
+    return gait
+
+
 def _term_getter(term: str):
     return lambda e: f"{e.mean_terms()[term]:.4f}"
 
 
-def _evaluate_and_print(
-    policy_path: Path | None, strides: int, vref: float, gait, out: Path | None, targets: bool = False
-) -> bool:
-    """Print the policy's evaluation beside the baselines'; True if it survived (and, with ``targets``, met them)."""
-    import json
-
+def _evaluate_and_print(policy, strides: int, vref: float, gait, out: Path | None, targets: bool = False) -> bool:
+    """Print the evaluation of ``policy`` (a controller or a policy path) beside the baselines'; True
+    if it survived (and, with ``targets``, met them). ``out``: also write the JSON there (atomically)."""
     from sebic.control import baseline_controllers, evaluate_controller, resolve
 
-    policy = resolve("rl" if policy_path is None else policy_path, gait=gait)
+    policy = resolve(policy, gait=gait) if isinstance(policy, str | Path) else policy
     runs = [
         evaluate_controller(c, strides, gait=gait, v_ref=vref) for c in (policy, *baseline_controllers(gait).values())
     ]
@@ -469,13 +674,15 @@ def _evaluate_and_print(
     for name, ok in runs[0].targets().items():
         typer.echo(f"target: {name}: {'yes' if ok else 'NO'}")
     if out is not None:
-        out.parent.mkdir(parents=True, exist_ok=True)
-        out.write_text(json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
+        with _writing(out):
+            out.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(out, json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
         typer.echo(f"wrote {out}")
     return all(runs[0].targets().values()) if targets else runs[0].survived
 
 
 @app.command()
+@_contract
 def evaluate(
     policy: Annotated[
         Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the shipped policy.")
@@ -490,20 +697,25 @@ def evaluate(
 
     Exit codes: 0 the policy ran every stride, 1 it fell or failed (reported), 2 a bad option or file.
     """
+    from sebic.control import resolve
     from sebic.optim import load_baseline
 
-    try:
-        if strides < 1:
-            raise ValueError(f"--strides must be positive, got {strides}")
-        survived = _evaluate_and_print(policy, strides, vref, load_baseline(), out)
-    except (ValueError, OSError) as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
+    if strides < 1:
+        raise InputError(f"--strides must be positive, got {strides}")
+    _positive("--vref", vref)
+    if out is not None:
+        check_file(out, "--out")
+    gait = load_baseline()
+    # the one policy loader of evaluate and robustness: sebic.control.resolve (.pt: sebic.rl.policy.read_policy)
+    with _input("the shipped RL policy" if policy is None else policy):
+        controller = resolve("rl" if policy is None else _readable_file(policy, "POLICY", missing_ok=True), gait=gait)
+    survived = _evaluate_and_print(controller, strides, vref, gait, out)
     if not survived:
         raise typer.Exit(1)
 
 
 @app.command()
+@_contract
 def export(
     mjcf: Annotated[Path | None, typer.Option("--mjcf", help="Write the leg as MuJoCo MJCF (.xml) here.")] = None,
     urdf: Annotated[
@@ -515,41 +727,26 @@ def export(
 
     Exit codes: 0 written, 2 no output given or a bad option or output path (nothing written).
     """
-    import os
-
     from sebic.model import Leg
     from sebic.model.mjcf import leg_mjcf, leg_urdf
 
     outputs = [(p, kind) for p, kind in ((mjcf, "mjcf"), (urdf, "urdf")) if p is not None]
-    try:
-        if not outputs:
-            raise ValueError("give at least one of --mjcf PATH and --urdf PATH")
-        if mjcf is not None and urdf is not None and mjcf.resolve() == urdf.resolve():
-            raise ValueError(f"--mjcf and --urdf name the same file {mjcf}")
-        for path, _ in outputs:
-            if path.is_dir():
-                raise ValueError(f"{path} is a directory, not a file")
-            folder = path.parent if str(path.parent) else Path(".")
-            if not folder.is_dir():
-                raise ValueError(f"the folder of {path} does not exist")
-            if not os.access(folder, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-                raise ValueError(f"{path} is not writable")
+    if not outputs:
+        raise InputError("give at least one of --mjcf PATH and --urdf PATH")
+    if mjcf is not None and urdf is not None and mjcf.absolute() == urdf.absolute():
+        raise InputError(f"--mjcf and --urdf name the same file {mjcf}")
+    for path, kind in outputs:
+        check_file(path, f"--{kind}", create_parents=False)
+    with _input("--timestep"):
         leg = Leg()
         texts = [leg_mjcf(leg, timestep=timestep) if kind == "mjcf" else leg_urdf(leg) for _, kind in outputs]
-    except ValueError as exc:
-        typer.echo(f"error: {exc}", err=True)
-        raise typer.Exit(2) from None
-    written: list[Path] = []
-    for (path, _), text in zip(outputs, texts, strict=True):
-        try:
-            path.write_text(text)
-        except OSError as exc:
-            for done in written:
-                done.unlink(missing_ok=True)
-            typer.echo(f"error: cannot write {path}: {exc.strerror or exc}", err=True)
-            raise typer.Exit(2) from None
-        written.append(path)
-    for path in written:
+    # both files are written under temporary names first, then renamed: both or neither
+    names = " and ".join(str(path) for path, _ in outputs)
+    with _writing(Path(names), "export to"), contextlib.ExitStack() as stack:
+        for (path, kind), text in zip(outputs, texts, strict=True):
+            with _writing(path, f"--{kind}"):
+                stack.enter_context(atomic_path(path)).write_text(text)
+    for path, _ in outputs:
         typer.echo(f"wrote {path}")
 
 

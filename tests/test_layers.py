@@ -48,6 +48,7 @@ def test_the_contract_is_kept() -> None:
         ("control/episode.py", "from sebic.rl import env", "Layers"),
         ("optim/floquet.py", "import torch", "No learning machinery"),
         ("parallel.py", "import sebic.model.validation", "stand alone"),
+        ("outputs.py", "import sebic.model.validation", "stand alone"),
     ],
 )
 def test_an_upward_import_breaks_it(tmp_path: Path, module: str, line: str, contract: str) -> None:

@@ -99,8 +99,12 @@ def build_report(
     retrain: bool = False,
     policy: PolicyController | str | Path | None = None,
     n_jobs: int = 2,
+    stage: Path | None = None,
 ) -> list[Path]:
     """Write ``report.md``, ``index.html`` and ``figures/`` into ``out_dir``; returns the paths written.
+
+    ``stage``: write them there instead (``sebic report`` stages them and moves them into
+    ``out_dir`` only when all are written); ``out_dir`` still holds the ``training`` run.
 
     ``policy``: the learned policy (a controller or a ``.pt`` path; default the shipped
     ``sebic/data/policy.pt``); ``retrain``: train a new one first (the full warm-start
@@ -133,4 +137,6 @@ def build_report(
         timings[name] = time.perf_counter() - t_step
     timings["total"] = time.perf_counter() - t
     doc.add(metadata_section(timings))
+    if stage is not None:
+        doc.out_dir = Path(stage)
     return doc.write()
