@@ -23,6 +23,7 @@ import sebic.rl.policy as policy_module
 from sebic.analysis.robustness import PAPER_PUSHES, RobustnessProtocol, RobustnessResults, summary_lines
 from sebic.cli import app
 from sebic.optim import load_baseline
+from sebic.outputs import MANIFEST
 from sebic.rl.config import TrainingConfig
 from sebic.rl.policy import PolicyController
 from sebic.rl.training import make_model
@@ -64,7 +65,10 @@ def walking_policy(tmp_path_factory: pytest.TempPathFactory) -> Path:
 
 
 def written(out: Path) -> list[str]:
-    return sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file())
+    """The files under ``out`` but the manifest (which lists exactly them)."""
+    files = sorted(str(p.relative_to(out)) for p in out.rglob("*") if p.is_file() and p.name != MANIFEST)
+    assert json.loads((out / MANIFEST).read_text())["files"] == files
+    return files
 
 
 def expected_files() -> list[str]:

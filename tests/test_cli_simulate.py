@@ -17,6 +17,7 @@ REPO = Path(__file__).resolve().parents[1]
 IMPACT = [-1.3208, -0.35, 0.0, 0.0, 1.0, -0.5]
 THETA = [180.0, 1400.0, 2000.0, 3000.0, 0.05, 0.1]
 FIGURES = ("frames.png", "states.png", "grf.png")
+MANIFEST = ".sebic-outputs.json"  # sebic.outputs.MANIFEST: the command, its options and files
 
 DROP_TOML = """
 kind = "drop"
@@ -50,7 +51,7 @@ def test_drop_writes_data_and_figures(tmp_path: Path) -> None:
     res = invoke(write(tmp_path, DROP_TOML), "--out", out, "--quiet")
     assert res.exit_code == 0, res.output
     assert "finished" in res.stdout and "final state" in res.stdout
-    assert sorted(p.name for p in out.iterdir()) == sorted(["trajectory.npz", *FIGURES])
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST, "trajectory.npz", *FIGURES])
     d = np.load(out / "trajectory.npz")
     t, x, foot = d["t"], d["x"], d["foot"]
     assert str(d["kind"]) == "drop" and str(d["status"]) == "finished"
@@ -72,7 +73,7 @@ def test_strides_npz_matches_model(tmp_path: Path) -> None:
     out = tmp_path / "out"
     res = invoke(write(tmp_path, STRIDES_TOML), "--out", out, "--quiet", "--animate")
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == sorted(["trajectory.npz", "animation.gif", *FIGURES])
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST, "trajectory.npz", "animation.gif", *FIGURES])
     assert "3/3 strides" in res.stdout and "mean speed" in res.stdout
     d = np.load(out / "trajectory.npz")
     t, x, foot = d["t"], d["x"], d["foot"]
@@ -114,7 +115,7 @@ def test_csv_format(tmp_path: Path) -> None:
         write(tmp_path, STRIDES_TOML.replace("count = 3", "count = 2")), "--out", out, "--format", "csv", "--quiet"
     )
     assert res.exit_code == 0, res.output
-    assert sorted(p.name for p in out.iterdir()) == sorted(["trajectory.csv", "strides.csv", *FIGURES])
+    assert sorted(p.name for p in out.iterdir()) == sorted([MANIFEST, "trajectory.csv", "strides.csv", *FIGURES])
     with (out / "trajectory.csv").open() as fh:
         header = fh.readline().strip().split(",")
     assert header[:4] == ["t [s]", "theta_hip [rad]", "theta_knee [rad]", "x [m]"] and "F_y [N]" in header

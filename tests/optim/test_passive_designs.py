@@ -214,6 +214,7 @@ def test_cli_writes_table_and_figures(tmp_path: Path) -> None:
     res = CliRunner().invoke(app, ["passive", "--grid", str(grid), "--out", str(out), "--jobs", "1", "--quiet"])
     assert res.exit_code == 0, res.output
     assert sorted(p.name for p in out.iterdir()) == [
+        ".sebic-outputs.json",
         "designs.csv",
         "designs.json",
         "effort_vs_stability.png",
