@@ -26,7 +26,7 @@ from typing import Annotated, Any
 import typer
 from typer.core import TyperGroup
 
-from sebic.outputs import OutputError, OutputFolder, atomic_path, atomic_write, check_file, check_folder
+from sebic.outputs import MANIFEST, OutputError, OutputFolder, atomic_path, atomic_write, check_file, check_folder
 
 OVERWRITE_HELP = (
     "Write into an --out folder that holds another command's outputs or files sebic did not write "
@@ -368,7 +368,7 @@ def optimise(
     fig_dir = out.with_name(out.stem + "_figures")
     settings = {"vref": vref, "method": method.value, "actuation": actuation.value, "out": out.name}
     fig_folder = None
-    if figures or (fig_dir.is_dir() and (fig_dir / ".sebic-outputs.json").is_file()):
+    if figures or (fig_dir.is_dir() and (fig_dir / MANIFEST).is_file()):
         # --no-figures clears the figures of an earlier run, which would not match the new gait
         fig_folder = OutputFolder(
             fig_dir, "optimise", overwrite=overwrite, options=settings, option=f"--out {out}: its figures folder"
@@ -377,7 +377,7 @@ def optimise(
     if not gait.ok:
         typer.echo(f"FAILED: {gait.message}", err=True)
         raise typer.Exit(1)
-    with contextlib.ExitStack() as stack, _writing(out):
+    with _writing(out), contextlib.ExitStack() as stack:
         out.parent.mkdir(parents=True, exist_ok=True)
         tmp = stack.enter_context(atomic_path(out))  # renamed to OUT when the block ends without error
         gait.save(tmp)
@@ -389,6 +389,10 @@ def optimise(
                 for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
                     fig.savefig(fig_folder.stage / f"{name}.png", dpi=110, bbox_inches="tight")
             fig_folder.commit()
+            if not figures:  # nothing left of the old figures: no folder either
+                (fig_dir / MANIFEST).unlink()
+                with contextlib.suppress(OSError):
+                    fig_dir.rmdir()
     m = gait.metrics
     typer.echo(
         f"gait at {m['mean_velocity']:.4f} m/s: stride {m['stride_time'] * 1e3:.1f} ms, stance "
