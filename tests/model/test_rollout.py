@@ -127,6 +127,7 @@ def test_settings_out_of_range_are_rejected(field: str, value: float) -> None:
 
 def test_wall_time_budget_ends_the_run_diverged() -> None:
     leg = Leg(settings=SimulationSettings(max_wall_time=1e-6, chunk=16))
+    leg.rollout(drop_state(leg), 0.01)  # compiles (or loads) this chunk size first: not part of the budget
     start = time.perf_counter()
     r = leg.rollout(drop_state(leg), 5.0)
     assert time.perf_counter() - start < 5.0

@@ -1,0 +1,5 @@
+"""``python -m sebic.cli``."""
+
+from sebic.cli import app
+
+app()

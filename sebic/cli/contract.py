@@ -1,0 +1,143 @@
+"""The command line's contract: exit codes, one ``error:`` line per bad input, outputs checked first."""
+
+from __future__ import annotations
+
+import contextlib
+import functools
+import json
+import math
+import os
+import sys
+from collections.abc import Callable, Iterator
+from pathlib import Path
+from typing import Any
+
+import typer
+from typer.core import TyperGroup
+
+from sebic.outputs import OutputError
+
+
+class InputError(Exception):
+    """Bad input or environment: the command exits 2 with ``error: <message>`` (one line)."""
+
+
+#: What input handling raises on a bad file or value (JSONDecodeError and UnicodeDecodeError are ValueErrors).
+
+
+INPUT_ERRORS: tuple[type[BaseException], ...] = (ValueError, OSError, KeyError, TypeError, EOFError)
+
+
+def one_line(text: object) -> str:
+    return " ".join(str(text).split())
+
+
+def describe_error(exc: BaseException) -> str:
+    """What is wrong, in words, for the common exceptions of reading a file."""
+    if isinstance(exc, UnicodeDecodeError):
+        return f"not a text file (a byte that is not UTF-8 at position {exc.start})"
+    if isinstance(exc, json.JSONDecodeError):
+        return f"not valid JSON ({exc.msg} at line {exc.lineno} column {exc.colno})"
+    if isinstance(exc, KeyError):
+        return f"missing field {exc.args[0]!r}" if exc.args else "missing field"
+    if isinstance(exc, EOFError):
+        return f"truncated or empty file ({one_line(exc) or 'unexpected end of file'})"
+    if isinstance(exc, OSError) and exc.strerror:
+        return exc.strerror + (f" ({exc.filename})" if exc.filename else "")
+    return one_line(exc) or type(exc).__name__
+
+
+@contextlib.contextmanager
+def reading(name: object = None, kinds: tuple[type[BaseException], ...] = INPUT_ERRORS) -> Iterator[None]:
+    """Input handling: an exception of ``kinds`` becomes an :class:`InputError` ``name: reason``
+    (``name``, the file or option, is left out when the reason already names it)."""
+    try:
+        yield
+    except InputError:
+        raise
+    except kinds as exc:
+        reason = describe_error(exc)
+        if name is not None and str(name) not in reason:
+            reason = f"{name}: {reason}"
+        raise InputError(reason) from None
+
+
+@contextlib.contextmanager
+def writing(out: Path, option: str = "--out") -> Iterator[None]:
+    """Writing the outputs: an ``OSError`` (disk full, permissions) becomes an exit-2 error naming ``out``."""
+    try:
+        yield
+    except OSError as exc:
+        raise InputError(f"{option} {out}: cannot write: {describe_error(exc)}") from None
+
+
+def readable_file(path: Path, what: str, *, missing_ok: bool = False) -> Path:
+    """``path`` if it is a readable file; :class:`InputError` naming ``what`` and ``path`` otherwise."""
+    if not path.exists():
+        if missing_ok:
+            return path
+        raise InputError(f"{what} {path}: no such file")
+    if path.is_dir():
+        raise InputError(f"{what} {path}: is a directory, not a file")
+    if not os.access(path, os.R_OK):
+        raise InputError(f"{what} {path}: is not readable")
+    return path
+
+
+def positive_option(option: str, value: float) -> float:
+    if not (math.isfinite(value) and value > 0):
+        raise InputError(f"{option} must be a positive number, got {value}")
+    return value
+
+
+def command_contract(command: Callable[..., Any]) -> Callable[..., Any]:
+    """Run a command under the exit-code contract: :class:`InputError` and
+    :class:`~sebic.outputs.OutputError` -> one ``error:`` line and exit 2; Ctrl-C -> exit 130."""
+
+    @functools.wraps(command)
+    def run(*args: Any, **kwargs: Any) -> Any:
+        try:
+            return command(*args, **kwargs)
+        except (InputError, OutputError) as exc:
+            typer.echo(f"error: {one_line(exc)}", err=True)
+            raise typer.Exit(2) from None
+        except KeyboardInterrupt:
+            typer.echo("error: interrupted; the outputs are left as they were before this run", err=True)
+            raise typer.Exit(130) from None
+
+    return run
+
+
+class Group(TyperGroup):
+    """The command group: click's own usage errors (an unknown option, a value of the wrong type)
+    follow the contract too: one ``error:`` line, exit 2."""
+
+    def main(
+        self,
+        args: Any = None,
+        prog_name: str | None = None,
+        complete_var: str | None = None,
+        standalone_mode: bool = True,
+        **extra: Any,
+    ) -> Any:
+        if not standalone_mode:
+            return super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        try:
+            code = super().main(args, prog_name, complete_var, standalone_mode=False, **extra)
+        except typer.TyperException as exc:  # click's usage errors (typer vendors click)
+            if type(exc).__name__ == "NoArgsIsHelpError":  # bare `sebic`: typer has printed the help
+                sys.exit(exc.exit_code)
+            typer.echo(f"error: {one_line(exc.format_message())}", err=True)
+            sys.exit(getattr(exc, "exit_code", 2))
+        except typer.Abort:
+            typer.echo("error: aborted (end of input)", err=True)
+            sys.exit(2)
+        sys.exit(code if isinstance(code, int) else 0)
+
+
+def check_jobs_option(jobs: int, scheduler: str | None = None) -> tuple[int, str | None]:
+    """The one validation of ``--jobs`` / ``--scheduler`` (:func:`sebic.parallel.check_jobs`)."""
+    from sebic.parallel import check_jobs
+
+    with reading():
+        return check_jobs(jobs, scheduler, owner="--jobs")

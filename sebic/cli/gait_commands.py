@@ -1,0 +1,149 @@
+"""Commands of the optimiser: ``optimise``, ``passive``."""
+
+from __future__ import annotations
+
+import contextlib
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sebic.cli.app import app
+from sebic.cli.contract import (
+    InputError,
+    check_jobs_option,
+    command_contract,
+    positive_option,
+    readable_file,
+    reading,
+    writing,
+)
+from sebic.cli.options import OVERWRITE_HELP, Actuation, BoundSet, Method
+from sebic.outputs import MANIFEST, OutputFolder, atomic_path, check_file
+
+
+@app.command()
+@command_contract
+def optimise(
+    vref: Annotated[float, typer.Option("--vref", help="Mean forward speed (m/s).")] = 1.5,
+    out: Annotated[Path, typer.Option("--out", help="Gait JSON to write (only on success).")] = Path("baseline.json"),
+    method: Annotated[Method, typer.Option("--method", help="Optimiser.")] = Method.simulator,
+    actuation: Annotated[Actuation, typer.Option("--actuation", help="How the pulses act.")] = Actuation.external,
+    bounds: Annotated[
+        BoundSet, typer.Option("--bounds", help="Action bounds (hardware: |A| <= 1.5 kN, pulses >= 10 ms).")
+    ] = BoundSet.default,
+    codesign: Annotated[
+        str,
+        typer.Option(
+            "--codesign", help="Passive parameters to co-design, e.g. k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee"
+        ),
+    ] = "",
+    max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
+    figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures beside OUT.")] = True,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
+) -> None:
+    """Find the baseline gait: an optimal periodic gait of the simulator, its multipliers and LQR gain.
+
+    OUT and its figures folder OUT_figures/ are written together, only on success.
+
+    Exit codes: 0 found, 1 no gait found (nothing written), 2 a bad option or --out (nothing written).
+    """
+    from sebic.model import ActionBounds, ActuationParams, Leg
+    from sebic.optim import BaselineOptions, optimise_gait
+
+    positive_option("--vref", vref)
+    if max_iter < 1:
+        raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
+    with reading():
+        box = ActionBounds.hardware() if bounds is BoundSet.hardware else ActionBounds()
+        leg = Leg(actuation=ActuationParams(model=actuation.value, bounds=box))
+        free = tuple(n.strip() for n in codesign.split(",") if n.strip())
+        options = BaselineOptions(v_ref=vref, method=method.value, free_passive=free, max_iter=max_iter)
+    check_file(out, "--out")
+    fig_dir = out.with_name(out.stem + "_figures")
+    settings = {"vref": vref, "method": method.value, "actuation": actuation.value, "out": out.name}
+    fig_folder = None
+    if figures or (fig_dir.is_dir() and (fig_dir / MANIFEST).is_file()):
+        # --no-figures clears the figures of an earlier run, which would not match the new gait
+        fig_folder = OutputFolder(
+            fig_dir, "optimise", overwrite=overwrite, options=settings, option=f"--out {out}: its figures folder"
+        )
+    gait = optimise_gait(leg, options, progress=not quiet)
+    if not gait.ok:
+        typer.echo(f"FAILED: {gait.message}", err=True)
+        raise typer.Exit(1)
+    with writing(out), contextlib.ExitStack() as stack:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        tmp = stack.enter_context(atomic_path(out))  # renamed to OUT when the block ends without error
+        gait.save(tmp)
+        if fig_folder is not None:
+            stack.enter_context(fig_folder)
+            if figures:
+                from sebic.report.gait_figures import gait_figures
+
+                for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
+                    fig.savefig(fig_folder.stage / f"{name}.png", dpi=110, bbox_inches="tight")
+            fig_folder.commit()
+            if not figures:  # nothing left of the old figures: no folder either
+                (fig_dir / MANIFEST).unlink()
+                with contextlib.suppress(OSError):
+                    fig_dir.rmdir()
+    m = gait.metrics
+    typer.echo(
+        f"gait at {m['mean_velocity']:.4f} m/s: stride {m['stride_time'] * 1e3:.1f} ms, stance "
+        f"{100 * m['stance_fraction']:.1f} %, E_t {m['effort']:.3f} N s/m, peak GRF {m['peak_grf_bw']:.1f} BW, "
+        f"friction demand {m['peak_friction']:.2f}, max |lambda| {gait.max_multiplier:.3f} -> {out}"
+    )
+    if figures:
+        typer.echo(f"figures in {fig_dir}")
+
+
+@app.command()
+@command_contract
+def passive(
+    grid: Annotated[
+        Path | None,
+        typer.Option(
+            "--grid",
+            help="Design grid (.toml or .json, see examples/"
+            "passive_grid.toml); default: K_knee x K_hip, linear and stiffening (30 designs).",
+        ),
+    ] = None,
+    vref: Annotated[float, typer.Option("--vref", help="Gait speed v_ref (m/s).")] = 1.5,
+    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the sweep on that cluster."
+        ),
+    ] = None,
+    out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/passive"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
+) -> None:
+    """Passive-element designs: the optimal gait's E_t, peak GRF, stance, friction demand and stability
+    per design; writes designs.csv, designs.json and figures.
+
+    Exit codes: 0 done, 1 no design feasible (files still written), 2 a bad grid file, option or
+    --out, or an unreachable scheduler (nothing written).
+    """
+    from sebic.optim.passive_designs import DEFAULT_GRID, evaluate_designs, load_grid, summary_lines
+
+    n_jobs, scheduler = check_jobs_option(jobs, scheduler)
+    positive_option("--vref", vref)
+    with reading(grid):
+        design_grid = DEFAULT_GRID if grid is None else load_grid(readable_file(grid, "--grid"))
+    folder = OutputFolder(out, "passive", overwrite=overwrite, options={"grid": grid, "vref": vref})
+    with reading(kinds=(ValueError, OSError, TimeoutError)):  # an unreachable scheduler
+        table = evaluate_designs(design_grid, v_ref=vref, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
+    from sebic.report.passive_figures import write_sweep
+
+    with folder, writing(out):
+        paths = [folder.final(p) for p in write_sweep(table, folder.stage)]
+        folder.commit()
+    for line in summary_lines(table):
+        typer.echo(line)
+    typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(p.name for p in paths)}")
+    if not table.ok_rows():
+        raise typer.Exit(1)

@@ -1,0 +1,204 @@
+"""Learning: ``train``, ``evaluate``."""
+
+from __future__ import annotations
+
+import json
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sebic.cli.app import app
+from sebic.cli.contract import InputError, command_contract, positive_option, readable_file, reading, writing
+from sebic.outputs import atomic_write, check_file, check_folder
+
+
+@app.command()
+@command_contract
+def train(
+    out: Annotated[
+        Path,
+        typer.Option(
+            "--out",
+            help="Run directory (created; an existing run with the same config resumes after its last finished stage).",
+        ),
+    ] = Path("runs/train"),
+    phases: Annotated[str, typer.Option("--phases", help="Phases to train, e.g. 1,2,3.")] = "1,2,3",
+    warm_start: Annotated[
+        str,
+        typer.Option(
+            "--warm-start",
+            help="Gait JSON whose stride feedback warm-starts TD3 ('baseline' = the shipped one; 'none' = cold start).",
+        ),
+    ] = "baseline",
+    strides: Annotated[
+        int | None,
+        typer.Option(
+            "--strides",
+            help=(
+                "Cap on each phase's agent strides (default: the config's, 40000); the warm start's "
+                "demonstration strides are capped at the same number. training.json records both."
+            ),
+        ),
+    ] = None,
+    seed: Annotated[int | None, typer.Option("--seed", help="Random seed (default: the config's, 0).")] = None,
+    config: Annotated[
+        Path | None,
+        typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
+) -> None:
+    """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
+
+    Exit codes: 0 trained, 1 the final policy fails its targets (files still written), 2 a bad
+    option or config (nothing trained).
+    """
+    import dataclasses
+    import pickle
+    import zipfile
+
+    from sebic.model import serialisation
+    from sebic.optim import load_baseline
+    from sebic.rl.config import TrainingConfig
+    from sebic.rl.training import train_phases
+
+    check_folder(out, "--out")  # the run directory itself is the training layer's (resumable)
+    with reading(config):
+        cfg = (
+            TrainingConfig()
+            if config is None
+            else serialisation.load(TrainingConfig, readable_file(config, "--config"))
+        )
+    with reading():
+        if seed is not None:
+            cfg = dataclasses.replace(cfg, seed=seed)
+        if strides is not None:
+            if strides < 1:
+                raise ValueError(f"--strides must be a positive integer, got {strides}")
+            cfg = dataclasses.replace(
+                cfg, phases=tuple(dataclasses.replace(p, max_strides=strides) for p in cfg.phases)
+            )
+        phase_list = _parse_phases(phases)
+    if warm_start == "none":
+        cfg, gait = dataclasses.replace(cfg, warm_start=None), load_baseline()
+    elif warm_start == "baseline":
+        gait = load_baseline()
+    else:
+        gait = _read_gait(Path(warm_start), "--warm-start")
+    # a bad phase list or config the trainer refuses, a run directory it cannot resume from
+    kinds = (ValueError, OSError, KeyError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile)
+    with reading(kinds=kinds):
+        result = train_phases(cfg, progress=not quiet, phases=phase_list, gait=gait, out_dir=out)
+    for p in result.phases:
+        last = p.evaluations[-1] if p.evaluations else {}
+        typer.echo(
+            f"phase {p.phase}: {p.strides} strides, {len(p.episodes)} episodes, "
+            f"{'plateau' if p.plateau else 'cap'}; last evaluation: return/stride "
+            f"{last.get('mean_return', float('nan')):.3f}, v {last.get('mean_velocity', float('nan')):.3f} m/s"
+        )
+    share = result.sim_seconds / result.seconds if result.seconds else float("nan")
+    typer.echo(f"{result.seconds:.0f} s ({100 * share:.1f} % simulating); policy: {result.best_policy}")
+    if result.best_policy is None:
+        raise typer.Exit(1)
+    if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True):
+        raise typer.Exit(1)
+
+
+def _parse_phases(text: str) -> tuple[int, ...]:
+    try:
+        phases = tuple(int(p) for p in text.split(",") if p.strip())
+    except ValueError:
+        raise ValueError(f"--phases must be a comma-separated list of 1, 2, 3, got {text!r}") from None
+    if not phases:
+        raise ValueError("--phases is empty")
+    return phases
+
+
+def _read_gait(path: Path, option: str):
+    """An ok :class:`sebic.optim.Gait` with a fixed point and an LQR gain from ``path``; exit 2 otherwise."""
+    from sebic.optim import Gait
+
+    what = f"{option} {path}"
+    readable_file(path, option)
+    with reading(what):
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict):
+            raise ValueError(f"not a gait file: the top level is a JSON {type(data).__name__}, not an object")
+        gait = Gait.load(path)
+        if not gait.ok:
+            raise ValueError(f"the gait is not ok ({gait.message})")
+        for name, shape in (("impact_state", (6,)), ("theta", (6,)), ("lqr_gain", (6, 6))):
+            value = getattr(gait, name)
+            if value is None or value.shape != shape:
+                raise ValueError(f"{name!r} must be an array of shape {shape}, got {value!r}")
+    return gait
+
+
+def _term_getter(term: str):
+    return lambda e: f"{e.mean_terms()[term]:.4f}"
+
+
+def _evaluate_and_print(policy, strides: int, vref: float, gait, out: Path | None, targets: bool = False) -> bool:
+    """Print the evaluation of ``policy`` (a controller or a policy path) beside the baselines'; True
+    if it survived (and, with ``targets``, met them). ``out``: also write the JSON there (atomically)."""
+    from sebic.control import baseline_controllers, evaluate_controller, resolve
+
+    policy = resolve(policy, gait=gait) if isinstance(policy, str | Path) else policy
+    runs = [
+        evaluate_controller(c, strides, gait=gait, v_ref=vref) for c in (policy, *baseline_controllers(gait).values())
+    ]
+    rows = [
+        ("controller", lambda e: e.name),
+        ("strides", lambda e: f"{e.strides}/{e.requested}"),
+        ("ended by", lambda e: e.termination or "-"),
+        ("mean v (m/s)", lambda e: f"{e.mean_velocity:.4f}"),
+        ("v error", lambda e: f"{100 * (e.mean_velocity - e.v_ref) / e.v_ref:+.2f} %"),
+        ("stance fraction", lambda e: f"{100 * e.summary()['stance_fraction']:.1f} %"),
+        ("E_t (N s/m)", lambda e: f"{e.summary()['effort']:.3f}"),
+        ("friction demand", lambda e: f"{e.summary()['friction_demand']:.3f}"),
+        *((f"mean {t}", _term_getter(t)) for t in ("R_s", "R_f", "R_v", "R_e")),
+        ("return/stride (phase 3)", lambda e: f"{e.summary()['mean_return']:.4f}"),
+    ]
+    for label, get in rows:
+        typer.echo(f"{label:<24}" + "".join(f"{get(e):>16}" for e in runs))
+    for name, ok in runs[0].targets().items():
+        typer.echo(f"target: {name}: {'yes' if ok else 'NO'}")
+    if out is not None:
+        with writing(out):
+            out.parent.mkdir(parents=True, exist_ok=True)
+            atomic_write(out, json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
+        typer.echo(f"wrote {out}")
+    return all(runs[0].targets().values()) if targets else runs[0].survived
+
+
+@app.command()
+@command_contract
+def evaluate(
+    policy: Annotated[
+        Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the shipped policy.")
+    ] = None,
+    strides: Annotated[int, typer.Option("--strides", help="Strides to run from the baseline's fixed point.")] = 21,
+    vref: Annotated[float, typer.Option("--vref", help="Reference speed of the speed term (m/s).")] = 1.5,
+    out: Annotated[
+        Path | None, typer.Option("--out", help="JSON with the summaries and per-stride data (limit-cycle plots).")
+    ] = None,
+) -> None:
+    """Run a policy (and the open-loop and LQR baselines) for STRIDES strides and print its gait metrics.
+
+    Exit codes: 0 the policy ran every stride, 1 it fell or failed (reported), 2 a bad option or file.
+    """
+    from sebic.control import resolve
+    from sebic.optim import load_baseline
+
+    if strides < 1:
+        raise InputError(f"--strides must be positive, got {strides}")
+    positive_option("--vref", vref)
+    if out is not None:
+        check_file(out, "--out")
+    gait = load_baseline()
+    # the one policy loader of evaluate and robustness: sebic.control.resolve (.pt: sebic.rl.policy.read_policy)
+    with reading("the shipped RL policy" if policy is None else policy):
+        controller = resolve("rl" if policy is None else readable_file(policy, "POLICY", missing_ok=True), gait=gait)
+    survived = _evaluate_and_print(controller, strides, vref, gait, out)
+    if not survived:
+        raise typer.Exit(1)

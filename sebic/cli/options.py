@@ -1,0 +1,41 @@
+"""Option types and texts shared by the commands."""
+
+from __future__ import annotations
+
+from enum import StrEnum
+
+OVERWRITE_HELP = (
+    "Write into an --out folder that holds another command's outputs or files sebic did not write "
+    "(the old outputs its manifest lists are replaced; other files are left)."
+)
+
+
+class DataFormat(StrEnum):
+    """``sebic simulate --format``: :data:`sebic.model.scenario.FORMATS`."""
+
+    npz = "npz"
+    csv = "csv"
+
+
+class Method(StrEnum):
+    """``sebic optimise --method``: :data:`sebic.optim.baseline.METHODS`."""
+
+    simulator = "simulator"
+    collocation = "collocation"
+
+
+class Actuation(StrEnum):
+    """``sebic optimise --actuation``: :data:`sebic.model.actuation.ACTUATION_MODELS`."""
+
+    external = "external"
+    joint_torque = "joint_torque"
+
+
+class BoundSet(StrEnum):
+    """``sebic optimise --bounds``: :class:`~sebic.model.ActionBounds` or :meth:`~sebic.model.ActionBounds.hardware`."""
+
+    default = "default"
+    hardware = "hardware"
+
+
+# ---- the error contract -------------------------------------------------------------------------

@@ -1,0 +1,138 @@
+"""Studies and the report: ``robustness``, ``report``."""
+
+from __future__ import annotations
+
+from pathlib import Path
+from typing import Annotated
+
+import typer
+
+from sebic.cli.app import app
+from sebic.cli.contract import (
+    INPUT_ERRORS,
+    InputError,
+    check_jobs_option,
+    command_contract,
+    describe_error,
+    readable_file,
+    reading,
+    writing,
+)
+from sebic.cli.options import OVERWRITE_HELP
+from sebic.outputs import OutputFolder
+
+
+@app.command()
+@command_contract
+def robustness(
+    out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/robustness"),
+    quick: Annotated[
+        bool,
+        typer.Option(
+            "--quick", help="The quick protocol (33 strides, 12 pulses, limits to 0.02 BW): seconds instead of minutes."
+        ),
+    ] = False,
+    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
+    scheduler: Annotated[
+        str | None,
+        typer.Option(
+            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the study on that cluster."
+        ),
+    ] = None,
+    policy: Annotated[
+        str | None,
+        typer.Option(
+            "--policy",
+            help="RL policy file (.pt with its .json) to test "
+            "beside the baselines; default: the shipped policy (skipped with a note if there is "
+            "none); 'none': the baselines only.",
+        ),
+    ] = None,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
+) -> None:
+    """Robustness to horizontal pushes at the hip: the paper's Table 3 cases both ways, a pulse sweep and
+    the constant-push limits, for the open loop, the LQR stride feedback and the RL policy; writes
+    robustness.json, table3.csv, pulse_sweep.csv, push_limits.csv and figures/.
+
+    Exit codes: 0 done, 2 a bad option or --out, a policy file that cannot be loaded or does not walk,
+    or an unreachable scheduler (no results written).
+    """
+    from sebic.analysis.robustness import compute_robustness, save_results, summary_lines
+    from sebic.control import baseline_controllers
+    from sebic.report.robustness_figures import write_figures
+
+    n_jobs, scheduler = check_jobs_option(jobs, scheduler)
+    options = {"quick": quick, "policy": policy}
+    folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
+    controllers = list(baseline_controllers().values())
+    rl = _robustness_policy(policy)
+    if rl is not None:
+        controllers.append(rl)
+    with reading(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler
+        results = compute_robustness(controllers, quick, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
+    with folder, writing(out):
+        stage = folder.stage
+        staged = save_results(results, stage) + write_figures(results, stage / "figures")
+        paths = [folder.final(p) for p in staged]
+        folder.commit()
+    for line in summary_lines(results):
+        typer.echo(line)
+    typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(str(p.relative_to(out)) for p in paths)}")
+
+
+def _robustness_policy(policy: str | None):
+    """The RL controller of ``sebic robustness --policy``: None for 'none' or a missing shipped policy."""
+    from sebic.control import resolve
+
+    if policy is not None and policy.strip().lower() == "none":
+        return None
+    if policy is None:
+        try:
+            return resolve("rl")
+        except FileNotFoundError as exc:  # the shipped policy is optional here
+            typer.echo(
+                f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
+                "and installs it; --policy PATH tests another one.",
+                err=True,
+            )
+            return None
+        except INPUT_ERRORS as exc:
+            raise InputError(f"the shipped RL policy: {describe_error(exc)}") from None
+    with reading(f"--policy {policy}"):
+        return resolve(readable_file(Path(policy), "--policy", missing_ok=True))
+
+
+@app.command()
+@command_contract
+def report(
+    out: Annotated[Path, typer.Option("--out", help="Output folder.")] = Path("report"),
+    retrain: Annotated[
+        bool,
+        typer.Option(
+            "--retrain",
+            help="Train the policy anew (warm start from the baseline, "
+            "tens of minutes) instead of re-evaluating the shipped one.",
+        ),
+    ] = False,
+    jobs: Annotated[int, typer.Option("--jobs", help="Worker processes of the robustness study.")] = 2,
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+    overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
+) -> None:
+    """Write the report: report/index.html (self-contained) and report/report.md with figures.
+
+    By default it re-evaluates the shipped baseline and policy (a few minutes); --retrain trains first
+    (into OUT/training, a resumable run directory).
+
+    Exit codes: 0 written, 2 a bad option or --out (checked first; nothing written).
+    """
+    from sebic.report.build import build_report
+
+    n_jobs, _ = check_jobs_option(jobs)
+    options = {"retrain": retrain, "jobs": n_jobs}
+    folder = OutputFolder(out, "report", overwrite=overwrite, options=options, owned=("training",))
+    with folder, writing(out):
+        staged = build_report(out, progress=not quiet, retrain=retrain, n_jobs=n_jobs, stage=folder.stage)
+        paths = [folder.final(p) for p in staged]
+        folder.commit()
+    typer.echo(f"wrote {paths[1]} and {paths[0]} ({len(paths) - 2} figures)")
