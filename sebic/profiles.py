@@ -140,6 +140,14 @@ class Profile:
         if recorded != self.name:
             raise ValueError(f"{what} belongs to profile {recorded!r}, not to {self.name!r}")
 
+    def policy_path(self) -> Path:
+        """The shipped policy file of this profile (``FileNotFoundError`` if none is shipped)."""
+        if not self.policy:
+            raise FileNotFoundError(
+                f"profile {self.name!r} ships no policy yet (train one: sebic train --profile {self.name})"
+            )
+        return Path(str(resources.files("sebic").joinpath("data", self.policy)))
+
     def baseline_gait(self) -> Gait:
         """The shipped baseline gait of this profile (``ValueError`` if none is shipped)."""
         if not self.baseline:

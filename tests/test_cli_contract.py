@@ -120,6 +120,10 @@ CASES: list[tuple[str, list[str], str]] = [
     ("optimise-out-under-file", ["optimise", "--out", "{ws}/file/g.json"], "file/g.json"),
     ("optimise-figures-other", ["optimise", "--out", "{ws}/g.json"], "g_figures"),
     ("optimise-figures-foreign", ["optimise", "--out", "{ws}/f.json"], "f_figures"),
+    ("optimise-profile-unknown", ["optimise", "--profile", "fastest", "--out", "{ws}/g.json"], "--profile"),
+    ("optimise-profile-file-missing", ["optimise", "--profile", "{ws}/nope.toml"], "nope.toml"),
+    ("optimise-profile-file-bad", ["optimise", "--profile", "{ws}/list.json"], "list.json"),
+    ("optimise-profile-collocation", ["optimise", "--profile", "realisable", "--method", "collocation"], "method"),
     # passive: --grid, options, --out
     *_files(["passive", "--out", "{ws}/o"], "--grid", names=BAD_FILES),
     ("passive-vref", [*PAS, "--vref", "-1"], "--vref"),
@@ -132,6 +136,12 @@ CASES: list[tuple[str, list[str], str]] = [
     ("robustness-jobs", [*ROB, "--jobs", "0", "--policy", "none"], "--jobs"),
     ("robustness-scheduler", [*ROB, "--scheduler", " ", "--policy", "none"], "--scheduler"),
     *_outs([*ROB, "--policy", "none"]),
+    ("robustness-profile-unknown", [*ROB, "--profile", "fastest", "--policy", "none"], "--profile"),
+    (
+        "robustness-policy-other-profile",
+        [*ROB, "--profile", "realisable", "--policy", str(SHIPPED_POLICY)],
+        "belongs to profile 'paper'",
+    ),
     # train: --config, --warm-start, options, --out (the run directory: no manifest)
     *_files(["train", "--out", "{ws}/run"], "--config", names=BAD_FILES),
     *_files(["train", "--out", "{ws}/run"], "--warm-start", names=(*BAD_FILES, "noimpact.json")),
@@ -140,6 +150,14 @@ CASES: list[tuple[str, list[str], str]] = [
     ("train-strides", ["train", "--out", "{ws}/run", "--strides", "0"], "--strides"),
     ("train-seed", ["train", "--out", "{ws}/run", "--seed", "x"], "--seed"),
     *_outs(["train"], folder=False),
+    ("train-profile-unknown", ["train", "--profile", "fastest", "--out", "{ws}/run"], "--profile"),
+    ("evaluate-profile-unknown", ["evaluate", "--profile", "fastest"], "--profile"),
+    ("evaluate-profile-no-policy", ["evaluate", "--profile", "realisable"], "ships no policy"),
+    (
+        "evaluate-policy-other-profile",
+        ["evaluate", str(SHIPPED_POLICY), "--profile", "realisable"],
+        "belongs to profile 'paper'",
+    ),
     # evaluate: POLICY, options, --out (a file)
     *_files(["evaluate"], "", names=BAD_POLICIES),
     ("evaluate-strides", ["evaluate", "--strides", "0"], "--strides"),

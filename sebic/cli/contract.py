@@ -141,3 +141,11 @@ def check_jobs_option(jobs: int, scheduler: str | None = None) -> tuple[int, str
 
     with reading():
         return check_jobs(jobs, scheduler, owner="--jobs")
+
+
+def load_profile(spec: str):  # -> sebic.profiles.Profile (imported when run: it loads CasADi)
+    """The ``--profile`` option's profile; a bad name or file is an ``error:`` line naming it."""
+    from sebic import profiles
+
+    with reading("--profile"):
+        return profiles.load(spec)

@@ -13,25 +13,34 @@ from sebic.cli.contract import (
     InputError,
     check_jobs_option,
     command_contract,
+    load_profile,
     positive_option,
     readable_file,
     reading,
     writing,
 )
-from sebic.cli.options import OVERWRITE_HELP, Actuation, BoundSet, Method
+from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, Actuation, BoundSet, Method
 from sebic.outputs import MANIFEST, OutputFolder, atomic_path, check_file
 
 
 @app.command()
 @command_contract
 def optimise(
-    vref: Annotated[float, typer.Option("--vref", help="Mean forward speed (m/s).")] = 1.5,
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
+    vref: Annotated[
+        float | None, typer.Option("--vref", help="Mean forward speed (m/s; default: the profile's).")
+    ] = None,
     out: Annotated[Path, typer.Option("--out", help="Gait JSON to write (only on success).")] = Path("baseline.json"),
     method: Annotated[Method, typer.Option("--method", help="Optimiser.")] = Method.simulator,
-    actuation: Annotated[Actuation, typer.Option("--actuation", help="How the pulses act.")] = Actuation.external,
+    actuation: Annotated[
+        Actuation | None, typer.Option("--actuation", help="How the pulses act (default: the profile's).")
+    ] = None,
     bounds: Annotated[
-        BoundSet, typer.Option("--bounds", help="Action bounds (hardware: |A| <= 1.5 kN, pulses >= 10 ms).")
-    ] = BoundSet.default,
+        BoundSet | None,
+        typer.Option(
+            "--bounds", help="Action bounds (hardware: |A| <= 1.5 kN, pulses >= 10 ms; default: the profile's)."
+        ),
+    ] = None,
     codesign: Annotated[
         str,
         typer.Option(
@@ -45,31 +54,60 @@ def optimise(
 ) -> None:
     """Find the baseline gait: an optimal periodic gait of the simulator, its multipliers and LQR gain.
 
-    OUT and its figures folder OUT_figures/ are written together, only on success.
+    The profile gives the leg, the gait limits (the realisable profile's stance and friction limits
+    make the simulator method a constrained SQP) and the cold start; --actuation or --bounds change
+    the profile's leg (the gait then belongs to no profile, and starts from the survey's gait for
+    that actuation and bound set). OUT and its figures folder OUT_figures/ are written together,
+    only on success.
 
     Exit codes: 0 found, 1 no gait found (nothing written), 2 a bad option or --out (nothing written).
     """
-    from sebic.model import ActionBounds, ActuationParams, Leg
+    import dataclasses
+
+    from sebic.model import ActionBounds
     from sebic.optim import BaselineOptions, optimise_gait
 
-    positive_option("--vref", vref)
+    prof = load_profile(profile)
+    vref = prof.gait.v_ref if vref is None else positive_option("--vref", vref)
     if max_iter < 1:
         raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
     with reading():
-        box = ActionBounds.hardware() if bounds is BoundSet.hardware else ActionBounds()
-        leg = Leg(actuation=ActuationParams(model=actuation.value, bounds=box))
+        leg, guess, owner = prof.leg, prof.gait.start(), prof.name
+        if actuation is not None or bounds is not None:
+            act = leg.actuation
+            box = (
+                act.bounds
+                if bounds is None
+                else ActionBounds.hardware()
+                if bounds is BoundSet.hardware
+                else ActionBounds()
+            )
+            model = act.model if actuation is None else actuation.value
+            leg, guess, owner = leg.with_(actuation=dataclasses.replace(act, model=model, bounds=box)), None, None
         free = tuple(n.strip() for n in codesign.split(",") if n.strip())
-        options = BaselineOptions(v_ref=vref, method=method.value, free_passive=free, max_iter=max_iter)
+        common = {"v_ref": vref, "method": method.value, "free_passive": free, "max_iter": max_iter}
+        if prof.gait.limited and (method is not Method.simulator or free):
+            raise InputError(
+                f"--method {method.value}{' with --codesign' if free else ''} cannot keep the {prof.name} profile's "
+                "gait limits (stance, friction, peak force): only the simulator method without co-design does"
+            )
+        options = prof.gait.options(**common) if prof.gait.limited else BaselineOptions(**common)
     check_file(out, "--out")
     fig_dir = out.with_name(out.stem + "_figures")
-    settings = {"vref": vref, "method": method.value, "actuation": actuation.value, "out": out.name}
+    settings = {
+        "profile": prof.name,
+        "vref": vref,
+        "method": method.value,
+        "actuation": leg.actuation.model,
+        "out": out.name,
+    }
     fig_folder = None
     if figures or (fig_dir.is_dir() and (fig_dir / MANIFEST).is_file()):
         # --no-figures clears the figures of an earlier run, which would not match the new gait
         fig_folder = OutputFolder(
             fig_dir, "optimise", overwrite=overwrite, options=settings, option=f"--out {out}: its figures folder"
         )
-    gait = optimise_gait(leg, options, progress=not quiet)
+    gait = dataclasses.replace(optimise_gait(leg, options, guess=guess, progress=not quiet), profile=owner)
     if not gait.ok:
         typer.echo(f"FAILED: {gait.message}", err=True)
         raise typer.Exit(1)

@@ -9,7 +9,16 @@ from typing import Annotated
 import typer
 
 from sebic.cli.app import app
-from sebic.cli.contract import InputError, command_contract, positive_option, readable_file, reading, writing
+from sebic.cli.contract import (
+    InputError,
+    command_contract,
+    load_profile,
+    positive_option,
+    readable_file,
+    reading,
+    writing,
+)
+from sebic.cli.options import PROFILE_HELP
 from sebic.outputs import atomic_write, check_file, check_folder
 
 
@@ -23,12 +32,14 @@ def train(
             help="Run directory (created; an existing run with the same config resumes after its last finished stage).",
         ),
     ] = Path("runs/train"),
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
     phases: Annotated[str, typer.Option("--phases", help="Phases to train, e.g. 1,2,3.")] = "1,2,3",
     warm_start: Annotated[
         str,
         typer.Option(
             "--warm-start",
-            help="Gait JSON whose stride feedback warm-starts TD3 ('baseline' = the shipped one; 'none' = cold start).",
+            help="Gait JSON whose stride feedback warm-starts TD3 ('baseline' = the profile's shipped one; "
+            "'none' = cold start, around the profile's baseline).",
         ),
     ] = "baseline",
     strides: Annotated[
@@ -58,7 +69,6 @@ def train(
     import zipfile
 
     from sebic.model import serialisation
-    from sebic.optim import load_baseline
     from sebic.rl.config import TrainingConfig
     from sebic.rl.training import train_phases
 
@@ -79,12 +89,16 @@ def train(
                 cfg, phases=tuple(dataclasses.replace(p, max_strides=strides) for p in cfg.phases)
             )
         phase_list = _parse_phases(phases)
-    if warm_start == "none":
-        cfg, gait = dataclasses.replace(cfg, warm_start=None), load_baseline()
-    elif warm_start == "baseline":
-        gait = load_baseline()
+    prof = load_profile(profile)
+    if warm_start in ("none", "baseline"):
+        with reading("--profile"):
+            gait = prof.baseline_gait()
+        if warm_start == "none":
+            cfg = dataclasses.replace(cfg, warm_start=None)
     else:
         gait = _read_gait(Path(warm_start), "--warm-start")
+        with reading("--warm-start"):
+            prof.check(gait.profile, f"gait {warm_start}")
     # a bad phase list or config the trainer refuses, a run directory it cannot resume from
     kinds = (ValueError, OSError, KeyError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile)
     with reading(kinds=kinds):
@@ -175,8 +189,9 @@ def _evaluate_and_print(policy, strides: int, vref: float, gait, out: Path | Non
 @command_contract
 def evaluate(
     policy: Annotated[
-        Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the shipped policy.")
+        Path | None, typer.Argument(help="Policy file (.pt with its .json); default: the profile's shipped policy.")
     ] = None,
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
     strides: Annotated[int, typer.Option("--strides", help="Strides to run from the baseline's fixed point.")] = 21,
     vref: Annotated[float, typer.Option("--vref", help="Reference speed of the speed term (m/s).")] = 1.5,
     out: Annotated[
@@ -188,17 +203,20 @@ def evaluate(
     Exit codes: 0 the policy ran every stride, 1 it fell or failed (reported), 2 a bad option or file.
     """
     from sebic.control import resolve
-    from sebic.optim import load_baseline
 
     if strides < 1:
         raise InputError(f"--strides must be positive, got {strides}")
     positive_option("--vref", vref)
     if out is not None:
         check_file(out, "--out")
-    gait = load_baseline()
+    prof = load_profile(profile)
+    with reading("--profile"):
+        gait = prof.baseline_gait()
     # the one policy loader of evaluate and robustness: sebic.control.resolve (.pt: sebic.rl.policy.read_policy)
-    with reading("the shipped RL policy" if policy is None else policy):
-        controller = resolve("rl" if policy is None else readable_file(policy, "POLICY", missing_ok=True), gait=gait)
+    with reading(f"the {prof.name} profile's shipped policy" if policy is None else policy):
+        path = prof.policy_path() if policy is None else readable_file(policy, "POLICY", missing_ok=True)
+        controller = resolve(path, gait=gait)
+        prof.check(getattr(controller, "meta", {}).get("profile"), f"policy {path}")
     survived = _evaluate_and_print(controller, strides, vref, gait, out)
     if not survived:
         raise typer.Exit(1)

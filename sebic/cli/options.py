@@ -39,3 +39,9 @@ class BoundSet(StrEnum):
 
 
 # ---- the error contract -------------------------------------------------------------------------
+
+
+PROFILE_HELP = (
+    "Profile: a shipped name (paper: the paper's external force; realisable: joint torques, hardware bounds, "
+    "gait limits) or a .toml/.json profile file."
+)

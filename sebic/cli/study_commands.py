@@ -14,11 +14,12 @@ from sebic.cli.contract import (
     check_jobs_option,
     command_contract,
     describe_error,
+    load_profile,
     readable_file,
     reading,
     writing,
 )
-from sebic.cli.options import OVERWRITE_HELP
+from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP
 from sebic.outputs import OutputFolder
 
 
@@ -26,6 +27,7 @@ from sebic.outputs import OutputFolder
 @command_contract
 def robustness(
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/robustness"),
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
     quick: Annotated[
         bool,
         typer.Option(
@@ -63,14 +65,19 @@ def robustness(
     from sebic.report.robustness_figures import write_figures
 
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
-    options = {"quick": quick, "policy": policy}
+    prof = load_profile(profile)
+    with reading("--profile"):
+        gait = prof.baseline_gait()
+    options = {"profile": prof.name, "quick": quick, "policy": policy}
     folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
-    controllers = list(baseline_controllers().values())
-    rl = _robustness_policy(policy)
+    controllers = list(baseline_controllers(gait).values())
+    rl = _robustness_policy(policy, prof, gait)
     if rl is not None:
         controllers.append(rl)
     with reading(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler
-        results = compute_robustness(controllers, quick, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
+        results = compute_robustness(
+            controllers, quick, gait=gait, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet
+        )
     with folder, writing(out):
         stage = folder.stage
         staged = save_results(results, stage) + write_figures(results, stage / "figures")
@@ -81,7 +88,7 @@ def robustness(
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(str(p.relative_to(out)) for p in paths)}")
 
 
-def _robustness_policy(policy: str | None):
+def _robustness_policy(policy: str | None, prof, gait):  # sebic.profiles.Profile, sebic.optim.Gait
     """The RL controller of ``sebic robustness --policy``: None for 'none' or a missing shipped policy."""
     from sebic.control import resolve
 
@@ -89,7 +96,9 @@ def _robustness_policy(policy: str | None):
         return None
     if policy is None:
         try:
-            return resolve("rl")
+            controller = resolve(prof.policy_path(), gait=gait)
+            prof.check(getattr(controller, "meta", {}).get("profile"), f"the {prof.name} profile's policy")
+            return controller
         except FileNotFoundError as exc:  # the shipped policy is optional here
             typer.echo(
                 f"note: no shipped RL policy ({exc}); running the baselines only. `make policy` trains "
@@ -100,7 +109,9 @@ def _robustness_policy(policy: str | None):
         except INPUT_ERRORS as exc:
             raise InputError(f"the shipped RL policy: {describe_error(exc)}") from None
     with reading(f"--policy {policy}"):
-        return resolve(readable_file(Path(policy), "--policy", missing_ok=True))
+        controller = resolve(readable_file(Path(policy), "--policy", missing_ok=True), gait=gait)
+        prof.check(getattr(controller, "meta", {}).get("profile"), f"policy {policy}")
+        return controller
 
 
 @app.command()

@@ -26,7 +26,7 @@ from pathlib import Path
 
 import numpy as np
 
-from sebic.model import ActuationParams, GroundParams, HipSurfaceParams, Leg, LegParams, PassiveParams
+from sebic.model import ActionBounds, ActuationParams, GroundParams, HipSurfaceParams, Leg, LegParams, PassiveParams
 from sebic.model import validation as check
 from sebic.model.actuation import sigma_for_width
 from sebic.model.serialisation import from_dict, to_dict
@@ -349,6 +349,21 @@ def stride_metrics(leg: Leg, impact_state: np.ndarray, theta: np.ndarray) -> dic
     }
 
 
+def default_start(leg: Leg) -> tuple[np.ndarray, np.ndarray]:
+    """The simulator method's cold start for ``leg``: :data:`DEFAULT_GUESS` for the default actuation
+    and bounds; for another actuation model or the hardware bounds, the gait the shipped survey
+    (``sebic/data/gait_survey.json``) found for that model and bound set (a fixed point at 1.5 m/s)."""
+    act = leg.actuation
+    kind = "default" if act.bounds == ActionBounds() else "hardware" if act.bounds == ActionBounds.hardware() else None
+    if kind is None or (act.model == "external" and kind == "default"):
+        return DEFAULT_GUESS
+    survey = json.loads(files("sebic.data").joinpath("gait_survey.json").read_text())
+    for g in survey["gaits"]:
+        if g["model"] == act.model and g["bounds"] == kind:
+            return np.array(g["s"]), np.array(g["theta"])
+    return DEFAULT_GUESS
+
+
 def optimise_gait(
     leg: Leg | None = None,
     options: BaselineOptions | None = None,
@@ -359,7 +374,7 @@ def optimise_gait(
     """The baseline gait of ``leg`` at ``options.v_ref`` (see the module docstring)."""
     leg = leg or Leg()
     options = options or BaselineOptions()
-    default = DEFAULT_GUESS if options.method == "simulator" else KICK_GUESS
+    default = default_start(leg) if options.method == "simulator" else KICK_GUESS
     s0, th0 = guess if guess is not None else default
     s0 = check.vector("guess impact state", s0, 6)
     th0 = leg.actuation.bounds.clip(check.vector("guess theta", th0, 6))

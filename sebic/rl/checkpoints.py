@@ -102,6 +102,8 @@ class RunDirectory:
             raise ValueError(f"out_dir {self.path} exists and is not a directory")
         self.config = config
         self.phases = phases
+        #: The profile the gait belongs to (a gait made before profiles: the paper's), recorded in the outputs.
+        self.profile = gait.profile or "paper"
         identity = _normalised(
             {
                 "config": config.to_dict(),
@@ -254,6 +256,7 @@ class RunDirectory:
         """Write ``training.json``; copy the last phase's best policy to ``policy.pt``; returns its path."""
         summary = result.summary()
         summary["config"] = self.config.to_dict()
+        summary["profile"] = self.profile
         (self.path / "training.json").write_text(json.dumps(summary, indent=1) + "\n")
         if not result.phases:
             return None
@@ -264,5 +267,6 @@ class RunDirectory:
         shutil.copyfile(best, target)
         meta = json.loads(best.with_suffix(".json").read_text())
         meta["training"] = {"config": self.config.to_dict(), "phases": [p.phase for p in result.phases]}
+        meta["profile"] = self.profile
         target.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
         return target

@@ -201,7 +201,8 @@ class PushLimit:
 class RobustnessResults:
     """The robustness study: the paper's ``cases`` (series kept; :meth:`table3_rows`), the pulse
     ``sweep`` (or None), the constant-push ``limits``, the ``protocol``, ``body_weight`` (N), whether
-    it was the ``quick`` variant, and ``timings`` (s)."""
+    it was the ``quick`` variant, ``timings`` (s) and the ``profile`` of the gait it was run on (None:
+    older results)."""
 
     protocol: RobustnessProtocol
     body_weight: float
@@ -211,6 +212,7 @@ class RobustnessResults:
     limits: tuple[PushLimit, ...]
     quick: bool = False
     timings: dict[str, float] = field(default_factory=dict)
+    profile: str | None = None
 
     def table3_rows(self) -> list[Table3Row]:
         order = {k: i for i, k in enumerate(PAPER_PUSHES)}
@@ -231,6 +233,7 @@ class RobustnessResults:
             "controllers": list(self.controllers),
             "quick": self.quick,
             "timings": dict(self.timings),
+            "profile": self.profile,
             "table3": [r.to_dict() for r in self.table3_rows()],
             "paper_table3": PAPER_TABLE3,
             "cases": [c.to_dict() for c in self.cases],
@@ -255,6 +258,7 @@ class RobustnessResults:
             limits=tuple(PushLimit.from_dict(lim) for lim in data["limits"]),
             quick=bool(data["quick"]),
             timings={k: float(v) for k, v in data["timings"].items()},
+            profile=data.get("profile"),
         )
 
     @classmethod

@@ -362,5 +362,13 @@ def compute_robustness(
     timings["constant-push limits"] = time.perf_counter() - t
     timings["total"] = sum(timings.values())
     return RobustnessResults(
-        protocol, gait.leg.body_weight, tuple(c.name for c in ctrls), cases, sweep, limits, bool(quick), timings
+        protocol,
+        gait.leg.body_weight,
+        tuple(c.name for c in ctrls),
+        cases,
+        sweep,
+        limits,
+        bool(quick),
+        timings,
+        gait.profile or "paper",
     )
