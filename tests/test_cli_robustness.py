@@ -129,7 +129,7 @@ class Recorder:
     def __init__(self) -> None:
         self.calls: list[dict] = []
 
-    def __call__(self, controllers, quick=False, *, n_jobs=2, scheduler=None, progress=True):
+    def __call__(self, controllers, quick=False, *, gait=None, n_jobs=2, scheduler=None, progress=True):
         self.calls.append(
             {
                 "quick": quick,
@@ -155,12 +155,12 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
         asked.append(path)
         return PolicyController.load(walking_policy)
 
-    monkeypatch.setattr(policy_module, "load_policy", shipped)
+    monkeypatch.setattr(policy_module, "read_policy", shipped)
     res = CliRunner().invoke(
         app, ["robustness", "--out", str(tmp_path / "a"), "--jobs", "3", "--scheduler", "tcp://example:8786"]
     )
     assert res.exit_code == 0, res.output
-    assert asked == [None]
+    assert [Path(p).name for p in asked] == ["policy.pt"]  # the paper profile's shipped policy
     assert rec.calls[-1] == {
         "quick": False,
         "n_jobs": 3,
@@ -172,7 +172,7 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
     def missing(path: object = None) -> PolicyController:
         raise FileNotFoundError("no policy file at sebic/data/policy.pt")
 
-    monkeypatch.setattr(policy_module, "load_policy", missing)
+    monkeypatch.setattr(policy_module, "read_policy", missing)
     res = CliRunner().invoke(app, ["robustness", "--out", str(tmp_path / "b"), "--quick"])
     assert res.exit_code == 0, res.output
     assert "note: no shipped RL policy" in res.stderr and "make policy" in res.stderr

@@ -7,7 +7,7 @@ from typer.testing import CliRunner
 from sebic.cli import app
 from sebic.model import ActuationParams, Leg
 from sebic.optim import BaselineOptions, Gait, load_baseline, optimise_gait, simulate_strides
-from sebic.optim.baseline import stride_metrics
+from sebic.optim.baseline import DEFAULT_GUESS, stride_metrics
 
 
 @pytest.fixture(scope="module")
@@ -90,13 +90,14 @@ def test_warm_started_resolve_at_another_speed(shipped):
 
 
 def test_a_failed_search_is_a_status_and_is_never_written(tmp_path):
-    leg = Leg(actuation=ActuationParams(model="joint_torque"))  # the default guess does not hop with it
-    g = optimise_gait(leg, BaselineOptions(max_iter=2))
+    leg = Leg(actuation=ActuationParams(model="joint_torque"))  # the external model's gait does not hop with it
+    g = optimise_gait(leg, BaselineOptions(max_iter=2), guess=DEFAULT_GUESS)
     assert not g.ok and "no gait" in g.message
     with pytest.raises(ValueError, match="failed gait"):
         g.save(tmp_path / "bad.json")
     out = tmp_path / "cli.json"
-    result = CliRunner().invoke(app, ["optimise", "--actuation", "joint_torque", "--out", str(out), "--quiet"])
+    args = ["optimise", "--actuation", "joint_torque", "--vref", "20", "--out", str(out), "--quiet"]
+    result = CliRunner().invoke(app, args)  # from the survey's joint-torque gait: 20 m/s is out of reach
     assert result.exit_code == 1
     assert not out.exists()
 

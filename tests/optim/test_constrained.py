@@ -47,5 +47,6 @@ def test_options_refuse_constraints_where_they_cannot_apply() -> None:
         BaselineOptions(method="collocation", constraints=GaitConstraints.paper_like())
     with pytest.raises(ValueError, match="max_peak_bw must be positive"):
         BaselineOptions(max_peak_bw=0.0)
-    assert profiles.load("realisable").gait.options().constraints == GaitConstraints.paper_like()
+    limits = GaitConstraints(stance_fraction=(0.3, 0.6), max_friction=0.8, friction="ground")
+    assert profiles.load("realisable").gait.options().constraints == limits
     assert profiles.load("paper").gait.options() == BaselineOptions()
