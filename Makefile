@@ -44,8 +44,10 @@ derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 report: $(STAMP) ## Build the report into report/
 	$(VENV)/bin/sebic report --out report
 
-baseline: $(STAMP) ## Regenerate the shipped baseline, co-designed gait and passive sweep (sebic/data/*.json)
+baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed family, co-designed gait and passive sweep
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
+	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/baseline_realisable.json --no-figures
+	$(VENV)/bin/sebic family --profile paper --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_paper.json --quiet
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json

@@ -124,6 +124,12 @@ CASES: list[tuple[str, list[str], str]] = [
     ("optimise-profile-file-missing", ["optimise", "--profile", "{ws}/nope.toml"], "nope.toml"),
     ("optimise-profile-file-bad", ["optimise", "--profile", "{ws}/list.json"], "list.json"),
     ("optimise-profile-collocation", ["optimise", "--profile", "realisable", "--method", "collocation"], "method"),
+    ("family-speeds-reversed", ["family", "--speeds", "2:1:0.1"], "--speeds"),
+    ("family-speeds-text", ["family", "--speeds", "fast"], "--speeds"),
+    ("family-speeds-negative", ["family", "--speeds", "1.0,-1"], "--speeds"),
+    ("family-max-iter", ["family", "--max-iter", "0"], "--max-iter"),
+    ("family-profile", ["family", "--profile", "fastest"], "--profile"),
+    ("family-out-dir", ["family", "--speeds", "1.5", "--out", "{ws}/adir"], "adir"),
     # passive: --grid, options, --out
     *_files(["passive", "--out", "{ws}/o"], "--grid", names=BAD_FILES),
     ("passive-vref", [*PAS, "--vref", "-1"], "--vref"),

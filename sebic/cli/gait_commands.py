@@ -1,8 +1,9 @@
-"""Commands of the optimiser: ``optimise``, ``passive``."""
+"""Commands of the optimiser: ``optimise``, ``passive``, ``family``."""
 
 from __future__ import annotations
 
 import contextlib
+import math
 from pathlib import Path
 from typing import Annotated
 
@@ -20,7 +21,7 @@ from sebic.cli.contract import (
     writing,
 )
 from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, Actuation, BoundSet, Method
-from sebic.outputs import MANIFEST, OutputFolder, atomic_path, check_file
+from sebic.outputs import MANIFEST, OutputFolder, atomic_path, atomic_write, check_file
 
 
 @app.command()
@@ -184,4 +185,56 @@ def passive(
         typer.echo(line)
     typer.echo(f"wrote {len(paths)} files to {out}: {', '.join(p.name for p in paths)}")
     if not table.ok_rows():
+        raise typer.Exit(1)
+
+
+def _speeds(text: str) -> list[float]:
+    """``LOW:HIGH:STEP`` (inclusive) or a comma-separated list, in m/s."""
+    with reading("--speeds"):
+        if ":" in text:
+            low, high, step = (float(x) for x in text.split(":"))
+            if not (0 < low <= high and step > 0) or (high - low) / step > 1000:
+                raise ValueError(f"expected LOW:HIGH:STEP with 0 < LOW <= HIGH, STEP > 0, got {text!r}")
+            n = int(round((high - low) / step))
+            return [round(low + i * step, 10) for i in range(n + 1)]
+        values = [float(x) for x in text.split(",") if x.strip()]
+        if not values or any(not (math.isfinite(v) and v > 0) for v in values):
+            raise ValueError(f"expected positive speeds, got {text!r}")
+        return values
+
+
+@app.command()
+@command_contract
+def family(
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
+    speeds: Annotated[str, typer.Option("--speeds", help="LOW:HIGH:STEP or a list, m/s.")] = "0.5:2.5:0.1",
+    max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations per speed.")] = 10,
+    out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("speed_family.json"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+) -> None:
+    """The profile's optimal gait at each speed, continued from its baseline (a speed family).
+
+    Exit codes: 0 written (failed speeds are rows with their reason), 1 no speed solved, 2 a bad
+    option, profile or --out (nothing written).
+    """
+    import dataclasses
+    import json
+
+    from sebic.optim.speed_family import speed_family
+
+    values = _speeds(speeds)
+    if max_iter < 1:
+        raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
+    prof = load_profile(profile)
+    with reading("--profile"):
+        gait = prof.baseline_gait()
+    check_file(out, "--out")
+    options = dataclasses.replace(gait.options, max_iter=max_iter)
+    fam = speed_family(gait, values, options=options, progress=not quiet)
+    with writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, json.dumps(fam.to_dict(), indent=1) + "\n")
+    ok = len(fam.ok_rows())
+    typer.echo(f"{ok}/{len(values)} speeds solved in {fam.wall_time:.0f} s -> {out}")
+    if ok == 0:
         raise typer.Exit(1)
