@@ -52,13 +52,18 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
 
-policy: $(STAMP) ## Retrain the shipped policy and its training logs (sebic/data/policy.*, training_*.json)
+policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their training logs (sebic/data/policy*, training_*.json)
 	rm -rf runs/policy runs/policy-cold
 	$(VENV)/bin/sebic train --out runs/policy --quiet || test $$? -eq 1
 	$(VENV)/bin/sebic train --out runs/policy-cold --warm-start none --quiet || test $$? -eq 1
 	cp runs/policy/policy.pt runs/policy/policy.json sebic/data/
 	cp runs/policy/training.json sebic/data/training_warm.json
 	cp runs/policy-cold/training.json sebic/data/training_cold.json
+	rm -rf runs/policy-realisable
+	$(VENV)/bin/sebic train --profile realisable --out runs/policy-realisable --quiet || test $$? -eq 1
+	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
+	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
+	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

@@ -27,6 +27,7 @@ of another profile.
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from dataclasses import dataclass, field
 from importlib import resources
@@ -154,7 +155,7 @@ class Profile:
             raise ValueError(f"profile {self.name!r} ships no baseline gait yet")
         gait = Gait.load(resources.files("sebic").joinpath("data", self.baseline))
         self.check(gait.profile, f"sebic/data/{self.baseline}")
-        return gait
+        return gait if gait.profile is not None else dataclasses.replace(gait, profile=self.name)
 
 
 def available() -> tuple[str, ...]:

@@ -46,3 +46,19 @@ def test_a_failing_speed_stops_that_direction(monkeypatch: pytest.MonkeyPatch) -
     assert 1.65 in calls  # the failed step was halved before giving up
     with pytest.raises(ValueError, match="speeds must be positive"):
         speed_family(gait, [0.0])
+
+
+def test_the_shipped_family_is_what_it_says() -> None:
+    """sebic/data/speed_family_paper.json: 0.5 to 2.5 m/s, every speed solved, rows re-simulated at random."""
+    import json
+    from importlib.resources import files
+
+    fam = SpeedFamily.from_dict(json.loads(files("sebic.data").joinpath("speed_family_paper.json").read_text()))
+    gait = load_baseline()
+    assert fam.profile == "paper" and [r["v_ref"] for r in fam.rows] == [round(0.5 + 0.1 * i, 1) for i in range(21)]
+    assert all(r["ok"] for r in fam.rows)
+    for row in (fam.rows[0], fam.rows[10], fam.rows[-1]):
+        s, th = np.array(row["impact_state"]), np.array(row["theta"])
+        r = gait.leg.stride(s, th)
+        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-8
+        assert r.mean_velocity == pytest.approx(row["v_ref"], rel=1e-4) and r.effort == pytest.approx(row["effort"])
