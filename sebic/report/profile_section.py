@@ -9,6 +9,7 @@ from importlib.resources import files
 import numpy as np
 
 from sebic import profiles
+from sebic.control import evaluate_controller, resolve
 from sebic.optim.speed_family import SpeedFamily
 from sebic.report.document import Document
 from sebic.report.speed_figures import speed_family_figure
@@ -41,6 +42,33 @@ def baseline_rows() -> list[dict]:
                 "violations": p.gait.constraints().violations(p.leg, gait.impact_state, gait.theta),
             }
         )
+    return rows
+
+
+def policy_table() -> list[str]:
+    """Markdown rows: each profile's shipped policy and LQR evaluated from its baseline (100 strides)."""
+    rows = [
+        "| profile | controller | strides | mean v (m/s) | stance % (force-bearing %) | E_t (N s/m) "
+        "| friction demand: contact / ground (max) | peak ground force (BW) |",
+        "|---|---|---|---|---|---|---|---|",
+    ]
+    for name in profiles.available():
+        p = profiles.load(name)
+        gait = p.baseline_gait()
+        try:
+            policy = resolve(p.policy_path(), gait=gait)
+        except FileNotFoundError:
+            policy = None
+        for ctrl in (policy, resolve("lqr", gait=gait)):
+            if ctrl is None:
+                continue
+            ev = evaluate_controller(ctrl, 100, gait=gait)
+            s = ev.summary()
+            rows.append(
+                f"| {name} | {ctrl.name} | {ev.strides}/{ev.requested} | {s['mean_velocity']:.3f} "
+                f"| {100 * s['stance_fraction']:.1f} ({100 * s['bearing_fraction']:.1f}) | {s['effort']:.2f} "
+                f"| {s['friction_demand']:.3f} / {s['ground_friction_demand']:.3f} | {s['peak_ground_bw']:.1f} |"
+            )
     return rows
 
 
@@ -81,6 +109,12 @@ def add_profile_section(doc: Document) -> dict[str, float]:
         "the external model); *ground* values are the ground's own force, also at located events such as a slip "
         "(the physical ones); force-bearing stance is the time the ground carries more than 10 % BW:\n\n"
         + "\n".join(table)
+    )
+    doc.add(
+        "Each profile's shipped policy, 100 strides from its baseline's fixed point (`sebic evaluate --profile "
+        "NAME --strides 100`), against the baseline's LQR. The realisable profile asks for the ground's friction "
+        "demand to stay at 0.8; a policy that lets the foot slip under load reaches mu_stick = 0.9:\n\n"
+        + "\n".join(policy_table())
     )
     families = shipped_families()
     if families:
