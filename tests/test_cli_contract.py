@@ -158,7 +158,7 @@ CASES: list[tuple[str, list[str], str]] = [
     *_outs(["train"], folder=False),
     ("train-profile-unknown", ["train", "--profile", "fastest", "--out", "{ws}/run"], "--profile"),
     ("evaluate-profile-unknown", ["evaluate", "--profile", "fastest"], "--profile"),
-    ("evaluate-profile-no-policy", ["evaluate", "--profile", "realisable"], "ships no policy"),
+    ("evaluate-profile-file-bad", ["evaluate", "--profile", "{ws}/list.json"], "list.json"),
     (
         "evaluate-policy-other-profile",
         ["evaluate", str(SHIPPED_POLICY), "--profile", "realisable"],
