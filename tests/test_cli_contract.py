@@ -105,6 +105,7 @@ CASES: list[tuple[str, list[str], str]] = [
     # simulate: CONFIG, options, --out
     *_files(["simulate", "--out", "{ws}/o"], "", names=(*BAD_FILES, "scenario.yaml")),
     ("simulate-no-config", ["simulate"], "config"),
+    ("simulate-profile", [*SIM, "--profile", "fastest"], "--profile"),
     ("simulate-format", [*SIM, "--format", "xlsx"], "--format"),
     ("simulate-unknown-option", [*SIM, "--frobnicate"], "--frobnicate"),
     *_outs(SIM),
@@ -174,6 +175,7 @@ CASES: list[tuple[str, list[str], str]] = [
     ("report-jobs", ["report", "--jobs", "0", "--out", "{ws}/rep"], "--jobs"),
     *_outs(["report"]),
     # export: outputs, options
+    ("export-profile", ["export", "--mjcf", "{ws}/leg.xml", "--profile", "{ws}/list.json"], "list.json"),
     ("export-nothing", ["export"], "--mjcf"),
     ("export-mjcf-dir", ["export", "--mjcf", "{ws}/adir"], "adir"),
     ("export-mjcf-under-file", ["export", "--mjcf", "{ws}/file/leg.xml"], "file/leg.xml"),

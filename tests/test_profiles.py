@@ -74,3 +74,14 @@ def test_profile_files(tmp_path: Path) -> None:
         profiles.load("fast")
     with pytest.raises(ValueError, match="no such file"):
         profiles.load(tmp_path / "missing.toml")
+
+
+def test_a_scenario_takes_the_profile_for_what_it_does_not_set(tmp_path: Path) -> None:
+    from sebic.model.scenario import load_scenario
+
+    path = tmp_path / "drop.toml"
+    path.write_text('kind = "drop"\n[ground]\nmu_slide = 0.7\n')
+    real = profiles.load("realisable")
+    sc = load_scenario(path, base=real.leg)
+    assert sc.actuation == real.leg.actuation and sc.ground.mu_slide == 0.7  # the file's own value wins
+    assert load_scenario(path).actuation == ActuationParams()  # no base: sebic's defaults

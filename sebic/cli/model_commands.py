@@ -9,8 +9,8 @@ from typing import Annotated
 import typer
 
 from sebic.cli.app import app
-from sebic.cli.contract import InputError, command_contract, readable_file, reading, writing
-from sebic.cli.options import OVERWRITE_HELP, DataFormat
+from sebic.cli.contract import InputError, command_contract, load_profile, readable_file, reading, writing
+from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, DataFormat
 from sebic.outputs import OutputFolder, atomic_path, check_file
 
 
@@ -35,6 +35,9 @@ def derive(check: bool = typer.Option(False, "--check", help="Exit non-zero if g
 @command_contract
 def simulate(
     config: Annotated[Path, typer.Argument(help="Scenario file (.toml or .json): kind 'drop' or 'strides'.")],
+    profile: Annotated[
+        str, typer.Option("--profile", help=PROFILE_HELP + " It gives the model components the file does not set.")
+    ] = "paper",
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/simulate"),
     fmt: Annotated[DataFormat, typer.Option("--format", help="Data format.")] = DataFormat.npz,
     animate: Annotated[bool, typer.Option("--animate/--no-animate", help="Also write animation.gif.")] = False,
@@ -48,9 +51,10 @@ def simulate(
     """
     from sebic.model.scenario import load_scenario, run_scenario, save_data
 
+    prof = load_profile(profile)
     with reading(config):
-        scenario = load_scenario(readable_file(config, "CONFIG"))
-    options = {"config": config, "format": fmt.value, "animate": animate}
+        scenario = load_scenario(readable_file(config, "CONFIG"), base=prof.leg)
+    options = {"config": config, "profile": prof.name, "format": fmt.value, "animate": animate}
     folder = OutputFolder(out, "simulate", overwrite=overwrite, options=options)
 
     from sebic.report import leg_figures
@@ -115,12 +119,12 @@ def export(
         Path | None, typer.Option("--urdf", help="Write the leg as URDF here (no springs: URDF has none).")
     ] = None,
     timestep: Annotated[float, typer.Option("--timestep", help="MuJoCo's fixed RK4 step (s).")] = 1e-4,
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
 ) -> None:
-    """Export the leg (paper defaults, free flight: no ground, pulses, hip surface) as MJCF and/or URDF.
+    """Export the profile's leg (free flight: no ground, pulses, hip surface) as MJCF and/or URDF.
 
     Exit codes: 0 written, 2 no output given or a bad option or output path (nothing written).
     """
-    from sebic.model import Leg
     from sebic.model.mjcf import leg_mjcf, leg_urdf
 
     outputs = [(p, kind) for p, kind in ((mjcf, "mjcf"), (urdf, "urdf")) if p is not None]
@@ -130,8 +134,8 @@ def export(
         raise InputError(f"--mjcf and --urdf name the same file {mjcf}")
     for path, kind in outputs:
         check_file(path, f"--{kind}", create_parents=False)
+    leg = load_profile(profile).leg
     with reading("--timestep"):
-        leg = Leg()
         texts = [leg_mjcf(leg, timestep=timestep) if kind == "mjcf" else leg_urdf(leg) for _, kind in outputs]
     # both files are written under temporary names first, then renamed: both or neither
     names = " and ".join(str(path) for path, _ in outputs)

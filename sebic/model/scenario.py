@@ -215,10 +215,16 @@ class Scenario:
         )
 
 
-def load_scenario(path: str | Path) -> Scenario:
-    """Read a :class:`Scenario` from ``.toml``/``.json``; ``ValueError`` with a one-line reason naming the file."""
+def load_scenario(path: str | Path, base: Leg | None = None) -> Scenario:
+    """Read a :class:`Scenario` from ``.toml``/``.json``; ``ValueError`` with a one-line reason naming the file.
+
+    ``base`` (e.g. a profile's leg) gives the model components the file does not set (default: sebic's defaults).
+    """
     path = Path(path)
     data = read_table(path)  # its errors already name the file
+    if base is not None:
+        for name in ("leg", "passive", "ground", "surface", "actuation", "settings"):
+            data.setdefault(name, to_dict(getattr(base, name)))
     try:
         for name, _ in (*_COMPONENTS, ("strides", StrideSpec)):
             value = data.get(name, {})
