@@ -4,34 +4,17 @@ from __future__ import annotations
 
 import math
 
-import numpy as np
 import pytest
 
 from sebic.control.episode import EpisodeProgress, score_stride
 from sebic.control.rewards import reward_terms
 from sebic.model import Status, StrideResult
+from tests.synthetic import synthetic_stride
 
 
 def _stride(**changes: object) -> StrideResult:
-    """A synthetic stride: 0.5 m at 1.2 m/s, 0.2 N s of hip-surface push, E_t = 20 N s/m."""
-    fields = dict(
-        status=Status.OK,
-        impact_state=np.zeros(6),
-        state=np.zeros(8),
-        stride_time=0.4,
-        stance_time=0.1,
-        stride_length=0.5,
-        mean_velocity=1.2,
-        int_actuation=10.0,
-        int_hip_surface=0.2,
-        actuation_work=0.0,
-        peak_friction=0.5,
-        peak_grf=100.0,
-        peak_actuation=1000.0,
-        events=4,
-    )
-    fields.update(changes)
-    return StrideResult(**fields)
+    """A synthetic stride with 0.2 N s of hip-surface push (:func:`tests.synthetic.synthetic_stride`)."""
+    return synthetic_stride(**{"int_hip_surface": 0.2, **changes})
 
 
 @pytest.mark.parametrize("status", [Status.FELL, Status.DIVERGED, Status.NO_LIFTOFF, Status.TIMEOUT])

@@ -12,6 +12,7 @@ from stable_baselines3.common.env_checker import check_env as sb3_check_env
 from sebic.model import HipDisturbance, SquarePulse, Status, StrideResult
 from sebic.optim import load_baseline
 from sebic.rl import PHASES, EnvConfig, RewardWeights, SebicEnv, SebicVecEnv, reward_terms, total
+from tests.synthetic import synthetic_stride
 
 QUIET = EnvConfig(reset_noise=(0.0,) * 6)  # starts exactly at the baseline fixed point
 NO_PUSH = np.array([0.0, -1.0, 0.0, 0.0, 0.0, 0.0], dtype=np.float32)  # A_x = A_y = 0: the stance never ends
@@ -28,26 +29,9 @@ def make(gait, config: EnvConfig = QUIET) -> SebicEnv:
     return SebicEnv(config, gait=gait)
 
 
-def stride(**changes) -> StrideResult:
-    """A synthetic ok stride: 0.5 m at 1.2 m/s, no surface contact, E_t = 10 / 0.5 = 20 N s/m."""
-    fields = dict(
-        status=Status.OK,
-        impact_state=np.zeros(6),
-        state=np.zeros(8),
-        stride_time=0.4,
-        stance_time=0.1,
-        stride_length=0.5,
-        mean_velocity=1.2,
-        int_actuation=10.0,
-        int_hip_surface=0.0,
-        actuation_work=0.0,
-        peak_friction=0.5,
-        peak_grf=100.0,
-        peak_actuation=1000.0,
-        events=4,
-    )
-    fields.update(changes)
-    return StrideResult(**fields)
+def stride(**changes: object) -> StrideResult:
+    """A synthetic ok stride (:func:`tests.synthetic.synthetic_stride`)."""
+    return synthetic_stride(**changes)
 
 
 def near_baseline(env: SebicEnv, rng: np.random.Generator, scale: float = 0.3) -> np.ndarray:
