@@ -90,6 +90,7 @@ def train(
             )
         phase_list = _parse_phases(phases)
     prof = load_profile(profile)
+    cfg = cfg.for_profile(prof)
     if warm_start in ("none", "baseline"):
         with reading("--profile"):
             gait = prof.baseline_gait()
@@ -114,7 +115,7 @@ def train(
     typer.echo(f"{result.seconds:.0f} s ({100 * share:.1f} % simulating); policy: {result.best_policy}")
     if result.best_policy is None:
         raise typer.Exit(1)
-    if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True):
+    if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True, spec=prof.gait):
         raise typer.Exit(1)
 
 
@@ -152,9 +153,12 @@ def _term_getter(term: str):
     return lambda e: f"{e.mean_terms()[term]:.4f}"
 
 
-def _evaluate_and_print(policy, strides: int, vref: float, gait, out: Path | None, targets: bool = False) -> bool:
+def _evaluate_and_print(
+    policy, strides: int, vref: float, gait, out: Path | None, targets: bool = False, spec=None
+) -> bool:
     """Print the evaluation of ``policy`` (a controller or a policy path) beside the baselines'; True
-    if it survived (and, with ``targets``, met them). ``out``: also write the JSON there (atomically)."""
+    if it survived (and, with ``targets``, met them: the profile's too, given its gait ``spec``, with
+    E_t against the gait's). ``out``: also write the JSON there (atomically)."""
     from sebic.control import baseline_controllers, evaluate_controller, resolve
 
     policy = resolve(policy, gait=gait) if isinstance(policy, str | Path) else policy
@@ -169,20 +173,25 @@ def _evaluate_and_print(policy, strides: int, vref: float, gait, out: Path | Non
         ("v error", lambda e: f"{100 * (e.mean_velocity - e.v_ref) / e.v_ref:+.2f} %"),
         ("stance fraction", lambda e: f"{100 * e.summary()['stance_fraction']:.1f} %"),
         ("E_t (N s/m)", lambda e: f"{e.summary()['effort']:.3f}"),
-        ("friction demand", lambda e: f"{e.summary()['friction_demand']:.3f}"),
+        ("friction (contact)", lambda e: f"{e.summary()['friction_demand']:.3f}"),
+        ("friction (ground)", lambda e: f"{e.summary()['ground_friction_demand']:.3f}"),
+        ("bearing stance", lambda e: f"{100 * e.summary()['bearing_fraction']:.1f} %"),
+        ("peak ground (BW)", lambda e: f"{e.summary()['peak_ground_bw']:.2f}"),
         *((f"mean {t}", _term_getter(t)) for t in ("R_s", "R_f", "R_v", "R_e")),
         ("return/stride (phase 3)", lambda e: f"{e.summary()['mean_return']:.4f}"),
     ]
     for label, get in rows:
         typer.echo(f"{label:<24}" + "".join(f"{get(e):>16}" for e in runs))
-    for name, ok in runs[0].targets().items():
+    effort = gait.metrics.get("effort") if spec is not None else None
+    goals = runs[0].targets(spec, effort)
+    for name, ok in goals.items():
         typer.echo(f"target: {name}: {'yes' if ok else 'NO'}")
     if out is not None:
         with writing(out):
             out.parent.mkdir(parents=True, exist_ok=True)
             atomic_write(out, json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
         typer.echo(f"wrote {out}")
-    return all(runs[0].targets().values()) if targets else runs[0].survived
+    return all(goals.values()) if targets else runs[0].survived
 
 
 @app.command()
@@ -217,6 +226,6 @@ def evaluate(
         path = prof.policy_path() if policy is None else readable_file(policy, "POLICY", missing_ok=True)
         controller = resolve(path, gait=gait)
         prof.check(getattr(controller, "meta", {}).get("profile"), f"policy {path}")
-    survived = _evaluate_and_print(controller, strides, vref, gait, out)
+    survived = _evaluate_and_print(controller, strides, vref, gait, out, spec=prof.gait)
     if not survived:
         raise typer.Exit(1)

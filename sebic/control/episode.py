@@ -4,8 +4,13 @@ The learning environment (:class:`sebic.rl.SebicEnv`) and the controller evaluat
 (:func:`sebic.control.evaluate_controller`) both score strides through :func:`score_stride`, so the
 reward terms and terminations of an evaluation are exactly those of training.
 
-A stride *terminates* the episode when its status is not ``ok`` (``"status"``) or when its
-``int f_v dt`` (the virtual hip surface's push, N s) exceeds ``f_v_limit`` (``"f_v_limit"``).
+A stride *terminates* the episode when its status is not ``ok`` (``"status"``), when its
+``int f_v dt`` (the virtual hip surface's push, N s) exceeds ``f_v_limit`` (``"f_v_limit"``), or
+when its friction demand exceeds ``max_friction`` (``"friction"``: the foot would slip on a ground
+of that friction coefficient). ``friction`` names the demand: ``"contact"``, the force on the foot
+from below at step ends (``StrideResult.peak_friction``), or ``"ground"``, the ground's own
+``|F_x| / F_y`` at step ends and located events (``StrideResult.ground_friction``). The paper's
+reward has no friction limit (``max_friction = inf``); the realisable profile sets its ``0.8``.
 """
 
 from __future__ import annotations
@@ -18,7 +23,11 @@ from sebic.control.rewards import RewardWeights, reward_terms, total
 from sebic.model import StrideResult
 
 #: Reasons an episode ends early, as :attr:`ScoredStride.termination` gives them ("" = it goes on).
-TERMINATIONS: tuple[str, ...] = ("", "status", "f_v_limit")
+TERMINATIONS: tuple[str, ...] = ("", "status", "f_v_limit", "friction")
+#: Which friction demand ``max_friction`` limits.
+FRICTION_MEASURES: tuple[str, ...] = ("contact", "ground")
+#: Relative slack of the friction test (a gait held exactly at the limit passes).
+FRICTION_RTOL = 1e-9
 
 
 @dataclass
@@ -52,6 +61,8 @@ def score_stride(
     v_ref: float,
     weights: RewardWeights | int | Sequence[float],
     f_v_limit: float = math.inf,
+    max_friction: float = math.inf,
+    friction: str = "contact",
 ) -> ScoredStride:
     """Score ``result`` (the stride that started at ``progress``) and advance ``progress`` past it.
 
@@ -68,4 +79,14 @@ def score_stride(
         termination = "status"
     elif not result.int_hip_surface <= f_v_limit:
         termination = "f_v_limit"
+    elif friction_demand(result, friction) > max_friction * (1.0 + FRICTION_RTOL):
+        termination = "friction"
     return ScoredStride(terms, float(reward), termination)
+
+
+def friction_demand(result: StrideResult, friction: str = "contact") -> float:
+    """The stride's friction demand of kind ``friction`` (:data:`FRICTION_MEASURES`); NaN counts as 0."""
+    if friction not in FRICTION_MEASURES:
+        raise ValueError(f"friction must be one of {FRICTION_MEASURES}, got {friction!r}")
+    value = result.ground_friction if friction == "ground" else result.peak_friction
+    return float(value) if math.isfinite(value) else 0.0

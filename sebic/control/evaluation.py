@@ -9,7 +9,15 @@ of a walking controller are checked by :meth:`PolicyEvaluation.targets`:
 - no termination over the strides run (100 for the targets);
 - mean forward velocity within 5 % of ``v_ref`` (the distance-weighted mean: total hip travel over
   total time);
-- ``R_s = 2`` on every stride (the hip never touches its virtual surface).
+- ``R_s = 2`` on every stride (the hip never touches its virtual surface);
+
+and, given a profile's gait (:class:`~sebic.profiles.GaitSpec`) and the baseline's ``E_t``:
+
+- the friction demand the profile limits (``friction``: the ground's own for the realisable
+  profile) at most ``max_friction`` on every stride (the paper's claim that mu_s >= 0.8 suffices);
+- force-bearing stance (``bearing_fraction``: the share of the stride with the ground force above
+  its floor) within the profile's ``stance_fraction`` bounds on every stride;
+- mean ``E_t`` within 5 % of the baseline's.
 """
 
 from __future__ import annotations
@@ -21,14 +29,17 @@ from typing import Any
 import numpy as np
 
 from sebic.control.controllers import StrideController, validate_controller
-from sebic.control.episode import EpisodeProgress, score_stride
+from sebic.control.episode import FRICTION_RTOL, EpisodeProgress, score_stride
 from sebic.control.rewards import TERMS, RewardWeights
 from sebic.model import StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
+from sebic.profiles import GaitSpec
 
 #: Relative speed error allowed by the targets.
 SPEED_TOLERANCE = 0.05
+#: Relative E_t difference to the baseline's allowed by the profile targets.
+EFFORT_TOLERANCE = 0.05
 
 
 @dataclass
@@ -88,14 +99,32 @@ class PolicyEvaluation:
     def mean_terms(self) -> dict[str, float]:
         return {name: float(np.mean(self.terms[:, i])) if self.strides else math.nan for i, name in enumerate(TERMS)}
 
-    def targets(self) -> dict[str, bool]:
-        """The shipped policy's targets (module docstring) on this evaluation."""
+    def targets(self, spec: GaitSpec | None = None, baseline_effort: float | None = None) -> dict[str, bool]:
+        """The targets (module docstring) on this evaluation; the profile's too given its gait ``spec``
+        and the E_t one given ``baseline_effort`` (N s/m)."""
         err = abs(self.mean_velocity - self.v_ref) / self.v_ref
-        return {
+        out = {
             f"no termination over {self.requested} strides": self.survived,
             f"mean velocity within {SPEED_TOLERANCE:.0%} of v_ref": bool(err <= SPEED_TOLERANCE),
             "R_s = 2 on every stride": bool(self.strides > 0 and np.all(self.terms[:, 0] == 2.0)),
         }
+        any_ = self.strides > 0
+        if spec is not None and math.isfinite(spec.max_friction):
+            demand = self.ground_friction if spec.friction == "ground" else self.friction
+            limit = spec.max_friction * (1.0 + FRICTION_RTOL)
+            out[f"{spec.friction} friction demand <= {spec.max_friction:g} on every stride"] = bool(
+                any_ and np.all(demand <= limit)
+            )
+        if spec is not None and tuple(spec.stance_fraction) != (0.0, 1.0):
+            lo, hi = spec.stance_fraction
+            inside = (self.bearing_fraction >= lo) & (self.bearing_fraction <= hi)
+            out[f"force-bearing stance {lo:.0%}-{hi:.0%} on every stride"] = bool(any_ and np.all(inside))
+        if baseline_effort is not None:
+            rel = abs(float(np.mean(self.effort)) - baseline_effort) / baseline_effort if any_ else math.inf
+            out[f"E_t within {EFFORT_TOLERANCE:.0%} of the baseline's ({baseline_effort:.2f})"] = bool(
+                rel <= EFFORT_TOLERANCE
+            )
+        return out
 
     def summary(self) -> dict[str, Any]:
         """Scalar metrics (JSON-ready): means over the strides (``stance_fraction``, ``effort``,

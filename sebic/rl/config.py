@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import os
 from dataclasses import dataclass, field
@@ -13,6 +14,7 @@ from stable_baselines3 import TD3
 from sebic.control.rewards import PHASES, RewardWeights
 from sebic.model import serialisation
 from sebic.model import validation as check
+from sebic.profiles import Profile
 from sebic.rl.env import EnvConfig
 from sebic.rl.warm_start import WarmStartConfig
 
@@ -187,6 +189,17 @@ class TrainingConfig:
         """Estimated bytes allocated up front: the replay buffer (as SB3 sizes it, plus the reward
         terms) and the sub-envs' visited-state buffers. Networks and optimisers are not counted."""
         return self._buffer_bytes() + self._visited_bytes()
+
+    def for_profile(self, profile: Profile) -> TrainingConfig:
+        """This config with ``profile``'s gait in its env: its ``v_ref`` and, when the env sets no
+        friction limit of its own, the profile's (``max_friction`` and ``friction``), so a stride
+        that needs more friction than the profile's gait allows ends the episode as a slip. The
+        paper profile has no limit: its config is unchanged but for ``v_ref``."""
+        spec = profile.gait
+        env = dataclasses.replace(self.env, v_ref=spec.v_ref)
+        if math.isinf(env.max_friction) and math.isfinite(spec.max_friction):
+            env = dataclasses.replace(env, max_friction=spec.max_friction, friction=spec.friction)
+        return dataclasses.replace(self, env=env)
 
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready; infinities stay floats)."""

@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sebic.control.episode import EpisodeProgress, score_stride
+from sebic.control.episode import FRICTION_MEASURES, EpisodeProgress, score_stride
 from sebic.control.rewards import RewardWeights
 from sebic.model import ACTION_NAMES, IMPACT_NAMES, STATE_SCALE, HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
@@ -58,6 +58,11 @@ class EnvConfig:
       surface's push, the stability penalty) exceeds this; ``math.inf`` disables the check. The
       default, 5 N s, is about 70 ms of the full body weight (69 N) resting on the surface
       (``R_s`` = 0.33 there): the leg has collapsed.
+    - ``max_friction``: an episode terminates when a stride's friction demand of kind
+      ``friction`` (``"contact"`` or ``"ground"``, :func:`~sebic.control.episode.friction_demand`)
+      exceeds this: the foot would slip on a ground of that friction coefficient. ``math.inf``
+      (the paper's reward, the default) disables it; the realisable profile sets 0.8 on the ground's
+      own force.
     - ``visited_capacity``: the number of most recent visited impact states kept for
       ``reset_mode="visited"`` (a ring buffer, allocated up front). ``max_strides`` is at most
       :data:`MAX_EPISODE_STRIDES`, ``visited_capacity`` at most :data:`MAX_VISITED_CAPACITY`.
@@ -73,6 +78,8 @@ class EnvConfig:
     reset_mode: str = "baseline"
     reset_noise: tuple[float, ...] = DEFAULT_RESET_NOISE
     f_v_limit: float = 5.0
+    max_friction: float = math.inf
+    friction: str = "contact"
     visited_capacity: int = 10_000
     observation: str = "impact"
     disturbance: HipDisturbance | None = None
@@ -94,6 +101,9 @@ class EnvConfig:
         object.__setattr__(self, "reset_noise", tuple(float(x) for x in noise))
         limit = check.real("EnvConfig", "f_v_limit", self.f_v_limit, low=0.0, high=math.inf, high_open=False)
         object.__setattr__(self, "f_v_limit", limit)
+        mu = check.real("EnvConfig", "max_friction", self.max_friction, low=0.0, high=math.inf, high_open=False)
+        object.__setattr__(self, "max_friction", mu)
+        check.choice("EnvConfig", "friction", self.friction, FRICTION_MEASURES)
         check.choice("EnvConfig", "observation", self.observation, OBSERVATIONS)
         if self.disturbance is not None and not isinstance(self.disturbance, HipDisturbance):
             raise ValueError(f"EnvConfig.disturbance must be a HipDisturbance, got {type(self.disturbance).__name__}")
@@ -139,6 +149,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``reset_mode``        ``"baseline"``          start at the fixed point plus noise, or ``"visited"``
     ``reset_noise``       half of STATE_SCALE     start-state noise (6,), observation units
     ``f_v_limit``         5.0                     N s of hip-surface push that ends an episode
+    ``max_friction``      inf                     friction demand that ends an episode (a slip)
+    ``friction``          ``"contact"``           which demand: ``"contact"`` or ``"ground"``
     ``visited_capacity``  10000                   visited impact states kept for resets
     ``disturbance``       None                    a hip push (:class:`~sebic.model.HipDisturbance`)
     ====================  ======================  ==================================================
@@ -147,7 +159,9 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     **Version history**
 
-    - v0: one step per stride; 6-D impact-state observation; rewards of the paper's Table 2.
+    - v0: one step per stride; 6-D impact-state observation; rewards of the paper's Table 2;
+      the optional friction termination (``max_friction``, off by default) added within v0, since
+      the default episode is unchanged.
 
     **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
 
@@ -198,15 +212,17 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     s})`` starts at ``s`` (6,) instead. Each episode starts at time 0 with the foot at x = 0.
 
     **Episode end** *terminated* when a stride's status is not ``ok`` (the leg fell, did not lift
-    off, timed out or diverged; its partial metrics are scored) or its ``int f_v dt`` exceeds
-    ``config.f_v_limit`` (``info["termination"]`` says which). *Truncated* after
+    off, timed out or diverged; its partial metrics are scored), its ``int f_v dt`` exceeds
+    ``config.f_v_limit``, or its friction demand exceeds ``config.max_friction``
+    (``info["termination"]`` says which). *Truncated* after
     ``config.max_strides`` strides (and never on a terminating stride). Stepping an ended
     episode raises ``RuntimeError``; call :meth:`reset`.
 
     **Info** after a step: ``R_s, R_f, R_v, R_e``; ``status`` (label), ``ok``, ``termination``
-    (``""``, ``"status"`` or ``"f_v_limit"``); ``mean_velocity`` (m/s), ``stride_length`` (m),
+    (``""``, ``"status"``, ``"f_v_limit"`` or ``"friction"``); ``mean_velocity`` (m/s), ``stride_length`` (m),
     ``stride_time`` (s), ``stance_fraction``, ``effort`` (E_t, N s/m), ``int_hip_surface`` (N s),
-    ``peak_friction`` (friction demand max |F_x|/F_y), ``peak_grf_bw``, ``theta`` (6,) the
+    ``peak_friction`` (friction demand max |F_x|/F_y of the contact force), ``ground_friction``
+    (the ground's own), ``peak_grf_bw``, ``theta`` (6,) the
     action in physical units, ``action_clipped``, ``observation_clipped``, ``impact_state`` (6,)
     float64, ``distance`` (foot's world x, m), ``t`` (s since the episode's start) and ``stride``
     (strides so far). After a reset: ``impact_state`` and ``reset_source`` (``"baseline"``,
@@ -346,7 +362,15 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         and return ``(observation, reward, terminated, truncated, info)``."""
         theta, clipped = request.theta, request.clipped
         cfg = self.config
-        scored = score_stride(result, self._progress, v_ref=cfg.v_ref, weights=self._weights, f_v_limit=cfg.f_v_limit)
+        scored = score_stride(
+            result,
+            self._progress,
+            v_ref=cfg.v_ref,
+            weights=self._weights,
+            f_v_limit=cfg.f_v_limit,
+            max_friction=cfg.max_friction,
+            friction=cfg.friction,
+        )
         terms, reward, termination = scored.terms, scored.reward, scored.termination
         terminated = scored.terminated
         truncated = not terminated and self._progress.strides >= cfg.max_strides
@@ -368,6 +392,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             effort=result.effort,
             int_hip_surface=result.int_hip_surface,
             peak_friction=result.peak_friction,
+            ground_friction=result.ground_friction,
             peak_grf_bw=result.peak_grf / self.leg.body_weight,
             theta=np.array(theta, dtype=float),
             action_clipped=clipped,

@@ -2,12 +2,13 @@
 
 from __future__ import annotations
 
+import dataclasses
 import json
 
 import numpy as np
 import pytest
 
-from sebic.control.controllers import OpenLoop
+from sebic.control.controllers import Feedback, OpenLoop
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import TERMS, total
 from sebic.optim import load_baseline
@@ -81,3 +82,23 @@ def test_bad_arguments(gait):
 
     with pytest.raises(ValueError, match="broken"):
         evaluate_controller(Broken(), 3, gait=gait)
+
+
+def test_profile_targets_read_the_profiles_limits():
+    """The realisable profile's targets: ground friction <= 0.8, bearing stance 30-60 %, E_t within 5 %
+    of the baseline's; its baseline's own LQR meets them all, and a wrong baseline E_t fails the last."""
+    from sebic import profiles
+
+    prof = profiles.load("realisable")
+    gait = prof.baseline_gait()
+    ev = evaluate_controller(Feedback(gait.controller()), 3, gait=gait)
+    goals = ev.targets(prof.gait, gait.metrics["effort"])
+    assert len(goals) == 6 and all(goals.values()), goals
+    assert "ground friction demand <= 0.8 on every stride" in goals
+    assert not all(ev.targets(prof.gait, 1.1 * gait.metrics["effort"]).values())
+    tight = dataclasses.replace(prof.gait, max_friction=0.79)
+    assert not ev.targets(tight)["ground friction demand <= 0.79 on every stride"]
+    narrow = dataclasses.replace(prof.gait, stance_fraction=(0.3, 0.35))
+    assert not ev.targets(narrow)["force-bearing stance 30%-35% on every stride"]
+    # the paper profile sets no limit: only the three walking targets
+    assert len(ev.targets(profiles.load("paper").gait)) == 3

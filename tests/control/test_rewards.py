@@ -33,3 +33,24 @@ def test_ok_stride_unchanged() -> None:
     assert reward_terms(_stride(int_hip_surface=0.0), 0.0, 1.5)["R_s"] == 2.0
     # a diverged stride no longer outscores an ok one with contact
     assert reward_terms(_stride(status=Status.DIVERGED, int_hip_surface=0.0), 0.0, 1.5)["R_s"] < 2 / 1.2
+
+
+@pytest.mark.parametrize(
+    ("friction", "ground", "contact", "ends"),
+    [
+        ("ground", 0.9, 0.5, True),  # a loaded slip of the ground's force
+        ("ground", 0.8, 0.95, False),  # exactly at the limit passes; the contact value is not limited
+        ("contact", 0.95, 0.81, True),
+        ("contact", 0.95, 0.8, False),
+        ("ground", math.nan, 0.5, False),  # no ground force above its floor: no demand
+    ],
+)
+def test_friction_limit_ends_the_episode_as_a_slip(friction: str, ground: float, contact: float, ends: bool) -> None:
+    stride = _stride(int_hip_surface=0.0, ground_friction=ground, peak_friction=contact)
+    scored = score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, max_friction=0.8, friction=friction)
+    assert scored.termination == ("friction" if ends else "")
+    # the reward itself is the paper's, whatever the limit
+    assert scored.reward == score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3).reward
+    assert score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3).termination == ""
+    with pytest.raises(ValueError, match="friction must be one of"):
+        score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, max_friction=0.8, friction="static")

@@ -1,5 +1,6 @@
 """SebicEnv and SebicVecEnv: API checks, determinism, rewards by hand, episode ends, batching."""
 
+import dataclasses
 import math
 import time
 import warnings
@@ -466,3 +467,29 @@ def test_state_round_trip_continues_identically() -> None:
     np.testing.assert_array_equal(out[0][2], out[1][2])
     with pytest.raises(ValueError, match="visited buffer"):
         SebicEnv(EnvConfig(visited_capacity=3)).set_state(a.get_state())
+
+
+def test_a_profile_friction_limit_terminates_a_slipping_stride():
+    """The realisable profile's training config ends an episode on a stride whose ground friction
+    demand exceeds 0.8 (its baseline, held at 0.8, runs on); the paper's config has no limit."""
+    from sebic import profiles
+    from sebic.rl.config import TrainingConfig
+
+    prof = profiles.load("realisable")
+    cfg = TrainingConfig().for_profile(prof)
+    assert (cfg.env.max_friction, cfg.env.friction, cfg.env.v_ref) == (0.8, "ground", 1.5)
+    assert TrainingConfig().for_profile(profiles.load("paper")) == TrainingConfig()
+    gait = prof.baseline_gait()
+    env = SebicEnv(dataclasses.replace(cfg.env, reset_noise=(0.0,) * 6, reset_mode="baseline"), gait=gait)
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(env.baseline_action)
+    assert not terminated and info["ground_friction"] == pytest.approx(0.8)
+    # a stronger horizontal pulse makes the foot slip under load
+    theta = gait.theta.copy()
+    theta[0] -= 30.0
+    env.reset(seed=0)
+    _, _, terminated, _, info = env.step(env.bounds.to_unit(theta).astype(np.float32))
+    assert info["ground_friction"] > 0.8 + 1e-3
+    assert terminated and info["termination"] == "friction"
+    with pytest.raises(ValueError, match="friction"):
+        EnvConfig(friction="static")
