@@ -1,4 +1,4 @@
-"""Commands of the optimiser: ``optimise``, ``passive``, ``family``."""
+"""Commands of the optimiser: ``optimise``, ``passive``, ``family``, ``frontier``."""
 
 from __future__ import annotations
 
@@ -188,9 +188,9 @@ def passive(
         raise typer.Exit(1)
 
 
-def _speeds(text: str) -> list[float]:
-    """``LOW:HIGH:STEP`` (inclusive) or a comma-separated list, in m/s."""
-    with reading("--speeds"):
+def _grid(text: str, option: str, unit: str) -> list[float]:
+    """``LOW:HIGH:STEP`` (inclusive) or a comma-separated list of positive values (``unit``)."""
+    with reading(option):
         if ":" in text:
             low, high, step = (float(x) for x in text.split(":"))
             if not (0 < low <= high and step > 0) or (high - low) / step > 1000:
@@ -199,7 +199,7 @@ def _speeds(text: str) -> list[float]:
             return [round(low + i * step, 10) for i in range(n + 1)]
         values = [float(x) for x in text.split(",") if x.strip()]
         if not values or any(not (math.isfinite(v) and v > 0) for v in values):
-            raise ValueError(f"expected positive speeds, got {text!r}")
+            raise ValueError(f"expected positive values ({unit}), got {text!r}")
         return values
 
 
@@ -222,7 +222,7 @@ def family(
 
     from sebic.optim.speed_family import speed_family
 
-    values = _speeds(speeds)
+    values = _grid(speeds, "--speeds", "m/s")
     if max_iter < 1:
         raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
     prof = load_profile(profile)
@@ -236,5 +236,62 @@ def family(
         atomic_write(out, json.dumps(fam.to_dict(), indent=1) + "\n")
     ok = len(fam.ok_rows())
     typer.echo(f"{ok}/{len(values)} speeds solved in {fam.wall_time:.0f} s -> {out}")
+    if ok == 0:
+        raise typer.Exit(1)
+
+
+@app.command()
+@command_contract
+def frontier(
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "realisable",
+    caps: Annotated[
+        str, typer.Option("--caps", help="Caps on the peak ground force: LOW:HIGH:STEP or a list, body weights.")
+    ] = "9:24:0.5",
+    start: Annotated[
+        list[Path] | None,
+        typer.Option("--start", help="Gait JSON to walk down from (repeatable; default: the profile's baseline)."),
+    ] = None,
+    max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations per cap.")] = 15,
+    out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("frontier.json"),
+    quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
+) -> None:
+    """The impact-aware frontier: least E_t under each cap on the ground's peak vertical force.
+
+    Each start gait is walked down the caps by continuation (one branch per start); the report
+    merges the branches into the Pareto front. Exit codes: 0 written (failed caps are rows with
+    their reason), 1 no cap solved, 2 a bad option, profile, start gait or --out (nothing written).
+    """
+    import json
+
+    from sebic.optim import Gait
+    from sebic.optim.frontier import gait_frontier
+
+    values = _grid(caps, "--caps", "BW")
+    if max_iter < 1:
+        raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
+    prof = load_profile(profile)
+    gaits = []
+    with reading("--profile"):
+        if not start:
+            gaits.append(prof.baseline_gait())
+    for path in start or []:
+        with reading(f"--start {path}"):
+            gait = Gait.load(readable_file(path, "--start"))
+            prof.check(gait.profile, f"gait {path}")
+            if not gait.ok:
+                raise ValueError(f"the gait is not ok ({gait.message})")
+            gaits.append(gait)
+    check_file(out, "--out")
+    options = prof.gait.options(max_iter=max_iter)
+    with reading("--start"):
+        result = gait_frontier(gaits, values, options=options, progress=not quiet)
+    with writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, json.dumps(result.to_dict(), indent=1) + "\n")
+    low = result.lowest()
+    ok = len(result.ok_rows())
+    typer.echo(f"{ok}/{len(result.rows)} caps solved in {result.wall_time:.0f} s -> {out}")
+    if low is not None:
+        typer.echo(f"lowest peak ground force: {low['peak_ground_bw']:.2f} BW at E_t {low['effort']:.2f} N s/m")
     if ok == 0:
         raise typer.Exit(1)

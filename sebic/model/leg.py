@@ -137,6 +137,11 @@ class Leg:
         """Foot point ``(x, y)`` (m), shape (2,)."""
         return np.asarray(_kinematics()["foot_position"](self._q(q), self.leg.vector())).ravel()
 
+    def foot_velocity(self, x: np.ndarray) -> np.ndarray:
+        """Foot point velocity ``(v_x, v_y)`` (m/s) of full state ``x`` (8,: ``q``, ``v``), shape (2,)."""
+        x = check.vector("x", x, 8)
+        return np.asarray(_kinematics()["foot_velocity"](x[:4], x[4:], self.leg.vector())).ravel()
+
     def knee_position(self, q: np.ndarray) -> np.ndarray:
         return np.asarray(_kinematics()["knee_position"](self._q(q), self.leg.vector())).ravel()
 

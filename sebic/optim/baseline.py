@@ -81,7 +81,7 @@ class BaselineOptions:
     options (its ``v_ref`` and ``free_passive`` are replaced by these), the simulator method's
     iteration limit, ``free_passive``: passive parameters to co-design with the gait, and the gait
     limits: ``constraints`` (stance fraction, friction demand, foot sticking) and ``max_peak_bw``
-    (peak vertical force, body weights). With limits the simulator method is the constrained SQP of
+    (peak ground force: the ground's own, in body weights). With limits the simulator method is the constrained SQP of
     :mod:`sebic.optim.constrained`."""
 
     v_ref: float = 1.5

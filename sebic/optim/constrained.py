@@ -6,7 +6,8 @@ Each outer iteration solves, with SciPy's SLSQP (a sequential quadratic programm
     min  E_t(z)
     s.t. S(s, theta) - s = 0 (6),  mean_velocity(z) = v_ref,
          stance_lo <= stance_fraction(z) <= stance_hi,  friction(z) <= max_friction,
-         peak_force(z) <= max_peak_bw BW  (optional),  theta in the leg's bounds,
+         peak_ground_force(z) <= max_peak_bw BW  (optional; the ground's own, events included),
+         theta in the leg's bounds,
          |z - z_k| <= trust  (a box around the current gait, in scaled units)
 
 with every function and its forward-difference gradient from **one batched call** of 13 strides
@@ -64,7 +65,7 @@ def _constraints(problem: StrideFunctions, v_ref: float, c: GaitConstraints, max
     # inequality rows g(x) >= 0: stance - lo, hi - stance, fr - friction, pk - peak
     A = np.zeros((4, len(ROWS)))
     A[0, ROW["stance_fraction"]], A[1, ROW["stance_fraction"]] = 1.0, -1.0
-    A[2, ROW["ground_friction" if c.friction == "ground" else "friction"]], A[3, ROW["peak_bw"]] = -1.0, -1.0
+    A[2, ROW["ground_friction" if c.friction == "ground" else "friction"]], A[3, ROW["peak_ground_bw"]] = -1.0, -1.0
     b = np.array([-lo, hi, fr, pk])
 
     def eq(x: np.ndarray) -> np.ndarray:
@@ -89,9 +90,9 @@ def violations(
     """The constraints the stride from ``(s, theta)`` violates, each named (empty: none)."""
     out = list(constraints.violations(leg, s, theta))
     if max_peak_bw is not None and not out:
-        peak = leg.stride(s, theta).peak_grf / leg.body_weight
+        peak = leg.stride(s, theta).peak_ground_force / leg.body_weight
         if peak > max_peak_bw + 1e-9:
-            out.append(f"peak vertical force {peak:.3f} BW above {max_peak_bw} BW")
+            out.append(f"peak ground force {peak:.3f} BW above {max_peak_bw} BW")
     return tuple(out)
 
 

@@ -1,12 +1,11 @@
 """Speed families: the optimal gait of a leg at each speed, by continuation from a known gait.
 
-:func:`speed_family` starts from a gait at ``v0`` and walks up and down the requested speeds,
-solving each with :func:`~sebic.optim.baseline.optimise_gait` warm-started from its neighbour (the
-previous speed's gait). A speed that fails is approached in smaller steps (halving towards it from
-the last solved speed, down to ``min_step``); if it still fails, the family stops in that direction
-and the remaining speeds are reported as failed, with the reason. Each row holds the gait's
-``E_t``, stance fraction, friction demand, peak vertical force, largest Floquet multiplier and the
-cost of transport.
+:func:`speed_family` starts from a gait at ``v0`` and walks up and down the requested speeds
+(:func:`~sebic.optim.continuation.continue_gaits` on ``v_ref``: each speed warm-started from its
+neighbour, smaller steps towards a speed that fails, the remaining speeds on that side reported as
+failed, with the reason, when even those fail). Each row holds the gait's
+``E_t``, stance fraction, friction demand and peak vertical force (of the contact force, and of the
+ground's own with the force-bearing stance), largest Floquet multiplier and the cost of transport.
 
 Cost of transport: the actuators' net work per stride over body weight times distance,
 ``actuation_work / (BW * stride_length)`` (dimensionless; it can be below zero where the pulses
@@ -15,7 +14,6 @@ take energy out).
 
 from __future__ import annotations
 
-import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -24,7 +22,8 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
-from sebic.optim.baseline import BaselineOptions, Gait, optimise_gait
+from sebic.optim.baseline import BaselineOptions, Gait
+from sebic.optim.continuation import continue_gaits
 
 #: Columns of :attr:`SpeedFamily.rows`, in order.
 COLUMNS = (
@@ -34,6 +33,9 @@ COLUMNS = (
     "stance_fraction",
     "peak_friction",
     "peak_grf_bw",
+    "ground_friction",
+    "peak_ground_bw",
+    "bearing_fraction",
     "max_multiplier",
     "cost_of_transport",
     "message",
@@ -76,6 +78,9 @@ def _row(v: float, gait: Gait) -> dict:
         "stance_fraction": m["stance_fraction"],
         "peak_friction": m["peak_friction"],
         "peak_grf_bw": m["peak_grf_bw"],
+        "ground_friction": m.get("ground_friction", math.nan),
+        "peak_ground_bw": m.get("peak_ground_bw", math.nan),
+        "bearing_fraction": m.get("bearing_fraction", math.nan),
         "max_multiplier": gait.max_multiplier,
         "cost_of_transport": cot,
         "message": gait.polish.get("message", "ok"),
@@ -102,34 +107,21 @@ def speed_family(
     values = [check.positive("speed_family", "speeds", v) for v in speeds]
     if not values:
         raise ValueError("speed_family: no speeds given")
-    min_step = check.positive("speed_family", "min_step", min_step)
-    options = options or start.options
-    leg, v0 = start.leg, float(start.options.v_ref)
     t0 = time.perf_counter()
 
-    def solve(v: float, guess: Gait) -> Gait:
-        return optimise_gait(leg, dataclasses.replace(options, v_ref=v), guess=(guess.impact_state, guess.theta))
+    def report(v: float, gait: Gait) -> None:
+        if progress:
+            state = f"ok, E_t {gait.metrics['effort']:.2f}" if gait.ok else gait.message
+            print(f"[speed family] {v:.2f} m/s: {state}", flush=True)
 
-    rows: dict[float, dict] = {}
-    for direction in (1, -1):
-        ahead = [v for v in values if (v >= v0 if direction > 0 else v < v0)]
-        last, v_last, stopped = start, v0, ""
-        for v in sorted(set(ahead), key=lambda v: abs(v - v0)):
-            target = v
-            while not stopped:
-                g = solve(target, last)
-                if g.ok:
-                    last, v_last = g, target
-                    if target == v:
-                        break
-                    target = v
-                elif abs(target - v_last) / 2 < min_step:
-                    stopped = f"continuation stopped at {v_last:.3f} m/s: {g.message}"
-                else:
-                    target = v_last + (target - v_last) / 2
-            rows[v] = _row(v, dataclasses.replace(start, ok=False, message=stopped) if stopped else last)
-            if progress:
-                r = rows[v]
-                state = f"ok, E_t {r['effort']:.2f}" if r["ok"] else r["message"]
-                print(f"[speed family] {v:.2f} m/s: {state}", flush=True)
+    gaits = continue_gaits(
+        start,
+        "v_ref",
+        values,
+        start_value=float(start.options.v_ref),
+        options=options,
+        min_step=min_step,
+        report=report,
+    )
+    rows = {v: _row(v, g) for v, g in gaits.items()}
     return SpeedFamily(start.profile, tuple(rows[v] for v in values), time.perf_counter() - t0)

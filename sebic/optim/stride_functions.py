@@ -6,8 +6,8 @@ For the SQP-type searches on the fixed-point family (:mod:`sebic.optim.constrain
 of the stride from ``(s, theta)`` and ``df/dx`` (11, 12), both from one call of 13 strides
 (:meth:`sebic.model.Leg.strides`): the point and a forward step along each unknown (backwards where
 the step would leave the action bounds). Rows (:data:`ROWS`): the periodicity ``S(s) - s`` (6),
-the mean speed (m/s), the stance fraction, the contact friction demand, the peak vertical force
-(BW), ``E_t`` (N s/m) and the ground's own friction demand. A stride that is not ok gives NaN
+the mean speed (m/s), the stance fraction, the contact friction demand, the peak ground force
+(the ground's own, BW), ``E_t`` (N s/m) and the ground's own friction demand. A stride that is not ok gives NaN
 rows. The last point's values are cached.
 """
 
@@ -23,7 +23,7 @@ ROWS: tuple[str, ...] = (
     "speed",
     "stance_fraction",
     "friction",
-    "peak_bw",
+    "peak_ground_bw",
     "effort",
     "ground_friction",
 )
@@ -59,7 +59,7 @@ class StrideFunctions:
                     r.mean_velocity,
                     r.stance_fraction,
                     r.peak_friction,
-                    r.peak_grf / bw,
+                    r.peak_ground_force / bw,
                     r.effort,
                     r.ground_friction,
                 ]

@@ -7,7 +7,7 @@ import dataclasses
 import numpy as np
 import pytest
 
-import sebic.optim.speed_family as family_module
+import sebic.optim.continuation as continuation
 from sebic.optim import load_baseline
 from sebic.optim.speed_family import COLUMNS, SpeedFamily, speed_family
 
@@ -38,11 +38,11 @@ def test_a_failing_speed_stops_that_direction(monkeypatch: pytest.MonkeyPatch) -
             return dataclasses.replace(gait, ok=False, message="no gait near the start")
         return dataclasses.replace(gait, options=options)
 
-    monkeypatch.setattr(family_module, "optimise_gait", fake)
+    monkeypatch.setattr(continuation, "optimise_gait", fake)
     fam = speed_family(gait, [1.5, 1.6, 1.7, 1.8], min_step=0.02)
     oks = [r["ok"] for r in fam.rows]
     assert oks == [True, True, False, False]
-    assert "continuation stopped at 1.6" in fam.rows[2]["message"] and fam.rows[3]["message"] == fam.rows[2]["message"]
+    assert "continuation stopped at v_ref = 1.6" in fam.rows[2]["message"] and fam.rows[3]["message"] == fam.rows[2]["message"]
     assert 1.65 in calls  # the failed step was halved before giving up
     with pytest.raises(ValueError, match="speeds must be positive"):
         speed_family(gait, [0.0])
