@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from bench import constrained, optimiser, passive, rollout, speed_family, stride_throughput, training
+from bench import constrained, mpc, optimiser, passive, rollout, speed_family, stride_throughput, training
 
 BENCHMARKS = {
     "strides": stride_throughput.main,
@@ -14,6 +14,7 @@ BENCHMARKS = {
     "speed_family": speed_family.main,
     "passive": passive.main,
     "training": training.main,
+    "mpc": mpc.main,
 }
 
 

@@ -181,6 +181,11 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
     res = CliRunner().invoke(app, ["robustness", "--out", str(tmp_path / "c"), "--policy", "None"])
     assert res.exit_code == 0 and "note" not in res.stderr  # 'none' (any case) asks for no policy at all
     assert rec.calls[-1]["names"] == ["open-loop", "LQR"]
+    res = CliRunner().invoke(
+        app, ["robustness", "--out", str(tmp_path / "d"), "--policy", "none", "--controllers", " lqr, MPC "]
+    )
+    assert res.exit_code == 0, res.output
+    assert rec.calls[-1]["names"] == ["LQR", "MPC"]
 
 
 @pytest.mark.parametrize(
@@ -193,6 +198,9 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
         (["--policy", "lone.pt"], "has no metadata file"),
         (["--policy", "junk.pt"], "not a readable policy file"),
         (["--frobnicate"], "No such option"),
+        (["--controllers", "lqr,nope"], "--controllers: unknown controller 'nope'"),
+        (["--controllers", " , "], "--controllers: no controllers given"),
+        (["--controllers", "lqr,LQR"], "repeated: ['LQR']"),
     ],
 )
 def test_bad_options_fail_with_exit_2_and_write_nothing(

@@ -50,34 +50,43 @@ def robustness(
             "none); 'none': the baselines only.",
         ),
     ] = None,
+    controllers: Annotated[
+        str,
+        typer.Option(
+            "--controllers",
+            help="Model-based controllers to test, comma-separated registry names (open-loop, lqr, mpc); "
+            "the RL policy (--policy) comes after them.",
+        ),
+    ] = "open-loop,lqr",
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
     """Robustness to horizontal pushes at the hip: the paper's Table 3 cases both ways, a pulse sweep and
-    the constant-push limits, for the open loop, the LQR stride feedback and the RL policy; writes
+    the constant-push limits, for the open loop, the LQR stride feedback (or the --controllers chosen)
+    and the RL policy; writes
     robustness.json, table3.csv, pulse_sweep.csv, push_limits.csv and figures/.
 
     Exit codes: 0 done, 2 a bad option or --out, a policy file that cannot be loaded or does not walk,
     or an unreachable scheduler (no results written).
     """
     from sebic.analysis.robustness import compute_robustness, save_results, summary_lines
-    from sebic.control import baseline_controllers
+    from sebic.control import resolve_controllers
     from sebic.report.robustness_figures import write_figures
 
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
     prof = load_profile(profile)
     with reading("--profile"):
         gait = prof.baseline_gait()
-    options = {"profile": prof.name, "quick": quick, "policy": policy}
+    names = [n.strip() for n in controllers.split(",") if n.strip()]
+    with reading("--controllers"):
+        chosen = list(resolve_controllers(names, gait=gait))
+    options = {"profile": prof.name, "quick": quick, "policy": policy, "controllers": ",".join(names)}
     folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
-    controllers = list(baseline_controllers(gait).values())
     rl = _robustness_policy(policy, prof, gait)
     if rl is not None:
-        controllers.append(rl)
+        chosen.append(rl)
     with reading(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler
-        results = compute_robustness(
-            controllers, quick, gait=gait, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet
-        )
+        results = compute_robustness(chosen, quick, gait=gait, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
     with folder, writing(out):
         stage = folder.stage
         staged = save_results(results, stage) + write_figures(results, stage / "figures")

@@ -6,6 +6,7 @@ From the impact state ``s_0`` the controller solves
 
     min  sum_{j<N} ds_j' Q ds_j + dtheta_j' R dtheta_j + ds_N' P ds_N
     s.t. bounds.low <= theta* + dtheta_j <= bounds.high          (every j < N)
+         |dtheta_j| <= trust_region * action_scales                  (every j < N; default 1)
          lo <= c* + C_s ds_j + C_theta dtheta_j + slack,  ... - slack <= hi   (optional, j < n_c)
 
 over ``dtheta_0 .. dtheta_{N-1}`` (condensed: the predicted ``ds_j`` are eliminated) and applies
@@ -31,7 +32,7 @@ from __future__ import annotations
 
 import os
 import sys
-from contextlib import contextmanager
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -143,7 +144,7 @@ def _solver_options(config: MPCConfig) -> dict:
         if it is not None:
             opts["nWSR"] = it
     elif config.solver == "osqp":
-        osqp = {"verbose": False, "eps_abs": 1e-9, "eps_rel": 1e-9, "polish": True}
+        osqp = {"verbose": False, "eps_abs": 1e-8, "eps_rel": 1e-8, "polish": True, "max_iter": 20000}
         opts["osqp"] = osqp if it is None else {**osqp, "max_iter": it}
     elif config.solver == "qrqp":
         opts.update(print_iter=False, print_header=False, print_info=False)
@@ -313,27 +314,30 @@ class StrideMPC:
     def _qp(self) -> ca.Function:
         """The CasADi QP, built on first use (and again after unpickling)."""
         if self._solver is None:
-            Hs = ca.DM(self._H).sparsity()
-            As = ca.DM(self._Ac).sparsity() if self._Ac.size else ca.Sparsity(0, self._H.shape[0])
+            n = self._H.shape[0]
+            self._H_dm = ca.DM(self._H)
+            self._A_dm = ca.DM(self._Ac) if self._Ac.size else ca.DM(0, n)
+            sparsity = {"h": self._H_dm.sparsity(), "a": self._A_dm.sparsity()}
             with _quiet_stdout():
-                self._solver = ca.conic("stride_mpc", self.config.solver, {"h": Hs, "a": As}, _solver_options(self.config))
-                self._H_dm, self._A_dm = ca.DM(self._H), ca.DM(self._Ac) if self._Ac.size else ca.DM(0, self._H.shape[0])
+                self._solver = ca.conic("stride_mpc", self.config.solver, sparsity, _solver_options(self.config))
                 self._solve(np.zeros(6))  # the first call prints qpOASES' banner
         return self._solver
 
     def _solve(self, ds: np.ndarray) -> tuple[np.ndarray | None, str]:
         """``(U (6N,) or None, status)`` for the impact-state deviation ``ds`` (6,)."""
         off = self._Ca @ ds
+        quiet = _quiet_stdout() if self.config.solver == "osqp" else nullcontext()  # OSQP's polish prints
         try:
-            sol = self._solver(
-                h=self._H_dm,
-                g=self._G @ ds,
-                a=self._A_dm,
-                lbx=self._lbx,
-                ubx=self._ubx,
-                lba=self._lba0 - off,
-                uba=self._uba0 - off,
-            )
+            with quiet:
+                sol = self._solver(
+                    h=self._H_dm,
+                    g=self._G @ ds,
+                    a=self._A_dm,
+                    lbx=self._lbx,
+                    ubx=self._ubx,
+                    lba=self._lba0 - off,
+                    uba=self._uba0 - off,
+                )
             stats = self._solver.stats()
         except RuntimeError as exc:
             return None, f"error: {str(exc).splitlines()[0] if str(exc) else type(exc).__name__}"
