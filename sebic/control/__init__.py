@@ -9,7 +9,8 @@ stride's six pulse parameters.
 - :mod:`sebic.control.episode`: an episode's running totals and the scoring of each stride.
 - :mod:`sebic.control.controllers`: the stride-controller protocol, :class:`OpenLoop` and the LQR
   :class:`Feedback`.
-- :mod:`sebic.control.registry`: controllers by name or file (``open-loop``, ``lqr``, ``rl``, ``PATH.pt``).
+- :mod:`sebic.control.mpc`: :class:`~sebic.control.mpc.StrideMPC`, a constrained stride MPC (``mpc``).
+- :mod:`sebic.control.registry`: controllers by name or file (``open-loop``, ``lqr``, ``mpc``, ``rl``, ``PATH.pt``).
 - :mod:`sebic.control.evaluation`: :func:`evaluate_controller`, a controller's gait and targets.
 
 >>> from sebic.control import resolve
