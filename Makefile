@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline policy clean
+.PHONY: help install test lint format docs derive report bench baseline policy basins clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -64,6 +64,12 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their train
 	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
+
+basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, RL; sebic/data/basins_*.json)
+	for p in paper realisable; do \
+		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,rl --samples 2000 --seed 0 \
+			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
+	done
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

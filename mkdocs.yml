@@ -19,6 +19,7 @@ nav:
   - Home: index.md
   - Design: design.md
   - Robustness protocol: robustness.md
+  - Basins of attraction: basins.md
   - Command line: cli.md
   - API reference:
       - sebic.model: api/model.md
@@ -27,6 +28,7 @@ nav:
       - sebic.control: api/control.md
       - sebic.rl: api/rl.md
       - sebic.analysis.robustness: api/robustness.md
+      - sebic.analysis.basins: api/basins.md
       - sebic.parallel: api/parallel.md
       - sebic.report: api/report.md
 

@@ -100,6 +100,7 @@ BAD_POLICIES = ("missing.pt", "dir.pt", *(f"{p}.pt" for p in POLICIES), "lone.pt
 SIM = ["simulate", "{ws}/drop.toml"]
 PAS = ["passive", "--grid", "{ws}/grid.toml", "--jobs", "1"]
 ROB = ["robustness", "--quick", "--jobs", "1"]
+BAS = ["basins", "--jobs", "1"]
 
 CASES: list[tuple[str, list[str], str]] = [
     # simulate: CONFIG, options, --out
@@ -149,6 +150,22 @@ CASES: list[tuple[str, list[str], str]] = [
         [*ROB, "--profile", "realisable", "--policy", str(SHIPPED_POLICY)],
         "belongs to profile 'paper'",
     ),
+    # basins: --controllers, options, --out
+    ("basins-controller-unknown", [*BAS, "--controllers", "open-loop,frobnicator"], "frobnicator"),
+    ("basins-controller-empty", [*BAS, "--controllers", "lqr,"], "--controllers"),
+    ("basins-controller-missing-file", [*BAS, "--controllers", "{ws}/missing.pt"], "missing.pt"),
+    ("basins-controller-bad-file", [*BAS, "--controllers", "{ws}/text.pt"], "text.pt"),
+    (
+        "basins-policy-other-profile",
+        [*BAS, "--profile", "realisable", "--controllers", str(SHIPPED_POLICY)],
+        "belongs to profile 'paper'",
+    ),
+    ("basins-samples-negative", [*BAS, "--samples", "-5"], "--samples"),
+    ("basins-samples-text", [*BAS, "--samples", "many"], "--samples"),
+    ("basins-seed-negative", [*BAS, "--seed", "-1"], "--seed"),
+    ("basins-jobs", [*BAS, "--jobs", "0"], "--jobs"),
+    ("basins-profile-unknown", [*BAS, "--profile", "fastest"], "--profile"),
+    *_outs([*BAS, "--controllers", "open-loop"]),
     # train: --config, --warm-start, options, --out (the run directory: no manifest)
     *_files(["train", "--out", "{ws}/run"], "--config", names=BAD_FILES),
     *_files(["train", "--out", "{ws}/run"], "--warm-start", names=(*BAD_FILES, "noimpact.json")),
