@@ -1,49 +1,127 @@
-"""Baseline-gait solve times: the default gait from the default guess, a warm-started re-solve at
-another speed, and the collocation NLP; each also in units of one AD stride Jacobian measured in
-the same run (the optimiser's unit of work)."""
+"""Baseline-gait solve times of both methods on both profiles, and how far their gaits agree.
+
+Per profile (``paper``, ``realisable``) at its ``v_ref`` (1.5 m/s): the simulator method cold (from
+the profile's start) and warm (v_ref 1.5 -> 1.6 from the cold gait, a neighbouring gait), and the
+collocation method the same way; each in seconds and in units of one AD stride Jacobian measured in
+the same run (the polish's unit of work). Then the two methods' agreement (E_t, the polished fixed
+points), the simulator method's own reproducibility (re-run from its gait moved 1 % in scaled
+units), and the collocation model's fidelity: the shipped baseline's (s*, theta*) collocated as a
+boundary-value problem against the simulator's stride from the same point, at two meshes. Targets:
+<= 10 s cold, <= 1 s warm per gait.
+"""
 
 from __future__ import annotations
 
 import time
 
-from sebic.model import Leg
-from sebic.optim import BaselineOptions, optimise_gait
-from sebic.optim.baseline import DEFAULT_GUESS
+import numpy as np
+
+from sebic import profiles
+from sebic.model.leg import IMPACT_INDEX
+from sebic.optim import Gait, optimise_gait
+from sebic.optim.baseline import default_start
+from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit
+from sebic.optim.fixed_point import variable_scales
+from sebic.optim.shooting import optimise_on_simulator
+
+
+def _timed(fn: object) -> tuple[object, float]:
+    t = time.perf_counter()
+    out = fn()
+    return out, time.perf_counter() - t
+
+
+def _line(label: str, gait: Gait | str, seconds: float, jac: float, target: float) -> None:
+    if isinstance(gait, str):
+        print(f"  {label:<22} {gait}")
+        return
+    m = gait.metrics
+    print(
+        f"  {label:<22} {seconds:6.1f} s = {seconds / jac:6.0f} Jacobians (target <= {target:g} s), ok={gait.ok}, "
+        f"E_t {m.get('effort', float('nan')):.3f}, stance {m.get('stance_fraction', float('nan')):.3f}, "
+        f"ground friction {m.get('ground_friction', float('nan')):.3f}"
+        + ("" if gait.ok else f" [{gait.message[:100]}]")
+    )
+
+
+def _method(
+    leg: object, spec: profiles.GaitSpec, method: str, guess: object
+) -> tuple[Gait | str, Gait | str, float, float]:
+    try:
+        options = spec.options(method=method)
+    except ValueError as exc:
+        return f"refused: {exc}", "refused", float("nan"), float("nan")
+    cold, t_cold = _timed(lambda: optimise_gait(leg, options, guess=guess))
+    if not cold.ok:
+        return cold, "no cold gait to start from", t_cold, float("nan")
+    warm, t_warm = _timed(
+        lambda: optimise_gait(leg, spec.options(method=method, v_ref=1.6), guess=(cold.impact_state, cold.theta))
+    )
+    return cold, warm, t_cold, t_warm
+
+
+def _fidelity(profile: profiles.Profile, n_stance: int, n_flight: int) -> str:
+    leg, g = profile.leg, profile.baseline_gait()
+    s, th = g.impact_state, g.theta
+    stride = leg.stride(s, th, trajectory=True)
+    nlp = GaitNLP(leg, CollocationOptions(periodic=False, n_stance=n_stance, n_flight=n_flight, max_iter=300))
+    nlp.opti.subject_to(nlp.s == s)
+    nlp.opti.subject_to(nlp.u == _to_unit(th))
+    nlp.guess_from_stride(stride, th)
+    res = nlp.solve()
+    if not res.ok:
+        return f"mesh {n_stance}+{n_flight}: the boundary-value problem did not solve ({res.message})"
+    diff = res.x[-1][IMPACT_INDEX] - stride.impact_state
+    return (
+        f"mesh {n_stance}+{n_flight}: max |collocated - simulated next impact state| {np.max(np.abs(diff)):.3f} "
+        f"(omega_hip {diff[2]:+.3f} rad/s, v_x {diff[4]:+.3f} m/s), stride time "
+        f"{1e3 * (res.stance_time + res.flight_time):.1f} vs {1e3 * stride.stride_time:.1f} ms"
+    )
+
+
+def _reproducibility(profile: profiles.Profile) -> str:
+    leg, g = profile.leg, profile.baseline_gait()
+    scale = variable_scales(leg, g.theta)
+    z = np.concatenate([g.impact_state, g.theta]) + scale * np.random.default_rng(0).normal(scale=0.01, size=12)
+    res = optimise_on_simulator(leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=g.options.v_ref)
+    d = np.concatenate([res.gait.impact_state - g.impact_state, (res.gait.theta - g.theta) / scale[6:]])
+    return (
+        f"simulator method re-run from its gait moved 1 %: E_t {res.effort:.4f} "
+        f"({100 * (res.effort / g.metrics['effort'] - 1):+.3f} %), max |ds| {np.max(np.abs(d[:6])):.1e}, "
+        f"max scaled |dtheta| {np.max(np.abs(d[6:])):.1e}"
+    )
 
 
 def main() -> None:
-    leg = Leg()
-    leg.stride_jacobian(*DEFAULT_GUESS)  # build and load once
-    t = time.perf_counter()
-    for _ in range(5):
-        leg.stride_jacobian(*DEFAULT_GUESS)
-    jac = (time.perf_counter() - t) / 5
-
-    t = time.perf_counter()
-    g = optimise_gait(leg)
-    cold = time.perf_counter() - t
-    t = time.perf_counter()
-    g16 = optimise_gait(leg, BaselineOptions(v_ref=1.6), guess=(g.impact_state, g.theta))
-    warm = time.perf_counter() - t
-
-    t = time.perf_counter()
-    col = optimise_gait(leg, BaselineOptions(method="collocation"))
-    col_time = time.perf_counter() - t
-    print("== baseline optimiser ==")
-    print(f"AD stride Jacobian (reference unit): {jac * 1e3:.0f} ms")
-    print(
-        f"default gait, default guess (simulator method): {cold:6.2f} s = {cold / jac:5.0f} Jacobians, "
-        f"{g.polish['iterations']} outer iterations, E_t {g.metrics['effort']:.3f}  (target <= 10 s)"
-    )
-    print(
-        f"warm re-solve v_ref 1.5 -> 1.6:                {warm:6.2f} s = {warm / jac:5.0f} Jacobians, "
-        f"ok={g16.ok}, E_t {g16.metrics.get('effort', float('nan')):.3f}  (target <= 2 s)"
-    )
-    c = col.collocation
-    print(
-        f"collocation method (simulated kick -> NLP continuation -> optimum -> polish): {col_time:6.1f} s, "
-        f"{c.get('iterations')} IPOPT iterations, collocated E_t {c.get('objective', float('nan')):.2f}, "
-        f"collocated vs simulated next impact state {c.get('simulated_mismatch', float('nan')):.3f}, "
-        f"polish {col.polish.get('iterations')} Newton steps -> E_t {col.metrics.get('effort', float('nan')):.2f}, "
-        f"max |lambda| {col.max_multiplier:.4f}"
-    )
+    print("== baseline optimiser: both methods, both profiles ==")
+    for name in ("paper", "realisable"):
+        p = profiles.load(name)
+        leg, spec = p.leg, p.gait
+        start = spec.start() or default_start(leg)
+        leg.stride_jacobian(*start)  # build and load once
+        t = time.perf_counter()
+        for _ in range(3):
+            leg.stride_jacobian(*start)
+        jac = (time.perf_counter() - t) / 3
+        print(f"[{name}] AD stride Jacobian (reference unit): {jac * 1e3:.0f} ms")
+        gaits = {}
+        for method in ("simulator", "collocation"):
+            guess = spec.start() if method == "simulator" else None
+            cold, warm, t_cold, t_warm = _method(leg, spec, method, guess)
+            _line(f"{method} cold", cold, t_cold, jac, 10)
+            _line(f"{method} warm 1.5->1.6", warm, t_warm, jac, 1)
+            gaits[method] = cold
+        sim, col = gaits["simulator"], gaits["collocation"]
+        if isinstance(sim, Gait) and isinstance(col, Gait) and sim.ok and col.ok:
+            de = col.metrics["effort"] / sim.metrics["effort"] - 1
+            ds = np.max(np.abs(col.impact_state - sim.impact_state))
+            print(
+                f"  agreement: E_t collocation vs simulator {100 * de:+.1f} % (target within 1 %), "
+                f"max |s_col - s_sim| {ds:.3f} (target 1e-6), max |lambda| {col.max_multiplier:.3f} vs "
+                f"{sim.max_multiplier:.3f}"
+            )
+        if p.baseline:
+            if name == "paper":
+                print("  " + _reproducibility(p))
+            for mesh in ((30, 20), (60, 20)):
+                print("  collocation model fidelity at the shipped baseline, " + _fidelity(p, *mesh))

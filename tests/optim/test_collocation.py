@@ -45,3 +45,20 @@ def test_collocated_stride_follows_the_simulated_one(kick):
     np.testing.assert_allclose(res.x[0][IMPACT_INDEX], s, atol=1e-9)
     # Foot on the ground at both ends.
     assert abs(leg.foot_position(res.x[-1][:4])[1]) < 1e-8
+
+
+@pytest.mark.parametrize(
+    ("changes", "field"),
+    [
+        ({"n_stance": 0}, "n_stance"),
+        ({"degree": 2.5}, "degree"),
+        ({"scheme": "euler"}, "scheme"),
+        ({"objective": "speed"}, "objective"),
+        ({"stance_fraction": (0.6, 0.3)}, "stance_fraction"),
+        ({"friction": -0.8}, "friction"),
+        ({"free_passive": ("k_foo",)}, "free_passive"),
+    ],
+)
+def test_options_name_the_bad_field(changes, field):
+    with pytest.raises(ValueError, match=field):
+        CollocationOptions(**changes)
