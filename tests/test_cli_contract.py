@@ -13,6 +13,7 @@ from __future__ import annotations
 import hashlib
 import json
 import zipfile
+from importlib.resources import files
 from pathlib import Path
 
 import pytest
@@ -39,6 +40,7 @@ def _workspace(ws: Path) -> None:
     (ws / "dict.json").write_text('{"a": 1}\n')
     (ws / "scenario.yaml").write_text("kind: drop\n")
     (ws / "dir.toml").mkdir()
+    (ws / "paper_gait.json").write_bytes(files("sebic.data").joinpath("baseline.json").read_bytes())
     (ws / "dir.pt").mkdir()
     (ws / "adir").mkdir()
     (ws / "file").write_text("a regular file in the way\n")
@@ -132,6 +134,15 @@ CASES: list[tuple[str, list[str], str]] = [
     ("family-max-iter", ["family", "--max-iter", "0"], "--max-iter"),
     ("family-profile", ["family", "--profile", "fastest"], "--profile"),
     ("family-out-dir", ["family", "--speeds", "1.5", "--out", "{ws}/adir"], "adir"),
+    ("frontier-caps-text", ["frontier", "--caps", "soft"], "--caps"),
+    ("frontier-caps-negative", ["frontier", "--caps", "10,-1"], "--caps"),
+    ("frontier-caps-reversed", ["frontier", "--caps", "20:10:1"], "--caps"),
+    ("frontier-max-iter", ["frontier", "--max-iter", "0"], "--max-iter"),
+    ("frontier-profile", ["frontier", "--profile", "fastest"], "--profile"),
+    ("frontier-start-missing", ["frontier", "--start", "{ws}/nope.json"], "nope.json"),
+    ("frontier-start-list", ["frontier", "--start", "{ws}/list.json"], "list.json"),
+    ("frontier-start-profile", ["frontier", "--start", "{ws}/paper_gait.json", "--caps", "20"], "paper"),
+    ("frontier-out-dir", ["frontier", "--caps", "20", "--out", "{ws}/adir"], "adir"),
     # passive: --grid, options, --out
     *_files(["passive", "--out", "{ws}/o"], "--grid", names=BAD_FILES),
     ("passive-vref", [*PAS, "--vref", "-1"], "--vref"),

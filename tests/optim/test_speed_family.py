@@ -42,7 +42,10 @@ def test_a_failing_speed_stops_that_direction(monkeypatch: pytest.MonkeyPatch) -
     fam = speed_family(gait, [1.5, 1.6, 1.7, 1.8], min_step=0.02)
     oks = [r["ok"] for r in fam.rows]
     assert oks == [True, True, False, False]
-    assert "continuation stopped at v_ref = 1.6" in fam.rows[2]["message"] and fam.rows[3]["message"] == fam.rows[2]["message"]
+    assert (
+        "continuation stopped at v_ref = 1.6" in fam.rows[2]["message"]
+        and fam.rows[3]["message"] == fam.rows[2]["message"]
+    )
     assert 1.65 in calls  # the failed step was halved before giving up
     with pytest.raises(ValueError, match="speeds must be positive"):
         speed_family(gait, [0.0])

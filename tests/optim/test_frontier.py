@@ -1,0 +1,102 @@
+"""The gait frontier: caps walked down by continuation, rows re-simulated, branches merged into a Pareto front."""
+
+from __future__ import annotations
+
+import dataclasses
+import json
+import math
+from importlib.resources import files
+
+import numpy as np
+import pytest
+
+import sebic.optim.continuation as continuation
+from sebic import profiles
+from sebic.optim.frontier import COLUMNS, GaitFrontier, gait_frontier, touchdown_foot_vy
+
+
+def _fake_rows(pairs: list[tuple[float, float]], branch: int = 0) -> list[dict]:
+    rows = []
+    for peak, effort in pairs:
+        row = dict.fromkeys(COLUMNS, 0.0)
+        row.update(branch=branch, max_peak_bw=peak, ok=True, effort=effort, peak_ground_bw=peak, message="ok")
+        rows.append(row)
+    return rows
+
+
+def test_pareto_keeps_the_non_dominated_points_of_all_branches() -> None:
+    a = _fake_rows([(20.0, 18.0), (15.0, 22.0), (12.0, 30.0)])
+    b = _fake_rows([(15.0, 25.0), (13.0, 27.0), (10.0, 40.0)], branch=1)
+    front = GaitFrontier("realisable", 1.5, tuple(a + b), 1.0)
+    assert [(r["peak_ground_bw"], r["effort"]) for r in front.pareto()] == [
+        (10.0, 40.0),
+        (12.0, 30.0),
+        (13.0, 27.0),
+        (15.0, 22.0),
+        (20.0, 18.0),
+    ]
+    assert front.lowest()["peak_ground_bw"] == 10.0
+    back = GaitFrontier.from_dict(json.loads(json.dumps(front.to_dict())))
+    assert back == front
+    with pytest.raises(ValueError, match="missing"):
+        GaitFrontier.from_dict({"rows": []})
+
+
+def test_caps_above_the_start_keep_it_and_a_failing_cap_stops_the_walk(monkeypatch: pytest.MonkeyPatch) -> None:
+    prof = profiles.load("realisable")
+    gait = prof.baseline_gait()
+    top = gait.leg.stride(gait.impact_state, gait.theta).peak_ground_force / gait.leg.body_weight
+    calls: list[float] = []
+
+    def fake(leg: object, options: object, guess: object) -> object:
+        calls.append(options.max_peak_bw)
+        if options.max_peak_bw < top - 1.2:
+            return dataclasses.replace(gait, ok=False, message="no gait meeting the constraints near the start")
+        return dataclasses.replace(gait, options=options)
+
+    monkeypatch.setattr(continuation, "optimise_gait", fake)
+    front = gait_frontier(gait, [top + 5, top - 1, top - 2], min_step=0.2)
+    assert [r["ok"] for r in front.rows] == [True, True, False]
+    assert top + 5 not in calls  # the start already meets a cap above its peak
+    assert "continuation stopped at max_peak_bw" in front.first_failure()["message"]
+    assert front.rows[0]["effort"] == pytest.approx(gait.metrics["effort"], rel=1e-6)
+    with pytest.raises(ValueError, match="caps must be positive"):
+        gait_frontier(gait, [0.0])
+    with pytest.raises(ValueError, match="share one leg"):
+        gait_frontier([gait, profiles.load("paper").baseline_gait()], [10.0])
+
+
+def test_touchdown_foot_velocity_is_the_kinematics_of_the_impact_state() -> None:
+    """Against a finite difference of the foot position along the full state's velocity."""
+    gait = profiles.load("realisable").baseline_gait()
+    x = gait.leg.full_state(gait.impact_state)
+    h = 1e-7
+    fd = (gait.leg.foot_position(x[:4] + h * x[4:]) - gait.leg.foot_position(x[:4] - h * x[4:])) / (2 * h)
+    assert touchdown_foot_vy(gait) == pytest.approx(fd[1], rel=1e-6)
+    assert touchdown_foot_vy(gait) < 0  # the foot lands moving down
+
+
+def _shipped() -> GaitFrontier | None:
+    path = files("sebic.data").joinpath("frontier_realisable.json")
+    return GaitFrontier.from_dict(json.loads(path.read_text())) if path.is_file() else None
+
+
+def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> None:
+    """sebic/data/frontier_realisable.json (``make baseline``): every solved row re-simulated is a
+    fixed point at 1.5 m/s meeting the realisable limits by the ground-only metrics and its cap."""
+    front = _shipped()
+    if front is None:
+        pytest.skip("no shipped frontier")
+    prof = profiles.load("realisable")
+    leg, c = prof.leg, prof.gait.constraints()
+    assert front.profile == "realisable" and len(front.pareto()) >= 10
+    for row in front.ok_rows():
+        s, th = np.array(row["impact_state"]), np.array(row["theta"])
+        r = leg.stride(s, th)
+        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-6
+        assert r.mean_velocity == pytest.approx(1.5, rel=1e-4)
+        assert r.effort == pytest.approx(row["effort"], rel=1e-6)
+        assert not c.violations(leg, s, th)
+        assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6 or math.isinf(row["max_peak_bw"])
+    efforts = [r["effort"] for r in front.pareto()]
+    assert efforts == sorted(efforts, reverse=True)  # a lower peak costs effort
