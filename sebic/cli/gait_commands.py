@@ -251,6 +251,14 @@ def frontier(
         list[Path] | None,
         typer.Option("--start", help="Gait JSON to walk down from (repeatable; default: the profile's baseline)."),
     ] = None,
+    survey: Annotated[
+        bool,
+        typer.Option(
+            "--survey/--no-survey",
+            help="Also walk down from the optimum reached from the gait survey's start for this actuation "
+            "and bound set (another local optimum).",
+        ),
+    ] = True,
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations per cap.")] = 15,
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("frontier.json"),
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
@@ -283,6 +291,16 @@ def frontier(
             gaits.append(gait)
     check_file(out, "--out")
     options = prof.gait.options(max_iter=max_iter)
+    if survey:
+        import dataclasses
+
+        from sebic.optim.baseline import default_start, optimise_gait
+
+        found = optimise_gait(prof.leg, options, guess=default_start(prof.leg))
+        if found.ok:
+            gaits.append(dataclasses.replace(found, profile=prof.name))
+        else:
+            typer.echo(f"note: no gait from the survey's start ({found.message}); that branch is left out")
     with reading("--start"):
         result = gait_frontier(gaits, values, options=options, progress=not quiet)
     with writing(out):
