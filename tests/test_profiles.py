@@ -44,9 +44,28 @@ def test_the_realisable_baseline_is_a_constrained_fixed_point() -> None:
     assert abs(r.mean_velocity - 1.5) <= 1.5e-4
     assert p.gait.constraints().violations(p.leg, gait.impact_state, gait.theta) == ()
     assert p.leg.actuation.bounds.contains(gait.theta)
-    assert gait.max_multiplier < 1.0  # open-loop stable
+    # open-loop unstable (|lambda| 1.22), stabilised by its stride feedback
+    assert gait.max_multiplier > 1.0
+    jac = p.leg.stride_jacobian(gait.impact_state, gait.theta)
+    closed = jac.A + jac.B @ gait.lqr_gain
+    assert np.max(np.abs(np.linalg.eigvals(closed))) < 1.0
     start = p.leg.stride(*p.gait.start())
-    assert r.effort < start.effort  # the SQP lowered E_t from the cold start
+    assert r.effort <= start.effort  # the SQP did not raise E_t from the cold start
+    assert r.effort < 0.75 * 25.34  # below the optimum reached from the survey's gait (25.34)
+
+
+def test_the_realisable_baseline_does_not_slip_at_a_finer_step() -> None:
+    """Its ground friction demand stays at mu_slide with a quarter of the ground step: the limit is met
+    by the stride, not by the sampling. (The optimum reached from the survey's gait reads 0.80 at the
+    default step but 0.885 at a quarter of it: a loaded slip the coarse step misses.)"""
+    import dataclasses
+
+    p = profiles.load("realisable")
+    gait = p.baseline_gait()
+    fine = p.leg.with_(settings=dataclasses.replace(p.leg.settings, h_ground=p.leg.settings.h_ground / 4))
+    r = fine.stride(gait.impact_state, gait.theta)
+    assert r.ok and r.ground_friction <= 0.8 + 1e-9
+    assert abs(r.effort - gait.metrics["effort"]) <= 1e-5 * gait.metrics["effort"]
 
 
 def test_artefacts_of_another_profile_are_refused() -> None:
