@@ -146,6 +146,7 @@ CASES: list[tuple[str, list[str], str]] = [
     # passive: --grid, options, --out
     *_files(["passive", "--out", "{ws}/o"], "--grid", names=BAD_FILES),
     ("passive-vref", [*PAS, "--vref", "-1"], "--vref"),
+    ("passive-profile", [*PAS, "--profile", "fastest"], "--profile"),
     ("passive-jobs", [*PAS, "--jobs", "0"], "--jobs"),
     ("passive-jobs-text", [*PAS, "--jobs", "two"], "--jobs"),
     ("passive-scheduler", [*PAS, "--scheduler", " "], "--scheduler"),

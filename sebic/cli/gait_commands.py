@@ -149,7 +149,10 @@ def passive(
             "passive_grid.toml); default: K_knee x K_hip, linear and stiffening (30 designs).",
         ),
     ] = None,
-    vref: Annotated[float, typer.Option("--vref", help="Gait speed v_ref (m/s).")] = 1.5,
+    profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
+    vref: Annotated[
+        float | None, typer.Option("--vref", help="Gait speed v_ref (m/s; default: the profile's).")
+    ] = None,
     jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
     scheduler: Annotated[
         str | None,
@@ -167,15 +170,28 @@ def passive(
     Exit codes: 0 done, 1 no design feasible (files still written), 2 a bad grid file, option or
     --out, or an unreachable scheduler (nothing written).
     """
-    from sebic.optim.passive_designs import DEFAULT_GRID, evaluate_designs, load_grid, summary_lines
+    from sebic.optim.baseline import default_start
+    from sebic.optim.passive_designs import DEFAULT_GRID, SweepSetup, evaluate_designs, load_grid, summary_lines
 
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
+    prof = load_profile(profile)
+    vref = prof.gait.v_ref if vref is None else vref
     positive_option("--vref", vref)
+    setup = SweepSetup(prof.leg, prof.gait.options(), prof.gait.start() or default_start(prof.leg))
     with reading(grid):
         design_grid = DEFAULT_GRID if grid is None else load_grid(readable_file(grid, "--grid"))
-    folder = OutputFolder(out, "passive", overwrite=overwrite, options={"grid": grid, "vref": vref})
+    options = {"grid": grid, "vref": vref, "profile": prof.name}
+    folder = OutputFolder(out, "passive", overwrite=overwrite, options=options)
     with reading(kinds=(ValueError, OSError, TimeoutError)):  # an unreachable scheduler
-        table = evaluate_designs(design_grid, v_ref=vref, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
+        table = evaluate_designs(
+            design_grid,
+            v_ref=vref,
+            n_jobs=n_jobs,
+            scheduler=scheduler,
+            progress=not quiet,
+            setup=setup,
+            profile=prof.name,
+        )
     from sebic.report.passive_figures import write_sweep
 
     with folder, writing(out):

@@ -11,13 +11,13 @@ from sebic.optim.baseline import (
     validate_gait,
 )
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
-from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
-from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
-from sebic.optim.gait_search import GaitConstraints, continue_in_speed, screen_starts
-from sebic.optim.shooting import ShootingResult, optimise_on_simulator
 from sebic.optim.constrained import ConstrainedResult, optimise_constrained
 from sebic.optim.continuation import continue_gaits
+from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
+from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
 from sebic.optim.frontier import GaitFrontier, gait_frontier
+from sebic.optim.gait_search import GaitConstraints, continue_in_speed, screen_starts
+from sebic.optim.shooting import ShootingResult, optimise_on_simulator
 from sebic.optim.speed_family import SpeedFamily, speed_family
 from sebic.optim.stride_feedback import StrideFeedback, simulate_strides
 

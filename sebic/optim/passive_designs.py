@@ -30,12 +30,13 @@ processes, or a Dask cluster through joblib's Dask backend).
 from __future__ import annotations
 
 import csv
+import dataclasses
 import itertools
 import json
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
@@ -319,10 +320,21 @@ def _row(
     return row
 
 
-def _solve(design: PassiveParams, options: BaselineOptions, guess: tuple[np.ndarray, np.ndarray]) -> tuple:
+@dataclass(frozen=True)
+class SweepSetup:
+    """What a sweep varies the passive elements of: ``leg`` (its other components are kept),
+    ``options`` of the optimiser (``v_ref`` is the sweep's) and the ``start`` (impact state (6,),
+    theta (6,)) of a design without a solved parent."""
+
+    leg: Leg = field(default_factory=Leg)
+    options: BaselineOptions = field(default_factory=lambda: BaselineOptions(method="simulator"))
+    start: tuple[np.ndarray, np.ndarray] = DEFAULT_GUESS
+
+
+def _solve(design: PassiveParams, options: BaselineOptions, guess: tuple[np.ndarray, np.ndarray], leg: Leg) -> tuple:
     """``(gait, None)``, or ``(None, message)`` when ``optimise_gait`` raised."""
     try:
-        return optimise_gait(Leg().with_(passive=design), options, guess=guess), None
+        return optimise_gait(leg.with_(passive=design), options, guess=guess), None
     except Exception as exc:  # a design that breaks the solver is a failed row
         return None, f"error: {type(exc).__name__}: {exc}"
 
@@ -335,6 +347,7 @@ def solve_chain(
     guesses: dict[int, tuple[np.ndarray, np.ndarray] | None],
     v_ref: float,
     retry: bool = True,
+    setup: SweepSetup | None = None,
 ) -> list[dict[str, Any]]:
     """Rows of one chain (a joblib task), in the chain's order.
 
@@ -342,18 +355,21 @@ def solve_chain(
     (None when failed) of the parents solved in earlier stages. Each design starts from its
     parent's gait, or from the default guess when it has no parent or the parent failed. With
     ``retry``, a design whose warm start fails is solved again from the default guess (its row's
-    ``guess`` then reads ``"design <parent>, then default"``).
+    ``guess`` then reads ``"design <parent>, then default"``). ``setup``: the base leg, options and
+    default start of a profile (default: sebic's default leg, unconstrained, :data:`DEFAULT_GUESS`).
     """
-    options = BaselineOptions(v_ref=v_ref, method="simulator")
+    setup = setup or SweepSetup()
+    options = dataclasses.replace(setup.options, v_ref=v_ref)
+    leg, start = setup.leg, setup.start
     gaits = dict(guesses)
     rows = []
     for index, parent in chain:
         warm = gaits.get(parent) if parent is not None else None
         t0 = time.perf_counter()
-        gait, error = _solve(designs[index], options, DEFAULT_GUESS if warm is None else warm)
+        gait, error = _solve(designs[index], options, start if warm is None else warm, leg)
         label = "default" if warm is None else f"design {parent}"
         if warm is not None and retry and not (gait is not None and gait.ok):
-            gait, error = _solve(designs[index], options, DEFAULT_GUESS)
+            gait, error = _solve(designs[index], options, start, leg)
             label += ", then default"
         rows.append(_row(index, stage, chain_index, label, designs[index], gait, error, time.perf_counter() - t0))
         gaits[index] = (gait.impact_state, gait.theta) if gait is not None and gait.ok else None
@@ -368,6 +384,7 @@ def _run_plan(
     n_jobs: int,
     scheduler: str | None,
     progress: bool,
+    setup: SweepSetup,
 ) -> list[dict]:
     """Run the plan's stages one after the other, each stage's chains in parallel; all rows."""
     t0 = time.perf_counter()
@@ -380,7 +397,8 @@ def _run_plan(
             for c, chain in enumerate(chains):
                 members = {i for i, _ in chain}
                 outside = {p: gaits[p] for _, p in chain if p is not None and p not in members}
-                tasks.append((first_id + c, stage, chain, {i: designs[i] for i in members}, outside, v_ref, retry))
+                chain_designs = {i: designs[i] for i in members}
+                tasks.append((first_id + c, stage, chain, chain_designs, outside, v_ref, retry, setup))
             for chain_rows in executor.map(solve_chain, tasks, desc=f"passive stage {stage}"):
                 rows.extend(chain_rows)
                 for r in chain_rows:
@@ -396,12 +414,13 @@ def _run_plan(
 class DesignTable:
     """The evaluated designs: ``rows`` (one dict per design, by design index; keys :data:`COLUMNS`
     plus ``impact_state``/``theta`` (lists, None when failed)), the ``grid``, ``v_ref`` (m/s) and the
-    sweep's ``wall_time`` (s)."""
+    sweep's ``wall_time`` (s), and the ``profile`` whose leg and gait limits it used."""
 
     grid: DesignGrid
     v_ref: float
     rows: tuple[dict[str, Any], ...]
     wall_time: float = float("nan")
+    profile: str = "paper"
 
     def __len__(self) -> int:
         return len(self.rows)
@@ -445,6 +464,7 @@ class DesignTable:
             return None if isinstance(v, float) and math.isnan(v) else v
 
         return {
+            "profile": self.profile,
             "v_ref": self.v_ref,
             "wall_time": plain(self.wall_time),
             "n_designs": len(self.rows),
@@ -472,6 +492,7 @@ class DesignTable:
             float(data["v_ref"]),
             rows,
             float("nan") if wall is None else float(wall),
+            str(data.get("profile", "paper")),
         )
 
 
@@ -483,8 +504,14 @@ def evaluate_designs(
     scheduler: str | None = None,
     progress: bool = True,
     retry: bool = True,
+    setup: SweepSetup | None = None,
+    profile: str = "paper",
 ) -> DesignTable:
     """Optimal baseline gaits of every design of ``grid`` at ``v_ref`` (m/s).
+
+    ``setup`` (default: sebic's default leg without gait limits, the paper's) gives the leg whose
+    passive elements are replaced, the optimiser's options (a profile's gait limits) and the start
+    of a design without a solved parent; ``profile`` names it in the table.
 
     Chains (see the module docstring) run as joblib tasks on ``n_jobs`` local processes, or, when
     ``scheduler`` (a Dask scheduler address such as ``"tcp://10.0.0.5:8786"``) is given, on that
@@ -508,9 +535,9 @@ def evaluate_designs(
             flush=True,
         )
     t0 = time.perf_counter()
-    rows = _run_plan(plan, designs, v_ref, bool(retry), n_jobs, scheduler, progress)
+    rows = _run_plan(plan, designs, v_ref, bool(retry), n_jobs, scheduler, progress, setup or SweepSetup())
     rows.sort(key=lambda r: r["index"])
-    return DesignTable(grid, v_ref, tuple(rows), time.perf_counter() - t0)
+    return DesignTable(grid, v_ref, tuple(rows), time.perf_counter() - t0, profile)
 
 
 def summary_lines(table: DesignTable) -> list[str]:
