@@ -1,0 +1,174 @@
+"""The shipped artefacts the report reads, per profile: the baseline gait, the policy and its 100-stride
+evaluation beside the baseline's controllers, and the studies shipped as JSON in ``sebic/data``
+(speed family, gait frontier, robustness, basins). Nothing here trains, optimises or runs a study:
+a study that is not shipped is None, and the report says so.
+"""
+
+from __future__ import annotations
+
+import json
+from dataclasses import dataclass, field
+from importlib.resources import as_file, files
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from sebic import profiles
+from sebic.analysis.basins import BasinResults
+from sebic.analysis.robustness import RobustnessResults
+from sebic.control import PolicyEvaluation, baseline_controllers, evaluate_controller, resolve
+from sebic.optim import Gait
+from sebic.optim.frontier import GaitFrontier
+from sebic.optim.speed_family import SpeedFamily
+from sebic.report.claims import ProfileEvidence
+
+#: Strides of every controller's evaluation from its baseline's fixed point.
+EVAL_STRIDES = 100
+#: Sampling step (s) of the stance force handed to the two-Gaussian fit.
+FIT_DT = 2.0e-4
+#: Shipped study files (``sebic/data``), by study; ``{profile}`` is the profile's name.
+STUDY_FILES = {
+    "speed family": "speed_family_{profile}.json",
+    "frontier": "frontier_{profile}.json",
+    "robustness": "robustness_{profile}.json",
+    "basins": "basins_{profile}.json",
+}
+
+
+def data_file(name: str) -> Path | None:
+    """``sebic/data/<name>`` if it is shipped, else None."""
+    entry = files("sebic.data").joinpath(name)
+    if not entry.is_file():
+        return None
+    with as_file(entry) as path:
+        return Path(path)
+
+
+def _read(name: str) -> dict[str, Any] | None:
+    path = data_file(name)
+    return None if path is None else json.loads(path.read_text())
+
+
+def study_file(study: str, profile: str) -> str:
+    """The file name of ``study`` (:data:`STUDY_FILES`) for ``profile``."""
+    return STUDY_FILES[study].format(profile=profile)
+
+
+def load_family(profile: str) -> SpeedFamily | None:
+    data = _read(study_file("speed family", profile))
+    return None if data is None else SpeedFamily.from_dict(data)
+
+
+def load_frontier(profile: str) -> GaitFrontier | None:
+    data = _read(study_file("frontier", profile))
+    return None if data is None else GaitFrontier.from_dict(data)
+
+
+def load_robustness(profile: str) -> RobustnessResults | None:
+    """The shipped robustness study of ``profile`` (``ValueError`` if it belongs to another profile)."""
+    data = _read(study_file("robustness", profile))
+    if data is None:
+        return None
+    results = RobustnessResults.from_dict(data)
+    profiles.load(profile).check(results.profile, f"sebic/data/{study_file('robustness', profile)}")
+    return results
+
+
+def load_basins(profile: str) -> BasinResults | None:
+    path = data_file(study_file("basins", profile))
+    return None if path is None else BasinResults.load(path, profiles.load(profile))
+
+
+@dataclass
+class ProfileArtefacts:
+    """One profile's shipped artefacts: the ``profile``, its baseline ``gait``, its ``policy`` (None:
+    none could be loaded, ``policy_note`` says why; otherwise where it came from), the ``evaluations``
+    by controller name (open loop, LQR, the policy) over :data:`EVAL_STRIDES` strides from the gait, and
+    the shipped studies (None when not shipped)."""
+
+    profile: profiles.Profile
+    gait: Gait
+    policy: Any
+    policy_note: str
+    evaluations: dict[str, PolicyEvaluation] = field(default_factory=dict)
+    family: SpeedFamily | None = None
+    frontier: GaitFrontier | None = None
+    robustness: RobustnessResults | None = None
+    basins: BasinResults | None = None
+
+    @property
+    def name(self) -> str:
+        return self.profile.name
+
+
+def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> ProfileArtefacts:
+    """Load profile ``name``'s artefacts and evaluate its controllers (seconds).
+
+    ``policy``: a controller to use instead of the shipped one (e.g. one retrained for the report)."""
+    prof = profiles.load(name)
+    gait = prof.baseline_gait()
+    note = f"the shipped `sebic/data/{prof.policy}`" if prof.policy else "none shipped"
+    if policy is None:
+        try:
+            policy = resolve(prof.policy_path(), gait=gait)
+        except Exception as exc:  # a missing file, or torch/SB3's many errors on one that is not a policy
+            policy, note = None, f"{note} could not be loaded ({type(exc).__name__}: {exc})"
+    else:
+        note = "given to the report"
+    controllers = dict(baseline_controllers(gait))
+    if policy is not None:
+        controllers[policy.name] = policy
+    evaluations = {
+        n: evaluate_controller(c, eval_strides, gait=gait, v_ref=gait.options.v_ref) for n, c in controllers.items()
+    }
+    return ProfileArtefacts(
+        prof,
+        gait,
+        policy,
+        note,
+        evaluations,
+        family=load_family(name),
+        frontier=load_frontier(name),
+        robustness=load_robustness(name),
+        basins=load_basins(name),
+    )
+
+
+def closed_loop_radius(gait: Gait) -> float | None:
+    """Spectral radius of the LQR closed loop ``A + B K`` on the stride map linearised at the gait."""
+    if gait.lqr_gain is None:
+        return None
+    jac = gait.leg.stride_jacobian(gait.impact_state, gait.theta)
+    return float(np.max(np.abs(np.linalg.eigvals(jac.A + jac.B @ gait.lqr_gain))))
+
+
+def stance_force(gait: Gait, dt: float = FIT_DT) -> tuple[np.ndarray, np.ndarray]:
+    """``(t, F_y / BW)``: the baseline stride's vertical ground force (ground only), uniformly resampled
+    every ``dt`` s over the contact stance; shapes (n,), (n,)."""
+    r = gait.leg.stride(gait.impact_state, gait.theta, trajectory=True)
+    tr = r.trajectory.resample(dt)
+    stance = tr.t <= r.stance_time + 1e-12
+    return tr.t[stance], tr.ground[stance, 1] / gait.leg.body_weight
+
+
+def evidence(art: ProfileArtefacts) -> ProfileEvidence:
+    """The claims' evidence (:class:`~sebic.report.claims.ProfileEvidence`) from a profile's artefacts."""
+    g = art.gait
+    r = g.leg.stride(g.impact_state, g.theta)
+    t, f = stance_force(g)
+    pol = art.evaluations.get(art.policy.name) if art.policy is not None else None
+    return ProfileEvidence(
+        profile=art.name,
+        stance_fraction=r.stance_fraction,
+        bearing_fraction=r.bearing_fraction,
+        ground_friction=r.ground_friction,
+        policy_ground_friction=None if pol is None else pol.summary()["ground_friction_demand"],
+        policy_strides=0 if pol is None else pol.strides,
+        stance_t=t,
+        stance_grf=f,
+        speed=r.mean_velocity,
+        max_multiplier=g.max_multiplier,
+        closed_loop_radius=closed_loop_radius(g),
+        robustness=art.robustness,
+    )
