@@ -1,16 +1,19 @@
-"""The baseline part of the report: the shipped optimal gait, re-simulated, its stability, and
-its stride feedback against the open loop."""
+"""The baseline part of the report: each profile's shipped optimal gait, re-simulated side by side,
+its stability, its stride feedback against the open loop, and the paper profile's co-designed gait."""
 
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
 from importlib.resources import files
 
 import numpy as np
 
-from sebic.optim import Gait, load_baseline, simulate_strides
+from sebic import profiles
+from sebic.optim import Gait, simulate_strides
 from sebic.report.document import Document
 from sebic.report.gait_figures import gait_figures
+from sebic.report.profile_section import baseline_rows
 
 #: Impact-state perturbations for the feedback comparison (rad, rad, rad/s, rad/s, m/s, m/s).
 PERTURBATIONS = (
@@ -41,44 +44,75 @@ def feedback_table(gait: Gait) -> str:
     return "\n".join(rows)
 
 
-def add_baseline_section(doc: Document, gait: Gait | None = None) -> dict[str, float]:
-    """Append the baseline section; returns timings (s)."""
+def baseline_table(gaits: Mapping[str, Gait]) -> str:
+    """Markdown: one row per quantity, one column per profile's baseline (re-simulated)."""
+    rows = baseline_rows(gaits)
+    names = list(gaits)
+
+    def line(label: str, cells: list[str]) -> str:
+        return f"| {label} | " + " | ".join(cells) + " |"
+
+    out = ["| quantity | " + " | ".join(f"{n} profile" for n in names) + " |", "|---|" + "---|" * len(names)]
+    spec = (
+        ("actuation", lambda r: r["actuation"]),
+        ("periodic residual", lambda r: f"{r['residual']:.1e}"),
+        ("speed (m/s)", lambda r: f"{r['speed']:.4f}"),
+        ("stride time (ms)", lambda r: f"{1e3 * r['stride_time']:.1f}"),
+        ("stance: contact % / force-bearing %", lambda r: f"{100 * r['stance']:.1f} / {100 * r['bearing']:.1f}"),
+        ("E_t (N s/m)", lambda r: f"{r['effort']:.3f}"),
+        ("peak vertical force (BW): contact / ground", lambda r: f"{r['peak_bw']:.1f} / {r['peak_ground_bw']:.1f}"),
+        ("friction demand: contact / ground", lambda r: f"{r['friction']:.3f} / {r['ground_friction']:.3f}"),
+        (
+            "max abs Floquet multiplier",
+            lambda r: f"{r['max_lambda']:.3f} ({'stable' if r['max_lambda'] < 1 else 'unstable'} open loop)",
+        ),
+        ("profile limits met", lambda r: "yes" if not r["violations"] else "no: " + "; ".join(r["violations"])),
+    )
+    for label, cell in spec:
+        out.append(line(label, [cell(r) for r in rows]))
+    gs = list(gaits.values())
+    out.append(
+        line("multipliers abs", [", ".join(f"{v:.3g}" for v in np.sort(np.abs(g.multipliers))[::-1]) for g in gs])
+    )
+    out.append(line("impact state", [f"`{np.round(g.impact_state, 5).tolist()}`" for g in gs]))
+    out.append(line("action", [f"`{np.round(g.theta, 5).tolist()}`" for g in gs]))
+    out.append(
+        line("E_t along the search", [" → ".join(f"{e:.2f}" for e in g.polish.get("effort_history", [])) for g in gs])
+    )
+    return "\n".join(out)
+
+
+def add_baseline_section(doc: Document, gaits: Mapping[str, Gait] | None = None) -> dict[str, float]:
+    """Append the baseline section for each profile's baseline (``gaits``, by profile; default every
+    shipped profile's); returns timings (s)."""
     t = time.perf_counter()
-    gait = gait or load_baseline()
-    r = gait.leg.stride(gait.impact_state, gait.theta)
-    lam = np.abs(gait.multipliers)
-    residual = np.max(np.abs(r.impact_state - gait.impact_state))
+    gaits = gaits or {name: profiles.load(name).baseline_gait() for name in profiles.available()}
+    files_ = ", ".join(f"`sebic/data/{profiles.load(n).baseline}` ({n})" for n in gaits)
     doc.add(
         "## The baseline gait\n\n"
-        f"The minimum-effort periodic gait of the default leg at v_ref = {gait.options.v_ref} m/s "
-        f"(`sebic optimise`, method `{gait.options.method}`, shipped as `sebic/data/baseline.json`), "
-        f"re-simulated here: the stride returns its impact state to {residual:.1e}.\n\n"
-        "| quantity | value |\n|---|---|\n"
-        f"| speed | {r.mean_velocity:.4f} m/s |\n| stride time | {r.stride_time * 1e3:.1f} ms |\n"
-        f"| stance fraction | {100 * r.stance_fraction:.1f} % |\n| E_t | {r.effort:.3f} N s/m |\n"
-        f"| peak GRF | {r.peak_grf / gait.leg.body_weight:.1f} BW |\n| friction demand | {r.peak_friction:.3f} |\n"
-        f"| max abs Floquet multiplier | {lam.max():.3f} ({'stable' if lam.max() < 1 else 'unstable'} open loop) |\n"
-        f"| multipliers abs | {', '.join(f'{v:.3g}' for v in np.sort(lam)[::-1])} |\n"
-        f"| impact state | `{np.round(gait.impact_state, 5).tolist()}` |\n"
-        f"| action | `{np.round(gait.theta, 5).tolist()}` |\n"
-        f"| E_t along the search | {' → '.join(f'{e:.2f}' for e in gait.polish.get('effort_history', []))} |"
+        "Each profile's minimum-effort periodic gait at v_ref = 1.5 m/s (`sebic optimise --profile NAME`, shipped "
+        f"as {files_}), re-simulated here. Contact force: ground plus pulses on the contact (the paper profile's "
+        "external force); ground: the ground's own force.\n\n" + baseline_table(gaits)
     )
-    figs = gait_figures(gait.leg, gait.impact_state, gait.theta)
     captions = {
-        "joints": "Baseline: hip and knee over one stride (grey: stance).",
-        "foot_path": "Baseline: the foot relative to the hip, touchdown and toe-off marked.",
-        "grf": "Baseline: ground and actuation forces / BW.",
-        "actuation": "Baseline: the two pulses during the stance.",
+        "joints": "hip and knee over one stride (grey: stance).",
+        "foot_path": "the foot relative to the hip, touchdown and toe-off marked.",
+        "grf": "ground force (ground only) and actuation force / BW.",
+        "actuation": "the two pulses during the stance.",
     }
-    for name, fig in figs.items():
-        doc.figure(fig, f"baseline_{name}", captions[name])
-    doc.add(
+    for profile, gait in gaits.items():
+        for name, fig in gait_figures(gait.leg, gait.impact_state, gait.theta).items():
+            doc.figure(fig, f"baseline_{name}_{profile}", f"Baseline, {profile} profile: {captions[name]}")
+    parts = [
         "### Stride feedback\n\n"
         "`theta_k = theta* + K (s_k - s*)`, clipped to the bounds, with K from discrete LQR on the linearised "
-        f"stride map. Max abs deviation of the impact state from the gait after {N_STRIDES} strides:\n\n"
-        + feedback_table(gait)
-    )
-    add_codesign(doc, gait)
+        f"stride map. Max abs deviation of the impact state from each profile's gait after {N_STRIDES} strides:"
+    ]
+    for profile, gait in gaits.items():
+        parts.append(f"{profile} profile:\n\n" + feedback_table(gait))
+    doc.add("\n\n".join(parts))
+    if "paper" in gaits:
+        add_codesign(doc, gaits["paper"])
     return {"baseline": time.perf_counter() - t}
 
 
@@ -95,13 +129,13 @@ def add_codesign(doc: Document, baseline: Gait) -> None:
     for label, key, fmt in (
         ("E_t (N s/m)", "effort", ".3f"),
         ("stance fraction", "stance_fraction", ".3f"),
-        ("peak GRF / BW", "peak_grf_bw", ".1f"),
-        ("friction demand", "peak_friction", ".2f"),
+        ("peak vertical force (BW, contact)", "peak_grf_bw", ".1f"),
+        ("friction demand (contact)", "peak_friction", ".2f"),
     ):
         rows.append(f"| {label} | {baseline.metrics[key]:{fmt}} | {co.metrics[key]:{fmt}} |")
     rows.append(f"| max abs multiplier | {baseline.max_multiplier:.3f} | {co.max_multiplier:.3f} |")
     doc.add(
-        "### Co-designed springs and dampers\n\n"
+        "### Co-designed springs and dampers (paper profile)\n\n"
         f"The same search with {', '.join(f'`{n}`' for n in co.options.free_passive)} as unknowns too "
         f"(`sebic optimise --codesign ...`, shipped as `sebic/data/codesign.json`; re-simulated residual "
         f"{np.max(np.abs(r.impact_state - co.impact_state)):.1e}). It starts from the same guess as the "

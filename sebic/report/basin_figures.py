@@ -6,7 +6,7 @@
   bar group per ray (a bar that reached the search's upper bound is hatched: a lower bound).
 
 Each builds its own :class:`matplotlib.figure.Figure` on the Agg canvas and returns it;
-:func:`write_figures` writes both as PNG files. Not part of the report build (yet).
+:func:`write_figures` writes both as PNG files. The report draws them per profile (:mod:`sebic.report.basin_section`).
 """
 
 from __future__ import annotations

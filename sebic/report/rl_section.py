@@ -183,11 +183,18 @@ def reach_table(
     return "\n".join(lines)
 
 
-def add_training_part(doc: Document, logs: Mapping[str, Mapping[str, Any]], policy: PolicyController | None) -> None:
-    """The training subsection: network size, warm start, phases, Fig. 6, cold against warm."""
+def add_training_part(
+    doc: Document,
+    logs: Mapping[str, Mapping[str, Any]],
+    policy: PolicyController | None,
+    expected: tuple[str, ...] = tuple(LOG_NAMES),
+    tag: str = "",
+) -> None:
+    """The training subsection: network size, warm start, phases, Fig. 6, cold against warm (``expected``:
+    the shipped logs looked for; ``tag``: suffix of the figure names)."""
     doc.add("### Training")
     doc.add(_network_text(policy, logs))
-    missing = [f"`sebic/data/training_{n}.json` ({LOG_NAMES[n]})" for n in LOG_NAMES if n not in logs]
+    missing = [f"`sebic/data/training_{n}.json` ({LOG_NAMES.get(n, n)})" for n in expected if n not in logs]
     if missing:
         doc.add(
             f"**Missing training log{'s' if len(missing) > 1 else ''}:** {', '.join(missing)} "
@@ -211,16 +218,18 @@ def add_training_part(doc: Document, logs: Mapping[str, Mapping[str, Any]], poli
     )
     doc.figure(
         training_curves_figure(logs),
-        "rl_training_curves",
+        f"rl_training_curves{tag}",
         "Training (cf. the paper's Fig. 6): episode return, R_v and R_e per stride (unweighted terms; phase 1 "
         f"weighs R_v and R_e by 0) against agent strides; dashed: phase changes{'; ' + note if note else ''}.",
     )
     doc.figure(
         evaluations_figure(logs),
-        "rl_evaluations",
+        f"rl_evaluations{tag}",
         "Periodic evaluations of the deterministic policy during training: mean return per stride under "
         "the phase's weights, and mean velocity (dotted: v_ref).",
     )
+    if len(logs) < 2:
+        return
     doc.add(
         f"#### Cold against warm start\n\nStrides until the mean return of {DEFAULT_WINDOW} consecutive phase-1 "
         f"episodes first reaches {REACH_FRACTION:.0%} of the maximum (3 per stride: R_s = 2 and R_f = 1).\n\n"
@@ -246,6 +255,10 @@ def add_rl_section(
     *,
     eval_strides: int = EVAL_STRIDES,
     cycle_strides: int = CYCLE_STRIDES,
+    profile: str | None = None,
+    evaluations: Mapping[str, Any] | None = None,
+    expected_logs: tuple[str, ...] = tuple(LOG_NAMES),
+    where: str | None = None,
 ) -> dict[str, float]:
     """Append the learned-policy section; returns timings (s): ``training``, ``evaluation``, ``comparison``.
 
@@ -253,14 +266,20 @@ def add_rl_section(
     ``cold``) -> training log, or None (the shipped logs); ``gait``: the baseline (default the shipped
     one), the start of every evaluation and the source of the open loop and LQR. ``eval_strides``
     strides are run per controller; the gait comparison uses the last ``cycle_strides`` of them.
+    ``profile``: the section is that profile's (its name in the heading and the figure names);
+    ``evaluations``: precomputed evaluations by controller name (open loop, LQR, the policy) to use
+    instead of running them; ``expected_logs``: the shipped training logs looked for; ``where``: where
+    the policy came from, for the text.
     """
     timings: dict[str, float] = {}
     t = time.perf_counter()
     gait = gait or load_baseline()
-    controller, where = resolve_policy(policy)
+    controller, found = resolve_policy(policy)
+    where = where or found
     logs = load_training_logs() if logs is None else dict(logs)
+    tag = "" if profile is None else f"_{profile}"
     doc.add(
-        "## The learned policy (TD3)\n\n"
+        f"## The learned policy (TD3){'' if profile is None else ': ' + profile + ' profile'}\n\n"
         "One decision per stride: at each touchdown the policy maps the impact state to the six pulse "
         "parameters, as the paper's event-based controller does (`sebic.rl`: a Gymnasium env whose step is one "
         "stride, three-phase TD3 with stable-baselines3)."
@@ -276,16 +295,18 @@ def add_rl_section(
         if "phase" in meta and "end" in meta:
             picked = f" It is the best-evaluated policy of phase {meta['phase']}, at agent stride {meta['end']:,}."
         doc.add(f"Policy: {where}.{picked}")
-    add_training_part(doc, logs, controller)
+    add_training_part(doc, logs, controller, expected_logs, tag)
     timings["training"] = time.perf_counter() - t
     if controller is None:
         return timings
 
     t = time.perf_counter()
-    evaluations = {
-        name: evaluate_controller(c, eval_strides, gait=gait, v_ref=gait.options.v_ref)
-        for name, c in {**baseline_controllers(gait), controller.name: controller}.items()
-    }
+    if evaluations is None or controller.name not in evaluations:
+        evaluations = {
+            name: evaluate_controller(c, eval_strides, gait=gait, v_ref=gait.options.v_ref)
+            for name, c in {**baseline_controllers(gait), controller.name: controller}.items()
+        }
+    eval_strides = evaluations[controller.name].requested
     ev = evaluations[controller.name]
     v_ref = gait.options.v_ref
     verdict = "meets all of them" if all(ev.targets().values()) else "**does not meet all of them**"
@@ -330,6 +351,11 @@ def add_rl_section(
     }
     on_contact = gait.leg.actuation.pulse_on_contact
     for name, fig in comparison_figures(runs, gait.leg.body_weight, pulse_on_contact=on_contact).items():
-        doc.figure(fig, f"rl_{name}", f"{' against '.join(runs)}: {captions[name][0].lower()}{captions[name][1:]}")
+        prefix = "" if profile is None else f"{profile} profile, "
+        doc.figure(
+            fig,
+            f"rl_{name}{tag}",
+            f"{prefix}{' against '.join(runs)}: {captions[name][0].lower()}{captions[name][1:]}",
+        )
     timings["comparison"] = time.perf_counter() - t
     return timings

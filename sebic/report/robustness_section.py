@@ -9,14 +9,24 @@ so the report decides what to compute and for which controllers.
 from __future__ import annotations
 
 import time
+from collections.abc import Mapping
+from dataclasses import dataclass
 
 import numpy as np
 
 from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, RobustnessResults, Table3Row, compute_robustness
+from sebic.model import Leg
 from sebic.report.document import Document
 from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
 
-__all__ = ["add_robustness_section", "compute_robustness", "table3_markdown"]
+__all__ = [
+    "add_robustness_section",
+    "add_shipped_robustness",
+    "compute_robustness",
+    "controller_scores",
+    "robustness_verdict",
+    "table3_markdown",
+]
 
 
 def _pct(v: float) -> str:
@@ -73,17 +83,11 @@ def _limits_markdown(results: RobustnessResults) -> str:
     return "\n".join(lines)
 
 
-def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[str, float]:
-    """Append the robustness section for ``results``; returns timings (s) of building it."""
-    if not isinstance(results, RobustnessResults):
-        raise ValueError(f"results must be a RobustnessResults, got {type(results).__name__}")
-    t = time.perf_counter()
+def protocol_text(results: RobustnessResults) -> str:
+    """The protocol of the study, in words (Markdown)."""
     p = results.protocol
-    names = ", ".join(results.controllers)
-    doc.add(
-        "## Robustness to pushes at the hip\n\n"
-        f"The paper's Table 3 re-run on {names} ({'quick' if results.quick else 'default'} protocol, "
-        "`sebic.analysis.robustness`). From the gait's fixed point, "
+    return (
+        "From the gait's fixed point, "
         f"{p.warmup} undisturbed strides, then a horizontal push at the hip from the touchdown of stride {p.warmup}, "
         f"{p.n_strides} strides in all; every metric is against the same controller's undisturbed run from the same "
         f"state. ΔR is the % change of the mean reward over the {p.window} strides from the push on (vanishing "
@@ -100,16 +104,48 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
         "fails and it ends walking forward no faster than "
         f"{p.max_speed:g} m/s: on this model a pushed leg can otherwise be carried off at tens of m/s with every "
         "stride ending ok. The paper does not say which way it pushed; both ways are shown. Paper values in "
-        "brackets.\n\n" + table3_markdown(results.table3_rows())
+        "brackets."
     )
+
+
+def add_robustness_section(
+    doc: Document, results: RobustnessResults, *, profile: str | None = None, source: str = ""
+) -> dict[str, float]:
+    """Append the robustness section for ``results``; returns timings (s) of building it.
+
+    ``profile``: write it as that profile's subsection (``###``, figure names suffixed with the
+    profile; the protocol is then the enclosing section's, :func:`add_shipped_robustness`);
+    ``source``: where the results come from, for the text."""
+    if not isinstance(results, RobustnessResults):
+        raise ValueError(f"results must be a RobustnessResults, got {type(results).__name__}")
+    t = time.perf_counter()
+    p = results.protocol
+    names = ", ".join(results.controllers)
+    run = f"{'quick' if results.quick else 'default'} protocol{', ' + source if source else ''}"
+    if profile is None:
+        doc.add(
+            "## Robustness to pushes at the hip\n\n"
+            f"The paper's Table 3 re-run on {names} ({run}, `sebic.analysis.robustness`). "
+            + protocol_text(results)
+            + "\n\n"
+            + table3_markdown(results.table3_rows())
+        )
+    else:
+        doc.add(
+            f"### {profile} profile\n\nThe paper's Table 3 on the {profile} profile's {names} ({run}); paper values "
+            "in brackets.\n\n" + table3_markdown(results.table3_rows())
+        )
+    sub = "###" if profile is None else "####"
+    tag = "" if profile is None else f"_{profile}"
+    prof = "" if profile is None else f"{profile} profile, "
     for key in PAPER_PUSHES:
         for direction in (1, -1):
             if any(c.push.key == key and (c.push.amplitude >= 0) == (direction > 0) for c in results.cases):
                 way = "forward" if direction > 0 else "backward"
                 doc.figure(
                     case_traces(results, key, direction),
-                    f"robustness_{key}_{way}",
-                    f"Robustness, {PAPER_TABLE3[key]['label']} pushing {way}: R_t per stride (dashed: "
+                    f"robustness_{key}_{way}{tag}",
+                    f"Robustness, {prof}{PAPER_TABLE3[key]['label']} pushing {way}: R_t per stride (dashed: "
                     "undisturbed) and the distance to the undisturbed gait.",
                 )
     if results.sweep is not None:
@@ -134,7 +170,7 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
                 )
             )
         doc.add(
-            "### Pulse sweep\n\n"
+            f"{sub} Pulse sweep{' (' + profile + ' profile)' if profile else ''}\n\n"
             f"Square pulses of {', '.join(f'{a:+g}' for a in sw.grid.amplitudes)} BW for "
             f"{', '.join(f'{w:g}' for w in sw.grid.widths)} s, each started at "
             f"{', '.join(f'{ph:g}' for ph in sw.grid.phases)} of a stride after the touchdown "
@@ -142,20 +178,130 @@ def add_robustness_section(doc: Document, results: RobustnessResults) -> dict[st
         )
         doc.figure(
             sweep_heatmaps(sw),
-            "robustness_pulse_sweep",
-            "Pulse sweep: strides to recover (worst onset); hatched: some onsets failed.",
+            f"robustness_pulse_sweep{tag}",
+            f"Pulse sweep, {prof}strides to recover (worst onset); hatched: some onsets failed.",
         )
     if results.limits:
         tol = results.limits[0].tol
         doc.add(
-            "### Largest constant push\n\n"
+            f"{sub} Largest constant push{' (' + profile + ' profile)' if profile else ''}\n\n"
             f"Bisection on the amplitude of a constant push from the touchdown of stride {p.warmup} (tolerance "
             f"{100 * tol:.1f} % BW): survived at the first value, failed at the second. Survival is not always "
             "monotonic in the amplitude, so this is one boundary of survival, the lowest only where it is "
             "monotonic.\n\n" + _limits_markdown(results)
         )
-        doc.figure(push_limits_figure(results), "robustness_push_limits", "Largest constant push survived.")
+        doc.figure(
+            push_limits_figure(results),
+            f"robustness_push_limits{tag}",
+            "Largest constant push survived" + (f" ({profile} profile)." if profile else "."),
+        )
     timing = ", ".join(f"{k} {v:.1f} s" for k, v in results.timings.items())
     if timing:
-        doc.add(f"Computed in: {timing}.")
+        doc.add(f"{'Computed' if profile is None else 'The shipped study was computed'} in: {timing}.")
+    return {"robustness section": time.perf_counter() - t}
+
+
+# ---- the shipped studies, per profile ------------------------------------------------------------
+
+
+@dataclass(frozen=True)
+class ControllerScore:
+    """One controller over a study's pushes (the paper's cases both ways and the sweep's): how many it
+    ``survived`` of ``pushes`` and ``recovered`` from of the ``vanishing`` ones."""
+
+    controller: str
+    survived: int
+    pushes: int
+    recovered: int
+    vanishing: int
+
+
+def controller_scores(results: RobustnessResults) -> list[ControllerScore]:
+    """Per controller (in the study's order): survivals and recoveries over every push it was given."""
+    cases = list(results.cases) + ([] if results.sweep is None else list(results.sweep.cases))
+    out = []
+    for name in results.controllers:
+        mine = [c for c in cases if c.controller == name]
+        van = [c for c in mine if c.push.vanishing]
+        out.append(
+            ControllerScore(
+                name,
+                sum(c.survived for c in mine),
+                len(mine),
+                sum(c.recovery is not None for c in van),
+                len(van),
+            )
+        )
+    return out
+
+
+def nominal_efforts(results: RobustnessResults, leg: Leg) -> dict[str, float]:
+    """Per controller, E_t (N s/m) of its undisturbed run, the reference of its first case, re-simulated
+    from the stored touchdowns and actions; NaN where no series is stored."""
+    out: dict[str, float] = {}
+    for name in results.controllers:
+        ref = next((c.reference_series for c in results.cases if c.controller == name), None)
+        if ref is None or not len(ref.thetas):
+            out[name] = float("nan")
+            continue
+        strides = leg.strides(ref.impact_states[:-1], ref.thetas, check_bounds=False)
+        out[name] = float(np.mean([r.effort for r in strides]))
+    return out
+
+
+def robustness_verdict(profile: str, results: RobustnessResults, efforts: Mapping[str, float]) -> str:
+    """One paragraph: which controller recovers from the most pushes (ties: survives the most), its
+    nominal E_t (``efforts``, N s/m), and every controller's counts."""
+    scores = controller_scores(results)
+    best = max(scores, key=lambda s: (s.recovered, s.survived))
+    most = max(scores, key=lambda s: (s.survived, s.recovered))
+
+    def counts(s: ControllerScore) -> str:
+        e = efforts.get(s.controller, float("nan"))
+        return (
+            f"{s.controller} recovers from {s.recovered} of {s.vanishing} vanishing pushes and survives "
+            f"{s.survived} of {s.pushes} (nominal E_t {e:.2f} N s/m)"
+        )
+
+    text = (
+        f"**Verdict, {profile} profile** ({'quick' if results.quick else 'default'} protocol; the paper's three "
+        f"pushes both ways and the {0 if results.sweep is None else len(results.sweep.grid)}-pulse sweep): "
+        f"{best.controller} recovers from the most pushes, {best.recovered} of {best.vanishing}, and survives "
+        f"{best.survived} of {best.pushes}, at a nominal E_t of {efforts.get(best.controller, float('nan')):.2f} "
+        "N s/m (its undisturbed run from the baseline's fixed point)."
+    )
+    if most.controller != best.controller and most.survived > best.survived:
+        text += f" {most.controller} survives more: {most.survived} of {most.pushes}."
+    others = [counts(s) for s in scores if s.controller != best.controller]
+    return text + (" Beside it: " + "; ".join(others) + "." if others else "")
+
+
+def add_shipped_robustness(
+    doc: Document, studies: Mapping[str, tuple[RobustnessResults | None, Leg]]
+) -> dict[str, float]:
+    """The robustness section from the shipped studies: ``studies`` maps each profile to its results
+    (None: not shipped) and its leg. The protocol once, then per profile Table 3, the verdict, the
+    figures, the sweep and the limits."""
+    t = time.perf_counter()
+    shipped = {p: r for p, (r, _) in studies.items() if r is not None}
+    intro = (
+        "## Robustness to pushes at the hip\n\n"
+        "The paper's Table 3, a pulse sweep and the largest constant push, for each profile's controllers, read "
+        "from the shipped studies (`sebic/data/robustness_PROFILE.json`, `make robustness` regenerates them: "
+        "`sebic robustness --profile PROFILE --controllers open-loop,lqr,mpc`, the shipped policy as RL; nothing "
+        "is run for the report). Pushes are horizontal forces at the hip, not contact forces."
+    )
+    if shipped:
+        intro += " " + protocol_text(next(iter(shipped.values())))
+    doc.add(intro)
+    for profile, (results, leg) in studies.items():
+        if results is None:
+            doc.add(
+                f"### {profile} profile\n\n**Not shipped:** `sebic/data/robustness_{profile}.json`; `make robustness` "
+                "writes it."
+            )
+            continue
+        before = len(doc.blocks)
+        add_robustness_section(doc, results, profile=profile, source=f"`sebic/data/robustness_{profile}.json`")
+        doc.blocks.insert(before + 1, robustness_verdict(profile, results, nominal_efforts(results, leg)))
     return {"robustness section": time.perf_counter() - t}

@@ -9,31 +9,38 @@ from matplotlib.figure import Figure
 
 from sebic.optim.speed_family import SpeedFamily
 
-#: Panels: (column, axis label).
-PANELS: tuple[tuple[str, str], ...] = (
-    ("effort", "E_t [N s/m]"),
-    ("cost_of_transport", "cost of transport [-]"),
-    ("stance_fraction", "stance fraction [-]"),
-    ("peak_friction", "friction demand [-]"),
-    ("peak_grf_bw", "peak vertical force [BW]"),
-    ("max_multiplier", "max |Floquet multiplier|"),
+#: Panels: (column, ground-only or force-bearing column drawn dashed beside it or None, axis label).
+PANELS: tuple[tuple[str, str | None, str], ...] = (
+    ("effort", None, "E_t [N s/m]"),
+    ("cost_of_transport", None, "cost of transport [-]"),
+    ("stance_fraction", "bearing_fraction", "stance fraction [-]\n(dashed: force-bearing)"),
+    ("peak_friction", "ground_friction", "friction demand [-]\ncontact (dashed: ground)"),
+    ("peak_grf_bw", "peak_ground_bw", "peak vertical force [BW]\ncontact (dashed: ground)"),
+    ("max_multiplier", None, "max |Floquet multiplier|"),
 )
 
 
+def _values(rows: tuple[dict, ...], col: str) -> np.ndarray:
+    """The column over the rows, NaN where failed or where the column is absent (older files)."""
+    return np.array([r.get(col, np.nan) if r["ok"] else np.nan for r in rows], dtype=float)
+
+
 def speed_family_figure(families: Mapping[str, SpeedFamily]) -> Figure:
-    """Six panels (:data:`PANELS`) against speed (m/s), one line per family (label: its key); failed
-    speeds are left out of the lines and marked with a cross on the speed axis of the first panel."""
+    """Six panels (:data:`PANELS`) against speed (m/s), one line per family (label: its key; the ground-only
+    and force-bearing columns dashed in the same colour, where the family has them); failed speeds are
+    left out of the lines and marked with a cross on the speed axis of the first panel."""
     fig = Figure(figsize=(11, 6.5))
     axes = fig.subplots(2, 3, sharex=True).ravel()
-    for label, fam in families.items():
+    for i, (label, fam) in enumerate(families.items()):
         ok = np.array([bool(r["ok"]) for r in fam.rows])
         v = fam.column("v_ref").astype(float)
-        for ax, (col, _) in zip(axes, PANELS, strict=True):
-            y = np.array([r[col] if r["ok"] else np.nan for r in fam.rows], dtype=float)
-            ax.plot(v[ok], y[ok], marker="o", ms=3, label=label)
+        for ax, (col, second, _) in zip(axes, PANELS, strict=True):
+            ax.plot(v[ok], _values(fam.rows, col)[ok], marker="o", ms=3, color=f"C{i}", label=label)
+            if second is not None and np.isfinite(_values(fam.rows, second)[ok]).any():
+                ax.plot(v[ok], _values(fam.rows, second)[ok], ls="--", lw=1, color=f"C{i}")
         if np.any(~ok):
             axes[0].plot(v[~ok], np.zeros(int(np.sum(~ok))), "x", color="C3", label=f"{label}: no gait")
-    for ax, (col, name) in zip(axes, PANELS, strict=True):
+    for ax, (col, _, name) in zip(axes, PANELS, strict=True):
         ax.set_ylabel(name)
         ax.grid(alpha=0.3)
         if col == "max_multiplier":

@@ -1,0 +1,65 @@
+"""The basins part of the report: from which perturbed touchdowns each controller returns, per profile,
+read from the shipped studies (``sebic/data/basins_PROFILE.json``, ``make basins``)."""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Mapping
+
+from sebic.analysis.basins import BasinResults
+from sebic.report.basin_figures import ray_figure, share_figure
+from sebic.report.document import Document
+
+
+def share_table(results: BasinResults) -> str:
+    """Markdown: share returned (%) per controller, overall and per radius, with the admissible share."""
+    radii = results.sampling.radii
+    lines = [
+        "| controller | overall | " + " | ".join(f"r = {r:g}" for r in radii) + " |",
+        "|---|---|" + "---|" * len(radii),
+        "| (admissible draws) | | " + " | ".join(f"{100 * a:.0f} %" for a in results.admissible_share) + " |",
+    ]
+    for name in results.names:
+        by_r = results.shares_by_radius(name)
+        lines.append(
+            f"| {name} | {100 * results.share(name):.1f} % | " + " | ".join(f"{100 * v:.0f} %" for v in by_r) + " |"
+        )
+    return "\n".join(lines)
+
+
+def add_basin_section(doc: Document, studies: Mapping[str, BasinResults | None]) -> dict[str, float]:
+    """Append the basins section: per profile (``studies``; None: not shipped) the share-returned table,
+    the share-by-radius figure and the radii along the impact-state axes."""
+    t = time.perf_counter()
+    first = next((r for r in studies.values() if r is not None), None)
+    intro = (
+        "## Basins of attraction\n\n"
+        "From which perturbed touchdowns around each profile's fixed point each controller returns to its "
+        "undisturbed gait (`sebic.analysis.basins`, read from the shipped `sebic/data/basins_PROFILE.json`; "
+        "`make basins` regenerates them). Perturbations are drawn on shells of a radius in STATE_SCALE units "
+        "(0.05 rad, 0.5 rad/s, 0.1 m/s), only admissible touchdowns (the foot reaching the ground) kept."
+    )
+    if first is not None:
+        c = first.criterion
+        intro += (
+            f" Returned: within {c.horizon} strides, {c.recovery_run} touchdowns in a row within {c.recovery_tol:g} "
+            "of the undisturbed gait."
+        )
+    doc.add(intro)
+    for profile, results in studies.items():
+        if results is None:
+            doc.add(f"### {profile} profile\n\n**Not shipped:** `sebic/data/basins_{profile}.json`; `make basins`.")
+            continue
+        doc.add(
+            f"### {profile} profile\n\n{results.sampling.samples} perturbed touchdowns (seed {results.sampling.seed}); "
+            "share of them each controller returned from:\n\n" + share_table(results)
+        )
+        doc.figure(
+            share_figure(results), f"basins_shares_{profile}", f"Basins, {profile} profile: share returned by radius."
+        )
+        doc.figure(
+            ray_figure(results),
+            f"basins_rays_{profile}",
+            f"Basins, {profile} profile: the largest returning radius along each impact-state axis.",
+        )
+    return {"basins section": time.perf_counter() - t}
