@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline policy basins clean
+.PHONY: help install test lint format docs derive report bench baseline policy basins robustness clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -41,7 +41,7 @@ docs: $(STAMP) ## Build the documentation (docs/, mkdocs.yml) into site/, warnin
 derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 	$(VENV)/bin/sebic derive
 
-report: $(STAMP) ## Build the report into report/
+report: $(STAMP) ## Build the report into report/ from the shipped artefacts (no study is run; see robustness, basins)
 	$(VENV)/bin/sebic report --out report
 
 baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed family, co-designed gait and passive sweep
@@ -69,6 +69,12 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,rl --samples 2000 --seed 0 \
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
+	done
+
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL; sebic/data/robustness_*.json)
+	for p in paper realisable; do \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc \
+			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
 	done
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)

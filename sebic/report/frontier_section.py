@@ -93,11 +93,15 @@ def add_frontier_section(doc: Document, studies: Mapping[str, tuple[GaitFrontier
         "The least-E_t gait at 1.5 m/s under caps on the ground's own peak vertical force (ground only, at step "
         "ends and located events; `sebic frontier`, shipped as `sebic/data/frontier_PROFILE.json`), walked down "
         "by continuation from each start gait (a *branch*: the default gait and other local optima), every other "
-        "limit of the profile kept. A profile without a shipped frontier is left out."
+        "limit of the profile kept."
+        + "".join(
+            f" Not shipped for the {p} profile (`sebic/data/frontier_{p}.json`)."
+            for p, (f, _) in studies.items()
+            if f is None
+        )
     )
     for profile, (frontier, gait) in studies.items():
         if frontier is None:
-            doc.add(f"### {profile} profile\n\n**Not shipped:** `sebic/data/frontier_{profile}.json`.")
             continue
         low = frontier.lowest()
         peak, effort = default_point(gait)

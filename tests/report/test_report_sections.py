@@ -1,0 +1,97 @@
+"""The report's sections over shipped studies: the frontier, the robustness verdict, the basins."""
+
+from __future__ import annotations
+
+import math
+from pathlib import Path
+from types import SimpleNamespace
+
+from sebic import profiles
+from sebic.optim.frontier import COLUMNS, GaitFrontier
+from sebic.report.basin_section import add_basin_section
+from sebic.report.document import Document
+from sebic.report.frontier_section import add_frontier_section
+from sebic.report.robustness_section import controller_scores, robustness_verdict
+from sebic.report.shipped import load_basins
+
+
+def row(branch: int, cap: float, peak: float | None, effort: float = math.nan, message: str = "ok") -> dict:
+    if peak is None:
+        return {
+            **dict.fromkeys(COLUMNS, math.nan),
+            "branch": branch,
+            "max_peak_bw": cap,
+            "ok": False,
+            "message": message,
+        }
+    return {
+        "branch": branch,
+        "max_peak_bw": cap,
+        "ok": True,
+        "effort": effort,
+        "peak_ground_bw": peak,
+        "stance_fraction": 0.5,
+        "bearing_fraction": 0.45,
+        "ground_friction": 0.8,
+        "max_multiplier": 1.1,
+        "touchdown_foot_vy": -3.0,
+        "message": message,
+    }
+
+
+def test_frontier_section_states_the_front_the_lowest_peak_and_what_stopped_it(tmp_path: Path) -> None:
+    rows = (
+        row(0, 22.0, 22.0, 18.0),
+        row(0, 20.0, 20.0, 18.5),
+        row(0, 18.0, None, message="ground friction demand 0.9000 above 0.8"),
+        row(1, 22.0, 21.5, 25.0),  # dominated by branch 0's 20 BW gait
+        row(1, 18.0, 18.0, 26.0),
+    )
+    frontier = GaitFrontier("realisable", 1.5, rows, 12.0)
+    gait = profiles.load("realisable").baseline_gait()
+    doc = Document(tmp_path, "t")
+    add_frontier_section(doc, {"paper": (None, gait), "realisable": (frontier, gait)})
+    md = doc.markdown()
+    assert "Not shipped for the paper profile" in md and "### paper profile" not in md
+    assert "The lowest peak reached: **18.00 BW** (branch 1, E_t 26.00 N s/m" in md
+    assert "Branch 0 stops at the cap 18.00 BW: ground friction demand 0.9000 above 0.8." in md
+    assert "Branch 1 solved every cap asked." in md
+    front = [ln for ln in md.splitlines() if ln.startswith(("| 0 |", "| 1 |"))]
+    assert [ln.split(" | ")[2] for ln in front] == ["18.00", "20.00", "22.00"]  # the Pareto front, by peak
+    assert set(doc.figures) == {"frontier_realisable"}
+
+
+def case(name: str, vanishing: bool, survived: bool, recovery: int | None) -> SimpleNamespace:
+    return SimpleNamespace(
+        controller=name, push=SimpleNamespace(vanishing=vanishing), survived=survived, recovery=recovery
+    )
+
+
+def test_robustness_verdict_names_the_controller_that_recovers_most() -> None:
+    cases = [
+        case("LQR", True, True, 5),
+        case("LQR", True, False, None),
+        case("LQR", False, True, None),
+        case("RL", True, True, 8),
+        case("RL", True, True, 9),
+        case("RL", False, False, None),
+    ]
+    results = SimpleNamespace(cases=cases, sweep=None, controllers=("LQR", "RL"), quick=True)
+    scores = {s.controller: s for s in controller_scores(results)}
+    assert (scores["LQR"].recovered, scores["LQR"].survived, scores["LQR"].vanishing) == (1, 2, 2)
+    assert (scores["RL"].recovered, scores["RL"].survived, scores["RL"].pushes) == (2, 2, 3)
+    text = robustness_verdict("x", results, {"LQR": 17.95, "RL": 19.3})
+    assert text.startswith("**Verdict, x profile** (quick protocol")
+    assert "RL recovers from the most pushes, 2 of 2, and survives 2 of 3, at a nominal E_t of 19.30 N s/m" in text
+    assert "LQR recovers from 1 of 2 vanishing pushes and survives 2 of 3 (nominal E_t 17.95 N s/m)" in text
+
+
+def test_basin_section_per_profile(tmp_path: Path) -> None:
+    shipped = load_basins("paper")
+    doc = Document(tmp_path, "t")
+    add_basin_section(doc, {"paper": shipped, "realisable": None})
+    md = doc.markdown()
+    assert "**Not shipped:** `sebic/data/basins_realisable.json`" in md
+    lqr = next(ln for ln in md.splitlines() if ln.startswith("| LQR |"))
+    assert lqr.split(" | ")[1] == f"{100 * shipped.share('LQR'):.1f} %"
+    assert set(doc.figures) == {"basins_shares_paper", "basins_rays_paper"}
