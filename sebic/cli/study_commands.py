@@ -135,14 +135,18 @@ def report(
             "tens of minutes) instead of re-evaluating the shipped one.",
         ),
     ] = False,
-    jobs: Annotated[int, typer.Option("--jobs", help="Worker processes of the robustness study.")] = 2,
+    jobs: Annotated[
+        int, typer.Option("--jobs", help="Unused: the report reads the shipped studies (kept for scripts).")
+    ] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
     """Write the report: report/index.html (self-contained) and report/report.md with figures.
 
-    By default it re-evaluates the shipped baseline and policy (a few minutes); --retrain trains first
-    (into OUT/training, a resumable run directory).
+    Both profiles side by side, from the shipped artefacts in sebic/data only (baselines, policies,
+    speed families, frontier, robustness and basin studies), re-simulated and re-evaluated (about a
+    minute); --retrain trains the paper profile's policy first (into OUT/training, a resumable run
+    directory).
 
     Exit codes: 0 written, 2 a bad option or --out (checked first; nothing written).
     """
