@@ -11,6 +11,7 @@ import typer
 from sebic.cli.app import app
 from sebic.cli.contract import (
     InputError,
+    check_jobs_option,
     command_contract,
     load_profile,
     positive_option,
@@ -53,6 +54,21 @@ def train(
         ),
     ] = None,
     seed: Annotated[int | None, typer.Option("--seed", help="Random seed (default: the config's, 0).")] = None,
+    seeds: Annotated[
+        str | None,
+        typer.Option(
+            "--seeds",
+            help="Train on several seeds, e.g. 0-4, 0,2,5 or 3: each in OUT/seed-N (resumable), with "
+            "OUT/seed-N/seed_summary.json and OUT/seeds.json (summaries, IQM and 95 % CI over the seeds).",
+        ),
+    ] = None,
+    jobs: Annotated[
+        int, typer.Option("--jobs", help="With --seeds: seeds trained at once, one per local process.")
+    ] = 2,
+    scheduler: Annotated[
+        str | None,
+        typer.Option("--scheduler", help="With --seeds: Dask scheduler address (e.g. tcp://host:8786) to train on."),
+    ] = None,
     config: Annotated[
         Path | None,
         typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
@@ -61,8 +77,10 @@ def train(
 ) -> None:
     """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
 
-    Exit codes: 0 trained, 1 the final policy fails its targets (files still written), 2 a bad
-    option or config (nothing trained).
+    With --seeds, each seed trains as such a run in OUT/seed-N and OUT/seeds.json gathers them.
+
+    Exit codes: 0 trained, 1 the final policy (with --seeds: any seed's) fails its targets (files
+    still written), 2 a bad option or config, or an unreachable scheduler (nothing trained).
     """
     import dataclasses
     import pickle
@@ -70,9 +88,17 @@ def train(
 
     from sebic.model import serialisation
     from sebic.rl.config import TrainingConfig
+    from sebic.rl.seeds import train_seeds
     from sebic.rl.training import train_phases
 
     check_folder(out, "--out")  # the run directory itself is the training layer's (resumable)
+    seed_list = None
+    if seeds is not None:
+        if seed is not None:
+            raise InputError("--seed and --seeds exclude each other: give the one seed as --seeds N")
+        with reading():
+            seed_list = parse_seeds(seeds)
+    n_jobs, scheduler = check_jobs_option(jobs, scheduler)
     with reading(config):
         cfg = (
             TrainingConfig()
@@ -100,7 +126,22 @@ def train(
         with reading("--warm-start"):
             prof.check(gait.profile, f"gait {warm_start}")
     # a bad phase list or config the trainer refuses, a run directory it cannot resume from
-    kinds = (ValueError, OSError, KeyError, EOFError, pickle.UnpicklingError, zipfile.BadZipFile)
+    kinds = (ValueError, OSError, KeyError, EOFError, TimeoutError, pickle.UnpicklingError, zipfile.BadZipFile)
+    if seed_list is not None:
+        with reading(kinds=kinds):
+            aggregate = train_seeds(
+                cfg,
+                seed_list,
+                out,
+                phases=phase_list,
+                gait=gait,
+                n_jobs=n_jobs,
+                scheduler=scheduler,
+                progress=not quiet,
+            )
+        if not _print_seeds(aggregate, out):
+            raise typer.Exit(1)
+        return
     with reading(kinds=kinds):
         result = train_phases(cfg, progress=not quiet, phases=phase_list, gait=gait, out_dir=out)
     for p in result.phases:
@@ -116,6 +157,43 @@ def train(
         raise typer.Exit(1)
     if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True):
         raise typer.Exit(1)
+
+
+def parse_seeds(text: str) -> tuple[int, ...]:
+    """``--seeds``: comma-separated seeds or ranges (``0-4``, ``0,2,5``, ``3``, ``0-2,7``) as a sorted
+    tuple of distinct non-negative ints; ``ValueError`` naming ``--seeds`` for anything else or a repeat."""
+    values: list[int] = []
+    for part in text.split(","):
+        low, dash, high = part.strip().partition("-")
+        try:
+            first, last = int(low), int(high if dash else low)
+        except ValueError:
+            raise ValueError(
+                f"--seeds must be non-negative integers or ranges such as 0-4, separated by commas, got {text!r}"
+            ) from None
+        if not low.strip().isdigit() or (dash and not high.strip().isdigit()) or last < first:
+            raise ValueError(f"--seeds: {part.strip()!r} is not a seed or an increasing range A-B (in {text!r})")
+        values += range(first, last + 1)
+    repeated = sorted({v for v in values if values.count(v) > 1})
+    if repeated:
+        raise ValueError(f"--seeds repeats seed {repeated[0]} (in {text!r})")
+    return tuple(sorted(values))
+
+
+def _print_seeds(aggregate: dict, out: Path) -> bool:
+    """One line per seed and the IQM [95 % CI] of each metric; True if every seed's policy met its targets."""
+    for s in aggregate["summaries"]:
+        f = s["final"]
+        typer.echo(
+            f"seed {s['seed']}: {f['strides']}/{f['requested']} strides, return/stride {f['mean_return']:.3f}, "
+            f"v error {100 * f['velocity_error']:+.2f} %, E_t {f['effort']:.3f} N s/m, "
+            f"ground friction {f['ground_friction_demand']:.3f}"
+        )
+    for name, e in aggregate["statistics"].items():
+        if e is not None and e["iqm"] is not None:
+            typer.echo(f"IQM {name} over {e['n']} seeds: {e['iqm']:.4g} [{e['low']:.4g}, {e['high']:.4g}]")
+    typer.echo(f"wrote {out / 'seeds.json'}")
+    return all(all(s["final"]["targets"].values()) for s in aggregate["summaries"])
 
 
 def _parse_phases(text: str) -> tuple[int, ...]:

@@ -274,6 +274,22 @@ def train_phases(
     (a second concurrent run on it is refused), and a phase that is (re)started clears its
     ``logs/phaseK/`` first.
     """
+    # Every input is checked before anything is written to out_dir (RunDirectory creates it).
+    config, phases, gait = check_inputs(config, phases, gait)
+    run = RunDirectory(out_dir, config, phases, gait) if out_dir is not None else None
+    try:
+        return _train(config, phases, gait, run, progress)
+    finally:
+        if run is not None:
+            run.close()
+
+
+def check_inputs(
+    config: TrainingConfig | None, phases: Sequence[int], gait: Gait | None
+) -> tuple[TrainingConfig, tuple[int, ...], Gait]:
+    """The inputs of :func:`train_phases` checked, with their defaults filled in (the default config,
+    the shipped baseline): ``ValueError`` naming a bad config, phase list or gait, ``FileNotFoundError``
+    for a missing encoder file. Writes nothing."""
     config = config if config is not None else TrainingConfig()
     if not isinstance(config, TrainingConfig):
         raise ValueError(f"config must be a TrainingConfig, got {type(config).__name__}")
@@ -281,16 +297,10 @@ def train_phases(
     if not phases or any(isinstance(p, bool) or p not in PHASES for p in phases) or list(phases) != sorted(set(phases)):
         raise ValueError(f"phases must be increasing, distinct values of {sorted(PHASES)}, got {phases!r}")
     gait = gait if gait is not None else load_baseline()
-    # Every input is checked before anything is written to out_dir (RunDirectory creates it).
     validate_gait(gait)
     if config.encoder is not None:
         _check_encoder(config.encoder)
-    run = RunDirectory(out_dir, config, phases, gait) if out_dir is not None else None
-    try:
-        return _train(config, phases, gait, run, progress)
-    finally:
-        if run is not None:
-            run.close()
+    return config, phases, gait
 
 
 def _check_encoder(path: str | Path) -> None:
