@@ -1,11 +1,15 @@
 """RL throughput: env strides per second (single, batched VecEnv, against SB3's DummyVecEnv of the same
-envs), TD3 learner updates per second (against a bare torch update of the same networks), and the
-share of a short training run spent simulating (target: under 10 %)."""
+envs), TD3 learner updates per second (against a bare torch update of the same networks), the
+share of a short training run spent simulating (target: under 10 %), and the wall-time split of a
+warm-started training segment (simulation / learner / overhead) for today's settings and cheaper
+candidates (more sub-envs, fewer gradient steps per stride, larger batches, torch threads), each
+as a ratio to today's default measured in the same run."""
 
 from __future__ import annotations
 
 import math
 import time
+from dataclasses import dataclass
 
 import numpy as np
 import torch as th
@@ -17,7 +21,7 @@ from sebic.rl.config import PhaseConfig, TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
 from sebic.rl.training import make_model, train_phases
 from sebic.rl.vec_env import SebicVecEnv
-from sebic.rl.warm_start import WarmStartConfig
+from sebic.rl.warm_start import WarmStartConfig, clone_actor, collect_demonstrations, warm_up_critics
 
 
 def _strides_per_second(env, actions: np.ndarray, steps: int) -> float:
@@ -92,8 +96,109 @@ def simulation_share(gait, strides: int = 2_000) -> dict[str, float]:
     }
 
 
+@dataclass(frozen=True)
+class Candidate:
+    """Learner settings of a training segment: ``n_envs`` sub-envs, ``gradient_steps`` per vector step
+    (SB3's ``gradient_steps`` with ``train_freq = 1``; -1: one per stride, today's setting), ``batch_size``
+    and torch ``threads``."""
+
+    name: str
+    n_envs: int = 4
+    gradient_steps: int = -1
+    batch_size: int = 256
+    threads: int = 1
+
+    @property
+    def updates_per_stride(self) -> float:
+        return 1.0 if self.gradient_steps < 0 else self.gradient_steps / self.n_envs
+
+
+#: Today's default first; every other candidate is reported as a ratio to it.
+CANDIDATES = (
+    Candidate("default (4 envs, 1 upd/stride, batch 256)"),
+    Candidate("default, 2 torch threads", threads=2),
+    Candidate("8 envs, 0.5 upd/stride, batch 256", n_envs=8, gradient_steps=4),
+    Candidate("8 envs, 0.5 upd/stride, batch 512", n_envs=8, gradient_steps=4, batch_size=512),
+    Candidate("16 envs, 0.25 upd/stride, batch 512", n_envs=16, gradient_steps=4, batch_size=512),
+    Candidate("16 envs, 0.25 upd/stride, batch 1024", n_envs=16, gradient_steps=4, batch_size=1024),
+    Candidate("16 envs, 0.5 upd/stride, batch 512", n_envs=16, gradient_steps=8, batch_size=512),
+)
+
+
+def training_split(gait, candidate: Candidate, strides: int = 2_000) -> dict[str, float]:
+    """Wall time of a ``strides``-stride phase-1 segment after a short warm start (1,000 demonstration
+    strides, 100 critic steps; not timed), split into simulation (the env's batched ``Leg.stride``
+    calls and scoring, ``SebicVecEnv.sim_seconds``), learner (SB3's ``train``: the gradient steps)
+    and overhead (the rest: action inference, noise, replay-buffer writes, SB3's loop)."""
+    th.set_num_threads(candidate.threads)
+    cfg = TrainingConfig(
+        n_envs=candidate.n_envs,
+        batch_size=candidate.batch_size,
+        warm_start=WarmStartConfig(demo_strides=1_000, critic_steps=100),
+        buffer_size=50_000,
+    )
+    env = SebicVecEnv(cfg.n_envs, cfg.env, seed=0, gait=gait)
+    env.set_weights(1)
+    model = make_model(cfg, env)
+    assert cfg.warm_start is not None
+    demos = collect_demonstrations(model, env, gait.controller(), cfg.warm_start, seed=0)
+    clone_actor(model, demos, cfg.warm_start, seed=0)
+    warm_up_critics(model, cfg.warm_start.critic_steps)
+    model.gradient_steps = candidate.gradient_steps
+    learner = [0.0]
+    train = model.train
+
+    def timed_train(gradient_steps: int, batch_size: int = 100) -> None:
+        t0 = time.perf_counter()
+        train(gradient_steps=gradient_steps, batch_size=batch_size)
+        learner[0] += time.perf_counter() - t0
+
+    model.train = timed_train  # type: ignore[method-assign]
+    env.sim_seconds = 0.0
+    updates = model._n_updates
+    t = time.perf_counter()
+    model.learn(total_timesteps=strides)
+    wall = time.perf_counter() - t
+    th.set_num_threads(1)
+    n_updates = model._n_updates - updates  # critic updates (the actor every policy_delay-th)
+    return {
+        "wall": wall,
+        "sim": env.sim_seconds,
+        "learner": learner[0],
+        "overhead": wall - env.sim_seconds - learner[0],
+        "strides_per_s": strides / wall,
+        "updates": n_updates,
+        "updates_per_s": n_updates / learner[0] if learner[0] > 0 else math.nan,
+    }
+
+
+def compare_candidates(gait, candidates=CANDIDATES, rounds: int = 2, strides: int = 2_000) -> list[dict[str, float]]:
+    """:func:`training_split` of every candidate, ``rounds`` times interleaved (default first in each
+    round); per candidate the round with the least wall time (the machine is shared: the least
+    disturbed run is the best estimate of the cost)."""
+    best: list[dict[str, float] | None] = [None] * len(candidates)
+    for _ in range(rounds):
+        for i, c in enumerate(candidates):
+            r = training_split(gait, c, strides)
+            if best[i] is None or r["wall"] < best[i]["wall"]:  # type: ignore[index]
+                best[i] = r
+    return [b for b in best if b is not None]
+
+
 def main() -> None:
     gait = load_baseline()
+    print("== training segment: wall-time split and candidates (2000 strides, phase 1, paper profile) ==")
+    rows = list(zip(CANDIDATES, compare_candidates(gait), strict=True))
+    ref = rows[0][1]
+    for c, r in rows:
+        print(
+            f"{c.name:<40} {r['wall']:5.1f} s: sim {100 * r['sim'] / r['wall']:4.1f} %, learner "
+            f"{100 * r['learner'] / r['wall']:4.1f} %, overhead {100 * r['overhead'] / r['wall']:4.1f} %; "
+            f"{r['strides_per_s']:5.0f} strides/s ({r['strides_per_s'] / ref['strides_per_s']:.2f}x), "
+            f"{r['updates_per_s']:4.0f} updates/s ({r['updates_per_s'] / ref['updates_per_s']:.2f}x), "
+            f"{r['updates']:.0f} updates x batch {c.batch_size} "
+            f"= {r['updates'] * c.batch_size / (ref['updates'] * 256):.2f}x samples"
+        )
     env = env_throughput(gait)
     print("== RL env throughput (strides/s, baseline action) ==")
     print(

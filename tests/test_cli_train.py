@@ -88,3 +88,22 @@ def test_invalid_training_config_file_names_the_field(tmp_path):
     result = runner.invoke(app, ["train", "--config", str(unknown), "--out", str(tmp_path / "run")])
     assert result.exit_code == 2 and "sede" in result.output
     assert not (tmp_path / "run").exists()
+
+
+def test_train_seeds_trains_each_seed_and_gathers_them(tmp_path):
+    config = serialisation.dump(tiny_config(caps=(20, 20, 20)), tmp_path / "tiny.toml")
+    out = tmp_path / "seeds"
+    args = ["train", "--config", str(config), "--out", str(out), "--quiet", "--phases", "1"]
+    args += ["--seeds", "2,0", "--jobs", "1"]
+    result = runner.invoke(app, args)
+    data = json.loads((out / "seeds.json").read_text())
+    ok = all(all(s["final"]["targets"].values()) for s in data["summaries"])
+    assert result.exit_code == (0 if ok else 1), result.output
+    assert data["seeds"] == [0, 2] and data["phases"] == [1] and data["profile"] == "paper"
+    for seed in (0, 2):
+        assert (out / f"seed-{seed}" / "policy.pt").is_file() and (out / f"seed-{seed}" / "seed_summary.json").is_file()
+        final = data["summaries"][[0, 2].index(seed)]["final"]
+        assert f"seed {seed}: {final['strides']}/{final['requested']} strides" in result.output
+    iqm = data["statistics"]["mean_return"]["iqm"]
+    assert f"IQM mean_return over 2 seeds: {iqm:.4g}" in result.output
+    assert not (out / "seed-1").exists() and not (out / "policy.pt").exists()
