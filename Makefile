@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline policy clean
+.PHONY: help install test lint format docs derive report bench baseline policy seeds clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -64,6 +64,12 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their train
 	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
+
+seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
+	for profile in paper realisable; do \
+		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --out runs/seeds-$$profile --quiet || test $$? -eq 1 || exit 1; \
+		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
+	done
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

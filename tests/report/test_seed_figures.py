@@ -1,0 +1,47 @@
+"""The multi-seed figures draw the statistics of sebic.rl.seed_statistics."""
+
+from __future__ import annotations
+
+import json
+
+import numpy as np
+import pytest
+
+from sebic.report.seed_figures import final_metrics_figure, iqm_curves_figure, read_seeds
+from sebic.rl.seed_statistics import CURVE_METRICS, iqm_curve, seed_statistics
+
+
+def _aggregate(offset: float) -> dict:
+    metrics = dict.fromkeys(CURVE_METRICS, 0.0)
+    summaries = [
+        {
+            "seed": s,
+            "final": {**metrics, "mean_return": offset + s},
+            "curve": [{"end": e, **metrics, "mean_return": offset + s + e / 10} for e in (0, 10, 20)],
+        }
+        for s in range(4)
+    ]
+    return {"profile": "paper", "seeds": list(range(4)), "summaries": summaries}
+
+
+def test_the_curve_panels_draw_each_configurations_iqm(tmp_path):
+    aggs = {"a": _aggregate(0.0), "b": _aggregate(5.0)}
+    fig = iqm_curves_figure(aggs, metrics=("mean_return", "effort"), reps=200)
+    assert len(fig.axes) == 2
+    lines = [ln for ln in fig.axes[0].get_lines() if "IQM" in str(ln.get_label())]
+    for line, agg in zip(lines, aggs.values(), strict=True):
+        np.testing.assert_allclose(line.get_ydata(), iqm_curve(agg["summaries"], reps=200).iqm)
+    path = tmp_path / "seeds.json"
+    path.write_text(json.dumps(aggs["a"]))
+    assert read_seeds(path)["seeds"] == [0, 1, 2, 3]
+    path.write_text("[]")
+    with pytest.raises(ValueError, match="summaries"):
+        read_seeds(path)
+
+
+def test_the_final_panels_show_the_interval_and_survival_when_given():
+    aggs = {"a": _aggregate(0.0)}
+    fig = final_metrics_figure(aggs, survival={"a": {s: 1.0 for s in range(4)}})
+    assert len(fig.axes) == len(CURVE_METRICS) + 1
+    iqm = seed_statistics(aggs["a"]["summaries"])["mean_return"].iqm
+    assert fig.axes[0].get_lines()[0].get_ydata()[0] == pytest.approx(iqm) == 1.5
