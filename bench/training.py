@@ -129,7 +129,9 @@ def training_split(gait, candidate: Candidate, strides: int = 2_000) -> dict[str
     """Wall time of a ``strides``-stride phase-1 segment after a short warm start (1,000 demonstration
     strides, 100 critic steps; not timed), split into simulation (the env's batched ``Leg.stride``
     calls and scoring, ``SebicVecEnv.sim_seconds``), learner (SB3's ``train``: the gradient steps)
-    and overhead (the rest: action inference, noise, replay-buffer writes, SB3's loop)."""
+    and overhead (the rest: action inference, noise, replay-buffer writes, SB3's loop); also the
+    process CPU time of the segment and of the learner (less disturbed than wall time on a shared
+    machine; with 2 torch threads it counts both)."""
     th.set_num_threads(candidate.threads)
     cfg = TrainingConfig(
         n_envs=candidate.n_envs,
@@ -148,17 +150,20 @@ def training_split(gait, candidate: Candidate, strides: int = 2_000) -> dict[str
     learner = [0.0]
     train = model.train
 
+    learner_cpu = [0.0]
+
     def timed_train(gradient_steps: int, batch_size: int = 100) -> None:
-        t0 = time.perf_counter()
+        t0, c0 = time.perf_counter(), time.process_time()
         train(gradient_steps=gradient_steps, batch_size=batch_size)
         learner[0] += time.perf_counter() - t0
+        learner_cpu[0] += time.process_time() - c0
 
     model.train = timed_train  # type: ignore[method-assign]
     env.sim_seconds = 0.0
     updates = model._n_updates
-    t = time.perf_counter()
+    t, c = time.perf_counter(), time.process_time()
     model.learn(total_timesteps=strides)
-    wall = time.perf_counter() - t
+    wall, cpu = time.perf_counter() - t, time.process_time() - c
     th.set_num_threads(1)
     n_updates = model._n_updates - updates  # critic updates (the actor every policy_delay-th)
     return {
@@ -166,7 +171,10 @@ def training_split(gait, candidate: Candidate, strides: int = 2_000) -> dict[str
         "sim": env.sim_seconds,
         "learner": learner[0],
         "overhead": wall - env.sim_seconds - learner[0],
+        "cpu": cpu,
+        "learner_cpu": learner_cpu[0],
         "strides_per_s": strides / wall,
+        "strides_per_cpu_s": strides / cpu,
         "updates": n_updates,
         "updates_per_s": n_updates / learner[0] if learner[0] > 0 else math.nan,
     }
@@ -196,6 +204,7 @@ def main() -> None:
             f"{100 * r['learner'] / r['wall']:4.1f} %, overhead {100 * r['overhead'] / r['wall']:4.1f} %; "
             f"{r['strides_per_s']:5.0f} strides/s ({r['strides_per_s'] / ref['strides_per_s']:.2f}x), "
             f"{r['updates_per_s']:4.0f} updates/s ({r['updates_per_s'] / ref['updates_per_s']:.2f}x), "
+            f"CPU {r['strides_per_cpu_s']:5.0f} strides/s ({r['strides_per_cpu_s'] / ref['strides_per_cpu_s']:.2f}x); "
             f"{r['updates']:.0f} updates x batch {c.batch_size} "
             f"= {r['updates'] * c.batch_size / (ref['updates'] * 256):.2f}x samples"
         )

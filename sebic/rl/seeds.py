@@ -9,7 +9,8 @@ Layout of ``out_dir`` (written by :func:`train_seeds`)::
                            (:func:`sebic.rl.seed_statistics.seed_statistics`)
 
 The seeds run as tasks of :class:`sebic.parallel.Executor` (local joblib processes, or a Dask
-cluster), one seed per worker with one torch thread. Each seed's config is the given one with its
+cluster, whose workers must see ``out_dir`` on a shared file system: each writes its seed's run
+directory there), one seed per worker with one torch thread. Each seed's config is the given one with its
 ``seed`` and ``torch_threads = 1``, so a seed's run is the same whichever worker or how many
 workers train it, and equals ``train_phases`` of that config. Calling again with the same
 ``out_dir`` and config resumes: a finished seed is read back from its checkpoints, an interrupted
