@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline policy basins robustness clean
+.PHONY: help install test lint format docs derive report bench baseline policy basins robustness seeds clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -75,6 +75,12 @@ robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
+	done
+
+seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
+	for profile in paper realisable; do \
+		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --out runs/seeds-$$profile --quiet || test $$? -eq 1 || exit 1; \
+		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
 	done
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
