@@ -48,6 +48,8 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/baseline_realisable.json --no-figures
 	$(VENV)/bin/sebic family --profile paper --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_paper.json --quiet
+	$(VENV)/bin/sebic family --profile realisable --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_realisable.json --quiet
+	$(VENV)/bin/sebic frontier --profile realisable --caps 9:24:0.5 --out sebic/data/frontier_realisable.json --quiet
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
@@ -65,9 +67,9 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their train
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
 
-basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, RL; sebic/data/basins_*.json)
+basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL; sebic/data/basins_*.json)
 	for p in paper realisable; do \
-		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,rl --samples 2000 --seed 0 \
+		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,mpc,rl --samples 2000 --seed 0 \
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 

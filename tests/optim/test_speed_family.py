@@ -65,3 +65,27 @@ def test_the_shipped_family_is_what_it_says() -> None:
         r = gait.leg.stride(s, th)
         assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-8
         assert r.mean_velocity == pytest.approx(row["v_ref"], rel=1e-4) and r.effort == pytest.approx(row["effort"])
+
+
+def test_the_shipped_realisable_family_holds_its_limits_and_says_where_it_stops() -> None:
+    """sebic/data/speed_family_realisable.json: each solved speed a fixed point inside the realisable
+    limits (ground-only metrics); each unsolved one names the constraint that stopped the continuation."""
+    import json
+    from importlib.resources import files
+
+    from sebic import profiles
+
+    prof = profiles.load("realisable")
+    fam = SpeedFamily.from_dict(json.loads(files("sebic.data").joinpath("speed_family_realisable.json").read_text()))
+    assert fam.profile == "realisable" and len(fam.rows) == 21
+    ok = fam.ok_rows()
+    assert any(r["v_ref"] == 1.5 for r in ok)
+    for row in ok:
+        s, th = np.array(row["impact_state"]), np.array(row["theta"])
+        r = prof.leg.stride(s, th)
+        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-8
+        assert r.mean_velocity == pytest.approx(row["v_ref"], rel=1e-4)
+        assert not prof.gait.constraints().violations(prof.leg, s, th)
+    for row in fam.rows:
+        if not row["ok"]:
+            assert "continuation stopped at v_ref" in row["message"] and "violated" in row["message"]
