@@ -47,6 +47,7 @@ report: $(STAMP) ## Build the report into report/ from the shipped artefacts (no
 baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed family, co-designed gait and passive sweep
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/baseline_realisable.json --no-figures
+	$(VENV)/bin/sebic optimise --profile realisable --start survey --out sebic/data/gait_realisable_survey.json --no-figures
 	$(VENV)/bin/sebic family --profile paper --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_paper.json --quiet
 	$(VENV)/bin/sebic family --profile realisable --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_realisable.json --quiet
 	$(VENV)/bin/sebic frontier --profile realisable --caps 9:24:0.5 --out sebic/data/frontier_realisable.json --quiet
@@ -62,7 +63,8 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their train
 	cp runs/policy/training.json sebic/data/training_warm.json
 	cp runs/policy-cold/training.json sebic/data/training_cold.json
 	rm -rf runs/policy-realisable
-	$(VENV)/bin/sebic train --profile realisable --out runs/policy-realisable --quiet || test $$? -eq 1
+	$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json \
+		--out runs/policy-realisable --quiet || test $$? -eq 1
 	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json

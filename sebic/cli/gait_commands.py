@@ -49,6 +49,14 @@ def optimise(
         ),
     ] = "",
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
+    start: Annotated[
+        str,
+        typer.Option(
+            "--start",
+            help="Cold start: 'profile' (the profile's start) or 'survey' (the gait survey's fixed point for "
+            "this actuation and bound set, sebic/data/gait_survey.json).",
+        ),
+    ] = "profile",
     figures: Annotated[bool, typer.Option("--figures/--no-figures", help="Write PNG figures beside OUT.")] = True,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
@@ -72,8 +80,10 @@ def optimise(
     vref = prof.gait.v_ref if vref is None else positive_option("--vref", vref)
     if max_iter < 1:
         raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
+    if start not in ("profile", "survey"):
+        raise InputError(f"--start must be 'profile' or 'survey', got {start!r}")
     with reading():
-        leg, guess, owner = prof.leg, prof.gait.start(), prof.name
+        leg, guess, owner = prof.leg, prof.gait.start() if start == "profile" else None, prof.name
         if actuation is not None or bounds is not None:
             act = leg.actuation
             box = (

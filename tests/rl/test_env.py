@@ -484,9 +484,9 @@ def test_a_profile_friction_limit_terminates_a_slipping_stride():
     env.reset(seed=0)
     _, _, terminated, _, info = env.step(env.baseline_action)
     assert not terminated and info["ground_friction"] == pytest.approx(0.8)
-    # a stronger horizontal pulse makes the foot slip under load
+    # the horizontal pulse 10 ms later makes the foot slip under load
     theta = gait.theta.copy()
-    theta[0] -= 30.0
+    theta[4] += 0.01
     env.reset(seed=0)
     _, _, terminated, _, info = env.step(env.bounds.to_unit(theta).astype(np.float32))
     assert info["ground_friction"] > 0.8 + 1e-3

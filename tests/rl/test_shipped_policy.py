@@ -32,11 +32,12 @@ def test_shipped_policy_was_trained_with_the_default_config():
     assert meta["training"]["phases"] == [1, 2, 3] and meta["phase"] == 3
 
 
-def test_the_realisable_policy_walks_its_profile_and_says_where_it_falls_short():
-    """sebic/data/policy_realisable.pt (``make policy``): trained on the realisable profile with the
-    default config; from that profile's baseline it walks 100 strides at 1.5 m/s within 5 %, R_s = 2,
-    force-bearing stance 30-60 %. It does *not* keep the ground's friction demand at 0.8: it lets
-    the foot slip under load (0.9 = mu_stick), which is where its lower E_t comes from."""
+def test_the_realisable_policy_meets_every_target_of_its_profile():
+    """sebic/data/policy_realisable.pt (``make policy``): the default config on the realisable profile
+    (so a stride needing more than 0.8 of the ground's friction ends the episode), warm-started from
+    the gait reached from the survey's start (E_t 25.34). From the profile's baseline (E_t 17.95) it
+    walks 100 strides: no termination, speed within 5 %, R_s = 2, ground friction demand <= 0.8 and
+    force-bearing stance 30-60 % on every stride, E_t within 5 % of the baseline's."""
     import numpy as np
 
     from sebic import profiles
@@ -46,9 +47,9 @@ def test_the_realisable_policy_walks_its_profile_and_says_where_it_falls_short()
     gait = prof.baseline_gait()
     policy = resolve(prof.policy_path(), gait=gait)
     assert policy.meta["profile"] == "realisable"
-    assert TrainingConfig.from_dict(policy.meta["training"]["config"]) == TrainingConfig()
+    config = TrainingConfig.from_dict(policy.meta["training"]["config"])
+    assert config == TrainingConfig().for_profile(prof) and config.env.max_friction == 0.8
     ev = evaluate_controller(policy, 100, gait=gait)
-    assert all(ev.targets().values()), ev.summary()
-    assert np.all((ev.bearing_fraction >= 0.3) & (ev.bearing_fraction <= 0.6))
-    assert np.max(ev.ground_friction) > 0.8 + 1e-3  # the missed target, pinned until a policy meets it
-    assert ev.summary()["effort"] < gait.metrics["effort"]
+    goals = ev.targets(prof.gait, gait.metrics["effort"])
+    assert len(goals) == 6 and all(goals.values()), (goals, ev.summary())
+    assert np.max(ev.ground_friction) <= 0.8 + 1e-9
