@@ -33,7 +33,10 @@ def train(
         ),
     ] = Path("runs/train"),
     profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
-    phases: Annotated[str, typer.Option("--phases", help="Phases to train, e.g. 1,2,3.")] = "1,2,3",
+    phases: Annotated[
+        str | None,
+        typer.Option("--phases", help="Phases to train, e.g. 1,2,3 (default: 1,2,3, and 4 with --push)."),
+    ] = None,
     warm_start: Annotated[
         str,
         typer.Option(
@@ -57,6 +60,14 @@ def train(
         Path | None,
         typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
     ] = None,
+    push: Annotated[
+        bool,
+        typer.Option(
+            "--push",
+            help="Add the push stage (phase 4, sebic.rl.config.PushStage's defaults) after phase 3: random hip "
+            "pushes and the recovery reward R_r.",
+        ),
+    ] = False,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
@@ -69,7 +80,7 @@ def train(
     import zipfile
 
     from sebic.model import serialisation
-    from sebic.rl.config import TrainingConfig
+    from sebic.rl.config import PushStage, TrainingConfig
     from sebic.rl.training import train_phases
 
     check_folder(out, "--out")  # the run directory itself is the training layer's (resumable)
@@ -82,13 +93,18 @@ def train(
     with reading():
         if seed is not None:
             cfg = dataclasses.replace(cfg, seed=seed)
+        if push and cfg.push is None:
+            cfg = dataclasses.replace(cfg, push=PushStage())
         if strides is not None:
             if strides < 1:
                 raise ValueError(f"--strides must be a positive integer, got {strides}")
             cfg = dataclasses.replace(
                 cfg, phases=tuple(dataclasses.replace(p, max_strides=strides) for p in cfg.phases)
             )
-        phase_list = _parse_phases(phases)
+            if cfg.push is not None:
+                stopping = dataclasses.replace(cfg.push.stopping, max_strides=strides)
+                cfg = dataclasses.replace(cfg, push=dataclasses.replace(cfg.push, stopping=stopping))
+        phase_list = None if phases is None else _parse_phases(phases)
     prof = load_profile(profile)
     cfg = cfg.for_profile(prof)
     if warm_start in ("none", "baseline"):
@@ -123,7 +139,7 @@ def _parse_phases(text: str) -> tuple[int, ...]:
     try:
         phases = tuple(int(p) for p in text.split(",") if p.strip())
     except ValueError:
-        raise ValueError(f"--phases must be a comma-separated list of 1, 2, 3, got {text!r}") from None
+        raise ValueError(f"--phases must be a comma-separated list of 1, 2, 3 (4 with --push), got {text!r}") from None
     if not phases:
         raise ValueError("--phases is empty")
     return phases

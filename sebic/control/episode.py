@@ -19,6 +19,8 @@ import math
 from collections.abc import Sequence
 from dataclasses import dataclass
 
+import numpy as np
+
 from sebic.control.rewards import RewardWeights, reward_terms, total
 from sebic.model import StrideResult
 
@@ -42,7 +44,7 @@ class EpisodeProgress:
 
 @dataclass(frozen=True)
 class ScoredStride:
-    """One stride's reward ``terms`` (``R_s, R_f, R_v, R_e``), its weighted ``reward`` and
+    """One stride's reward ``terms`` (``R_s, R_f, R_v, R_e, R_r``), its weighted ``reward`` and
     ``termination`` (one of :data:`TERMINATIONS`)."""
 
     terms: dict[str, float]
@@ -63,13 +65,15 @@ def score_stride(
     f_v_limit: float = math.inf,
     max_friction: float = math.inf,
     friction: str = "contact",
+    fixed_point: np.ndarray | None = None,
 ) -> ScoredStride:
     """Score ``result`` (the stride that started at ``progress``) and advance ``progress`` past it.
 
-    The terms use the foot's distance before the stride (:func:`~sebic.control.rewards.reward_terms`);
-    non-finite stride lengths and times (a diverged stride) add nothing to the totals.
+    The terms use the foot's distance before the stride and the gait's ``fixed_point`` (6,) for
+    R_r (:func:`~sebic.control.rewards.reward_terms`; ``None``: R_r = 0); non-finite stride lengths
+    and times (a diverged stride) add nothing to the totals.
     """
-    terms = reward_terms(result, progress.distance, v_ref)
+    terms = reward_terms(result, progress.distance, v_ref, fixed_point)
     reward = total(terms, weights)
     progress.distance += result.stride_length if math.isfinite(result.stride_length) else 0.0
     progress.t += result.stride_time if math.isfinite(result.stride_time) else 0.0

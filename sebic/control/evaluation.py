@@ -31,7 +31,7 @@ import numpy as np
 from sebic.control.controllers import StrideController, validate_controller
 from sebic.control.episode import FRICTION_RTOL, EpisodeProgress, score_stride
 from sebic.control.rewards import TERMS, RewardWeights
-from sebic.model import StrideResult
+from sebic.model import HipDisturbance, StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
 from sebic.profiles import GaitSpec
@@ -47,7 +47,7 @@ class PolicyEvaluation:
     """``strides`` strides of one controller; per-stride arrays have length ``strides`` (fewer if it ended).
 
     ``impact_states`` (k+1, 6): the start state and each stride's end state; ``thetas`` (k, 6);
-    ``terms`` (k, 4) in :data:`~sebic.control.rewards.TERMS` order; ``velocity`` (m/s),
+    ``terms`` (k, 5) in :data:`~sebic.control.rewards.TERMS` order; ``velocity`` (m/s),
     ``stance_fraction``, ``effort`` (N s/m), ``friction`` and ``peak_grf_bw`` (the contact force's
     max |F_x|/F_y and vertical peak in BW: ground + pulses in the external model, the simulator's
     ``peak_friction`` and ``peak_grf``), ``ground_friction`` and ``peak_ground_bw`` (the same of the
@@ -192,8 +192,12 @@ def evaluate_controller(
     v_ref: float = 1.5,
     start: np.ndarray | None = None,
     weights: RewardWeights | int = 3,
+    disturbance: HipDisturbance | None = None,
 ) -> PolicyEvaluation:
     """Run ``controller`` for ``strides`` strides from ``start`` (default: the gait's fixed point).
+
+    ``disturbance`` (optional) pushes the hip, its times in seconds since the run's start; R_r
+    measures the distance to the gait's fixed point.
 
     Each stride is simulated on ``gait.leg`` (default gait: the shipped baseline) with the
     controller's action clipped to the leg's bounds, and scored by
@@ -215,8 +219,8 @@ def evaluate_controller(
         if not np.all(np.isfinite(theta)):
             raise ValueError(f"controller {controller.name!r} returned a non-finite action {theta.tolist()}")
         theta = bounds.clip(theta)
-        result = leg.stride(s, theta, t0=progress.t)
-        scored = score_stride(result, progress, v_ref=v_ref, weights=w)
+        result = leg.stride(s, theta, t0=progress.t, disturbance=disturbance)
+        scored = score_stride(result, progress, v_ref=v_ref, weights=w, fixed_point=gait.impact_state)
         s = np.asarray(result.impact_state, dtype=float).copy()
         thetas.append(theta)
         states.append(s.copy())
@@ -235,7 +239,7 @@ def evaluate_controller(
         termination=termination,
         impact_states=np.array(states),
         thetas=np.array(thetas).reshape(-1, 6),
-        terms=np.array([[sc.terms[t] for t in TERMS] for _, sc in rows], dtype=float).reshape(-1, 4),
+        terms=np.array([[sc.terms[t] for t in TERMS] for _, sc in rows], dtype=float).reshape(-1, len(TERMS)),
         velocity=col("mean_velocity"),
         stance_fraction=col("stance_fraction"),
         effort=col("effort"),

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from functools import lru_cache
 
@@ -286,7 +287,7 @@ class Leg:
         impact_states: np.ndarray,
         thetas: np.ndarray,
         *,
-        disturbance: HipDisturbance | None = None,
+        disturbance: HipDisturbance | Sequence[HipDisturbance | None] | None = None,
         t0: float | np.ndarray = 0.0,
         trajectory: bool = False,
         check_bounds: bool = True,
@@ -294,8 +295,8 @@ class Leg:
         """Batched strides: ``impact_states`` and ``thetas`` of shape (n, 6) (or (6,)) in one compiled call.
 
         Each stride starts at a touchdown with its foot at the origin and ends at the next
-        touchdown. ``t0`` is the start time (s) used by ``disturbance``. An empty batch (``n = 0``)
-        returns ``[]``.
+        touchdown. ``t0`` is the start time (s) used by ``disturbance``: one for every stride, or a
+        sequence of ``n`` (one per stride, ``None`` for none). An empty batch (``n = 0``) returns ``[]``.
 
         Actions are checked before simulating (:meth:`check_actions`): a ``sigma <= 0`` of a pulse
         with non-zero amplitude (a force that grows instead of decaying) is always refused, and with
@@ -319,10 +320,17 @@ class Leg:
         if n == 0:
             return []
         t0s = np.broadcast_to(t0_arr, (n,))
-        params = self.param_vector(stride_mode=True, disturbance=disturbance)
+        rows = None if disturbance is None or isinstance(disturbance, HipDisturbance) else list(disturbance)
+        if rows is not None and len(rows) != n:
+            raise ValueError(f"disturbance has {len(rows)} entries but impact_states has {n} rows")
+        params = self.param_vector(stride_mode=True, disturbance=None if rows is not None else disturbance)
         z0 = self._initial_z(self.full_states(s), t0s, in_stride=True, ground=True)
         max_steps = self.settings.step_budget(self.settings.t_max)
         pm = np.repeat(params[:, None], n, axis=1)
+        for i, d in enumerate(rows or ()):  # one push per stride: its own parameter column
+            if d is not None and not isinstance(d, HipDisturbance):
+                raise ValueError(f"disturbance[{i}] must be a HipDisturbance or None, got {type(d).__name__}")
+            pm[P["disturbance"], i] = (d or HipDisturbance()).vector()
         sim = chunk_functions(self.settings.chunk, self.backend)
         if trajectory:
             results = []

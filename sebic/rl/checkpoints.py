@@ -5,15 +5,17 @@ Layout of ``out_dir`` (written by :func:`sebic.rl.training.train_phases`)::
     .lock                  held (``fcntl.flock``) by the process running in the directory; holds its pid
     config.json            the TrainingConfig and the gait's fixed point (a resume must match both),
                            written atomically once the inputs have passed validation
-    warm/ phase1/ ...      one folder per finished stage: model.zip (SB3, with optimiser states),
+    warm/ phase1/ ...      one folder per finished stage (phase4: the optional push stage):
+                           model.zip (SB3, with optimiser states),
                            buffer.pkl (replay buffer, only the latest stage keeps it), rng.pkl (Python,
                            NumPy, torch and every sub-env's RNG and visited states), stage.json
                            (written last: a stage without it is unfinished and is redone)
     phaseK/best_policy.pt  the phase's best evaluated policy (and its .json)
     logs/phaseK/           SB3's CSV (progress.csv) and TensorBoard event files of the phase's last
                            attempt (a restarted phase clears the interrupted attempt's)
-    episodes.csv           every episode: phase, end (stride count), return, length, R_s, R_f, R_v, R_e
-    evaluations.csv        every periodic evaluation of the deterministic policy
+    episodes.csv           every episode: phase, end (stride count), return, length, R_s, R_f, R_v, R_e, R_r
+    evaluations.csv        every periodic evaluation of the deterministic policy (push stage: push_score,
+                           its summed return undisturbed and under the evaluation pushes)
     policy.pt, policy.json the last phase's best policy: what `sebic evaluate` and the report read
     training.json          the run's summary (phases, warm start, timings)
 """
@@ -39,8 +41,8 @@ from sebic.rl.config import PhaseResult, TrainingConfig, TrainingResult
 from sebic.rl.td3_bc import TD3BC
 from sebic.rl.vec_env import SebicVecEnv
 
-STAGES = ("warm", "phase1", "phase2", "phase3")
-EPISODE_COLUMNS = ("phase", "end", "return", "length", "R_s", "R_f", "R_v", "R_e")
+STAGES = ("warm", "phase1", "phase2", "phase3", "phase4")
+EPISODE_COLUMNS = ("phase", "end", "return", "length", "R_s", "R_f", "R_v", "R_e", "R_r")
 EVALUATION_COLUMNS = (
     "phase",
     "end",
@@ -56,6 +58,8 @@ EVALUATION_COLUMNS = (
     "mean_R_f",
     "mean_R_v",
     "mean_R_e",
+    "mean_R_r",
+    "push_score",
 )
 
 

@@ -1,4 +1,5 @@
-"""Configuration and result types of three-phase training (:func:`sebic.rl.training.train_phases`)."""
+"""Configuration and result types of three-phase training (:func:`sebic.rl.training.train_phases`),
+with its optional fourth stage, the push stage (:class:`PushStage`)."""
 
 from __future__ import annotations
 
@@ -11,11 +12,12 @@ from typing import Any
 
 from stable_baselines3 import TD3
 
-from sebic.control.rewards import PHASES, RewardWeights
+from sebic.control.rewards import PHASES, PUSH_WEIGHTS, TERMS, RewardWeights
 from sebic.model import serialisation
 from sebic.model import validation as check
 from sebic.profiles import Profile
 from sebic.rl.env import EnvConfig
+from sebic.rl.pushes import PushDistribution
 from sebic.rl.warm_start import WarmStartConfig
 
 #: The paper's network size (actor and critics), for comparison with the trained model's parameter count.
@@ -24,9 +26,9 @@ PAPER_PARAMETERS = 136_500
 MAX_N_ENVS = 1024
 MAX_EVAL_STRIDES = 100_000
 #: Bytes of one stored transition: SB3's ReplayBuffer (float32 observation and next observation (6 each),
-#: action (6), reward, done, timeout) plus the float64 reward terms (4) of
-#: :class:`~sebic.rl.replay.ReweightableReplayBuffer`: ``4 * (6 + 6 + 6 + 3) + 8 * 4 = 116``.
-TRANSITION_BYTES = 4 * (6 + 6 + 6 + 3) + 8 * 4
+#: action (6), reward, done, timeout) plus the float64 reward terms (5, R_r included) of
+#: :class:`~sebic.rl.replay.ReweightableReplayBuffer`: ``4 * (6 + 6 + 6 + 3) + 8 * 5 = 124``.
+TRANSITION_BYTES = 4 * (6 + 6 + 6 + 3) + 8 * len(TERMS)
 #: Bytes of one visited impact state kept by a sub-env for ``reset_mode="visited"`` (6 float64).
 VISITED_BYTES = 6 * 8
 #: The environment variable that overrides :func:`memory_cap` (bytes).
@@ -79,6 +81,40 @@ class PhaseConfig:
         object.__setattr__(self, "tolerance", tol)
 
 
+#: The push stage's phase number (it runs after the paper's phases 1, 2, 3).
+PUSH_PHASE = 4
+
+
+@dataclass(frozen=True)
+class PushStage:
+    """The optional fourth training stage: phase 3's task under random hip pushes, rewarding the
+    return to the nominal gait.
+
+    - ``weights``: ``(w_s, w_f, w_v, w_e, w_r)``, default :data:`~sebic.control.rewards.PUSH_WEIGHTS`
+      ``(1, 0, 4, 1, 2)``: phase 3's plus the recovery term R_r
+      (:func:`~sebic.control.rewards.recovery_term`) with ``w_r = 2``.
+    - ``pushes``: each episode's push (:class:`~sebic.rl.pushes.PushDistribution`; by default 80 %
+      of the episodes are pushed, covering the paper's Table 3 cases).
+    - ``stopping``: the stage's stopping rule (:class:`PhaseConfig`; default at most 20000 strides,
+      the plateau test from 10000 on).
+
+    The stage's periodic evaluations also run the policy under the paper's Table 3 pushes in both
+    directions (:func:`~sebic.rl.pushes.evaluate_under_pushes`); its best policy is the one with the
+    largest summed return over the undisturbed and the pushed runs.
+    """
+
+    weights: RewardWeights = field(default_factory=lambda: RewardWeights(*PUSH_WEIGHTS))
+    pushes: PushDistribution = field(default_factory=PushDistribution)
+    stopping: PhaseConfig = field(default_factory=lambda: PhaseConfig(max_strides=20_000, min_strides=10_000))
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "weights", RewardWeights.of(self.weights))
+        if not isinstance(self.pushes, PushDistribution):
+            raise ValueError(f"PushStage.pushes must be a PushDistribution, got {type(self.pushes).__name__}")
+        if not isinstance(self.stopping, PhaseConfig):
+            raise ValueError(f"PushStage.stopping must be a PhaseConfig, got {type(self.stopping).__name__}")
+
+
 @dataclass(frozen=True)
 class TrainingConfig:
     """Settings of :func:`train_phases`.
@@ -101,6 +137,8 @@ class TrainingConfig:
     - ``bc_alpha``: with a warm start, the actor is also pulled towards the baseline's stride
       feedback (:class:`~sebic.rl.td3_bc.TD3BC`, TD3+BC's ``alpha``; smaller pulls harder relative
       to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
+    - ``push``: the optional push stage, trained after phase 3 as phase 4 (:class:`PushStage`);
+      ``None`` (the default, the paper's training) has none.
 
     Bounds: ``n_envs <= 1024`` (:data:`MAX_N_ENVS`), ``eval_strides <= 100000``
     (:data:`MAX_EVAL_STRIDES`), and the memory the run allocates up front, :meth:`memory_bytes`
@@ -128,8 +166,11 @@ class TrainingConfig:
     torch_threads: int = 1
     bc_alpha: float | None = 2.5
     encoder: str | None = None
+    push: PushStage | None = None
 
     def __post_init__(self) -> None:
+        if self.push is not None and not isinstance(self.push, PushStage):
+            raise ValueError(f"TrainingConfig.push must be a PushStage or None, got {type(self.push).__name__}")
         if self.encoder is not None and not isinstance(self.encoder, str | Path):
             raise ValueError(f"TrainingConfig.encoder must be a path to a state encoder file, got {self.encoder!r}")
         if self.encoder is not None:
@@ -178,6 +219,23 @@ class TrainingConfig:
             check.real("TrainingConfig", "action_noise", self.action_noise, low=0.0, low_open=False),
         )
 
+    @property
+    def stages(self) -> tuple[int, ...]:
+        """The phases this config trains by default: 1, 2, 3 and, with a push stage, 4."""
+        return (*PHASES, PUSH_PHASE) if self.push is not None else tuple(PHASES)
+
+    def stage_config(self, phase: int) -> PhaseConfig:
+        """The stopping rule of ``phase`` (1-3: ``phases``; 4: the push stage's)."""
+        if phase == PUSH_PHASE and self.push is not None:
+            return self.push.stopping
+        return self.phases[phase - 1]
+
+    def stage_weights(self, phase: int) -> RewardWeights:
+        """The reward weights of ``phase`` (1-3: Table 2's; 4: the push stage's)."""
+        if phase == PUSH_PHASE and self.push is not None:
+            return self.push.weights
+        return RewardWeights.phase(phase)
+
     def _buffer_bytes(self) -> int:
         # SB3 keeps buffer_size // n_envs rows (at least one) of n_envs transitions each.
         return max(self.buffer_size // self.n_envs, 1) * self.n_envs * TRANSITION_BYTES
@@ -217,7 +275,7 @@ class TrainingConfig:
 @dataclass
 class PhaseResult:
     """One phase: ``strides`` used, whether it stopped on the ``plateau`` (else at the cap), its
-    ``episodes`` (each a dict ``phase, end, return, length, R_s, R_f, R_v, R_e``: ``end`` is the
+    ``episodes`` (each a dict ``phase, end, return, length, R_s, R_f, R_v, R_e, R_r``: ``end`` is the
     agent's stride count when the episode ended, the rest sums over the episode's strides), the
     plateau ``checkpoints`` ``(strides, mean return)`` and the periodic ``evaluations`` (each the
     :meth:`~sebic.control.evaluation.PolicyEvaluation.summary` of the deterministic policy plus ``end``)."""

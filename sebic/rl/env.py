@@ -23,6 +23,7 @@ from sebic.control.rewards import RewardWeights
 from sebic.model import ACTION_NAMES, IMPACT_NAMES, STATE_SCALE, HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
+from sebic.rl.pushes import PushDistribution, describe
 
 #: Names of the observation's entries: the impact state's (:data:`sebic.model.IMPACT_NAMES`).
 OBSERVATION_NAMES: tuple[str, ...] = IMPACT_NAMES
@@ -69,6 +70,9 @@ class EnvConfig:
     - ``observation``: ``"impact"``, the 6-D impact state (the only kind so far).
     - ``disturbance``: an optional horizontal push at the hip; its times are seconds since the
       episode's first touchdown.
+    - ``pushes``: an optional :class:`~sebic.rl.pushes.PushDistribution`: each reset draws the
+      episode's push from it (the env's ``np_random``), added to ``disturbance``. ``None`` (the
+      default, the paper's training) draws nothing.
     """
 
     v_ref: float = 1.5
@@ -83,6 +87,7 @@ class EnvConfig:
     visited_capacity: int = 10_000
     observation: str = "impact"
     disturbance: HipDisturbance | None = None
+    pushes: PushDistribution | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v_ref", check.positive("EnvConfig", "v_ref", self.v_ref))
@@ -107,6 +112,8 @@ class EnvConfig:
         check.choice("EnvConfig", "observation", self.observation, OBSERVATIONS)
         if self.disturbance is not None and not isinstance(self.disturbance, HipDisturbance):
             raise ValueError(f"EnvConfig.disturbance must be a HipDisturbance, got {type(self.disturbance).__name__}")
+        if self.pushes is not None and not isinstance(self.pushes, PushDistribution):
+            raise ValueError(f"EnvConfig.pushes must be a PushDistribution, got {type(self.pushes).__name__}")
 
     @property
     def reward_weights(self) -> RewardWeights:
@@ -153,6 +160,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``friction``          ``"contact"``           which demand: ``"contact"`` or ``"ground"``
     ``visited_capacity``  10000                   visited impact states kept for resets
     ``disturbance``       None                    a hip push (:class:`~sebic.model.HipDisturbance`)
+    ``pushes``            None                    a random push per episode (:class:`~sebic.rl.pushes.PushDistribution`)
     ====================  ======================  ==================================================
 
     Keyword ``options`` are :class:`EnvConfig` fields; they replace those of ``config``.
@@ -161,7 +169,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     - v0: one step per stride; 6-D impact-state observation; rewards of the paper's Table 2;
       the optional friction termination (``max_friction``, off by default) added within v0, since
-      the default episode is unchanged.
+      the default episode is unchanged; so were the recovery term ``R_r`` (weight 0 unless set)
+      and the optional random pushes (``pushes``, off by default).
 
     **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
 
@@ -199,9 +208,10 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     shape and entries that are not real numbers (strings, booleans, complex numbers). The pulses
     act at the foot only while it is in contact.
 
-    **Reward** ``R_t = w_s R_s + w_f R_f + w_v R_v + w_e R_e`` per stride (:mod:`sebic.control.rewards`),
-    weights from ``config.phase`` / ``config.weights`` or :meth:`set_weights`. ``info`` holds each
-    term, so any phase's reward can be recomputed exactly with :func:`sebic.control.rewards.total`.
+    **Reward** ``R_t = w_s R_s + w_f R_f + w_v R_v + w_e R_e + w_r R_r`` per stride
+    (:mod:`sebic.control.rewards`; R_r measures the distance to the gait's fixed point, ``w_r = 0``
+    in the paper's phases), weights from ``config.phase`` / ``config.weights`` or :meth:`set_weights`.
+    ``info`` holds each term, so any phase's reward can be recomputed exactly with :func:`sebic.control.rewards.total`.
 
     **Start state** ``reset_mode="baseline"``: the baseline gait's fixed point plus
     ``N(0, reset_noise^2)`` noise per entry from ``self.np_random`` (same seed, same start).
@@ -210,6 +220,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     the baseline start while none is stored. The buffer is the env's own and persists across
     resets (seeded ones too); :meth:`clear_visited` empties it. ``reset(options={"impact_state":
     s})`` starts at ``s`` (6,) instead. Each episode starts at time 0 with the foot at x = 0.
+    With a push distribution (``config.pushes`` or :meth:`set_pushes`) the reset then draws the
+    episode's push (:meth:`~sebic.rl.pushes.PushDistribution.sample`, ``self.np_random``).
 
     **Episode end** *terminated* when a stride's status is not ``ok`` (the leg fell, did not lift
     off, timed out or diverged; its partial metrics are scored), its ``int f_v dt`` exceeds
@@ -218,15 +230,15 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``config.max_strides`` strides (and never on a terminating stride). Stepping an ended
     episode raises ``RuntimeError``; call :meth:`reset`.
 
-    **Info** after a step: ``R_s, R_f, R_v, R_e``; ``status`` (label), ``ok``, ``termination``
+    **Info** after a step: ``R_s, R_f, R_v, R_e, R_r``; ``status`` (label), ``ok``, ``termination``
     (``""``, ``"status"``, ``"f_v_limit"`` or ``"friction"``); ``mean_velocity`` (m/s), ``stride_length`` (m),
     ``stride_time`` (s), ``stance_fraction``, ``effort`` (E_t, N s/m), ``int_hip_surface`` (N s),
     ``peak_friction`` (friction demand max |F_x|/F_y of the contact force), ``ground_friction``
     (the ground's own), ``peak_grf_bw``, ``theta`` (6,) the
     action in physical units, ``action_clipped``, ``observation_clipped``, ``impact_state`` (6,)
     float64, ``distance`` (foot's world x, m), ``t`` (s since the episode's start) and ``stride``
-    (strides so far). After a reset: ``impact_state`` and ``reset_source`` (``"baseline"``,
-    ``"visited"`` or ``"options"``).
+    (strides so far). After a reset: ``impact_state``, ``reset_source`` (``"baseline"``,
+    ``"visited"`` or ``"options"``) and ``push`` (:func:`~sebic.rl.pushes.describe` of the drawn push).
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -267,6 +279,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._state: np.ndarray | None = None
         self._progress = EpisodeProgress()
         self._done = True
+        self._pushes = self.config.pushes
+        self._disturbance = self.config.disturbance  # the episode's: config.disturbance plus its push
 
     # ---- public helpers ---------------------------------------------------------------------
 
@@ -278,6 +292,22 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     def set_weights(self, weights: RewardWeights | int | Sequence[float]) -> None:
         """Change the reward weights: a phase (1, 2, 3), a :class:`RewardWeights` or four numbers."""
         self._weights = RewardWeights.of(weights)
+
+    @property
+    def pushes(self) -> PushDistribution | None:
+        """The push distribution each reset draws from (``None``: no pushes)."""
+        return self._pushes
+
+    def set_pushes(self, pushes: PushDistribution | None) -> None:
+        """Draw each later episode's push from ``pushes`` (``None``: stop pushing); from the next reset."""
+        if pushes is not None and not isinstance(pushes, PushDistribution):
+            raise ValueError(f"pushes must be a PushDistribution or None, got {type(pushes).__name__}")
+        self._pushes = pushes
+
+    @property
+    def disturbance(self) -> HipDisturbance | None:
+        """The current episode's hip disturbance (``config.disturbance`` plus the drawn push)."""
+        return self._disturbance
 
     @property
     def baseline_action(self) -> np.ndarray:
@@ -318,11 +348,15 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         else:
             state = self._start + self._noise * self.np_random.standard_normal(6)
             source = "baseline"
+        push = self._pushes.sample(self.np_random, self.leg.body_weight) if self._pushes is not None else None
+        base = self.config.disturbance
+        self._disturbance = base if push is None else push if base is None else base + push
         self._state = state
         self._progress = EpisodeProgress()
         self._done = False
         obs, _ = self._observe(state)
-        return obs, {"impact_state": state.copy(), "reset_source": source}
+        info = {"impact_state": state.copy(), "reset_source": source, "push": describe(push, self.leg.body_weight)}
+        return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
         request = self.begin_step(action)
@@ -351,9 +385,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             names = [ACTION_NAMES[i] for i in np.flatnonzero(bad)]
             raise ValueError(f"action has NaN in {names}: {a.tolist()}")
         clipped = bool(np.any(np.abs(a) > 1.0))
-        return StrideRequest(
-            self._state.copy(), self.bounds.from_unit(a), self._progress.t, clipped, self.config.disturbance
-        )
+        return StrideRequest(self._state.copy(), self.bounds.from_unit(a), self._progress.t, clipped, self._disturbance)
 
     def end_step(
         self, request: StrideRequest, result: StrideResult
@@ -370,6 +402,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             f_v_limit=cfg.f_v_limit,
             max_friction=cfg.max_friction,
             friction=cfg.friction,
+            fixed_point=self._start,
         )
         terms, reward, termination = scored.terms, scored.reward, scored.termination
         terminated = scored.terminated
@@ -407,8 +440,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     # ---- the env's complete state (checkpoints) -----------------------------------------------
 
     def get_state(self) -> dict[str, Any]:
-        """Everything that makes this env's future: its RNG, visited-state buffer, reward weights and
-        episode (a picklable dict; :meth:`set_state` restores it exactly)."""
+        """Everything that makes this env's future: its RNG, visited-state buffer, reward weights, push
+        distribution and episode (with its push; a picklable dict; :meth:`set_state` restores it exactly)."""
         return {
             "rng": self.np_random.bit_generator.state,
             "visited": self._visited.copy(),
@@ -417,6 +450,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             "state": None if self._state is None else self._state.copy(),
             "progress": dataclasses.asdict(self._progress),
             "done": self._done,
+            "pushes": self._pushes,
+            "disturbance": self._disturbance,
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -431,6 +466,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._state = None if state["state"] is None else np.asarray(state["state"], dtype=float).copy()
         self._progress = EpisodeProgress(**state["progress"])
         self._done = bool(state["done"])
+        self.set_pushes(state.get("pushes", self.config.pushes))
+        self._disturbance = state.get("disturbance", self.config.disturbance)
 
     def _observe(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
         """The float32 observation (6,) of impact state ``state`` and whether it had to be clipped."""

@@ -10,29 +10,31 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 
-from sebic.control.rewards import TERMS, RewardWeights
+from sebic.control.rewards import TERMS, RewardWeights, weighted_sum
 
 
 def weighted_rewards(terms: np.ndarray, weights: RewardWeights | int | Sequence[float]) -> np.ndarray:
-    """``w . terms`` over the last axis of ``terms`` (..., 4), float64, bit for bit as
-    :func:`sebic.control.rewards.total`.
+    """``w . terms`` over the last axis of ``terms`` (..., 5) (:data:`~sebic.control.rewards.TERMS`),
+    float64, bit for bit as :func:`sebic.control.rewards.total`.
 
-    Each row goes through the same ``np.dot`` of two length-4 float64 vectors that
-    :func:`~sebic.control.rewards.total` uses: vectorised sums (``terms @ w``, an explicit left-to-right
-    sum) differ from it in the last bit for general weights, since ``np.dot`` sums in its own order.
-    About 1 us per row (1 s per million transitions), paid once per phase change.
+    Each row goes through :func:`~sebic.control.rewards.weighted_sum`, the ``np.dot`` of the paper's
+    four terms (plus ``w_r R_r`` when ``w_r != 0``) that :func:`~sebic.control.rewards.total` uses:
+    vectorised sums (``terms @ w``, an explicit left-to-right sum) differ from it in the last bit for
+    general weights, since ``np.dot`` sums in its own order. About 1 us per row (1 s per million
+    transitions), paid once per phase change.
     """
     w = RewardWeights.of(weights).as_array()
     t = np.asarray(terms, dtype=float)
     if t.shape[-1:] != (len(TERMS),):
         raise ValueError(f"terms must have shape (..., {len(TERMS)}), got {t.shape}")
     flat = t.reshape(-1, len(TERMS))
-    out = np.fromiter((np.dot(w, row) for row in flat), dtype=float, count=len(flat))
+    out = np.fromiter((weighted_sum(w, row) for row in flat), dtype=float, count=len(flat))
     return out.reshape(t.shape[:-1])
 
 
 class ReweightableReplayBuffer(ReplayBuffer):
-    """A :class:`ReplayBuffer` that keeps each transition's reward terms, ``terms`` (buffer_size, n_envs, 4) float64.
+    """A :class:`ReplayBuffer` that keeps each transition's reward terms, ``terms`` (buffer_size, n_envs, 5) float64
+    (:data:`~sebic.control.rewards.TERMS`, the recovery term R_r included).
 
     :meth:`add` reads the terms from ``infos`` (each info must hold :data:`TERMS`); :meth:`reweight`
     sets ``rewards = float32(w . terms)`` for every stored transition, which is what the env (its
@@ -70,6 +72,6 @@ class ReweightableReplayBuffer(ReplayBuffer):
         return self.buffer_size if self.full else self.pos
 
     def reweight(self, weights: RewardWeights | int | Sequence[float]) -> None:
-        """Recompute every stored reward for ``weights`` (a phase, a :class:`RewardWeights` or four numbers)."""
+        """Recompute every stored reward for ``weights`` (a phase, a :class:`RewardWeights` or four or five numbers)."""
         n = self.n_stored
         self.rewards[:n] = weighted_rewards(self.terms[:n], weights).astype(np.float32)

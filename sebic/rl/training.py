@@ -9,7 +9,8 @@
   env's weights change and the buffer is re-weighted. ``learning_starts`` (random warm-up) applies
   to a cold start's phase 1 only: the step counter carries over, so later phases never warm up
   again, and a warm start has none. With ``out_dir`` it logs, checkpoints and resumes
-  (:class:`~sebic.rl.checkpoints.RunDirectory`).
+  (:class:`~sebic.rl.checkpoints.RunDirectory`). With ``config.push`` (:class:`~sebic.rl.config.PushStage`)
+  a fourth phase follows: phase 3's task under random hip pushes with the recovery term R_r.
 
 One "stride" is one env step of one sub-env (SB3's ``num_timesteps``).
 """
@@ -35,13 +36,14 @@ from stable_baselines3.common.utils import set_random_seed
 from tqdm.auto import tqdm
 
 from sebic.control.evaluation import evaluate_controller
-from sebic.control.rewards import PHASES, TERMS, RewardWeights
+from sebic.control.rewards import TERMS, RewardWeights
 from sebic.optim import Gait, load_baseline, validate_gait
 from sebic.rl.checkpoints import RunDirectory
-from sebic.rl.config import PhaseResult, TrainingConfig, TrainingResult
+from sebic.rl.config import PUSH_PHASE, PhaseResult, TrainingConfig, TrainingResult
 from sebic.rl.encoder import StateEncoder
 from sebic.rl.env import EnvConfig
 from sebic.rl.policy import PolicyController, features_kwargs
+from sebic.rl.pushes import evaluate_under_pushes
 from sebic.rl.replay import ReweightableReplayBuffer
 from sebic.rl.td3_bc import TD3BC, FeedbackReference
 from sebic.rl.vec_env import SebicVecEnv
@@ -78,7 +80,7 @@ class _PhaseCallback(BaseCallback):
         super().__init__()
         self.phase = phase
         self.training = config
-        self.config = config.phases[phase - 1]
+        self.config = config.stage_config(phase)
         self.gait = gait
         self.bar = bar
         self.best_path = best_path
@@ -148,14 +150,25 @@ class _PhaseCallback(BaseCallback):
             self.training.eval_strides,
             gait=self.gait,
             v_ref=self.training.env.v_ref,
-            weights=RewardWeights.phase(self.phase),
+            weights=self.training.stage_weights(self.phase),
         )
-        self.model.policy.set_training_mode(False)
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}
+        score = float(np.sum(ev.returns))  # a fall scores its few strides only
+        if self.phase == PUSH_PHASE:  # the push stage's policy is judged under pushes too
+            pushed = evaluate_under_pushes(
+                controller,
+                self.training.eval_strides,
+                gait=self.gait,
+                v_ref=self.training.env.v_ref,
+                weights=self.training.stage_weights(self.phase),
+            )
+            row["pushes"] = pushed
+            score += sum(p["return"] for p in pushed.values())
+            row["push_score"] = score
+        self.model.policy.set_training_mode(False)
         self.evaluations.append(row)
         for key in ("mean_return", "mean_velocity", "effort", "stance_fraction"):
             self.logger.record(f"eval/{key}", row[key])
-        score = float(np.sum(ev.returns))  # a fall scores its few strides only
         if score > self.best_return:
             self.best_return = score
             if self.best_path is not None:
@@ -218,7 +231,7 @@ def demo_strides(config: TrainingConfig, phases: Sequence[int]) -> int:
     at N strides (``sebic train --strides N``) thus also runs at most N demonstration strides."""
     if config.warm_start is None:
         return 0
-    return min(config.warm_start.demo_strides, max(config.phases[p - 1].max_strides for p in phases))
+    return min(config.warm_start.demo_strides, max(config.stage_config(p).max_strides for p in phases))
 
 
 def _warm_start(
@@ -249,12 +262,13 @@ def _warm_start(
 def train_phases(
     config: TrainingConfig | None = None,
     progress: bool = False,
-    phases: Sequence[int] = (1, 2, 3),
+    phases: Sequence[int] | None = None,
     *,
     gait: Gait | None = None,
     out_dir: str | Path | None = None,
 ) -> TrainingResult:
-    """Train one TD3 agent through ``phases`` (default 1, 2, 3) with Table 2's weights.
+    """Train one TD3 agent through ``phases`` (default ``config.stages``: 1, 2, 3, and 4 with a push
+    stage) with Table 2's weights (phase 4: the push stage's, under its random pushes).
 
     ``gait`` (default: the shipped baseline) is the env's gait and, when ``config.warm_start`` is
     set, the source of the warm start (its LQR stride feedback). Before each phase after the
@@ -277,9 +291,15 @@ def train_phases(
     config = config if config is not None else TrainingConfig()
     if not isinstance(config, TrainingConfig):
         raise ValueError(f"config must be a TrainingConfig, got {type(config).__name__}")
-    phases = tuple(phases)
-    if not phases or any(isinstance(p, bool) or p not in PHASES for p in phases) or list(phases) != sorted(set(phases)):
-        raise ValueError(f"phases must be increasing, distinct values of {sorted(PHASES)}, got {phases!r}")
+    phases = tuple(config.stages if phases is None else phases)
+    allowed = config.stages
+    if (
+        not phases
+        or any(isinstance(p, bool) or p not in allowed for p in phases)
+        or list(phases) != sorted(set(phases))
+    ):
+        extra = "" if config.push is not None else f" (phase {PUSH_PHASE} needs TrainingConfig.push)"
+        raise ValueError(f"phases must be increasing, distinct values of {list(allowed)}{extra}, got {phases!r}")
     gait = gait if gait is not None else load_baseline()
     # Every input is checked before anything is written to out_dir (RunDirectory creates it).
     validate_gait(gait)
@@ -312,7 +332,7 @@ def _train(
     seed_everything(config.seed)
     env = SebicVecEnv(config.n_envs, config.env, seed=config.seed, gait=gait)
     env.set_weights(phases[0])
-    caps = sum(config.phases[p - 1].max_strides for p in phases)
+    caps = sum(config.stage_config(p).max_strides for p in phases)
     demo = demo_strides(config, phases)
     bar = tqdm(total=caps + demo, unit="stride", desc="sebic train", disable=not progress, dynamic_ncols=True)
     results: list[PhaseResult] = []
@@ -322,7 +342,7 @@ def _train(
     if resumed is not None:
         model, results, warm = resumed
         bar.update(demo + sum(r.strides for r in results))
-        bar.total -= sum(config.phases[r.phase - 1].max_strides - r.strides for r in results)
+        bar.total -= sum(config.stage_config(r.phase).max_strides - r.strides for r in results)
     else:
         model = make_model(config, env)
         if config.warm_start is not None:
@@ -337,8 +357,9 @@ def _train(
         if phase in done:
             continue
         t_phase = time.perf_counter()
-        weights = RewardWeights.phase(phase)
+        weights = config.stage_weights(phase)
         env.set_weights(weights)
+        env.set_pushes(config.push.pushes if phase == PUSH_PHASE and config.push is not None else None)
         buffer.reweight(weights)
         model._last_obs = None  # reset the env at the next learn()
         first = model.num_timesteps == 0
@@ -347,7 +368,7 @@ def _train(
         if run is not None:  # a restarted phase's logs replace the interrupted attempt's
             model.set_logger(configure(str(run.clear_logs(phase)), ["csv", "tensorboard"]))
         callback = _PhaseCallback(phase, config, gait, bar if progress else None, best)
-        pc = config.phases[phase - 1]
+        pc = config.stage_config(phase)
         # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
         model.learn(
             total_timesteps=pc.max_strides + config.n_envs, callback=callback, reset_num_timesteps=first, log_interval=4
@@ -373,7 +394,7 @@ def _train(
     bar.close()
     out = TrainingResult(model, results, parameter_count(model), warm, time.perf_counter() - t_start, env.sim_seconds)
     out.limits = {
-        "phase_max_strides": {str(p): config.phases[p - 1].max_strides for p in phases},
+        "phase_max_strides": {str(p): config.stage_config(p).max_strides for p in phases},
         "demo_strides_requested": config.warm_start.demo_strides if config.warm_start is not None else 0,
         "demo_strides_cap": demo,
     }

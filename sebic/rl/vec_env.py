@@ -8,7 +8,8 @@ strides are column-wise evaluations of the same compiled functions, so every num
 
 SB3 conventions: a finished sub-env is reset at once, its last observation is in
 ``info["terminal_observation"]`` and ``info["TimeLimit.truncated"]`` marks a truncation; rewards
-are float32 (as in ``DummyVecEnv``). Each sub-env keeps its own visited-state buffer and RNG.
+are float32 (as in ``DummyVecEnv``). Each sub-env keeps its own visited-state buffer, RNG and
+episode push (the batched call gives each stride its own).
 """
 
 from __future__ import annotations
@@ -26,6 +27,7 @@ from sebic.control.rewards import RewardWeights
 from sebic.model import Leg
 from sebic.optim import Gait, load_baseline
 from sebic.rl.env import EnvConfig, SebicEnv
+from sebic.rl.pushes import PushDistribution
 
 
 class SebicVecEnv(VecEnv):
@@ -85,7 +87,7 @@ class SebicVecEnv(VecEnv):
         states = np.stack([r.impact_state for r in requests])
         thetas = np.stack([r.theta for r in requests])
         t0s = np.array([r.t0 for r in requests])
-        results = self.leg.strides(states, thetas, t0=t0s, disturbance=self.config.disturbance)
+        results = self.leg.strides(states, thetas, t0=t0s, disturbance=[r.disturbance for r in requests])
         obs = np.zeros((self.num_envs, 6), dtype=np.float32)
         rewards = np.zeros(self.num_envs, dtype=np.float32)
         dones = np.zeros(self.num_envs, dtype=bool)
@@ -110,9 +112,14 @@ class SebicVecEnv(VecEnv):
     # ---- convenience --------------------------------------------------------------------------
 
     def set_weights(self, weights: RewardWeights | int | Sequence[float]) -> None:
-        """Set every sub-env's reward weights (a phase, a :class:`RewardWeights` or four numbers)."""
+        """Set every sub-env's reward weights (a phase, a :class:`RewardWeights` or four or five numbers)."""
         for env in self.envs:
             env.set_weights(weights)
+
+    def set_pushes(self, pushes: PushDistribution | None) -> None:
+        """Set every sub-env's push distribution (from each one's next reset; ``None``: no pushes)."""
+        for env in self.envs:
+            env.set_pushes(pushes)
 
     # ---- SB3 plumbing ---------------------------------------------------------------------------
 

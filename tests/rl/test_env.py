@@ -145,7 +145,8 @@ def test_reward_terms_by_hand_on_the_baseline_stride(gait):
 
 
 def test_reward_terms_edge_cases():
-    assert reward_terms(stride(), 0.0, 1.5) == pytest.approx({"R_s": 2.0, "R_f": 1.0, "R_v": -0.09, "R_e": 2 / 21})
+    expected = {"R_s": 2.0, "R_f": 1.0, "R_v": -0.09, "R_e": 2 / 21, "R_r": 0.0}  # no fixed point: R_r = 0
+    assert reward_terms(stride(), 0.0, 1.5) == pytest.approx(expected)
     # The switch uses the foot's x at the stride's end: exactly 1 m is still the penalty branch.
     assert reward_terms(stride(), 0.5, 1.5)["R_v"] == pytest.approx(-0.09)
     assert reward_terms(stride(), 0.5 + 1e-9, 1.5)["R_v"] == pytest.approx(math.exp(-0.09))
@@ -159,7 +160,7 @@ def test_reward_terms_edge_cases():
         0.0,
         1.5,
     )
-    assert broken == {"R_s": 0.0, "R_f": 0.0, "R_v": -2.25, "R_e": 0.0}
+    assert broken == {"R_s": 0.0, "R_f": 0.0, "R_v": -2.25, "R_e": 0.0, "R_r": 0.0}
 
 
 def test_phase_weights_reproduce_the_totals(gait):
@@ -436,7 +437,7 @@ def test_registered_env_passes_both_checkers_with_options_as_keywords() -> None:
 
     env = gym.make(sebic.rl.ENV_ID, phase=3, max_strides=4, v_ref=1.2)
     assert env.unwrapped.config.phase == 3 and env.unwrapped.config.max_strides == 4
-    assert env.unwrapped.config.v_ref == 1.2 and env.unwrapped.weights.as_array().tolist() == [1, 0, 4, 1]
+    assert env.unwrapped.config.v_ref == 1.2 and env.unwrapped.weights.as_array().tolist() == [1, 0, 4, 1, 0]
     gym_check(env.unwrapped, skip_render_check=True)
     sb3_check(env.unwrapped, warn=True)
     _, info = env.reset(seed=3)

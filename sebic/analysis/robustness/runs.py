@@ -11,7 +11,7 @@ import numpy as np
 
 from sebic.analysis.robustness.protocol import PUSH_CLOCK, STEADY_DISTANCE, RobustnessProtocol
 from sebic.control.controllers import StrideController
-from sebic.control.rewards import TERMS, reward_terms, total
+from sebic.control.rewards import PAPER_TERMS, reward_terms, total
 from sebic.model import HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
 
@@ -24,7 +24,8 @@ class RunSeries:
 
     ``status`` (m,) labels; ``impact_states`` (m + 1, 6) the touchdown states, the start first;
     ``thetas`` (m, 6) the actions (physical units); ``stride_time`` (s), ``stride_length`` (m),
-    ``mean_velocity`` (m/s), ``R_t`` (m,); ``terms`` (m, 4) the reward terms :data:`TERMS`.
+    ``mean_velocity`` (m/s), ``R_t`` (m,); ``terms`` (m, 4) the paper's reward
+    terms :data:`~sebic.control.rewards.PAPER_TERMS`.
     """
 
     status: tuple[str, ...]
@@ -64,7 +65,7 @@ class RunSeries:
 
     def reward(self, name: str, n: int) -> np.ndarray:
         """Reward ``name`` (``R_t`` or a term) per stride, (n,): zero for the strides never taken."""
-        values = self.R_t if name == "R_t" else self.terms[:, TERMS.index(name)]
+        values = self.R_t if name == "R_t" else self.terms[:, PAPER_TERMS.index(name)]
         out = np.zeros(n)
         out[: min(n, len(values))] = values[:n]
         return out
@@ -98,7 +99,7 @@ class RunSeries:
 def _score(r: StrideResult, protocol: RobustnessProtocol) -> tuple[list[float], float]:
     """``([R_s, R_f, R_v, R_e], R_t)`` of one stride (module docstring, "Rewards")."""
     terms = reward_terms(r, STEADY_DISTANCE, protocol.v_ref)
-    return [terms[t] for t in TERMS], total(terms, protocol.weights)
+    return [terms[t] for t in PAPER_TERMS], total(terms, protocol.weights)
 
 
 def simulate_runs(
