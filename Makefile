@@ -52,7 +52,7 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
 
-policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their training logs (sebic/data/policy*, training_*.json)
+policy: $(STAMP) ## Retrain the shipped policies (both profiles; realisable also with the push stage) and their training logs (sebic/data/policy*, training_*.json)
 	rm -rf runs/policy runs/policy-cold
 	$(VENV)/bin/sebic train --out runs/policy --quiet || test $$? -eq 1
 	$(VENV)/bin/sebic train --out runs/policy-cold --warm-start none --quiet || test $$? -eq 1
@@ -64,6 +64,11 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles) and their train
 	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
+	rm -rf runs/policy-realisable-push
+	$(VENV)/bin/sebic train --profile realisable --push --out runs/policy-realisable-push --quiet || test $$? -eq 1
+	cp runs/policy-realisable-push/policy.pt sebic/data/policy_realisable_push.pt
+	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
+	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
 
 basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, RL; sebic/data/basins_*.json)
 	for p in paper realisable; do \

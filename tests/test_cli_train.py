@@ -88,3 +88,16 @@ def test_invalid_training_config_file_names_the_field(tmp_path):
     result = runner.invoke(app, ["train", "--config", str(unknown), "--out", str(tmp_path / "run")])
     assert result.exit_code == 2 and "sede" in result.output
     assert not (tmp_path / "run").exists()
+
+
+def test_train_push_adds_phase_4_and_records_it(tmp_path):
+    config = serialisation.dump(tiny_config(), tmp_path / "tiny.toml")
+    base = ["train", "--config", str(config), "--quiet", "--strides", "20", "--phases", "4"]
+    refused = runner.invoke(app, [*base, "--out", str(tmp_path / "refused")])
+    assert refused.exit_code == 2 and "TrainingConfig.push" in refused.output
+    assert not (tmp_path / "refused" / "config.json").exists()
+    result = runner.invoke(app, [*base, "--push", "--out", str(tmp_path / "run")])
+    assert result.exit_code in (0, 1), result.output
+    assert "phase 4: 20 strides" in result.output
+    stored = json.loads((tmp_path / "run" / "training.json").read_text())["config"]["push"]
+    assert stored["stopping"]["max_strides"] == 20 and stored["weights"]["w_r"] == 2.0

@@ -331,7 +331,7 @@ def _train(
     th.set_num_threads(config.torch_threads)
     seed_everything(config.seed)
     env = SebicVecEnv(config.n_envs, config.env, seed=config.seed, gait=gait)
-    env.set_weights(phases[0])
+    env.set_weights(config.stage_weights(phases[0]))
     caps = sum(config.stage_config(p).max_strides for p in phases)
     demo = demo_strides(config, phases)
     bar = tqdm(total=caps + demo, unit="stride", desc="sebic train", disable=not progress, dynamic_ncols=True)
