@@ -46,7 +46,7 @@ def test_noise_free_demonstrations_store_the_controllers_scaled_actions():
     # the first state is the fixed point itself, where the feedback gives theta*
     np.testing.assert_allclose(bounds.from_unit(demos.targets[0].astype(float)), gait.theta, rtol=1e-6)
     # rewards equal the stored terms under the env's weights (phase 1 by default)
-    expected = [np.float32(total(dict(zip(TERMS, row, strict=True)), 1)) for row in buf.terms[:30].reshape(-1, 4)]
+    expected = [np.float32(total(dict(zip(TERMS, row, strict=True)), 1)) for row in buf.terms[:30].reshape(-1, len(TERMS))]
     np.testing.assert_array_equal(buf.rewards[:30].reshape(-1), expected)
     # the noise-free LQR on its own fixed point does not fall
     assert demos.terminations == 0
