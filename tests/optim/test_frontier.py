@@ -76,17 +76,14 @@ def test_touchdown_foot_velocity_is_the_kinematics_of_the_impact_state() -> None
     assert touchdown_foot_vy(gait) < 0  # the foot lands moving down
 
 
-def _shipped() -> GaitFrontier | None:
-    path = files("sebic.data").joinpath("frontier_realisable.json")
-    return GaitFrontier.from_dict(json.loads(path.read_text())) if path.is_file() else None
+def _shipped() -> GaitFrontier:
+    return GaitFrontier.from_dict(json.loads(files("sebic.data").joinpath("frontier_realisable.json").read_text()))
 
 
 def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> None:
     """sebic/data/frontier_realisable.json (``make baseline``): every solved row re-simulated is a
     fixed point at 1.5 m/s meeting the realisable limits by the ground-only metrics and its cap."""
     front = _shipped()
-    if front is None:
-        pytest.skip("no shipped frontier")
     prof = profiles.load("realisable")
     leg, c = prof.leg, prof.gait.constraints()
     assert front.profile == "realisable" and len(front.pareto()) >= 10
@@ -100,3 +97,10 @@ def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> No
         assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6 or math.isinf(row["max_peak_bw"])
     efforts = [r["effort"] for r in front.pareto()]
     assert efforts == sorted(efforts, reverse=True)  # a lower peak costs effort
+    # the default gait is the front's least-effort end; the lowest peak is well below it
+    gait = prof.baseline_gait()
+    assert front.pareto()[-1]["effort"] == pytest.approx(gait.metrics["effort"], rel=1e-9)
+    assert front.lowest()["peak_ground_bw"] <= 10.0 + 1e-6
+    # the touchdown spike grows with the foot's landing speed along the front
+    vy = [r["touchdown_foot_vy"] for r in front.pareto()]
+    assert vy == sorted(vy, reverse=True)
