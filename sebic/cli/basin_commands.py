@@ -9,7 +9,7 @@ import typer
 
 from sebic.cli.app import app
 from sebic.cli.contract import InputError, check_jobs_option, command_contract, load_profile, reading, writing
-from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP
+from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, JobsOption, SchedulerOption
 from sebic.outputs import OutputFolder
 
 #: Default ``--controllers``: the shipped basins' (``sebic.analysis.basins.DEFAULT_CONTROLLERS``).
@@ -45,13 +45,8 @@ def basins(
         int, typer.Option("--samples", help="Perturbed touchdowns, equal counts per radius (at least one each).")
     ] = 2000,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sampling (non-negative).")] = 0,
-    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the study on that cluster."
-        ),
-    ] = None,
+    jobs: JobsOption = 2,
+    scheduler: SchedulerOption = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:

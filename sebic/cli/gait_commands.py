@@ -20,7 +20,7 @@ from sebic.cli.contract import (
     reading,
     writing,
 )
-from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, Actuation, BoundSet, Method
+from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, Actuation, BoundSet, JobsOption, Method, SchedulerOption
 from sebic.outputs import MANIFEST, OutputFolder, atomic_path, atomic_write, check_file
 
 
@@ -163,13 +163,8 @@ def passive(
     vref: Annotated[
         float | None, typer.Option("--vref", help="Gait speed v_ref (m/s; default: the profile's).")
     ] = None,
-    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the sweep on that cluster."
-        ),
-    ] = None,
+    jobs: JobsOption = 2,
+    scheduler: SchedulerOption = None,
     out: Annotated[Path, typer.Option("--out", help="Output directory (created).")] = Path("runs/passive"),
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,

@@ -3,6 +3,9 @@
 from __future__ import annotations
 
 from enum import StrEnum
+from typing import Annotated
+
+import typer
 
 OVERWRITE_HELP = (
     "Write into an --out folder that holds another command's outputs or files sebic did not write "
@@ -45,3 +48,12 @@ PROFILE_HELP = (
     "Profile: a shipped name (paper: the paper's external force; realisable: joint torques, hardware bounds, "
     "gait limits) or a .toml/.json profile file."
 )
+
+
+#: ``--jobs`` of the commands that run through the shared executor (sebic.parallel).
+JobsOption = Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")]
+#: ``--scheduler`` of the same commands.
+SchedulerOption = Annotated[
+    str | None,
+    typer.Option("--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the work on that cluster."),
+]

@@ -19,7 +19,7 @@ from sebic.cli.contract import (
     reading,
     writing,
 )
-from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP
+from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, JobsOption, SchedulerOption
 from sebic.outputs import OutputFolder
 
 
@@ -34,13 +34,8 @@ def robustness(
             "--quick", help="The quick protocol (33 strides, 12 pulses, limits to 0.02 BW): seconds instead of minutes."
         ),
     ] = False,
-    jobs: Annotated[int, typer.Option("--jobs", help="Local parallel jobs (unused with --scheduler).")] = 2,
-    scheduler: Annotated[
-        str | None,
-        typer.Option(
-            "--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the study on that cluster."
-        ),
-    ] = None,
+    jobs: JobsOption = 2,
+    scheduler: SchedulerOption = None,
     policy: Annotated[
         str | None,
         typer.Option(
