@@ -226,7 +226,12 @@ def test_the_shipped_basins_load_for_their_profile(name: str) -> None:
     prof = profiles.load(name)
     with resources.as_file(resources.files("sebic") / "data" / f"basins_{name}.json") as path:
         results = BasinResults.load(path, prof)
-    assert results.sampling == BasinSampling() and results.names == ("open-loop", "LQR", "RL")
+    assert results.sampling == BasinSampling() and results.names == ("open-loop", "LQR", "MPC", "RL")
     assert results.s_star == tuple(prof.baseline_gait().impact_state)
+    unstable = prof.baseline_gait().max_multiplier > 1.0  # the realisable gait's open loop (|lambda| 1.22)
     for c in results.controllers:
-        assert results.shares_by_radius(c.name)[0] >= 0.9, c.name
+        share = results.shares_by_radius(c.name)[0]
+        if c.name == "open-loop" and unstable:
+            assert share < 0.5, share  # an unstable open loop does not return from a small push
+        else:
+            assert share >= 0.9, c.name

@@ -7,6 +7,7 @@ import pytest
 
 from sebic import profiles
 from sebic.optim import BaselineOptions
+from sebic.optim.baseline import default_start
 from sebic.optim.constrained import optimise_constrained, violations
 from sebic.optim.gait_search import GaitConstraints
 
@@ -17,8 +18,9 @@ def realisable() -> profiles.Profile:
 
 
 def test_descends_while_keeping_every_constraint(realisable: profiles.Profile) -> None:
+    """From the survey's gait for this leg (the profile's own start is already its optimum)."""
     leg, spec = realisable.leg, realisable.gait
-    s0, th0 = spec.start()
+    s0, th0 = default_start(leg)
     start = leg.stride(s0, th0)
     res = optimise_constrained(leg, s0, th0, v_ref=1.5, constraints=spec.constraints(), max_iter=2)
     assert res.ok and res.violations == (), res.message
