@@ -124,6 +124,9 @@ class TrainingConfig:
       ``None`` is a cold start, with ``learning_starts`` random-action strides before phase 1.
     - ``net_arch``: hidden layers of the actor and of each of the twin critics (the paper's 256, 256).
     - ``n_envs``: sub-envs stepped in one batched simulator call; one gradient step per stride.
+    - ``updates_per_step``: gradient steps after each batched step of the ``n_envs`` sub-envs
+      (SB3's ``gradient_steps``); ``None``, the default, is one per stride (``n_envs``). Fewer
+      updates per stride with more sub-envs trade learner time for simulation (``bench training``).
     - ``env``: the env's config (its ``phase`` / ``weights`` are overridden per phase). Training
       resets from visited impact states, as the paper does.
     - ``action_noise``: std of TD3's Gaussian exploration noise on the scaled action (0.05: the
@@ -164,6 +167,7 @@ class TrainingConfig:
     eval_every: int = 5_000
     eval_strides: int = 100
     torch_threads: int = 1
+    updates_per_step: int | None = None
     bc_alpha: float | None = 2.5
     encoder: str | None = None
     push: PushStage | None = None
@@ -191,6 +195,9 @@ class TrainingConfig:
         if not arch:
             raise ValueError("TrainingConfig.net_arch must have at least one hidden layer")
         object.__setattr__(self, "net_arch", tuple(check.integer("TrainingConfig", "net_arch", h) for h in arch))
+        if self.updates_per_step is not None:
+            steps = check.integer("TrainingConfig", "updates_per_step", self.updates_per_step)
+            object.__setattr__(self, "updates_per_step", steps)
         for name in ("n_envs", "buffer_size", "batch_size", "eval_every", "eval_strides", "torch_threads"):
             object.__setattr__(self, name, check.integer("TrainingConfig", name, getattr(self, name)))
         for name, high in (("n_envs", MAX_N_ENVS), ("eval_strides", MAX_EVAL_STRIDES)):

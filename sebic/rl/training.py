@@ -205,7 +205,7 @@ def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
         tau=config.tau,
         gamma=config.gamma,
         train_freq=1,
-        gradient_steps=-1,
+        gradient_steps=-1 if config.updates_per_step is None else config.updates_per_step,
         action_noise=noise,
         replay_buffer_class=ReweightableReplayBuffer,
         policy_kwargs={

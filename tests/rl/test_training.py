@@ -200,3 +200,21 @@ def test_training_config_round_trip_and_errors():
         TrainingConfig(warm_start=3)
     with pytest.raises(ValueError, match="min_strides"):
         PhaseConfig(min_strides=-1)
+
+
+def test_updates_per_step_sets_the_gradient_steps_per_batched_step():
+    """SB3 counts its gradient steps in ``_n_updates``: one per stride by default (n_envs per batched
+    step), ``updates_per_step`` per batched step when set; a different count gives another policy."""
+    base = dataclasses.replace(_short(200, 40), n_envs=4)
+    default = train_phases(base, phases=(1,))
+    fewer = train_phases(dataclasses.replace(base, updates_per_step=1), phases=(1,))
+    steps_after_warmup = (200 - 40) // 4  # batched steps once learning starts
+    assert default.model._n_updates == pytest.approx(4 * steps_after_warmup, abs=4)
+    assert fewer.model._n_updates == pytest.approx(steps_after_warmup, abs=1)
+    differ = any(
+        not th.equal(pa, pb)
+        for pa, pb in zip(default.model.policy.parameters(), fewer.model.policy.parameters(), strict=True)
+    )
+    assert differ
+    with pytest.raises(ValueError, match="updates_per_step"):
+        TrainingConfig(updates_per_step=0)
