@@ -68,27 +68,29 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles; realisable also
 	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
-	rm -rf runs/policy-realisable-push
-	$(VENV)/bin/sebic train --profile realisable --push --out runs/policy-realisable-push --quiet || test $$? -eq 1
+	rm -rf runs/policy-realisable-push && cp -r runs/policy-realisable runs/policy-realisable-push
+	$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json --push \
+		--out runs/policy-realisable-push --quiet || test $$? -eq 1
 	cp runs/policy-realisable-push/policy.pt sebic/data/policy_realisable_push.pt
 	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
 	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
 
-basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL; sebic/data/basins_*.json)
+basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, realisable also RL+push; sebic/data/basins_*.json)
 	for p in paper realisable; do \
-		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,mpc,rl --samples 2000 --seed 0 \
+		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,mpc,rl$$(test $$p = realisable && echo ,rl-push) \
+			--samples 2000 --seed 0 \
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL; sebic/data/robustness_*.json)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL, realisable also RL+push; sebic/data/robustness_*.json)
 	for p in paper realisable; do \
-		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,rl$$(test $$p = realisable && echo ,rl-push) \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
 	done
 
 seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
 	for profile in paper realisable; do \
-		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --out runs/seeds-$$profile --quiet || test $$? -eq 1 || exit 1; \
+		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --survival full $$(test $$profile = realisable && echo --warm-start sebic/data/gait_realisable_survey.json) --out runs/seeds-$$profile --quiet || test $$? -eq 1 || exit 1; \
 		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
 	done
 

@@ -44,6 +44,8 @@ from sebic.optim.gait_search import GaitConstraints
 #: The profile commands use when none is given.
 DEFAULT_PROFILE = "paper"
 _RESOURCES = ("data", "profiles")
+#: The shipped policies a profile may name: registry-style name -> :class:`Profile` field.
+SHIPPED_POLICIES: dict[str, str] = {"rl": "policy", "rl-push": "push_policy"}
 
 
 @dataclass(frozen=True)
@@ -114,7 +116,7 @@ class GaitSpec:
 class Profile:
     """A named configuration: ``name``, ``description``, the model ``leg``, the ``gait`` it walks,
     and the package resources (file names in ``sebic/data``; empty: none shipped yet) of its
-    ``baseline`` gait and its ``policy``."""
+    ``baseline`` gait, its ``policy`` and its ``push_policy`` (trained on with the push stage)."""
 
     name: str
     description: str = ""
@@ -122,11 +124,12 @@ class Profile:
     gait: GaitSpec = field(default_factory=GaitSpec)
     baseline: str = ""
     policy: str = ""
+    push_policy: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip() or self.name != self.name.strip():
             raise ValueError(f"Profile.name must be a non-empty name without surrounding spaces, got {self.name!r}")
-        for key in ("description", "baseline", "policy"):
+        for key in ("description", "baseline", "policy", "push_policy"):
             if not isinstance(getattr(self, key), str):
                 raise ValueError(f"Profile.{key} must be a string, got {getattr(self, key)!r}")
         if not isinstance(self.leg, Leg):
@@ -141,13 +144,19 @@ class Profile:
         if recorded != self.name:
             raise ValueError(f"{what} belongs to profile {recorded!r}, not to {self.name!r}")
 
-    def policy_path(self) -> Path:
-        """The shipped policy file of this profile (``FileNotFoundError`` if none is shipped)."""
-        if not self.policy:
+    def policy_path(self, kind: str = "rl") -> Path:
+        """The shipped policy file of this profile: ``kind`` ``"rl"`` the paper-faithful one (phases
+        1-3), ``"rl-push"`` the one trained on with the push stage (``FileNotFoundError`` if none is
+        shipped, ``ValueError`` for another kind)."""
+        if kind not in SHIPPED_POLICIES:
+            raise ValueError(f"policy kind must be one of {', '.join(SHIPPED_POLICIES)}, got {kind!r}")
+        name = getattr(self, SHIPPED_POLICIES[kind])
+        if not name:
+            push = " --push" if kind == "rl-push" else ""
             raise FileNotFoundError(
-                f"profile {self.name!r} ships no policy yet (train one: sebic train --profile {self.name})"
+                f"profile {self.name!r} ships no {kind} policy yet (train one: sebic train --profile {self.name}{push})"
             )
-        return Path(str(resources.files("sebic").joinpath("data", self.policy)))
+        return Path(str(resources.files("sebic").joinpath("data", name)))
 
     def baseline_gait(self) -> Gait:
         """The shipped baseline gait of this profile (``ValueError`` if none is shipped)."""

@@ -4,11 +4,16 @@ from __future__ import annotations
 
 import json
 
+import numpy as np
 import pytest
 from typer.testing import CliRunner
 
+from sebic.analysis.robustness import compute_robustness
 from sebic.cli import app
+from sebic.control import resolve
 from sebic.model import serialisation
+from sebic.optim import load_baseline
+from sebic.rl.seed_statistics import survival_rate
 from tests.rl.conftest import tiny_config
 
 runner = CliRunner()
@@ -107,6 +112,15 @@ def test_train_seeds_trains_each_seed_and_gathers_them(tmp_path):
     iqm = data["statistics"]["mean_return"]["iqm"]
     assert f"IQM mean_return over 2 seeds: {iqm:.4g}" in result.output
     assert not (out / "seed-1").exists() and not (out / "policy.pt").exists()
+    # each seed's robustness survival rate (quick protocol by default) and its IQM over the seeds
+    assert data["survival_protocol"] == "quick" and set(data["survival"]) == {"0", "2"}
+    policy = resolve(out / "seed-0" / "policy.pt", gait=load_baseline())
+    try:
+        direct = survival_rate(compute_robustness([policy], True, gait=load_baseline()).to_dict(), policy.name)
+    except ValueError:  # the tiny policy does not walk: it survives nothing
+        direct = 0.0
+    assert data["survival"]["0"] == direct
+    assert data["statistics"]["survival"]["iqm"] == pytest.approx(np.mean(list(data["survival"].values())))
 
 
 def test_train_push_adds_phase_4_and_records_it(tmp_path):

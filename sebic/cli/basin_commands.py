@@ -38,7 +38,7 @@ def basins(
         typer.Option(
             "--controllers",
             help="Comma-separated controllers: registered names (open-loop, lqr, ...; rl: the profile's shipped "
-            "policy) or policy files (.pt).",
+            "policy, rl-push: its push-trained one) or policy files (.pt).",
         ),
     ] = DEFAULT_CONTROLLERS,
     samples: Annotated[

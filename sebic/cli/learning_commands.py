@@ -72,6 +72,14 @@ def train(
         str | None,
         typer.Option("--scheduler", help="With --seeds: Dask scheduler address (e.g. tcp://host:8786) to train on."),
     ] = None,
+    survival: Annotated[
+        str,
+        typer.Option(
+            "--survival",
+            help="With --seeds: the robustness study run on each seed's policy for its survival rate "
+            "(quick, full: the shipped studies' protocol, or none).",
+        ),
+    ] = "quick",
     config: Annotated[
         Path | None,
         typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
@@ -109,6 +117,8 @@ def train(
             raise InputError("--seed and --seeds exclude each other: give the one seed as --seeds N")
         with reading():
             seed_list = parse_seeds(seeds)
+        if survival not in ("quick", "full", "none"):
+            raise InputError(f"--survival must be quick, full or none, got {survival!r}")
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
     with reading(config):
         cfg = (
@@ -156,6 +166,8 @@ def train(
                 scheduler=scheduler,
                 progress=not quiet,
             )
+        if survival != "none":
+            aggregate = _add_survival(aggregate, out, prof, survival, n_jobs)
         if not _print_seeds(aggregate, out):
             raise typer.Exit(1)
         return
@@ -195,6 +207,22 @@ def parse_seeds(text: str) -> tuple[int, ...]:
     if repeated:
         raise ValueError(f"--seeds repeats seed {repeated[0]} (in {text!r})")
     return tuple(sorted(values))
+
+
+def _add_survival(aggregate: dict, out: Path, prof, protocol: str, n_jobs: int) -> dict:  # prof: a Profile
+    """``aggregate`` with each seed's robustness survival rate (``--survival``), rewritten to OUT/seeds.json."""
+    import json
+
+    from sebic.analysis.seed_survival import seed_survival, with_survival
+    from sebic.rl.checkpoints import write_atomically
+
+    typer.echo(f"robustness ({protocol} protocol) of each seed's policy ...", err=True)
+    with reading("--profile"):
+        gait = prof.baseline_gait()
+    rates = seed_survival(aggregate, out, gait, quick=protocol == "quick", n_jobs=max(n_jobs, 1))
+    aggregate = with_survival(aggregate, rates, protocol)
+    write_atomically(out / "seeds.json", json.dumps(aggregate, indent=1) + "\n")
+    return aggregate
 
 
 def _print_seeds(aggregate: dict, out: Path) -> bool:

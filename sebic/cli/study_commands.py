@@ -49,8 +49,9 @@ def robustness(
         str,
         typer.Option(
             "--controllers",
-            help="Model-based controllers to test, comma-separated registry names (open-loop, lqr, mpc); "
-            "the RL policy (--policy) comes after them.",
+            help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc) and the "
+            "profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of "
+            "--policy comes after them (by default the shipped one, unless rl is named here).",
         ),
     ] = "open-loop,lqr",
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
@@ -64,8 +65,8 @@ def robustness(
     Exit codes: 0 done, 2 a bad option or --out, a policy file that cannot be loaded or does not walk,
     or an unreachable scheduler (no results written).
     """
+    from sebic.analysis.profile_controllers import profile_controllers
     from sebic.analysis.robustness import compute_robustness, save_results, summary_lines
-    from sebic.control import resolve_controllers
     from sebic.report.robustness_figures import write_figures
 
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
@@ -74,10 +75,11 @@ def robustness(
         gait = prof.baseline_gait()
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     with reading("--controllers"):
-        chosen = list(resolve_controllers(names, gait=gait))
+        chosen = list(profile_controllers(prof, names, gait))
     options = {"profile": prof.name, "quick": quick, "policy": policy, "controllers": ",".join(names)}
     folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
-    rl = _robustness_policy(policy, prof, gait)
+    named_rl = "rl" in (n.lower() for n in names)
+    rl = None if named_rl and policy is None else _robustness_policy(policy, prof, gait)
     if rl is not None:
         chosen.append(rl)
     with reading(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler

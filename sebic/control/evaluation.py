@@ -193,11 +193,16 @@ def evaluate_controller(
     start: np.ndarray | None = None,
     weights: RewardWeights | int = 3,
     disturbance: HipDisturbance | None = None,
+    fixed_point: np.ndarray | None = None,
+    max_friction: float = math.inf,
+    friction: str = "contact",
 ) -> PolicyEvaluation:
     """Run ``controller`` for ``strides`` strides from ``start`` (default: the gait's fixed point).
 
     ``disturbance`` (optional) pushes the hip, its times in seconds since the run's start; R_r
-    measures the distance to the gait's fixed point.
+    measures the distance to ``fixed_point`` (6,), by default the gait's fixed point. A stride whose
+    friction demand of kind ``friction`` exceeds ``max_friction`` ends the run (``"friction"``), as in
+    training's env (default: no limit).
 
     Each stride is simulated on ``gait.leg`` (default gait: the shipped baseline) with the
     controller's action clipped to the leg's bounds, and scored by
@@ -211,6 +216,7 @@ def evaluate_controller(
     bounds = leg.actuation.bounds
     w = RewardWeights.of(weights)
     s = np.asarray(gait.impact_state if start is None else check.vector("start", start, 6), dtype=float).copy()
+    target = gait.impact_state if fixed_point is None else check.vector("fixed_point", fixed_point, 6)
     progress = EpisodeProgress()
     states, thetas, rows = [s.copy()], [], []
     termination = ""
@@ -220,7 +226,9 @@ def evaluate_controller(
             raise ValueError(f"controller {controller.name!r} returned a non-finite action {theta.tolist()}")
         theta = bounds.clip(theta)
         result = leg.stride(s, theta, t0=progress.t, disturbance=disturbance)
-        scored = score_stride(result, progress, v_ref=v_ref, weights=w, fixed_point=gait.impact_state)
+        scored = score_stride(
+            result, progress, v_ref=v_ref, weights=w, fixed_point=target, max_friction=max_friction, friction=friction
+        )
         s = np.asarray(result.impact_state, dtype=float).copy()
         thetas.append(theta)
         states.append(s.copy())

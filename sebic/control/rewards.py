@@ -22,7 +22,8 @@ R_r     ``exp(-(d / RECOVERY_SCALE)^2)``, in ``[0, 1]``; 0     ``impact_state`` 
 STATE_SCALE_i``) of the stride's end impact state to the gait's fixed point ``s*``: R_r is 1 on the
 nominal gait and decays as the touchdowns drift away from it (``e^-1`` at ``d = RECOVERY_SCALE``).
 It rewards a *return* to the nominal cycle after a push, which the paper's terms do not: a policy
-that settles at another speed after a push loses only a little R_v.
+that settles at another speed after a push loses only a little R_v. The push stage of training
+passes the policy's own undisturbed cycle as the fixed point (:mod:`sebic.rl.push_stage`).
 
 Weights ``(w_s, w_f, w_v, w_e, w_r)`` per training stage:
 

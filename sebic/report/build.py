@@ -24,6 +24,7 @@ from sebic.report.profile_section import add_profile_section
 from sebic.report.rl_figures import LOG_NAMES, load_training_logs, read_training_log
 from sebic.report.rl_section import add_rl_section, resolve_policy
 from sebic.report.robustness_section import add_shipped_robustness
+from sebic.report.seed_section import add_seed_section
 from sebic.report.shipped import ProfileArtefacts, evidence, gather
 from sebic.report.survey_section import add_survey_section
 from sebic.rl.config import TrainingConfig
@@ -181,6 +182,7 @@ def build_report(
         ("passive", lambda: add_passive_section(doc)),
         ("frontier", lambda: add_frontier_section(doc, {n: (a.frontier, a.gait) for n, a in arts().items()})),
         ("rl", lambda: _rl_steps(doc, state)),
+        ("seeds", lambda: add_seed_section(doc, {n: a.seeds for n, a in arts().items()})),
         (
             "robustness",
             lambda: add_shipped_robustness(doc, {n: (a.robustness, a.profile.leg) for n, a in arts().items()}),

@@ -16,6 +16,7 @@ import numpy as np
 
 from sebic import profiles
 from sebic.analysis.basins import BasinResults
+from sebic.analysis.profile_controllers import profile_controllers
 from sebic.analysis.robustness import RobustnessResults
 from sebic.control import PolicyEvaluation, baseline_controllers, evaluate_controller, resolve
 from sebic.optim import Gait
@@ -33,6 +34,7 @@ STUDY_FILES = {
     "frontier": "frontier_{profile}.json",
     "robustness": "robustness_{profile}.json",
     "basins": "basins_{profile}.json",
+    "seeds": "seeds_{profile}.json",
 }
 
 
@@ -75,6 +77,15 @@ def load_robustness(profile: str) -> RobustnessResults | None:
     return results
 
 
+def load_seeds(profile: str) -> dict[str, Any] | None:
+    """The shipped multi-seed training of ``profile`` (``seeds.json`` of ``sebic train --seeds``;
+    ``ValueError`` if it belongs to another profile)."""
+    data = _read(study_file("seeds", profile))
+    if data is not None:
+        profiles.load(profile).check(data.get("profile"), f"sebic/data/{study_file('seeds', profile)}")
+    return data
+
+
 def load_basins(profile: str) -> BasinResults | None:
     path = data_file(study_file("basins", profile))
     return None if path is None else BasinResults.load(path, profiles.load(profile))
@@ -96,6 +107,7 @@ class ProfileArtefacts:
     frontier: GaitFrontier | None = None
     robustness: RobustnessResults | None = None
     basins: BasinResults | None = None
+    seeds: dict[str, Any] | None = None
 
     @property
     def name(self) -> str:
@@ -119,6 +131,12 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
     controllers = dict(baseline_controllers(gait))
     if policy is not None:
         controllers[policy.name] = policy
+    if prof.push_policy:  # the policy trained on with the push stage: its nominal cost beside the others
+        try:
+            push = profile_controllers(prof, ["rl-push"], gait)[0]
+            controllers[push.name] = push
+        except Exception as exc:  # noqa: BLE001 - reported in the note, as for the policy
+            note += f"; the push-trained `sebic/data/{prof.push_policy}` could not be loaded ({exc})"
     evaluations = {
         n: evaluate_controller(c, eval_strides, gait=gait, v_ref=gait.options.v_ref) for n, c in controllers.items()
     }
@@ -132,6 +150,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         frontier=load_frontier(name),
         robustness=load_robustness(name),
         basins=load_basins(name),
+        seeds=load_seeds(name),
     )
 
 

@@ -3,7 +3,8 @@
 Layout of ``out_dir`` (written by :func:`sebic.rl.training.train_phases`)::
 
     .lock                  held (``fcntl.flock``) by the process running in the directory; holds its pid
-    config.json            the TrainingConfig and the gait's fixed point (a resume must match both),
+    config.json            the TrainingConfig and the gait's fixed point (a resume must match both,
+                           except that a run without the push stage may be extended by one),
                            written atomically once the inputs have passed validation
     warm/ phase1/ ...      one folder per finished stage (phase4: the optional push stage):
                            model.zip (SB3, with optimiser states),
@@ -124,7 +125,10 @@ class RunDirectory:
                 except json.JSONDecodeError:
                     raise ValueError(f"{stored} is not valid JSON; delete {self.path} to start afresh") from None
                 diff = _differences(previous, identity)
-                if diff:
+                if diff == ["config.push"] and previous["config"].get("push") is None:
+                    # Phases 1-3 do not depend on the push stage: a finished run may gain it.
+                    write_atomically(stored, json.dumps(identity, indent=2) + "\n")
+                elif diff:
                     raise ValueError(
                         f"{self.path} holds a run with a different configuration (differs in: "
                         f"{', '.join(diff[:6])}); use another out_dir or delete it"

@@ -83,6 +83,8 @@ class PhaseConfig:
 
 #: The push stage's phase number (it runs after the paper's phases 1, 2, 3).
 PUSH_PHASE = 4
+#: The push stage's TD3+BC references (:class:`PushStage` ``anchor``).
+ANCHORS: tuple[str, ...] = ("policy", "baseline")
 
 
 @dataclass(frozen=True)
@@ -97,6 +99,15 @@ class PushStage:
       of the episodes are pushed, covering the paper's Table 3 cases).
     - ``stopping``: the stage's stopping rule (:class:`PhaseConfig`; default at most 20000 strides,
       the plateau test from 10000 on).
+    - ``anchor``: the TD3+BC reference of a warm-started run during the stage: ``"policy"`` (default)
+      a frozen copy of phase 3's best policy, ``"baseline"`` the warm start's stride feedback as in
+      phases 1-3 (:mod:`sebic.rl.push_stage`).
+    - ``bc_alpha``: TD3+BC's ``alpha`` during the stage (``None``: the config's ``bc_alpha``); smaller
+      holds the policy closer to its reference.
+    - ``eval_every``: strides between the stage's evaluations (default 1000; ``None``: the config's
+      ``eval_every``). TD3's policy wanders from one evaluation to the next (in phase 3 of the
+      shipped realisable run over E_t 18.1-20.8 and ground friction 0.80-0.90), so the best
+      evaluated policy is only as good as the evaluations are frequent.
 
     The stage's periodic evaluations also run the policy under the paper's Table 3 pushes in both
     directions (:func:`~sebic.rl.pushes.evaluate_under_pushes`); its best policy is the one with the
@@ -106,9 +117,17 @@ class PushStage:
     weights: RewardWeights = field(default_factory=lambda: RewardWeights(*PUSH_WEIGHTS))
     pushes: PushDistribution = field(default_factory=PushDistribution)
     stopping: PhaseConfig = field(default_factory=lambda: PhaseConfig(max_strides=20_000, min_strides=10_000))
+    anchor: str = "policy"
+    bc_alpha: float | None = None
+    eval_every: int | None = 1000
 
     def __post_init__(self) -> None:
+        if self.eval_every is not None:
+            object.__setattr__(self, "eval_every", check.integer("PushStage", "eval_every", self.eval_every, 1))
         object.__setattr__(self, "weights", RewardWeights.of(self.weights))
+        check.choice("PushStage", "anchor", self.anchor, ANCHORS)
+        if self.bc_alpha is not None:
+            object.__setattr__(self, "bc_alpha", check.positive("PushStage", "bc_alpha", self.bc_alpha))
         if not isinstance(self.pushes, PushDistribution):
             raise ValueError(f"PushStage.pushes must be a PushDistribution, got {type(self.pushes).__name__}")
         if not isinstance(self.stopping, PhaseConfig):
@@ -285,7 +304,8 @@ class PhaseResult:
     ``episodes`` (each a dict ``phase, end, return, length, R_s, R_f, R_v, R_e, R_r``: ``end`` is the
     agent's stride count when the episode ended, the rest sums over the episode's strides), the
     plateau ``checkpoints`` ``(strides, mean return)`` and the periodic ``evaluations`` (each the
-    :meth:`~sebic.control.evaluation.PolicyEvaluation.summary` of the deterministic policy plus ``end``)."""
+    :meth:`~sebic.control.evaluation.PolicyEvaluation.summary` of the deterministic policy plus ``end``);
+    for the push stage, ``recovery``: the record of its R_r target (:func:`~sebic.rl.push_stage.own_cycle`)."""
 
     phase: int
     weights: RewardWeights
@@ -295,6 +315,7 @@ class PhaseResult:
     checkpoints: list[tuple[int, float]]
     evaluations: list[dict[str, Any]] = field(default_factory=list)
     seconds: float = 0.0
+    recovery: dict[str, Any] | None = None
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -306,6 +327,7 @@ class PhaseResult:
             "checkpoints": [list(c) for c in self.checkpoints],
             "evaluations": self.evaluations,
             "seconds": self.seconds,
+            **({"recovery": self.recovery} if self.recovery is not None else {}),
         }
 
     @classmethod
@@ -319,6 +341,7 @@ class PhaseResult:
             [(int(a), float(b)) for a, b in data["checkpoints"]],
             list(data.get("evaluations", [])),
             float(data.get("seconds", 0.0)),
+            data.get("recovery"),
         )
 
 

@@ -273,6 +273,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
         self._weights = self.config.reward_weights
         self._start = np.asarray(self.gait.impact_state, dtype=float).copy()
+        self._recovery_target = self._start.copy()
         self._noise = np.asarray(self.config.reset_noise, dtype=float)
         self._visited = np.zeros((self.config.visited_capacity, 6))
         self._n_visited = 0  # total ever stored; the buffer holds min(n, capacity)
@@ -281,6 +282,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = True
         self._pushes = self.config.pushes
         self._disturbance = self.config.disturbance  # the episode's: config.disturbance plus its push
+        self._pushed = False  # whether this episode drew a push
 
     # ---- public helpers ---------------------------------------------------------------------
 
@@ -303,6 +305,24 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         if pushes is not None and not isinstance(pushes, PushDistribution):
             raise ValueError(f"pushes must be a PushDistribution or None, got {type(pushes).__name__}")
         self._pushes = pushes
+
+    @property
+    def friction_limit(self) -> float:
+        """The friction limit of the current episode: ``config.max_friction``, or none (inf) in a pushed
+        episode whose push distribution does not limit friction (``PushDistribution.limit_friction``)."""
+        free = self._pushed and self._pushes is not None and not self._pushes.limit_friction
+        return math.inf if free else self.config.max_friction
+
+    @property
+    def recovery_target(self) -> np.ndarray:
+        """The impact state (6,) the recovery term R_r measures the distance to (default: the gait's ``s*``)."""
+        return self._recovery_target.copy()
+
+    def set_recovery_target(self, state: np.ndarray | None) -> None:
+        """Measure R_r towards ``state`` (6,), for example the policy's own undisturbed cycle;
+        ``None``: the gait's fixed point again. From the next stride."""
+        target = self._start if state is None else check.vector("recovery_target", state, 6)
+        self._recovery_target = np.asarray(target, dtype=float).copy()
 
     @property
     def disturbance(self) -> HipDisturbance | None:
@@ -351,6 +371,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         push = self._pushes.sample(self.np_random, self.leg.body_weight) if self._pushes is not None else None
         base = self.config.disturbance
         self._disturbance = base if push is None else push if base is None else base + push
+        self._pushed = push is not None
         self._state = state
         self._progress = EpisodeProgress()
         self._done = False
@@ -400,9 +421,9 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             v_ref=cfg.v_ref,
             weights=self._weights,
             f_v_limit=cfg.f_v_limit,
-            max_friction=cfg.max_friction,
+            max_friction=self.friction_limit,
             friction=cfg.friction,
-            fixed_point=self._start,
+            fixed_point=self._recovery_target,
         )
         terms, reward, termination = scored.terms, scored.reward, scored.termination
         terminated = scored.terminated
@@ -441,7 +462,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
 
     def get_state(self) -> dict[str, Any]:
         """Everything that makes this env's future: its RNG, visited-state buffer, reward weights, push
-        distribution and episode (with its push; a picklable dict; :meth:`set_state` restores it exactly)."""
+        distribution, recovery target and episode (with its push; a picklable dict; :meth:`set_state`
+        restores it exactly)."""
         return {
             "rng": self.np_random.bit_generator.state,
             "visited": self._visited.copy(),
@@ -452,6 +474,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             "done": self._done,
             "pushes": self._pushes,
             "disturbance": self._disturbance,
+            "pushed": self._pushed,
+            "recovery_target": self._recovery_target.copy(),
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -468,6 +492,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._done = bool(state["done"])
         self.set_pushes(state.get("pushes", self.config.pushes))
         self._disturbance = state.get("disturbance", self.config.disturbance)
+        self._pushed = bool(state.get("pushed", False))
+        self.set_recovery_target(state.get("recovery_target"))
 
     def _observe(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
         """The float32 observation (6,) of impact state ``state`` and whether it had to be clipped."""

@@ -62,6 +62,13 @@ class PushDistribution:
       body weight (BW, >= 0), of a vanishing pulse and of a constant push.
     - ``pulse_width``: ``(low, high)`` width (s, > 0) of a vanishing pulse.
     - ``onset``: ``(low, high)`` onset (s, >= 0) after the episode's first touchdown.
+    - ``limit_friction``: whether a pushed episode ends on the env's friction limit
+      (``EnvConfig.max_friction``) like any other (default ``True``). ``False`` frees the pushed
+      episodes (the simulator's stick-slip ground carries them, as in the robustness protocol);
+      unpushed episodes keep the limit. Measured on the realisable profile: a push raises the
+      ground's horizontal force at once, and the best phase-3 policy (its demand 0.800) exceeds 0.8
+      at the first pushed stride of every Table 3 push; freed, the policy drifts within 1,000
+      strides to a gait that slips (ground demand 0.90) even undisturbed.
 
     A field out of range raises one ``ValueError`` naming it.
     """
@@ -72,8 +79,11 @@ class PushDistribution:
     pulse_width: tuple[float, float] = (0.1, 0.4)
     constant_amplitude: tuple[float, float] = (0.05, 0.15)
     onset: tuple[float, float] = (1.0, 5.0)
+    limit_friction: bool = True
 
     def __post_init__(self) -> None:
+        if not isinstance(self.limit_friction, bool):
+            raise ValueError(f"PushDistribution.limit_friction must be a bool, got {self.limit_friction!r}")
         for name in ("probability", "constant_share"):
             value = check.real(
                 "PushDistribution", name, getattr(self, name), low=0.0, high=1.0, low_open=False, high_open=False
@@ -133,14 +143,34 @@ def evaluation_pushes(body_weight: float) -> list[tuple[str, HipDisturbance]]:
 
 
 def evaluate_under_pushes(
-    controller: StrideController, strides: int, *, gait: Gait, v_ref: float, weights: RewardWeights
+    controller: StrideController,
+    strides: int,
+    *,
+    gait: Gait,
+    v_ref: float,
+    weights: RewardWeights,
+    fixed_point: np.ndarray | None = None,
+    max_friction: float = math.inf,
+    friction: str = "contact",
 ) -> dict[str, dict[str, Any]]:
     """Run ``controller`` for ``strides`` strides from the gait's fixed point under each of
     :func:`evaluation_pushes`; per push name: ``strides`` run, ``return`` (summed under ``weights``),
-    ``termination`` (``None`` if it survived) and ``mean_R_r`` (the recovery term's mean)."""
+    ``termination`` (``None`` if it survived) and ``mean_R_r`` (the recovery term's mean, towards
+    ``fixed_point``, by default the gait's); ``max_friction`` / ``friction`` as in
+    :func:`~sebic.control.evaluation.evaluate_controller`."""
     out = {}
     for name, push in evaluation_pushes(gait.leg.body_weight):
-        ev = evaluate_controller(controller, strides, gait=gait, v_ref=v_ref, weights=weights, disturbance=push)
+        ev = evaluate_controller(
+            controller,
+            strides,
+            gait=gait,
+            v_ref=v_ref,
+            weights=weights,
+            disturbance=push,
+            fixed_point=fixed_point,
+            max_friction=max_friction,
+            friction=friction,
+        )
         out[name] = {
             "strides": ev.strides,
             "return": float(np.sum(ev.returns)),

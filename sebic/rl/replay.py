@@ -10,7 +10,8 @@ import numpy as np
 from gymnasium import spaces
 from stable_baselines3.common.buffers import ReplayBuffer
 
-from sebic.control.rewards import TERMS, RewardWeights, weighted_sum
+from sebic.control.rewards import RECOVERY_SCALE, TERMS, RewardWeights, weighted_sum
+from sebic.model import scaled_distance
 
 
 def weighted_rewards(terms: np.ndarray, weights: RewardWeights | int | Sequence[float]) -> np.ndarray:
@@ -73,5 +74,24 @@ class ReweightableReplayBuffer(ReplayBuffer):
 
     def reweight(self, weights: RewardWeights | int | Sequence[float]) -> None:
         """Recompute every stored reward for ``weights`` (a phase, a :class:`RewardWeights` or four or five numbers)."""
+        self._add_recovery_column()
         n = self.n_stored
         self.rewards[:n] = weighted_rewards(self.terms[:n], weights).astype(np.float32)
+
+    def retarget_recovery(self, target: np.ndarray) -> None:
+        """Recompute every stored R_r towards ``target`` (6,), from each transition's next observation
+        (the stride's end impact state, float32): ``exp(-(d / RECOVERY_SCALE)^2)`` on an ok stride
+        (stored ``R_s > 0``), 0 on a failed one, as :func:`~sebic.control.rewards.recovery_term`.
+        Call :meth:`reweight` after it."""
+        self._add_recovery_column()
+        n = self.n_stored
+        end = self.next_observations[:n].reshape(-1, 6).astype(float)
+        d = scaled_distance(end, np.asarray(target, dtype=float).reshape(1, 6))
+        r_r = np.exp(-((d / RECOVERY_SCALE) ** 2)).reshape(n, self.n_envs)
+        ok = self.terms[:n, :, TERMS.index("R_s")] > 0.0
+        self.terms[:n, :, TERMS.index("R_r")] = np.where(ok & np.isfinite(r_r), r_r, 0.0)
+
+    def _add_recovery_column(self) -> None:
+        """A buffer saved before R_r existed holds four terms: add R_r as zeros (its weight was 0)."""
+        if self.terms.shape[-1] == len(TERMS) - 1:
+            self.terms = np.concatenate([self.terms, np.zeros((*self.terms.shape[:-1], 1))], axis=-1)

@@ -43,6 +43,7 @@ from sebic.rl.config import PUSH_PHASE, PhaseResult, TrainingConfig, TrainingRes
 from sebic.rl.encoder import StateEncoder
 from sebic.rl.env import EnvConfig
 from sebic.rl.policy import PolicyController, features_kwargs
+from sebic.rl.push_stage import frozen_actor, own_cycle, policy_state
 from sebic.rl.pushes import evaluate_under_pushes
 from sebic.rl.replay import ReweightableReplayBuffer
 from sebic.rl.td3_bc import TD3BC, FeedbackReference
@@ -85,6 +86,8 @@ class _PhaseCallback(BaseCallback):
         self.bar = bar
         self.best_path = best_path
         self.best_return = -math.inf
+        self.best_state: dict[str, th.Tensor] | None = None
+        self.recovery_target: np.ndarray | None = None  # the push stage's R_r target (None: the gait's)
         self.start = 0
         self.episodes: list[dict[str, float]] = []
         self.checkpoints: list[tuple[int, float]] = []
@@ -92,7 +95,9 @@ class _PhaseCallback(BaseCallback):
         self.plateau = False
         self._acc = [self._empty() for _ in range(config.n_envs)]
         self._next_check = self.config.patience
-        self._next_eval = config.eval_every
+        self.eval_every = config.push.eval_every if phase == PUSH_PHASE and config.push is not None else None
+        self.eval_every = self.eval_every or config.eval_every
+        self._next_eval = self.eval_every
 
     @staticmethod
     def _empty() -> dict[str, float]:
@@ -123,7 +128,7 @@ class _PhaseCallback(BaseCallback):
                 for key in ("return", "length", *TERMS):
                     self.logger.record_mean(f"episode/{key}", episode[key])
         if self.strides >= self._next_eval:
-            self._next_eval += self.training.eval_every
+            self._next_eval += self.eval_every
             self.evaluate()
         if self.strides >= self._next_check:
             self._next_check += self.config.patience
@@ -151,6 +156,7 @@ class _PhaseCallback(BaseCallback):
             gait=self.gait,
             v_ref=self.training.env.v_ref,
             weights=self.training.stage_weights(self.phase),
+            fixed_point=self.recovery_target,
         )
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}
         score = float(np.sum(ev.returns))  # a fall scores its few strides only
@@ -161,6 +167,7 @@ class _PhaseCallback(BaseCallback):
                 gait=self.gait,
                 v_ref=self.training.env.v_ref,
                 weights=self.training.stage_weights(self.phase),
+                fixed_point=self.recovery_target,
             )
             row["pushes"] = pushed
             score += sum(p["return"] for p in pushed.values())
@@ -171,6 +178,7 @@ class _PhaseCallback(BaseCallback):
             self.logger.record(f"eval/{key}", row[key])
         if score > self.best_return:
             self.best_return = score
+            self.best_state = policy_state(self.model.policy)
             if self.best_path is not None:
                 controller.meta = {"phase": self.phase, "end": self.num_timesteps, "evaluation": ev.summary()}
                 controller.save(self.best_path)
@@ -363,6 +371,7 @@ def _train(
     buffer = model.replay_buffer
     assert isinstance(buffer, ReweightableReplayBuffer)
     done = {r.phase for r in results}
+    best_state: dict[str, th.Tensor] | None = None  # the last trained phase's best policy
     for phase in phases:
         if phase in done:
             continue
@@ -378,6 +387,10 @@ def _train(
         if run is not None:  # a restarted phase's logs replace the interrupted attempt's
             model.set_logger(configure(str(run.clear_logs(phase)), ["csv", "tensorboard"]))
         callback = _PhaseCallback(phase, config, gait, bar if progress else None, best)
+        recovery = None
+        if phase == PUSH_PHASE:
+            recovery = _start_push_stage(model, env, gait, config, run, best_state)
+            callback.recovery_target = np.asarray(recovery["target"])
         pc = config.stage_config(phase)
         # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
         model.learn(
@@ -396,7 +409,9 @@ def _train(
             callback.checkpoints,
             callback.evaluations,
             time.perf_counter() - t_phase,
+            recovery,
         )
+        best_state = callback.best_state
         results.append(result)
         if run is not None:
             run.save_stage(f"phase{phase}", model, env, {"result": result.to_dict()})
@@ -411,6 +426,40 @@ def _train(
     if run is not None:
         out.best_policy = run.finish(out)
     return out
+
+
+def _start_push_stage(
+    model: TD3,
+    env: SebicVecEnv,
+    gait: Gait,
+    config: TrainingConfig,
+    run: RunDirectory | None,
+    best_state: dict[str, th.Tensor] | None,
+) -> dict[str, Any]:
+    """Load phase 3's best policy into ``model`` (from this call, else from the run directory), make
+    it the actor's TD3+BC reference (``anchor="policy"``), and aim R_r, the env's and the replay
+    buffer's, at that policy's own cycle (:func:`~sebic.rl.push_stage.own_cycle`); the record."""
+    saved = run.path / "phase3" / "best_policy.pt" if run is not None else None
+    if best_state is None and saved is not None and saved.is_file():
+        # The saved weights only: building a policy to hold them would draw from torch's RNG.
+        best_state = th.load(saved, map_location="cpu", weights_only=False)["state_dict"]
+    if best_state is not None:
+        model.policy.load_state_dict(best_state)
+    assert config.push is not None
+    if config.push.anchor == "policy" and isinstance(model, TD3BC) and model.bc_reference is not None:
+        model.bc_reference = frozen_actor(model.policy.actor)
+    if config.push.bc_alpha is not None and isinstance(model, TD3BC):
+        model.bc_alpha = config.push.bc_alpha
+    record = own_cycle(PolicyController(model.policy, gait.leg.actuation.bounds), gait, config.env.v_ref)
+    model.policy.set_training_mode(True)
+    record["start"] = "phase 3's best policy" if best_state is not None else "the model as it stands"
+    target = np.asarray(record["target"])
+    env.set_recovery_target(target)
+    buffer = model.replay_buffer
+    assert isinstance(buffer, ReweightableReplayBuffer)
+    buffer.retarget_recovery(target)  # the stored strides' R_r, towards the same cycle
+    buffer.reweight(config.stage_weights(PUSH_PHASE))
+    return record
 
 
 def evaluate(policy: Any, config: EnvConfig, seeds: Sequence[int], weights: RewardWeights | int) -> list[float]:

@@ -121,6 +121,11 @@ class SebicVecEnv(VecEnv):
         for env in self.envs:
             env.set_pushes(pushes)
 
+    def set_recovery_target(self, state: np.ndarray | None) -> None:
+        """Set every sub-env's recovery target (:meth:`SebicEnv.set_recovery_target`)."""
+        for env in self.envs:
+            env.set_recovery_target(state)
+
     # ---- SB3 plumbing ---------------------------------------------------------------------------
 
     def _targets(self, indices: VecEnvIndices) -> list[SebicEnv]:

@@ -221,12 +221,25 @@ def test_a_policy_of_another_profile_is_refused() -> None:
         profile_controllers(PAPER, [profiles.load("realisable").policy_path()], GAIT)
 
 
+def test_rl_and_rl_push_name_the_profiles_own_policies() -> None:
+    real = profiles.load("realisable")
+    rl, push = profile_controllers(real, ["rl", "RL-push"])
+    assert (rl.name, push.name) == ("RL", "RL+push")
+    assert rl.meta["profile"] == push.meta["profile"] == "realisable"
+    assert push.meta["phase"] == 4 and rl.meta["phase"] == 3
+    with pytest.raises(FileNotFoundError, match="profile 'paper' ships no rl-push policy"):
+        profile_controllers(PAPER, ["rl-push"], GAIT)
+    with pytest.raises(ValueError, match="policy kind must be one of rl, rl-push"):
+        real.policy_path("ppo")
+
+
 @pytest.mark.parametrize("name", ["paper", "realisable"])
 def test_the_shipped_basins_load_for_their_profile(name: str) -> None:
     prof = profiles.load(name)
     with resources.as_file(resources.files("sebic") / "data" / f"basins_{name}.json") as path:
         results = BasinResults.load(path, prof)
-    assert results.sampling == BasinSampling() and results.names == ("open-loop", "LQR", "MPC", "RL")
+    pushed = ("RL+push",) if prof.push_policy else ()  # the push-trained policy, where shipped
+    assert results.sampling == BasinSampling() and results.names == ("open-loop", "LQR", "MPC", "RL", *pushed)
     assert results.s_star == tuple(prof.baseline_gait().impact_state)
     unstable = prof.baseline_gait().max_multiplier > 1.0  # the realisable gait's open loop (|lambda| 1.22)
     for c in results.controllers:

@@ -45,3 +45,24 @@ def test_the_final_panels_show_the_interval_and_survival_when_given():
     assert len(fig.axes) == len(CURVE_METRICS) + 1
     iqm = seed_statistics(aggs["a"]["summaries"])["mean_return"].iqm
     assert fig.axes[0].get_lines()[0].get_ydata()[0] == pytest.approx(iqm) == 1.5
+
+
+def test_the_seed_section_tabulates_the_iqm_and_says_what_is_missing(tmp_path):
+    from sebic.report.document import Document
+    from sebic.report.seed_section import add_seed_section
+
+    agg = _aggregate(0.0)
+    agg["summaries"].append(
+        {**agg["summaries"][0], "seed": 4, "final": {**agg["summaries"][0]["final"], "mean_return": 100.0}}
+    )
+    for s in agg["summaries"]:
+        s["seconds"] = 600.0 * (1 + s["seed"])
+    agg["survival"] = {str(s): 0.2 * s for s in range(5)}  # as JSON keeps it
+    doc = Document(out_dir=tmp_path, title="t")
+    add_seed_section(doc, {"paper": agg, "realisable": None})
+    text = "\n".join(b for b in doc.blocks if isinstance(b, str))
+    # five seeds: the IQM drops the lowest (0) and the highest (100) return: mean of 1, 2, 3
+    assert "| return per stride | 2.000 |" in text
+    assert "| robustness survival rate | 40 % |" in text and "0 %, 20 %, 40 %, 60 %, 80 %" in text
+    assert "10 to 50 min of training each" in text
+    assert "**Not shipped:** `sebic/data/seeds_realisable.json`" in text

@@ -11,11 +11,14 @@ import numpy as np
 import pytest
 import torch as th
 
+from sebic.control.controllers import Feedback, OpenLoop
 from sebic.control.rewards import PHASES, PUSH_WEIGHTS, RECOVERY_SCALE, TERMS, recovery_term, reward_terms
 from sebic.model import STATE_SCALE, HipDisturbance, SquarePulse, Status
 from sebic.optim import load_baseline
 from sebic.rl.config import PhaseConfig, PushStage, TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
+from sebic.rl.policy import PolicyController
+from sebic.rl.push_stage import CYCLE_TOLERANCE, own_cycle
 from sebic.rl.pushes import CONSTANT_WIDTH, EVALUATION_PUSHES, PushDistribution, describe
 from sebic.rl.replay import weighted_rewards
 from sebic.rl.training import train_phases
@@ -185,6 +188,33 @@ def test_each_reset_draws_a_seeded_push_that_acts_on_the_episode(gait):
     assert [env.reset()[1]["push"] for _ in range(3)] == first
 
 
+def test_a_pushed_episode_keeps_the_friction_limit_unless_freed(gait):
+    free_pushes = dataclasses.replace(EARLY, limit_friction=False)
+    env = SebicEnv(EnvConfig(pushes=free_pushes, max_friction=0.8, friction="ground"), gait=gait)
+    env.reset(seed=0)
+    assert env.friction_limit == math.inf
+    copy = SebicEnv(EnvConfig(max_friction=0.8, friction="ground"), gait=gait)
+    copy.set_state(env.get_state())
+    assert copy.friction_limit == math.inf
+    env.set_pushes(EARLY)  # the default: pushed episodes are limited too
+    env.reset(seed=0)
+    assert env.friction_limit == 0.8
+    env.set_pushes(dataclasses.replace(free_pushes, probability=0.0))
+    env.reset(seed=0)
+    assert env.friction_limit == 0.8  # an unpushed episode keeps the limit
+    # a stride over the limit ends the episode unless it is a freed pushed one
+    env.set_pushes(None)
+    env.reset(seed=0, options={"impact_state": gait.impact_state})
+    slip = env.step(np.ones(6, dtype=np.float32))[4]
+    assert slip["ground_friction"] > 0.8 and slip["termination"] == "friction"
+    env.set_pushes(free_pushes)
+    env.reset(seed=0, options={"impact_state": gait.impact_state})
+    free = env.step(np.ones(6, dtype=np.float32))[4]
+    assert free["ground_friction"] > 0.8 and free["termination"] != "friction"
+    with pytest.raises(ValueError, match="limit_friction"):
+        PushDistribution(limit_friction=1)
+
+
 def test_the_batched_env_gives_each_sub_env_its_own_push(gait):
     vec = SebicVecEnv(3, EnvConfig(pushes=EARLY), seed=10, gait=gait)
     singles = [SebicEnv(EnvConfig(pushes=EARLY), gait=gait) for _ in range(3)]
@@ -226,10 +256,11 @@ def _params(model) -> list[th.Tensor]:
     return [p.detach().clone() for p in model.policy.parameters()]
 
 
-def test_the_push_stage_trains_and_resumes_exactly(tmp_path):
+def test_the_push_stage_trains_and_extends_a_finished_run_exactly(tmp_path):
     cfg = _push_config()
     assert cfg.stages == (1, 2, 3, 4)
-    first = train_phases(cfg, phases=(1, 2, 3), out_dir=tmp_path / "resumed")  # "interrupted" after phase 3
+    # a run without the push stage, then extended by it, equals one trained with it from the start
+    first = train_phases(dataclasses.replace(cfg, push=None), out_dir=tmp_path / "resumed")
     after3 = _params(first.model)
     resumed = train_phases(cfg, out_dir=tmp_path / "resumed")
     whole = train_phases(cfg, out_dir=tmp_path / "whole")
@@ -237,6 +268,24 @@ def test_the_push_stage_trains_and_resumes_exactly(tmp_path):
     push = whole.phases[-1]
     assert push.weights == cfg.push.weights and push.strides >= 40
     assert all("pushes" in e and len(e["pushes"]) == 6 for e in push.evaluations)
+    # the stage starts from phase 3's best policy: its first evaluation is that policy's
+    phase3 = whole.phases[2]
+    best3 = max(phase3.evaluations, key=lambda e: e["mean_return"] * e["strides"])
+    for key in ("mean_velocity", "effort", "strides", "termination"):
+        assert push.evaluations[0][key] == best3[key]
+    # ... and R_r aims at that policy's own cycle (or the gait's s* when it has none), recorded
+    assert push.recovery is not None and push.recovery["start"] == "phase 3's best policy"
+    assert push.recovery["source"] in ("own cycle", "gait") and len(push.recovery["target"]) == 6
+    assert resumed.phases[-1].recovery == push.recovery
+    # the stage's TD3+BC pull is towards that phase-3 policy, frozen
+    best = PolicyController.load(tmp_path / "whole" / "phase3" / "best_policy.pt")
+    obs = th.as_tensor(
+        np.random.default_rng(0).normal(size=(16, 6)) * STATE_SCALE + whole.model.env.envs[0].gait.impact_state,
+        dtype=th.float32,
+    )
+    with th.no_grad():
+        assert th.equal(whole.model.bc_reference(obs), best.policy.actor(obs))
+    assert not any(p.requires_grad for p in whole.model.bc_reference.parameters())
     # the stage changes the policy
     assert any(not th.equal(a, b) for a, b in zip(after3, _params(whole.model), strict=True))
     # a resumed run equals the uninterrupted one
@@ -257,6 +306,32 @@ def test_the_push_stage_trains_and_resumes_exactly(tmp_path):
     assert meta["phase"] == 4 and meta["training"]["phases"] == [1, 2, 3, 4]
 
 
+def test_the_recovery_target_is_the_controllers_own_cycle(gait):
+    lqr = own_cycle(Feedback(gait.controller()), gait, 1.5)  # the baseline's feedback walks the baseline's cycle
+    assert lqr["source"] == "own cycle" and lqr["closure"] <= CYCLE_TOLERANCE
+    assert lqr["distance_to_gait"] < 1e-4
+    weakest = OpenLoop(gait.leg.actuation.bounds.from_unit(-np.ones(6)))  # hops on no cycle
+    wander = own_cycle(weakest, gait, 1.5)
+    assert wander["source"] == "gait" and wander["closure"] > CYCLE_TOLERANCE and "no period-1" in wander["reason"]
+    np.testing.assert_array_equal(wander["target"], gait.impact_state)
+
+
+def test_the_env_scores_r_r_against_its_recovery_target(gait):
+    env = SebicEnv(EnvConfig(reset_noise=(0.0,) * 6), gait=gait)
+    shifted = gait.impact_state + STATE_SCALE * np.array([0.0, 0.0, 1.0, 0.0, 0.0, 0.0])
+    env.set_recovery_target(shifted)
+    env.reset(seed=0)
+    info = env.step(env.baseline_action)[4]
+    assert info["R_r"] == pytest.approx(math.exp(-((1.0 / RECOVERY_SCALE) ** 2)), rel=1e-6)
+    restored = SebicEnv(EnvConfig(reset_noise=(0.0,) * 6), gait=gait)
+    restored.set_state(env.get_state())
+    np.testing.assert_array_equal(restored.recovery_target, shifted)
+    env.set_recovery_target(None)
+    np.testing.assert_array_equal(env.recovery_target, gait.impact_state)
+    with pytest.raises(ValueError, match="recovery_target"):
+        env.set_recovery_target(np.zeros(5))
+
+
 def test_the_push_stage_is_off_by_default_and_phase_4_needs_it():
     assert TrainingConfig().push is None and TrainingConfig().stages == (1, 2, 3)
     assert TrainingConfig.from_dict(TrainingConfig(push=PushStage()).to_dict()) == TrainingConfig(push=PushStage())
@@ -265,3 +340,5 @@ def test_the_push_stage_is_off_by_default_and_phase_4_needs_it():
         train_phases(tiny_config(), phases=(1, 2, 3, 4))
     with pytest.raises(ValueError, match="TrainingConfig.push"):
         TrainingConfig(push=PushDistribution())
+    with pytest.raises(ValueError, match="PushStage.anchor"):
+        PushStage(anchor="critic")

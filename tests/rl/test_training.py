@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 import torch as th
 
-from sebic.control.rewards import PHASES, TERMS, RewardWeights, total
+from sebic.control.rewards import PHASES, TERMS, RewardWeights, recovery_term, total
 from sebic.rl.config import PhaseConfig, TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
 from sebic.rl.replay import ReweightableReplayBuffer
@@ -54,6 +54,33 @@ def test_reweight_is_exactly_total_of_stored_terms():
     stored = buf2.rewards.copy()
     buf2.reweight(1)
     np.testing.assert_array_equal(buf2.rewards, stored)
+
+
+def test_retargeted_recovery_terms_are_those_of_the_stored_end_states():
+    buf, infos = _filled_buffer()
+    s_star = SebicEnv(EnvConfig()).gait.impact_state
+    target = s_star + np.array([0.02, -0.01, 0.3, 0.0, 0.05, -0.02])
+    buf.retarget_recovery(target)
+    r_r = buf.terms[: len(infos), :, TERMS.index("R_r")]
+    checked = 0
+    for i, step in enumerate(infos):
+        for j, info in enumerate(step):
+            if "terminal_observation" in info:  # SB3 stores the terminal one; this test's buffer does not
+                continue
+            end = info["impact_state"].astype(np.float32).astype(float)
+            expected = recovery_term(end, target) if info["ok"] else 0.0
+            assert r_r[i, j] == pytest.approx(expected, rel=1e-12, abs=1e-300)
+            checked += 1
+    assert checked > 40 and np.any(r_r > 0.01)
+    # towards s* again, the env's own terms come back (up to the float32 observation)
+    buf.retarget_recovery(s_star)
+    env_r_r = np.array([[info["R_r"] for info in step] for step in infos])
+    live = np.array([["terminal_observation" not in info for info in step] for step in infos])
+    np.testing.assert_allclose(buf.terms[: len(infos), :, 4][live], env_r_r[live], rtol=1e-4, atol=1e-12)
+    # a buffer saved before R_r existed (four terms) gains the column
+    buf.terms = buf.terms[..., :4].copy()
+    buf.reweight(3)
+    assert buf.terms.shape[-1] == len(TERMS) and np.all(buf.terms[..., 4] == 0)
 
 
 def test_reweight_after_wraparound_and_missing_terms():

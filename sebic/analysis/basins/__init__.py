@@ -25,9 +25,9 @@ from sebic.analysis.basins.sampling import (
 from sebic.analysis.basins.study import (
     DEFAULT_CONTROLLERS,
     compute_basins,
-    profile_controllers,
     reference_states,
 )
+from sebic.analysis.profile_controllers import profile_controllers
 
 __all__ = [
     "AWAY",

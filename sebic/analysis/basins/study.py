@@ -4,7 +4,7 @@ into tasks over sebic's one executor (:mod:`sebic.parallel`)."""
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
@@ -13,9 +13,9 @@ from sebic import profiles
 from sebic.analysis.basins.results import BasinResults, ControllerBasin, RayRadius
 from sebic.analysis.basins.runs import ray_search, return_runs
 from sebic.analysis.basins.sampling import RAYS, BasinSampling, RaySearch, ReturnCriterion, ray_label
+from sebic.analysis.profile_controllers import profile_controllers
 from sebic.analysis.robustness import RobustnessProtocol
 from sebic.analysis.robustness.runs import reference_runs, warm_start
-from sebic.control import resolve
 from sebic.control.controllers import StrideController
 from sebic.model import Leg, scaled_distance
 from sebic.model import validation as check
@@ -26,33 +26,6 @@ from sebic.parallel import Executor, check_jobs
 DEFAULT_CONTROLLERS: tuple[str, ...] = ("open-loop", "lqr", "rl")
 #: Samples per task.
 DEFAULT_CHUNK = 125
-
-
-def profile_controllers(
-    profile: profiles.Profile | str, specs: Iterable[str | Path | StrideController], gait: Gait | None = None
-) -> tuple[StrideController, ...]:
-    """Controllers acting around ``gait`` (default: the profile's baseline), names unique. A spec is a
-    registry spec (:func:`sebic.control.resolve`: ``open-loop``, ``lqr``, ``mpc``, ``PATH.pt``, ...)
-    or a controller; ``rl`` is the profile's shipped policy (not the registry's, which is the
-    ``paper`` profile's). A policy recording another profile is refused (``ValueError``)."""
-    prof = profiles.load(profile)
-    gait = prof.baseline_gait() if gait is None else gait
-    out = []
-    for spec in specs:
-        if isinstance(spec, str) and spec.strip().lower() == "rl":
-            controller = resolve(prof.policy_path(), gait=gait)
-            what = f"the {prof.name} profile's policy"
-        else:
-            controller = resolve(spec, gait=gait)
-            what = f"controller {spec}"
-        meta = getattr(controller, "meta", None)
-        if isinstance(meta, dict):
-            prof.check(meta.get("profile"), what)
-        out.append(controller)
-    names = [c.name for c in out]
-    if not out or len(set(names)) != len(names):
-        raise ValueError(f"controllers must be a non-empty selection with unique names, got {names}")
-    return tuple(out)
 
 
 def reference_states(leg: Leg, controller: StrideController, s_star: np.ndarray) -> np.ndarray:

@@ -1,0 +1,93 @@
+"""The multi-seed part of the report: each profile's default training over seeds, read from the
+shipped ``sebic/data/seeds_PROFILE.json`` (``make seeds``): IQM and 95 % stratified-bootstrap
+intervals of the final policies' metrics (:mod:`sebic.rl.seed_statistics`), the training curves
+over seeds and the final metrics per seed."""
+
+from __future__ import annotations
+
+import math
+import time
+from collections.abc import Mapping
+from typing import Any
+
+from sebic.report.document import Document
+from sebic.report.seed_figures import LABELS, final_metrics_figure, iqm_curves_figure
+from sebic.rl.seed_statistics import FINAL_METRICS, seed_statistics
+
+#: Bootstrap resamples of the report's intervals (rliable's default).
+REPORT_REPS = 50_000
+
+
+def _fmt(metric: str, v: float | None) -> str:
+    if v is None or not math.isfinite(v):
+        return "-"
+    if metric == "velocity_error":
+        return f"{100 * v:+.1f} %"
+    if metric == "survival":
+        return f"{100 * v:.0f} %"
+    return f"{v:.3f}"
+
+
+def survival(aggregate: Mapping[str, Any]) -> dict[int, float] | None:
+    """The per-seed robustness survival rates an aggregate may hold (``survival``: seed -> rate)."""
+    rates = aggregate.get("survival")
+    return {int(k): float(v) for k, v in rates.items()} if rates else None
+
+
+def seed_table(aggregate: Mapping[str, Any]) -> str:
+    """Markdown: per final metric its IQM, 95 % interval and the seeds' values."""
+    stats = seed_statistics(aggregate["summaries"], survival(aggregate), reps=REPORT_REPS)
+    rows = ["| metric | IQM | 95 % interval | per seed |", "|---|---|---|---|"]
+    for metric in (*FINAL_METRICS, "survival"):
+        e = stats.get(metric)
+        if e is None:
+            continue
+        values = ", ".join(_fmt(metric, v) for v in e.values)
+        rows.append(
+            f"| {LABELS.get(metric, metric)} | {_fmt(metric, e.iqm)} | "
+            f"[{_fmt(metric, e.low)}, {_fmt(metric, e.high)}] | {values} |"
+        )
+    return "\n".join(rows)
+
+
+def add_seed_section(doc: Document, studies: Mapping[str, Mapping[str, Any] | None]) -> dict[str, float]:
+    """Append the section: per profile (``studies``; None: not shipped) the statistics table, the
+    curves over seeds and the final metrics per seed."""
+    t = time.perf_counter()
+    doc.add(
+        "## Training over seeds\n\n"
+        "Each profile's default training (the shipped policy's recipe) repeated on several seeds "
+        "(`sebic train --seeds 0-4`, read from the shipped `sebic/data/seeds_PROFILE.json`; `make seeds` "
+        "regenerates them; nothing is trained for the report). Per seed, the final policy is the run's "
+        "`policy.pt` (phase 3's best evaluated policy), evaluated over 100 strides from the training gait's "
+        "fixed point. The interquartile mean (IQM: the mean of the middle half; with 5 seeds the lowest and "
+        "the highest are dropped) and its 95 % stratified-bootstrap interval are those of rliable "
+        f"(Agarwal et al. 2021; {REPORT_REPS} resamples, seed 0)."
+    )
+    for profile, aggregate in studies.items():
+        if aggregate is None:
+            doc.add(
+                f"### {profile} profile\n\n**Not shipped:** `sebic/data/seeds_{profile}.json`; `make seeds` trains "
+                "and writes it."
+            )
+            continue
+        rows = aggregate["summaries"]
+        minutes = [r["seconds"] / 60 for r in rows]
+        doc.add(
+            f"### {profile} profile\n\n{len(rows)} seeds ({', '.join(str(r['seed']) for r in rows)}), "
+            f"{min(minutes):.0f} to {max(minutes):.0f} min of training each on this machine. Final policies:\n\n"
+            + seed_table(aggregate)
+        )
+        doc.figure(
+            iqm_curves_figure({profile: aggregate}),
+            f"seed_curves_{profile}",
+            f"Training over seeds, {profile} profile: the periodic evaluations' IQM and 95 % band (Fig. 6 layout).",
+        )
+        doc.figure(
+            final_metrics_figure(
+                {profile: aggregate}, None if survival(aggregate) is None else {profile: survival(aggregate)}
+            ),
+            f"seed_finals_{profile}",
+            f"Final policies over seeds, {profile} profile: IQM, 95 % interval and each seed.",
+        )
+    return {"seed section": time.perf_counter() - t}

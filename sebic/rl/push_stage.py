@@ -1,0 +1,76 @@
+"""The start of the push stage (phase 4): which policy it refines and which cycle R_r pulls towards.
+
+The push stage rewards a *return* after a push (the recovery term R_r of
+:mod:`sebic.control.rewards`). Returning means coming back to the cycle the policy walks when
+nothing pushes it, which is not the baseline's fixed point ``s*``: a trained policy settles on
+its own cycle, some way from the gait it was warm-started from (for the shipped realisable policy
+0.38 state-scale units from the profile's baseline, further from the survey gait it started at).
+Pulling towards ``s*`` would teach the policy to leave its own gait.
+
+So the stage starts from phase 3's best evaluated policy (the one ``policy.pt`` of a run without
+the push stage holds), runs it undisturbed from ``s*`` for :data:`CYCLE_STRIDES` strides, and
+takes the last touchdown as the recovery target when the run has closed on a period-1 cycle (the
+last two touchdowns within :data:`CYCLE_TOLERANCE`). Otherwise (the policy falls, or wanders on
+no cycle) the target stays ``s*``, and the record says so.
+
+With a warm start's TD3+BC pull (:mod:`sebic.rl.td3_bc`) and ``PushStage.anchor == "policy"`` (the
+default), the pull's reference becomes a frozen copy of that phase-3 policy (:func:`frozen_actor`)
+instead of the baseline's stride feedback, which belongs to another gait.
+"""
+
+from __future__ import annotations
+
+import copy
+from typing import Any
+
+import numpy as np
+import torch as th
+
+from sebic.control.evaluation import evaluate_controller
+from sebic.model import scaled_distance
+from sebic.optim import Gait
+from sebic.rl.policy import PolicyController
+
+#: Undisturbed strides run from ``s*`` before the last touchdown is taken as the policy's cycle.
+CYCLE_STRIDES = 60
+#: Largest scaled distance (units of ``STATE_SCALE``) between the last two touchdowns of a closed cycle.
+CYCLE_TOLERANCE = 1.0e-3
+
+
+def own_cycle(controller: PolicyController, gait: Gait, v_ref: float) -> dict[str, Any]:
+    """The recovery target of ``controller`` on ``gait`` (module docstring), as a record:
+    ``target`` (6,) list, ``source`` (``"own cycle"`` or ``"gait"``, with ``reason`` for the
+    latter), ``closure`` (scaled distance between the last two touchdowns; ``None`` after a fall)
+    and ``distance_to_gait`` (scaled distance of the target to ``s*``)."""
+    ev = evaluate_controller(controller, CYCLE_STRIDES, gait=gait, v_ref=v_ref)
+    s_star = np.asarray(gait.impact_state, dtype=float)
+    states = ev.impact_states
+    if ev.termination:
+        record = {"source": "gait", "reason": f"the policy ends undisturbed: {ev.termination}", "closure": None}
+        target = s_star
+    else:
+        closure = float(scaled_distance(states[-1:], states[-2:-1])[0])
+        record = {"closure": closure}
+        if closure <= CYCLE_TOLERANCE:
+            target = states[-1]
+            record["source"] = "own cycle"
+        else:
+            target = s_star
+            record.update(source="gait", reason=f"no period-1 cycle after {CYCLE_STRIDES} strides")
+    record["target"] = np.asarray(target, dtype=float).tolist()
+    record["distance_to_gait"] = float(scaled_distance(np.asarray(target)[None], s_star[None])[0])
+    return record
+
+
+def frozen_actor(actor: th.nn.Module) -> th.nn.Module:
+    """A frozen copy of ``actor`` (observations (batch, 6) -> scaled actions): the TD3+BC reference
+    of the push stage, so the stage refines phase 3's policy instead of drifting from it."""
+    ref = copy.deepcopy(actor).eval()
+    for p in ref.parameters():
+        p.requires_grad_(False)
+    return ref
+
+
+def policy_state(policy: th.nn.Module) -> dict[str, th.Tensor]:
+    """A detached copy of ``policy``'s ``state_dict`` (actor, critics and their targets)."""
+    return {k: v.detach().clone() for k, v in policy.state_dict().items()}
