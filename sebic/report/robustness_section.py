@@ -235,32 +235,46 @@ def controller_scores(results: RobustnessResults) -> list[ControllerScore]:
     return out
 
 
-def nominal_efforts(results: RobustnessResults, leg: Leg) -> dict[str, float]:
-    """Per controller, E_t (N s/m) of its undisturbed run, the reference of its first case, re-simulated
-    from the stored touchdowns and actions; NaN where no series is stored."""
-    out: dict[str, float] = {}
+def nominal_metrics(results: RobustnessResults, leg: Leg) -> dict[str, dict[str, float]]:
+    """Per controller, ``effort`` (E_t, N s/m, mean per stride) and ``ground_friction`` (the largest
+    ground-only friction demand) of its undisturbed run, the reference of its first case,
+    re-simulated from the stored touchdowns and actions; NaN where no series is stored."""
+    out: dict[str, dict[str, float]] = {}
     for name in results.controllers:
         ref = next((c.reference_series for c in results.cases if c.controller == name), None)
         if ref is None or not len(ref.thetas):
-            out[name] = float("nan")
+            out[name] = {"effort": float("nan"), "ground_friction": float("nan")}
             continue
         strides = leg.strides(ref.impact_states[:-1], ref.thetas, check_bounds=False)
-        out[name] = float(np.mean([r.effort for r in strides]))
+        out[name] = {
+            "effort": float(np.mean([r.effort for r in strides])),
+            "ground_friction": float(np.max([r.ground_friction for r in strides])),
+        }
     return out
 
 
-def robustness_verdict(profile: str, results: RobustnessResults, efforts: Mapping[str, float]) -> str:
+def robustness_verdict(
+    profile: str,
+    results: RobustnessResults,
+    efforts: Mapping[str, float],
+    friction: Mapping[str, float] | None = None,
+) -> str:
     """One paragraph: which controller recovers from the most pushes (ties: survives the most), its
-    nominal E_t (``efforts``, N s/m), and every controller's counts."""
+    nominal E_t (``efforts``, N s/m) and, when given, its nominal ground friction demand
+    (``friction``), and every controller's counts."""
     scores = controller_scores(results)
     best = max(scores, key=lambda s: (s.recovered, s.survived))
     most = max(scores, key=lambda s: (s.survived, s.recovered))
+    friction = friction or {}
+
+    def mu(name: str) -> str:
+        return f", ground friction demand {friction[name]:.2f}" if name in friction else ""
 
     def counts(s: ControllerScore) -> str:
         e = efforts.get(s.controller, float("nan"))
         return (
             f"{s.controller} recovers from {s.recovered} of {s.vanishing} vanishing pushes and survives "
-            f"{s.survived} of {s.pushes} (nominal E_t {e:.2f} N s/m)"
+            f"{s.survived} of {s.pushes} (nominal E_t {e:.2f} N s/m{mu(s.controller)})"
         )
 
     text = (
@@ -268,7 +282,7 @@ def robustness_verdict(profile: str, results: RobustnessResults, efforts: Mappin
         f"pushes both ways and the {0 if results.sweep is None else len(results.sweep.grid)}-pulse sweep): "
         f"{best.controller} recovers from the most pushes, {best.recovered} of {best.vanishing}, and survives "
         f"{best.survived} of {best.pushes}, at a nominal E_t of {efforts.get(best.controller, float('nan')):.2f} "
-        "N s/m (its undisturbed run from the baseline's fixed point)."
+        f"N s/m{mu(best.controller)} (its undisturbed run from the baseline's fixed point)."
     )
     if most.controller != best.controller and most.survived > best.survived:
         text += f" {most.controller} survives more: {most.survived} of {most.pushes}."
@@ -304,5 +318,8 @@ def add_shipped_robustness(
             continue
         before = len(doc.blocks)
         add_robustness_section(doc, results, profile=profile, source=f"`sebic/data/robustness_{profile}.json`")
-        doc.blocks.insert(before + 1, robustness_verdict(profile, results, nominal_efforts(results, leg)))
+        nominal = nominal_metrics(results, leg)
+        efforts = {n: m["effort"] for n, m in nominal.items()}
+        friction = {n: m["ground_friction"] for n, m in nominal.items()}
+        doc.blocks.insert(before + 1, robustness_verdict(profile, results, efforts, friction))
     return {"robustness section": time.perf_counter() - t}

@@ -21,6 +21,7 @@ instead of the baseline's stride feedback, which belongs to another gait.
 from __future__ import annotations
 
 import copy
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -29,7 +30,11 @@ import torch as th
 from sebic.control.evaluation import evaluate_controller
 from sebic.model import scaled_distance
 from sebic.optim import Gait
+from sebic.rl.config import PUSH_PHASE, TrainingConfig
 from sebic.rl.policy import PolicyController
+from sebic.rl.replay import ReweightableReplayBuffer
+from sebic.rl.td3_bc import TD3BC
+from sebic.rl.vec_env import SebicVecEnv
 
 #: Undisturbed strides run from ``s*`` before the last touchdown is taken as the policy's cycle.
 CYCLE_STRIDES = 60
@@ -74,3 +79,36 @@ def frozen_actor(actor: th.nn.Module) -> th.nn.Module:
 def policy_state(policy: th.nn.Module) -> dict[str, th.Tensor]:
     """A detached copy of ``policy``'s ``state_dict`` (actor, critics and their targets)."""
     return {k: v.detach().clone() for k, v in policy.state_dict().items()}
+
+
+def start_push_stage(
+    model: TD3BC,
+    env: SebicVecEnv,
+    gait: Gait,
+    config: TrainingConfig,
+    best_state: dict[str, th.Tensor] | None,
+    saved: Path | None = None,
+) -> dict[str, Any]:
+    """Load phase 3's best policy into ``model`` (``best_state``, else the file ``saved``), make
+    it the actor's TD3+BC reference (``anchor="policy"``), and aim R_r, the env's and the replay
+    buffer's, at that policy's own cycle (:func:`~sebic.rl.push_stage.own_cycle`); the record."""
+    if best_state is None and saved is not None and saved.is_file():
+        # The saved weights only: building a policy to hold them would draw from torch's RNG.
+        best_state = th.load(saved, map_location="cpu", weights_only=False)["state_dict"]
+    if best_state is not None:
+        model.policy.load_state_dict(best_state)
+    assert config.push is not None
+    if config.push.anchor == "policy" and model.bc_reference is not None:
+        model.bc_reference = frozen_actor(model.policy.actor)
+    if config.push.bc_alpha is not None:
+        model.bc_alpha = config.push.bc_alpha
+    record = own_cycle(PolicyController(model.policy, gait.leg.actuation.bounds), gait, config.env.v_ref)
+    model.policy.set_training_mode(True)
+    record["start"] = "phase 3's best policy" if best_state is not None else "the model as it stands"
+    target = np.asarray(record["target"])
+    env.set_recovery_target(target)
+    buffer = model.replay_buffer
+    assert isinstance(buffer, ReweightableReplayBuffer)
+    buffer.retarget_recovery(target)  # the stored strides' R_r, towards the same cycle
+    buffer.reweight(config.stage_weights(PUSH_PHASE))
+    return record

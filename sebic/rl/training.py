@@ -43,7 +43,7 @@ from sebic.rl.config import PUSH_PHASE, PhaseResult, TrainingConfig, TrainingRes
 from sebic.rl.encoder import StateEncoder
 from sebic.rl.env import EnvConfig
 from sebic.rl.policy import PolicyController, features_kwargs
-from sebic.rl.push_stage import frozen_actor, own_cycle, policy_state
+from sebic.rl.push_stage import policy_state, start_push_stage
 from sebic.rl.pushes import evaluate_under_pushes
 from sebic.rl.replay import ReweightableReplayBuffer
 from sebic.rl.td3_bc import TD3BC, FeedbackReference
@@ -389,7 +389,8 @@ def _train(
         callback = _PhaseCallback(phase, config, gait, bar if progress else None, best)
         recovery = None
         if phase == PUSH_PHASE:
-            recovery = _start_push_stage(model, env, gait, config, run, best_state)
+            saved = run.path / "phase3" / "best_policy.pt" if run is not None else None
+            recovery = start_push_stage(model, env, gait, config, best_state, saved)
             callback.recovery_target = np.asarray(recovery["target"])
         pc = config.stage_config(phase)
         # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
@@ -426,40 +427,6 @@ def _train(
     if run is not None:
         out.best_policy = run.finish(out)
     return out
-
-
-def _start_push_stage(
-    model: TD3,
-    env: SebicVecEnv,
-    gait: Gait,
-    config: TrainingConfig,
-    run: RunDirectory | None,
-    best_state: dict[str, th.Tensor] | None,
-) -> dict[str, Any]:
-    """Load phase 3's best policy into ``model`` (from this call, else from the run directory), make
-    it the actor's TD3+BC reference (``anchor="policy"``), and aim R_r, the env's and the replay
-    buffer's, at that policy's own cycle (:func:`~sebic.rl.push_stage.own_cycle`); the record."""
-    saved = run.path / "phase3" / "best_policy.pt" if run is not None else None
-    if best_state is None and saved is not None and saved.is_file():
-        # The saved weights only: building a policy to hold them would draw from torch's RNG.
-        best_state = th.load(saved, map_location="cpu", weights_only=False)["state_dict"]
-    if best_state is not None:
-        model.policy.load_state_dict(best_state)
-    assert config.push is not None
-    if config.push.anchor == "policy" and isinstance(model, TD3BC) and model.bc_reference is not None:
-        model.bc_reference = frozen_actor(model.policy.actor)
-    if config.push.bc_alpha is not None and isinstance(model, TD3BC):
-        model.bc_alpha = config.push.bc_alpha
-    record = own_cycle(PolicyController(model.policy, gait.leg.actuation.bounds), gait, config.env.v_ref)
-    model.policy.set_training_mode(True)
-    record["start"] = "phase 3's best policy" if best_state is not None else "the model as it stands"
-    target = np.asarray(record["target"])
-    env.set_recovery_target(target)
-    buffer = model.replay_buffer
-    assert isinstance(buffer, ReweightableReplayBuffer)
-    buffer.retarget_recovery(target)  # the stored strides' R_r, towards the same cycle
-    buffer.reweight(config.stage_weights(PUSH_PHASE))
-    return record
 
 
 def evaluate(policy: Any, config: EnvConfig, seeds: Sequence[int], weights: RewardWeights | int) -> list[float]:

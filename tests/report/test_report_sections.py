@@ -84,6 +84,9 @@ def test_robustness_verdict_names_the_controller_that_recovers_most() -> None:
     assert text.startswith("**Verdict, x profile** (quick protocol")
     assert "RL recovers from the most pushes, 2 of 2, and survives 2 of 3, at a nominal E_t of 19.30 N s/m" in text
     assert "LQR recovers from 1 of 2 vanishing pushes and survives 2 of 3 (nominal E_t 17.95 N s/m)" in text
+    with_mu = robustness_verdict("x", results, {"LQR": 17.95, "RL": 19.3}, {"LQR": 0.8, "RL": 0.9})
+    assert "at a nominal E_t of 19.30 N s/m, ground friction demand 0.90 (its undisturbed run" in with_mu
+    assert "(nominal E_t 17.95 N s/m, ground friction demand 0.80)" in with_mu
 
 
 def test_basin_section_per_profile(tmp_path: Path) -> None:
