@@ -24,6 +24,7 @@ LABELS: dict[str, str] = {
     "velocity_error": "speed error $(v - v_{ref}) / v_{ref}$",
     "effort": "$E_t$ [N s/m]",
     "ground_friction_demand": "ground friction demand $|F_x| / F_y$",
+    "strides_to_95": "strides to 95 % of the baseline's return",
     "survival": "robustness survival rate",
 }
 

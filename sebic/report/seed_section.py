@@ -25,6 +25,8 @@ def _fmt(metric: str, v: float | None) -> str:
         return f"{100 * v:+.1f} %"
     if metric == "survival":
         return f"{100 * v:.0f} %"
+    if metric == "strides_to_95":
+        return f"{v:,.0f}"
     return f"{v:.3f}"
 
 
@@ -62,7 +64,11 @@ def add_seed_section(doc: Document, studies: Mapping[str, Mapping[str, Any] | No
         "`policy.pt` (phase 3's best evaluated policy), evaluated over 100 strides from the training gait's "
         "fixed point. The interquartile mean (IQM: the mean of the middle half; with 5 seeds the lowest and "
         "the highest are dropped) and its 95 % stratified-bootstrap interval are those of rliable "
-        f"(Agarwal et al. 2021; {REPORT_REPS} resamples, seed 0)."
+        f"(Agarwal et al. 2021; {REPORT_REPS} resamples, seed 0). *Strides to 95 %* is the warm start's "
+        "measure: demonstration plus agent strides until a periodic evaluation's return per stride, under "
+        "phase 3's weights, reaches 95 % of the baseline LQR's (a seed that never reaches it is left out). "
+        "*Survival*: the share of the robustness study's pushes (the paper's cases both ways and the pulse "
+        "sweep) the seed's policy survives, around the profile's baseline."
     )
     for profile, aggregate in studies.items():
         if aggregate is None:

@@ -37,9 +37,14 @@ from scipy import stats
 #: The final metrics of a seed summary: return per stride (phase-3 weights for a three-phase run),
 #: relative speed error ``(v - v_ref) / v_ref``, effort ``E_t`` (N s/m, mean per stride) and the ground
 #: force's friction demand (max ``|F_x| / F_y`` of the ground force alone, over the strides).
-FINAL_METRICS = ("mean_return", "velocity_error", "effort", "ground_friction_demand")
-#: The metrics of the evaluation curve (the same, evaluated every ``eval_every`` strides).
-CURVE_METRICS = FINAL_METRICS
+#: The metrics of the evaluation curve (evaluated every ``eval_every`` strides).
+CURVE_METRICS = ("mean_return", "velocity_error", "effort", "ground_friction_demand")
+#: The final metrics: the curve's, of the run's policy, and ``strides_to_95``, the warm-start measure
+#: (:func:`strides_to_return`: strides, demonstrations included, until an evaluation reaches 95 % of
+#: the baseline's phase-3 return per stride).
+FINAL_METRICS = (*CURVE_METRICS, "strides_to_95")
+#: The warm-start measure's share of the baseline's phase-3 return per stride.
+TARGET_SHARE = 0.95
 #: rliable's default number of bootstrap resamples.
 DEFAULT_REPS = 50_000
 #: Confidence of the intervals.
@@ -202,6 +207,19 @@ def configuration_statistics(
     """:func:`seed_statistics` of each named configuration (e.g. ``{"paper": summaries, ...}``)."""
     survival = survival or {}
     return {name: seed_statistics(rows, survival.get(name), **kwargs) for name, rows in configurations.items()}
+
+
+def strides_to_return(summary: Mapping[str, Any], target: float) -> float:
+    """Strides until ``summary``'s first periodic evaluation whose phase-3 return per stride
+    (``phase3_return`` of its curve) reaches ``target``: the evaluation's agent strides (``end``)
+    plus the warm start's demonstration strides (``demo_strides``); ``inf`` if none does (the IQM
+    and interval then leave that seed out and count it out of ``n``)."""
+    demo = float(summary.get("demo_strides", 0))
+    for e in summary["curve"]:
+        r = e.get("phase3_return")
+        if r is not None and float(r) >= target:
+            return demo + float(e["end"])
+    return math.inf
 
 
 def _number(value: object) -> float:

@@ -21,15 +21,21 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
+import numpy as np
+
+from sebic.control.controllers import Feedback
+from sebic.control.evaluation import evaluate_controller
+from sebic.control.rewards import PAPER_TERMS, PHASES
 from sebic.optim import Gait
 from sebic.parallel import Executor, check_jobs
 from sebic.rl.checkpoints import write_atomically
 from sebic.rl.config import TrainingConfig, TrainingResult
-from sebic.rl.seed_statistics import CURVE_METRICS, FINAL_METRICS, seed_statistics
+from sebic.rl.seed_statistics import CURVE_METRICS, FINAL_METRICS, TARGET_SHARE, seed_statistics, strides_to_return
 from sebic.rl.training import check_inputs, train_phases
 
 #: A seed's run directory inside ``out_dir``.
@@ -64,13 +70,15 @@ def seed_dir(out_dir: str | Path, seed: int) -> Path:
     return Path(out_dir) / SEED_DIR.format(seed=seed)
 
 
-def seed_summary(result: TrainingResult, seed: int, profile: str) -> dict[str, Any]:
+def seed_summary(result: TrainingResult, seed: int, profile: str, target: float | None = None) -> dict[str, Any]:
     """A seed's summary (JSON-ready): ``seed``, ``profile``; ``final``: the evaluation of the run's
     policy (``policy.pt``, the last phase's best evaluated policy; :data:`FINAL_METRICS` and
     :data:`FINAL_EXTRA`), or of the last policy when there is none; ``curve``: every periodic
     evaluation, in order (``phase``, ``end`` (strides), ``strides`` run, ``survived``, :data:`CURVE_METRICS`);
     per phase its ``strides`` and ``plateau``; ``seconds``: the phases' wall time plus the warm start's
-    demonstrations (kept across resumes)."""
+    demonstrations (kept across resumes); ``demo_strides``: the demonstrations'. Each curve point
+    holds its ``phase3_return`` (its terms under phase 3's weights), and with a ``target`` return
+    per stride ``final`` holds ``strides_to_95`` (:func:`~sebic.rl.seed_statistics.strides_to_return`)."""
     curve = [
         {
             "phase": e["phase"],
@@ -78,6 +86,7 @@ def seed_summary(result: TrainingResult, seed: int, profile: str) -> dict[str, A
             "strides": e["strides"],
             "survived": e["termination"] is None and e["strides"] == e["requested"],
             **{m: e[m] for m in CURVE_METRICS},
+            "phase3_return": float(np.dot(PHASES[3], [e[f"mean_{t}"] for t in PAPER_TERMS])),
         }
         for p in result.phases
         for e in p.evaluations
@@ -89,22 +98,37 @@ def seed_summary(result: TrainingResult, seed: int, profile: str) -> dict[str, A
         last = result.phases[-1].evaluations[-1]
         final = {**last, "source": "last evaluation"}
     demo = (result.warm_start or {}).get("demonstrations", {}).get("seconds", 0.0)
-    return {
+    out = {
         "seed": seed,
         "profile": profile,
         "final": {k: final.get(k) for k in (*FINAL_METRICS, *FINAL_EXTRA, "source")},
         "curve": curve,
         "phases": [{"phase": p.phase, "strides": p.strides, "plateau": p.plateau} for p in result.phases],
         "parameters": result.parameters,
+        "demo_strides": int((result.warm_start or {}).get("demonstrations", {}).get("strides", 0)),
         "seconds": sum(p.seconds for p in result.phases) + float(demo),
     }
+    if target is not None:  # None (JSON null) when no evaluation reached it
+        n = strides_to_return(out, target)
+        out["final"]["strides_to_95"] = n if math.isfinite(n) else None
+    return out
 
 
-def train_seed(config: TrainingConfig, seed: int, phases: tuple[int, ...], gait: Gait, out_dir: str) -> dict[str, Any]:
-    """Train (or resume) ``seed`` in ``out_dir/seed-N``; write and return its summary (one worker's task)."""
+def baseline_return(gait: Gait, v_ref: float) -> float:
+    """The phase-3 return per stride of ``gait``'s LQR stride feedback over 100 strides from its fixed
+    point: the reference of the warm-start measure (:func:`~sebic.rl.seed_statistics.strides_to_return`)."""
+    ev = evaluate_controller(Feedback(gait.controller()), 100, gait=gait, v_ref=v_ref, weights=3)
+    return float(np.mean(ev.returns))
+
+
+def train_seed(
+    config: TrainingConfig, seed: int, phases: tuple[int, ...], gait: Gait, out_dir: str, target: float | None = None
+) -> dict[str, Any]:
+    """Train (or resume) ``seed`` in ``out_dir/seed-N``; write and return its summary (one worker's task;
+    ``target``: the warm-start measure's return per stride, see :func:`seed_summary`)."""
     folder = seed_dir(out_dir, seed)
     result = train_phases(seed_config(config, seed), phases=phases, gait=gait, out_dir=folder)
-    summary = seed_summary(result, seed, gait.profile or "paper")
+    summary = seed_summary(result, seed, gait.profile or "paper", target)
     write_atomically(folder / SUMMARY, json.dumps(summary, indent=1) + "\n")
     return summary
 
@@ -133,16 +157,19 @@ def train_seeds(
     out = Path(out_dir)
     if out.exists() and not out.is_dir():
         raise ValueError(f"out_dir {out} exists and is not a directory")
-    tasks = [(config, s, phases, gait, str(out)) for s in seeds]
+    baseline = baseline_return(gait, config.env.v_ref)
+    tasks = [(config, s, phases, gait, str(out), TARGET_SHARE * baseline) for s in seeds]
     with Executor(min(n_jobs, len(seeds)) if n_jobs > 0 else n_jobs, scheduler, progress=progress) as ex:
         summaries = ex.map(train_seed, tasks, desc="seeds")
     base = seed_config(config, seeds[0]).to_dict()
     del base["seed"]
+
     aggregate = {
         "profile": gait.profile or "paper",
         "seeds": list(seeds),
         "phases": list(phases),
         "config": base,
+        "baseline_return": baseline,
         "summaries": summaries,
         "statistics": {k: None if v is None else v.to_dict() for k, v in seed_statistics(summaries).items()},
     }

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 
 from sebic.report.seed_figures import final_metrics_figure, iqm_curves_figure, read_seeds
-from sebic.rl.seed_statistics import CURVE_METRICS, iqm_curve, seed_statistics
+from sebic.rl.seed_statistics import CURVE_METRICS, FINAL_METRICS, iqm_curve, seed_statistics
 
 
 def _aggregate(offset: float) -> dict:
@@ -42,7 +42,7 @@ def test_the_curve_panels_draw_each_configurations_iqm(tmp_path):
 def test_the_final_panels_show_the_interval_and_survival_when_given():
     aggs = {"a": _aggregate(0.0)}
     fig = final_metrics_figure(aggs, survival={"a": {s: 1.0 for s in range(4)}})
-    assert len(fig.axes) == len(CURVE_METRICS) + 1
+    assert len(fig.axes) == len(FINAL_METRICS) + 1
     iqm = seed_statistics(aggs["a"]["summaries"])["mean_return"].iqm
     assert fig.axes[0].get_lines()[0].get_ydata()[0] == pytest.approx(iqm) == 1.5
 

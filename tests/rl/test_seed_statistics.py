@@ -14,6 +14,7 @@ from sebic.rl.seed_statistics import (
     iqm,
     iqm_curve,
     seed_statistics,
+    strides_to_return,
     survival_rate,
 )
 
@@ -115,3 +116,12 @@ def test_survival_rate_counts_the_controllers_cases_and_sweep():
     assert survival_rate(results, "LQR") == 0.0
     with pytest.raises(ValueError, match="open-loop"):
         survival_rate(results, "open-loop")
+
+
+def test_strides_to_return_counts_demonstrations_and_the_first_evaluation_that_reaches_it():
+    curve = [{"end": e, "phase3_return": r} for e, r in ((0, 3.0), (5000, 5.8), (10000, 5.5), (15000, 6.1))]
+    warm = {"curve": curve, "demo_strides": 20000}
+    assert strides_to_return(warm, 5.7) == 25000.0  # the first evaluation at or above, not the best
+    assert strides_to_return(warm, 3.0) == 20000.0  # the cloned actor already there: the demonstrations
+    assert strides_to_return({"curve": curve}, 6.0) == 15000.0  # a cold start has none
+    assert strides_to_return(warm, 7.0) == math.inf

@@ -5,10 +5,14 @@ from __future__ import annotations
 import dataclasses
 import json
 
+import numpy as np
 import pytest
 import torch as th
 
 import sebic.rl.seeds as seeds_module
+from sebic.control.controllers import Feedback
+from sebic.control.evaluation import evaluate_controller
+from sebic.optim import load_baseline
 from sebic.rl.policy import PolicyController
 from sebic.rl.seeds import AGGREGATE, SUMMARY, check_seeds, seed_config, seed_dir, train_seeds
 from sebic.rl.training import train_phases
@@ -60,12 +64,22 @@ def test_each_seed_is_a_run_directory_and_seeds_json_gathers_them(whole):
     assert stats["survival"] is None
     values = [s["final"]["effort"] for s in agg["summaries"]]
     assert stats["effort"]["values"] == values and stats["effort"]["iqm"] == pytest.approx(sum(values) / 2)
+    # the warm-start measure: demonstrations plus agent strides to 95 % of the LQR's phase-3 return
+    lqr = evaluate_controller(Feedback(load_baseline().controller()), 100, gait=load_baseline(), weights=3)
+    assert agg["baseline_return"] == pytest.approx(float(np.mean(lqr.returns)), rel=1e-12)
+    for s in agg["summaries"]:
+        reached = [e for e in s["curve"] if e["phase3_return"] >= 0.95 * agg["baseline_return"]]
+        expected = s["demo_strides"] + reached[0]["end"] if reached else None
+        assert s["final"]["strides_to_95"] == expected and s["demo_strides"] == 30  # capped at the phase caps
+        first = s["curve"][0]
+        assert first["phase"] == 1 and first["phase3_return"] != first["mean_return"]  # phase 3's weights
 
 
 def test_a_seed_reproduces_the_single_run_bit_for_bit(whole, tmp_path):
     out, agg = whole
     single = train_phases(seed_config(_config(), 1), out_dir=tmp_path / "single")
-    assert _timeless(seeds_module.seed_summary(single, 1, "paper")) == _timeless(agg["summaries"][1])
+    target = 0.95 * agg["baseline_return"]
+    assert _timeless(seeds_module.seed_summary(single, 1, "paper", target)) == _timeless(agg["summaries"][1])
     for x, y in zip(_params(single.best_policy), _params(seed_dir(out, 1) / "policy.pt"), strict=True):
         assert th.equal(x, y)
 
