@@ -134,3 +134,25 @@ def test_train_push_adds_phase_4_and_records_it(tmp_path):
     assert "phase 4: 20 strides" in result.output
     stored = json.loads((tmp_path / "run" / "training.json").read_text())["config"]["push"]
     assert stored["stopping"]["max_strides"] == 20 and stored["weights"]["w_r"] == 2.0
+
+
+def test_train_encoder_feeds_the_networks_the_code_and_refuses_a_file_that_is_not_one(tmp_path):
+    from sebic.rl.encoder import StateEncoder, train_encoder
+    from sebic.rl.policy import EncodedImpactState, PolicyController
+
+    config = serialisation.dump(tiny_config(caps=(20, 20, 20)), tmp_path / "tiny.toml")
+    base = ["train", "--config", str(config), "--quiet", "--phases", "1"]
+    (tmp_path / "junk.pt").write_bytes(b"not an encoder")
+    refused = runner.invoke(app, [*base, "--encoder", str(tmp_path / "junk.pt"), "--out", str(tmp_path / "refused")])
+    assert refused.exit_code == 2 and "not a state encoder file" in refused.output
+    assert not (tmp_path / "refused").exists()
+    states = load_baseline().impact_state + np.random.default_rng(0).normal(size=(200, 6)) * 0.05
+    encoder, _ = train_encoder(states, epochs=5)
+    encoder.save(tmp_path / "encoder.pt")
+    result = runner.invoke(app, [*base, "--encoder", str(tmp_path / "encoder.pt"), "--out", str(tmp_path / "run")])
+    assert result.exit_code in (0, 1), result.output
+    policy = PolicyController.load(tmp_path / "run" / "policy.pt")
+    features = policy.policy.actor.features_extractor
+    assert isinstance(features, EncodedImpactState) and features.features_dim == 3
+    assert policy.meta["training"]["config"]["encoder"] == str(tmp_path / "encoder.pt")
+    assert isinstance(StateEncoder.load(tmp_path / "encoder.pt"), StateEncoder)

@@ -84,6 +84,14 @@ def train(
         Path | None,
         typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
     ] = None,
+    encoder: Annotated[
+        Path | None,
+        typer.Option(
+            "--encoder",
+            help="A saved state encoder (.pt, sebic.rl.encoder.StateEncoder): the networks see its 3-D code "
+            "of the impact state (the paper's input) instead of the 6-D normalised state.",
+        ),
+    ] = None,
     push: Annotated[
         bool,
         typer.Option(
@@ -131,6 +139,8 @@ def train(
             cfg = dataclasses.replace(cfg, seed=seed)
         if push and cfg.push is None:
             cfg = dataclasses.replace(cfg, push=PushStage())
+        if encoder is not None:
+            cfg = dataclasses.replace(cfg, encoder=str(readable_file(encoder, "--encoder")))
         if strides is not None:
             if strides < 1:
                 raise ValueError(f"--strides must be a positive integer, got {strides}")
