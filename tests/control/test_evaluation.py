@@ -57,6 +57,17 @@ def test_a_failing_controller_is_reported_not_raised(gait):
     assert len(ev.thetas) == ev.strides and len(ev.impact_states) == ev.strides + 1
 
 
+def test_a_friction_limit_ends_the_run_and_r_r_measures_to_the_given_point(gait):
+    mu = float(gait.leg.stride(gait.impact_state, gait.theta).ground_friction)
+    limited = evaluate_controller(OpenLoop(gait.theta), 5, gait=gait, max_friction=0.9 * mu, friction="ground")
+    assert limited.termination == "friction" and limited.strides == 1
+    free = evaluate_controller(OpenLoop(gait.theta), 5, gait=gait, max_friction=1.1 * mu, friction="ground")
+    assert free.termination == "" and free.strides == 5
+    shifted = gait.impact_state + np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])  # one STATE_SCALE unit in omega_hip
+    r_r = evaluate_controller(OpenLoop(gait.theta), 2, gait=gait, fixed_point=shifted).terms[:, TERMS.index("R_r")]
+    np.testing.assert_allclose(r_r, np.exp(-((1.0 / 2.0) ** 2)), rtol=1e-5)
+
+
 def test_trajectories_re_simulate_the_recorded_strides(gait):
     ev = evaluate_controller(OpenLoop(gait.theta), 4, gait=gait)
     strides = ev.trajectories(gait, last=2)
