@@ -55,13 +55,18 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
 
-policy: $(STAMP) ## Retrain the shipped policies (both profiles; realisable also with the push stage) and their training logs (sebic/data/policy*, training_*.json)
+policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also extended by the push stage) and their training logs (sebic/data/policy*, training_*.json)
 	rm -rf runs/policy runs/policy-cold
 	$(VENV)/bin/sebic train --out runs/policy --quiet || test $$? -eq 1
 	$(VENV)/bin/sebic train --out runs/policy-cold --warm-start none --quiet || test $$? -eq 1
 	cp runs/policy/policy.pt runs/policy/policy.json sebic/data/
 	cp runs/policy/training.json sebic/data/training_warm.json
 	cp runs/policy-cold/training.json sebic/data/training_cold.json
+	rm -rf runs/policy-push && cp -r runs/policy runs/policy-push
+	$(VENV)/bin/sebic train --push --out runs/policy-push --quiet || test $$? -eq 1
+	cp runs/policy-push/policy.pt sebic/data/policy_push.pt
+	cp runs/policy-push/policy.json sebic/data/policy_push.json
+	cp runs/policy-push/training.json sebic/data/training_push.json
 	rm -rf runs/policy-realisable
 	$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json \
 		--out runs/policy-realisable --quiet || test $$? -eq 1
@@ -75,16 +80,16 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles; realisable also
 	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
 	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
 
-basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, realisable also RL+push; sebic/data/basins_*.json)
+basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/basins_*.json)
 	for p in paper realisable; do \
-		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,mpc,rl$$(test $$p = realisable && echo ,rl-push) \
+		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,mpc,rl,rl-push \
 			--samples 2000 --seed 0 \
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL, realisable also RL+push; sebic/data/robustness_*.json)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/robustness_*.json)
 	for p in paper realisable; do \
-		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,rl$$(test $$p = realisable && echo ,rl-push) \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
 	done
 

@@ -227,8 +227,9 @@ def test_rl_and_rl_push_name_the_profiles_own_policies() -> None:
     assert (rl.name, push.name) == ("RL", "RL+push")
     assert rl.meta["profile"] == push.meta["profile"] == "realisable"
     assert push.meta["phase"] == 4 and rl.meta["phase"] == 3
+    without = dataclasses.replace(profiles.load("paper"), push_policy="")
     with pytest.raises(FileNotFoundError, match="profile 'paper' ships no rl-push policy"):
-        profile_controllers(PAPER, ["rl-push"], GAIT)
+        profile_controllers(without, ["rl-push"], GAIT)
     with pytest.raises(ValueError, match="policy kind must be one of rl, rl-push"):
         real.policy_path("ppo")
 
