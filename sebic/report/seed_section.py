@@ -11,11 +11,20 @@ from collections.abc import Mapping
 from typing import Any
 
 from sebic.report.document import Document
-from sebic.report.seed_figures import LABELS, final_metrics_figure, iqm_curves_figure
+from sebic.report.seed_figures import final_metrics_figure, iqm_curves_figure
 from sebic.rl.seed_statistics import FINAL_METRICS, seed_statistics
 
 #: Bootstrap resamples of the report's intervals (rliable's default).
 REPORT_REPS = 50_000
+#: The table's metric names (plain text: a Markdown table cell holds no ``|``).
+TABLE_LABELS: dict[str, str] = {
+    "mean_return": "return per stride (phase 3's weights)",
+    "velocity_error": "speed error (v - v_ref) / v_ref",
+    "effort": "E_t (N s/m)",
+    "ground_friction_demand": "ground friction demand (ground force only)",
+    "strides_to_95": "strides to 95 % of the baseline's return",
+    "survival": "robustness survival rate",
+}
 
 
 def _fmt(metric: str, v: float | None) -> str:
@@ -46,7 +55,7 @@ def seed_table(aggregate: Mapping[str, Any]) -> str:
             continue
         values = ", ".join(_fmt(metric, v) for v in e.values)
         rows.append(
-            f"| {LABELS.get(metric, metric)} | {_fmt(metric, e.iqm)} | "
+            f"| {TABLE_LABELS.get(metric, metric)} | {_fmt(metric, e.iqm)} | "
             f"[{_fmt(metric, e.low)}, {_fmt(metric, e.high)}] | {values} |"
         )
     return "\n".join(rows)

@@ -62,7 +62,7 @@ def test_the_seed_section_tabulates_the_iqm_and_says_what_is_missing(tmp_path):
     add_seed_section(doc, {"paper": agg, "realisable": None})
     text = "\n".join(b for b in doc.blocks if isinstance(b, str))
     # five seeds: the IQM drops the lowest (0) and the highest (100) return: mean of 1, 2, 3
-    assert "| return per stride | 2.000 |" in text
+    assert "| return per stride (phase 3's weights) | 2.000 |" in text
     assert "| robustness survival rate | 40 % |" in text and "0 %, 20 %, 40 %, 60 %, 80 %" in text
     assert "10 to 50 min of training each" in text
     assert "**Not shipped:** `sebic/data/seeds_realisable.json`" in text
