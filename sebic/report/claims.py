@@ -80,7 +80,8 @@ DEFINITIONS: dict[str, str] = {
     "vanishing": (
         "the shipped robustness study (`robustness_PROFILE.json`): per push direction the controller that "
         "recovers in the fewest strides; yes if one recovers within the paper's count both ways, partly if one "
-        "recovers at all in at least one direction (the paper does not say which way it pushed), else no"
+        "recovers at all in at least one direction (the paper does not say which way it pushed), else no; a "
+        "winner whose own undisturbed gait needs more ground friction than the profile's limit is marked so"
     ),
     "constant": (
         "the shipped robustness study: per push direction whether any controller survives the constant push "
@@ -204,7 +205,9 @@ class ProfileEvidence:
     no policy shipped; ``policy_strides`` how many it walked); ``stance_t`` (n,) s and ``stance_grf`` (n,) BW
     the baseline's vertical ground force over the stance, uniformly sampled; ``speed`` (m/s),
     ``max_multiplier`` the open loop's largest |lambda| and ``closed_loop_radius`` the LQR closed loop's (None:
-    no LQR); ``robustness`` the shipped study (None: not shipped)."""
+    no LQR); ``robustness`` the shipped study (None: not shipped); ``controller_friction`` each evaluated
+    controller's largest undisturbed ground friction demand and ``friction_limit`` the profile's limit
+    (a push row names a winner whose own gait needs more)."""
 
     profile: str
     stance_fraction: float
@@ -218,6 +221,8 @@ class ProfileEvidence:
     max_multiplier: float
     closed_loop_radius: float | None
     robustness: RobustnessResults | None
+    controller_friction: dict[str, float] | None = None
+    friction_limit: float = math.inf
 
 
 def _within(value: float, target: float, tol: float) -> bool:
@@ -266,10 +271,22 @@ def _limit(results: RobustnessResults, controller: str, direction: int) -> float
     return None
 
 
-def push_verdict(results: RobustnessResults, key: str) -> tuple[str, str]:
-    """``(measured, verdict)`` of Table-3 row ``key`` (:data:`DEFINITIONS` ``vanishing``/``constant``)."""
+def push_verdict(
+    results: RobustnessResults,
+    key: str,
+    friction: dict[str, float] | None = None,
+    limit: float = math.inf,
+) -> tuple[str, str]:
+    """``(measured, verdict)`` of Table-3 row ``key`` (:data:`DEFINITIONS` ``vanishing``/``constant``);
+    a winner whose undisturbed ground friction demand (``friction``) exceeds ``limit`` is marked."""
     paper = PAPER_TABLE3[key]["recovery"]
     parts, good, some = [], 0, 0
+    friction = friction or {}
+
+    def slips(name: str) -> str:
+        mu = friction.get(name)
+        return "" if mu is None or mu <= limit + 1e-6 else f" (whose own gait needs ground friction {mu:.2f})"
+
     for direction, way in ((1, "+x"), (-1, "-x")):
         cases = _cases(results, key, direction)
         if not cases:
@@ -279,7 +296,7 @@ def push_verdict(results: RobustnessResults, key: str) -> tuple[str, str]:
             recovered = sorted((c for c in cases if c.recovery is not None), key=lambda c: c.recovery)
             if recovered:
                 best = recovered[0]
-                parts.append(f"{way}: {best.controller} in {best.recovery}")
+                parts.append(f"{way}: {best.controller} in {best.recovery}{slips(best.controller)}")
                 some += 1
                 good += best.recovery <= paper
             else:
@@ -291,7 +308,7 @@ def push_verdict(results: RobustnessResults, key: str) -> tuple[str, str]:
                 limits = {n: _limit(results, n, direction) for n in alive}
                 best = max(alive, key=lambda n: -1.0 if limits[n] is None else limits[n])
                 lim = limits[best]
-                parts.append(f"{way}: {best}" + ("" if lim is None else f" (to {100 * lim:.1f} % BW)"))
+                parts.append(f"{way}: {best}" + ("" if lim is None else f" (to {100 * lim:.1f} % BW)") + slips(best))
                 some += 1
                 good += 1
             else:
@@ -348,7 +365,7 @@ def claim_rows(evidence: ProfileEvidence) -> list[ClaimResult]:
         if e.robustness is None:
             out.append(ClaimResult(key, p, f"not shipped (`robustness_{p}.json`)", "n/a"))
         else:
-            out.append(ClaimResult(key, p, *push_verdict(e.robustness, key)))
+            out.append(ClaimResult(key, p, *push_verdict(e.robustness, key, e.controller_friction, e.friction_limit)))
     return out
 
 

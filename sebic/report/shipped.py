@@ -190,4 +190,6 @@ def evidence(art: ProfileArtefacts) -> ProfileEvidence:
         max_multiplier=g.max_multiplier,
         closed_loop_radius=closed_loop_radius(g),
         robustness=art.robustness,
+        controller_friction={n: ev.summary()["ground_friction_demand"] for n, ev in art.evaluations.items()},
+        friction_limit=art.profile.gait.max_friction,
     )

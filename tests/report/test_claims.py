@@ -96,6 +96,10 @@ def test_table3_verdict_takes_the_best_controller_and_flips_at_the_paper_count()
     assert push_verdict(slow, key)[1] == "partly"
     none = results({("LQR", 1): None, ("LQR", -1): None}, survived=False)
     assert push_verdict(none, key) == ("+x: none recovers (all fall); -x: none recovers (all fall)", "no")
+    # a winner whose own undisturbed gait needs more friction than the profile allows is marked
+    marked = push_verdict(ok, key, {"MPC": 0.9, "LQR": 0.8}, 0.8)
+    assert marked == ("+x: MPC in 10 (whose own gait needs ground friction 0.90); -x: LQR in 4", "yes")
+    assert push_verdict(ok, key, {"MPC": 0.9}) == push_verdict(ok, key)  # no limit, no mark
 
 
 def test_rows_say_not_shipped_without_a_robustness_study() -> None:
