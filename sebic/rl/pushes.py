@@ -150,26 +150,15 @@ def evaluate_under_pushes(
     v_ref: float,
     weights: RewardWeights,
     fixed_point: np.ndarray | None = None,
-    max_friction: float = math.inf,
-    friction: str = "contact",
 ) -> dict[str, dict[str, Any]]:
     """Run ``controller`` for ``strides`` strides from the gait's fixed point under each of
     :func:`evaluation_pushes`; per push name: ``strides`` run, ``return`` (summed under ``weights``),
     ``termination`` (``None`` if it survived) and ``mean_R_r`` (the recovery term's mean, towards
-    ``fixed_point``, by default the gait's); ``max_friction`` / ``friction`` as in
-    :func:`~sebic.control.evaluation.evaluate_controller`."""
+    ``fixed_point``, by default the gait's)."""
     out = {}
     for name, push in evaluation_pushes(gait.leg.body_weight):
         ev = evaluate_controller(
-            controller,
-            strides,
-            gait=gait,
-            v_ref=v_ref,
-            weights=weights,
-            disturbance=push,
-            fixed_point=fixed_point,
-            max_friction=max_friction,
-            friction=friction,
+            controller, strides, gait=gait, v_ref=v_ref, weights=weights, disturbance=push, fixed_point=fixed_point
         )
         out[name] = {
             "strides": ev.strides,

@@ -95,8 +95,8 @@ class _PhaseCallback(BaseCallback):
         self.plateau = False
         self._acc = [self._empty() for _ in range(config.n_envs)]
         self._next_check = self.config.patience
-        self.eval_every = config.push.eval_every if phase == PUSH_PHASE and config.push is not None else None
-        self.eval_every = self.eval_every or config.eval_every
+        push_every = config.push.eval_every if phase == PUSH_PHASE and config.push is not None else None
+        self.eval_every = push_every or config.eval_every
         self._next_eval = self.eval_every
 
     @staticmethod
@@ -150,25 +150,17 @@ class _PhaseCallback(BaseCallback):
     def evaluate(self) -> dict[str, Any]:
         """Run the deterministic policy from the fixed point; keep it if it is the phase's best so far."""
         controller = PolicyController(self.model.policy, self.gait.leg.actuation.bounds)
-        ev = evaluate_controller(
-            controller,
-            self.training.eval_strides,
-            gait=self.gait,
-            v_ref=self.training.env.v_ref,
-            weights=self.training.stage_weights(self.phase),
-            fixed_point=self.recovery_target,
-        )
+        run = {
+            "gait": self.gait,
+            "v_ref": self.training.env.v_ref,
+            "weights": self.training.stage_weights(self.phase),
+            "fixed_point": self.recovery_target,
+        }
+        ev = evaluate_controller(controller, self.training.eval_strides, **run)
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}
         score = float(np.sum(ev.returns))  # a fall scores its few strides only
         if self.phase == PUSH_PHASE:  # the push stage's policy is judged under pushes too
-            pushed = evaluate_under_pushes(
-                controller,
-                self.training.eval_strides,
-                gait=self.gait,
-                v_ref=self.training.env.v_ref,
-                weights=self.training.stage_weights(self.phase),
-                fixed_point=self.recovery_target,
-            )
+            pushed = evaluate_under_pushes(controller, self.training.eval_strides, **run)
             row["pushes"] = pushed
             score += sum(p["return"] for p in pushed.values())
             row["push_score"] = score
