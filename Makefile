@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline policy basins robustness seeds clean
+.PHONY: help install test lint format docs derive report bench baseline policy basins robustness seeds seeds-variants clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -98,6 +98,12 @@ seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<p
 		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --survival full $$(test $$profile = realisable && echo --warm-start sebic/data/gait_realisable_survey.json) --out runs/seeds-$$profile --quiet || test $$? -eq 1 || exit 1; \
 		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
 	done
+
+seeds-variants: $(STAMP) ## Train 5 seeds of the cold start (realisable) and of the partial failed-stride R_s (paper); ship sebic/data/seeds_<profile>_{cold,partial}.json
+	$(VENV)/bin/sebic train --profile realisable --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
+	$(VENV)/bin/sebic train --profile paper --config examples/train_partial_survival.toml --seeds 0-4 --survival full --out runs/seeds-paper-partial --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-paper-partial/seeds.json sebic/data/seeds_paper_partial.json
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

@@ -66,14 +66,16 @@ def score_stride(
     max_friction: float = math.inf,
     friction: str = "contact",
     fixed_point: np.ndarray | None = None,
+    failed_survival: str = "zero",
 ) -> ScoredStride:
     """Score ``result`` (the stride that started at ``progress``) and advance ``progress`` past it.
 
     The terms use the foot's distance before the stride and the gait's ``fixed_point`` (6,) for
-    R_r (:func:`~sebic.control.rewards.reward_terms`; ``None``: R_r = 0); non-finite stride lengths
+    R_r (:func:`~sebic.control.rewards.reward_terms`; ``None``: R_r = 0) and ``failed_survival``
+    for a failed stride's R_s (:data:`~sebic.control.rewards.FAILED_SURVIVAL`); non-finite stride lengths
     and times (a diverged stride) add nothing to the totals.
     """
-    terms = reward_terms(result, progress.distance, v_ref, fixed_point)
+    terms = reward_terms(result, progress.distance, v_ref, fixed_point, failed_survival)
     reward = total(terms, weights)
     progress.distance += result.stride_length if math.isfinite(result.stride_length) else 0.0
     progress.t += result.stride_time if math.isfinite(result.stride_time) else 0.0

@@ -196,13 +196,15 @@ def evaluate_controller(
     fixed_point: np.ndarray | None = None,
     max_friction: float = math.inf,
     friction: str = "contact",
+    failed_survival: str = "zero",
 ) -> PolicyEvaluation:
     """Run ``controller`` for ``strides`` strides from ``start`` (default: the gait's fixed point).
 
     ``disturbance`` (optional) pushes the hip, its times in seconds since the run's start; R_r
     measures the distance to ``fixed_point`` (6,), by default the gait's fixed point. A stride whose
     friction demand of kind ``friction`` exceeds ``max_friction`` ends the run (``"friction"``), as in
-    training's env (default: no limit).
+    training's env (default: no limit); ``failed_survival`` scores a failed stride's R_s as training's
+    env does (:data:`~sebic.control.rewards.FAILED_SURVIVAL`).
 
     Each stride is simulated on ``gait.leg`` (default gait: the shipped baseline) with the
     controller's action clipped to the leg's bounds, and scored by
@@ -227,7 +229,14 @@ def evaluate_controller(
         theta = bounds.clip(theta)
         result = leg.stride(s, theta, t0=progress.t, disturbance=disturbance)
         scored = score_stride(
-            result, progress, v_ref=v_ref, weights=w, fixed_point=target, max_friction=max_friction, friction=friction
+            result,
+            progress,
+            v_ref=v_ref,
+            weights=w,
+            fixed_point=target,
+            max_friction=max_friction,
+            friction=friction,
+            failed_survival=failed_survival,
         )
         s = np.asarray(result.impact_state, dtype=float).copy()
         thetas.append(theta)

@@ -8,7 +8,7 @@ term R_r, computed when it ends (the "Rewards" section of the design page, docs/
 term    value                                                 from :class:`~sebic.model.StrideResult`
 ======  ====================================================  ===========================================
 R_s     ``2 / (int f_v dt + 1)``, at most 2; 0 when the       ``int_hip_surface`` (N s), ``status``
-        stride is not ``ok``
+        stride is not ``ok`` (``failed_survival="zero"``)
 R_f     ``sign(stride length)``: +1, -1 (0 if exactly 0)      ``stride_length`` (m, foot displacement)
 R_v     ``-(v - v_ref)^2`` while ``x_foot <= 1 m``,            ``mean_velocity`` (m/s) and the foot's
         else ``exp(-(v - v_ref)^2)``, at most 1               world x at the stride's end (see below)
@@ -60,6 +60,10 @@ grow without bound, and ``2 / (int f_v dt + 1) -> 0`` is the limit of the paper'
 collapses onto the surface. (Before, a diverged stride that stopped early with little push scored the
 full R_s = 2, more than any ok stride with contact.) Its other terms are scored on its partial
 metrics like any other stride's; the environment ends the episode there, with no further penalty.
+``failed_survival="partial"`` keeps the rule sebic used before (and the paper's formula read
+literally): a failed stride earns ``2 / (int f_v dt + 1)`` of its partial integral. The policy shipped
+for the paper profile (``policy.pt``) was trained under it; training under ``"zero"`` is a different
+learning problem, not a different random draw of the same one (see docs/design.md).
 
 The total is a plain dot product, ``R_t = w . [R_s, R_f, R_v, R_e] + w_r R_r``
 (:func:`weighted_sum`), so re-weighting stored terms (:func:`total`) reproduces the environment's
@@ -79,6 +83,8 @@ from sebic.model import validation as check
 
 #: The paper's four term names.
 PAPER_TERMS: tuple[str, ...] = ("R_s", "R_f", "R_v", "R_e")
+#: How a failed stride's R_s is scored: ``"zero"`` (the default) or ``"partial"`` (its partial integral).
+FAILED_SURVIVAL: tuple[str, ...] = ("zero", "partial")
 #: Every term name, in the order of :class:`RewardWeights`' fields: the paper's and the recovery term.
 TERMS: tuple[str, ...] = (*PAPER_TERMS, "R_r")
 #: The paper's Table 2: phase -> ``(w_s, w_f, w_v, w_e)`` (``w_r = 0``).
@@ -150,23 +156,30 @@ def recovery_term(impact_state: np.ndarray, fixed_point: np.ndarray) -> float:
 
 
 def reward_terms(
-    stride: StrideResult, distance_before: float, v_ref: float, fixed_point: np.ndarray | None = None
+    stride: StrideResult,
+    distance_before: float,
+    v_ref: float,
+    fixed_point: np.ndarray | None = None,
+    failed_survival: str = "zero",
 ) -> dict[str, float]:
     """The reward terms of one stride (see the module docstring), as plain floats.
 
     ``distance_before`` (m) is the foot's world x at the stride's start, ``v_ref`` (m/s) the
-    reference speed, ``fixed_point`` (6,) the gait's fixed point ``s*`` of R_r (``None``: R_r = 0).
+    reference speed, ``fixed_point`` (6,) the gait's fixed point ``s*`` of R_r (``None``: R_r = 0),
+    ``failed_survival`` (one of :data:`FAILED_SURVIVAL`) the R_s of a stride that is not ``ok``.
     Returns ``{"R_s", "R_f", "R_v", "R_e", "R_r"}``.
     """
     if not isinstance(stride, StrideResult):
         raise ValueError(f"stride must be a StrideResult, got {type(stride).__name__}")
+    check.choice("reward_terms", "failed_survival", failed_survival, FAILED_SURVIVAL)
     distance_before = check.finite("reward_terms", "distance_before", distance_before)
     v_ref = check.finite("reward_terms", "v_ref", v_ref)
     length = _finite_or(stride.stride_length, 0.0)
     int_f_v = stride.int_hip_surface
     effort = stride.effort
     # A stride that is not ok has no meaningful hip-surface integral: R_s = 0, its collapse limit.
-    r_s = 2.0 / (int_f_v + 1.0) if stride.ok and math.isfinite(int_f_v) else 0.0
+    counted = stride.ok or failed_survival == "partial"
+    r_s = 2.0 / (int_f_v + 1.0) if counted and math.isfinite(int_f_v) else 0.0
     r_e = 2.0 / (effort + 1.0) if math.isfinite(effort) else 0.0
     r_f = float(np.sign(length))
     err2 = (_finite_or(stride.mean_velocity, 0.0) - v_ref) ** 2

@@ -182,7 +182,12 @@ def build_report(
         ("passive", lambda: add_passive_section(doc)),
         ("frontier", lambda: add_frontier_section(doc, {n: (a.frontier, a.gait) for n, a in arts().items()})),
         ("rl", lambda: _rl_steps(doc, state)),
-        ("seeds", lambda: add_seed_section(doc, {n: a.seeds for n, a in arts().items()})),
+        (
+            "seeds",
+            lambda: add_seed_section(
+                doc, {n: a.seeds for n, a in arts().items()}, {n: a.seed_variants for n, a in arts().items()}
+            ),
+        ),
         (
             "robustness",
             lambda: add_shipped_robustness(doc, {n: (a.robustness, a.profile.leg) for n, a in arts().items()}),

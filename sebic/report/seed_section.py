@@ -61,9 +61,48 @@ def seed_table(aggregate: Mapping[str, Any]) -> str:
     return "\n".join(rows)
 
 
-def add_seed_section(doc: Document, studies: Mapping[str, Mapping[str, Any] | None]) -> dict[str, float]:
+#: What each seed-study variant (:data:`sebic.report.shipped.SEED_VARIANTS`) changes, and its command.
+VARIANT_NOTES: dict[str, str] = {
+    "cold start": "TD3 from random weights (`--warm-start none`): no demonstrations, no cloning, 1,000 "
+    "random strides first, episodes around the profile's baseline",
+    "failed R_s partial": "the default training with a failed stride scored on its partial "
+    "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
+    "paper-profile policy was trained under; the default gives a failed stride R_s = 0",
+}
+
+
+def _cell(metric: str, e: Any, seeds: int) -> str:
+    if e is None or e.n == 0:
+        return "never reached" if metric == "strides_to_95" else "-"
+    cell = f"{_fmt(metric, e.iqm)} [{_fmt(metric, e.low)}, {_fmt(metric, e.high)}]"
+    return cell + (f" ({e.n} of {seeds} seeds reach it)" if metric == "strides_to_95" and e.n < seeds else "")
+
+
+def variant_table(configurations: Mapping[str, Mapping[str, Any]]) -> str:
+    """Markdown: per final metric, each configuration's IQM and 95 % interval over its seeds
+    (``configurations``: label -> seeds aggregate). A seed that never reaches 95 % of the baseline's
+    return is left out of that row's IQM, and the cell says how many did."""
+    stats = {
+        label: seed_statistics(a["summaries"], survival(a), reps=REPORT_REPS) for label, a in configurations.items()
+    }
+    labels = list(configurations)
+    rows = ["| metric | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
+    for metric in (*FINAL_METRICS, "survival"):
+        if all(stats[label].get(metric) is None for label in labels):
+            continue
+        cells = [_cell(metric, stats[label].get(metric), len(configurations[label]["summaries"])) for label in labels]
+        rows.append(f"| {TABLE_LABELS.get(metric, metric)} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def add_seed_section(
+    doc: Document,
+    studies: Mapping[str, Mapping[str, Any] | None],
+    variants: Mapping[str, Mapping[str, Mapping[str, Any]]] | None = None,
+) -> dict[str, float]:
     """Append the section: per profile (``studies``; None: not shipped) the statistics table, the
-    curves over seeds and the final metrics per seed."""
+    curves over seeds and the final metrics per seed, then the default configuration against each of
+    the profile's shipped ``variants`` (label -> aggregate, e.g. the cold start)."""
     t = time.perf_counter()
     doc.add(
         "## Training over seeds\n\n"
@@ -105,4 +144,17 @@ def add_seed_section(doc: Document, studies: Mapping[str, Mapping[str, Any] | No
             f"seed_finals_{profile}",
             f"Final policies over seeds, {profile} profile: IQM, 95 % interval and each seed.",
         )
+        others = dict((variants or {}).get(profile) or {})
+        if others:
+            notes = "; ".join(f"*{label}*: {VARIANT_NOTES.get(label, label)}" for label in others)
+            doc.add(
+                f"**{profile} profile, other configurations** over the same seeds ({notes}). The default is "
+                "the warm start above; the baseline return of *strides to 95 %* is each study's own "
+                f"(the default's: {_fmt('mean_return', aggregate.get('baseline_return'))}"
+                + "".join(
+                    f", {label}'s: {_fmt('mean_return', a.get('baseline_return'))}" for label, a in others.items()
+                )
+                + " per stride).\n\n"
+                + variant_table({"default (warm start)": aggregate, **others})
+            )
     return {"seed section": time.perf_counter() - t}

@@ -36,6 +36,12 @@ STUDY_FILES = {
     "basins": "basins_{profile}.json",
     "seeds": "seeds_{profile}.json",
 }
+#: Seed studies of other configurations than the default (``make seeds-variants``), beside
+#: ``seeds_PROFILE.json``: label -> file name.
+SEED_VARIANTS = {
+    "cold start": "seeds_{profile}_cold.json",
+    "failed R_s partial": "seeds_{profile}_partial.json",
+}
 
 
 def data_file(name: str) -> Path | None:
@@ -86,6 +92,18 @@ def load_seeds(profile: str) -> dict[str, Any] | None:
     return data
 
 
+def load_seed_variants(profile: str) -> dict[str, dict[str, Any]]:
+    """The shipped seed studies of ``profile``'s other configurations (:data:`SEED_VARIANTS`), by label."""
+    out = {}
+    for label, pattern in SEED_VARIANTS.items():
+        name = pattern.format(profile=profile)
+        data = _read(name)
+        if data is not None:
+            profiles.load(profile).check(data.get("profile"), f"sebic/data/{name}")
+            out[label] = data
+    return out
+
+
 def load_basins(profile: str) -> BasinResults | None:
     path = data_file(study_file("basins", profile))
     return None if path is None else BasinResults.load(path, profiles.load(profile))
@@ -108,6 +126,7 @@ class ProfileArtefacts:
     robustness: RobustnessResults | None = None
     basins: BasinResults | None = None
     seeds: dict[str, Any] | None = None
+    seed_variants: dict[str, dict[str, Any]] = field(default_factory=dict)
 
     @property
     def name(self) -> str:
@@ -151,6 +170,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         robustness=load_robustness(name),
         basins=load_basins(name),
         seeds=load_seeds(name),
+        seed_variants=load_seed_variants(name),
     )
 
 

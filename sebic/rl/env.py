@@ -19,7 +19,7 @@ import numpy as np
 from gymnasium import spaces
 
 from sebic.control.episode import FRICTION_MEASURES, EpisodeProgress, score_stride
-from sebic.control.rewards import RewardWeights
+from sebic.control.rewards import FAILED_SURVIVAL, RewardWeights
 from sebic.model import ACTION_NAMES, IMPACT_NAMES, STATE_SCALE, HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
@@ -64,6 +64,9 @@ class EnvConfig:
       exceeds this: the foot would slip on a ground of that friction coefficient. ``math.inf``
       (the paper's reward, the default) disables it; the realisable profile sets 0.8 on the ground's
       own force.
+    - ``failed_survival``: R_s of a stride that fails (:data:`~sebic.control.rewards.FAILED_SURVIVAL`):
+      ``"zero"`` (the default) or ``"partial"``, its partial ``2 / (int f_v dt + 1)``, the rule the
+      shipped paper-profile policy was trained under.
     - ``visited_capacity``: the number of most recent visited impact states kept for
       ``reset_mode="visited"`` (a ring buffer, allocated up front). ``max_strides`` is at most
       :data:`MAX_EPISODE_STRIDES`, ``visited_capacity`` at most :data:`MAX_VISITED_CAPACITY`.
@@ -84,6 +87,7 @@ class EnvConfig:
     f_v_limit: float = 5.0
     max_friction: float = math.inf
     friction: str = "contact"
+    failed_survival: str = "zero"
     visited_capacity: int = 10_000
     observation: str = "impact"
     disturbance: HipDisturbance | None = None
@@ -109,6 +113,7 @@ class EnvConfig:
         mu = check.real("EnvConfig", "max_friction", self.max_friction, low=0.0, high=math.inf, high_open=False)
         object.__setattr__(self, "max_friction", mu)
         check.choice("EnvConfig", "friction", self.friction, FRICTION_MEASURES)
+        check.choice("EnvConfig", "failed_survival", self.failed_survival, FAILED_SURVIVAL)
         check.choice("EnvConfig", "observation", self.observation, OBSERVATIONS)
         if self.disturbance is not None and not isinstance(self.disturbance, HipDisturbance):
             raise ValueError(f"EnvConfig.disturbance must be a HipDisturbance, got {type(self.disturbance).__name__}")
@@ -158,6 +163,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``f_v_limit``         5.0                     N s of hip-surface push that ends an episode
     ``max_friction``      inf                     friction demand that ends an episode (a slip)
     ``friction``          ``"contact"``           which demand: ``"contact"`` or ``"ground"``
+    ``failed_survival``   ``"zero"``              R_s of a failed stride: ``"zero"`` or ``"partial"``
     ``visited_capacity``  10000                   visited impact states kept for resets
     ``disturbance``       None                    a hip push (:class:`~sebic.model.HipDisturbance`)
     ``pushes``            None                    a random push per episode (:class:`~sebic.rl.pushes.PushDistribution`)
@@ -170,7 +176,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     - v0: one step per stride; 6-D impact-state observation; rewards of the paper's Table 2;
       the optional friction termination (``max_friction``, off by default) added within v0, since
       the default episode is unchanged; so were the recovery term ``R_r`` (weight 0 unless set)
-      and the optional random pushes (``pushes``, off by default).
+      and the optional random pushes (``pushes``, off by default), and ``failed_survival``
+      (its default ``"zero"`` changed a failed stride's R_s within v0; ``"partial"`` restores it).
 
     **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
 
@@ -424,6 +431,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             max_friction=self.friction_limit,
             friction=cfg.friction,
             fixed_point=self._recovery_target,
+            failed_survival=cfg.failed_survival,
         )
         terms, reward, termination = scored.terms, scored.reward, scored.termination
         terminated = scored.terminated

@@ -150,6 +150,7 @@ def evaluate_under_pushes(
     v_ref: float,
     weights: RewardWeights,
     fixed_point: np.ndarray | None = None,
+    failed_survival: str = "zero",
 ) -> dict[str, dict[str, Any]]:
     """Run ``controller`` for ``strides`` strides from the gait's fixed point under each of
     :func:`evaluation_pushes`; per push name: ``strides`` run, ``return`` (summed under ``weights``),
@@ -158,7 +159,14 @@ def evaluate_under_pushes(
     out = {}
     for name, push in evaluation_pushes(gait.leg.body_weight):
         ev = evaluate_controller(
-            controller, strides, gait=gait, v_ref=v_ref, weights=weights, disturbance=push, fixed_point=fixed_point
+            controller,
+            strides,
+            gait=gait,
+            v_ref=v_ref,
+            weights=weights,
+            disturbance=push,
+            fixed_point=fixed_point,
+            failed_survival=failed_survival,
         )
         out[name] = {
             "strides": ev.strides,

@@ -155,6 +155,7 @@ class _PhaseCallback(BaseCallback):
             "v_ref": self.training.env.v_ref,
             "weights": self.training.stage_weights(self.phase),
             "fixed_point": self.recovery_target,
+            "failed_survival": self.training.env.failed_survival,
         }
         ev = evaluate_controller(controller, self.training.eval_strides, **run)
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}

@@ -113,3 +113,15 @@ def test_profile_targets_read_the_profiles_limits():
     assert not ev.targets(narrow)["force-bearing stance 30%-35% on every stride"]
     # the paper profile sets no limit: only the three walking targets
     assert len(ev.targets(profiles.load("paper").gait)) == 3
+
+
+def test_failed_survival_reaches_the_evaluation_of_a_failing_controller(gait):
+    """No pulse (A_x = A_y = 0): the stance never ends; its R_s follows the rule it is scored under."""
+    theta = gait.theta.copy()
+    theta[:2] = 0.0
+    zero = evaluate_controller(OpenLoop(theta), 5, gait=gait)
+    partial = evaluate_controller(OpenLoop(theta), 5, gait=gait, failed_survival="partial")
+    assert zero.termination == partial.termination == "no_liftoff" and zero.strides == partial.strides == 1
+    r_s = TERMS.index("R_s")
+    assert zero.terms[0, r_s] == 0.0 and 0.0 < partial.terms[0, r_s] <= 2.0
+    assert partial.returns[0] - zero.returns[0] == pytest.approx(partial.terms[0, r_s])

@@ -54,3 +54,24 @@ def test_friction_limit_ends_the_episode_as_a_slip(friction: str, ground: float,
     assert score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3).termination == ""
     with pytest.raises(ValueError, match="friction must be one of"):
         score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, max_friction=0.8, friction="static")
+
+
+@pytest.mark.parametrize("status", [Status.FELL, Status.DIVERGED, Status.NO_LIFTOFF, Status.TIMEOUT])
+def test_partial_rule_scores_a_failed_stride_on_its_partial_integral(status: Status) -> None:
+    failed = _stride(status=status, int_hip_surface=0.25)
+    assert reward_terms(failed, 0.0, 1.5, failed_survival="partial")["R_s"] == pytest.approx(2 / 1.25)
+    assert (
+        reward_terms(_stride(status=status, int_hip_surface=math.nan), 0.0, 1.5, failed_survival="partial")["R_s"]
+        == 0.0
+    )
+    scored = score_stride(failed, EpisodeProgress(), v_ref=1.5, weights=1, failed_survival="partial")
+    # phase 1 weights R_s + R_f: 1.6 + 1; the stride still ends the episode
+    assert scored.termination == "status" and scored.reward == pytest.approx(2 / 1.25 + 1.0)
+    # an ok stride is scored alike under both rules
+    ok = _stride()
+    assert reward_terms(ok, 0.0, 1.5, failed_survival="partial") == reward_terms(ok, 0.0, 1.5)
+
+
+def test_unknown_failed_survival_rule_is_named() -> None:
+    with pytest.raises(ValueError, match="failed_survival must be one of \\['zero', 'partial'\\]"):
+        reward_terms(_stride(), 0.0, 1.5, failed_survival="half")

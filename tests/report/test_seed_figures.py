@@ -66,3 +66,23 @@ def test_the_seed_section_tabulates_the_iqm_and_says_what_is_missing(tmp_path):
     assert "| robustness survival rate | 40 % |" in text and "0 %, 20 %, 40 %, 60 %, 80 %" in text
     assert "10 to 50 min of training each" in text
     assert "**Not shipped:** `sebic/data/seeds_realisable.json`" in text
+
+
+def test_the_variant_table_sets_each_configuration_beside_the_default():
+    from sebic.report.seed_section import variant_table
+
+    warm, cold = _aggregate(0.0), _aggregate(10.0)
+    for s in warm["summaries"]:
+        s["final"]["strides_to_95"] = 20_000.0 + 1000 * s["seed"]
+    for s in cold["summaries"]:  # seeds 0 and 1 never reach the target
+        s["final"]["strides_to_95"] = None if s["seed"] < 2 else 50_000.0 * s["seed"]
+    text = variant_table({"default (warm start)": warm, "cold start": cold})
+    lines = text.splitlines()
+    assert lines[0] == "| metric | default (warm start) | cold start |"
+    # four seeds: the IQM is the mean of the middle two (returns 1, 2 and 11, 12)
+    row = next(ln for ln in lines if ln.startswith("| return per stride"))
+    assert "| 1.500 [" in row and "| 11.500 [" in row
+    # strides: warm's middle two 21,000 and 22,000; cold's two finite values 100,000 and 150,000
+    row = next(ln for ln in lines if ln.startswith("| strides to 95 %"))
+    assert "21,500 [" in row and "125,000 [" in row and "(2 of 4 seeds reach it)" in row
+    assert row.count("seeds reach it") == 1

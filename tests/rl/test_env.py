@@ -256,6 +256,22 @@ def test_terminates_on_a_stride_that_does_not_lift_off(gait):
         env.step(env.baseline_action)
 
 
+def test_failed_survival_reaches_the_reward_of_a_failed_stride(gait):
+    """The same failing stride: R_s = 0 by default, its partial 2 / (int f_v dt + 1) under "partial"."""
+    infos = {}
+    for rule in ("zero", "partial"):
+        env = make(gait, EnvConfig(failed_survival=rule, reset_noise=(0.0,) * 6))
+        env.reset(seed=0)
+        _, reward, terminated, _, infos[rule] = env.step(NO_PUSH)
+        assert terminated and reward == pytest.approx(infos[rule]["R_s"] + infos[rule]["R_f"], rel=1e-15)
+    zero, partial = infos["zero"], infos["partial"]
+    assert zero["int_hip_surface"] == partial["int_hip_surface"] and math.isfinite(partial["int_hip_surface"])
+    assert zero["R_s"] == 0.0 and partial["R_s"] == pytest.approx(2 / (partial["int_hip_surface"] + 1))
+    assert partial["R_s"] > 0.0
+    with pytest.raises(ValueError, match="EnvConfig.failed_survival must be one of"):
+        EnvConfig(failed_survival="none")
+
+
 def test_terminates_when_the_hip_surface_carries_the_leg(gait):
     env = make(gait, EnvConfig(f_v_limit=1.0, reset_noise=(0.0,) * 6))
     env.reset(seed=0)

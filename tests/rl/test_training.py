@@ -245,3 +245,19 @@ def test_updates_per_step_sets_the_gradient_steps_per_batched_step():
     assert differ
     with pytest.raises(ValueError, match="updates_per_step"):
         TrainingConfig(updates_per_step=0)
+
+
+def test_the_partial_survival_example_is_the_default_config_but_for_that_rule():
+    """examples/train_partial_survival.toml changes the failed-stride R_s rule and nothing else."""
+    from pathlib import Path
+
+    from sebic import profiles
+    from sebic.model import serialisation
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "train_partial_survival.toml"
+    example = serialisation.load(TrainingConfig, path)
+    default = TrainingConfig()
+    assert example.env.failed_survival == "partial" and default.env.failed_survival == "zero"
+    assert dataclasses.replace(example, env=dataclasses.replace(example.env, failed_survival="zero")) == default
+    paper = profiles.load("paper")
+    assert example.for_profile(paper).env.failed_survival == "partial"
