@@ -56,13 +56,16 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
 
 policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also extended by the push stage) and their training logs (sebic/data/policy*, training_*.json)
-	rm -rf runs/policy runs/policy-cold
-	$(VENV)/bin/sebic train --out runs/policy --quiet || test $$? -eq 1
-	$(VENV)/bin/sebic train --out runs/policy-cold --warm-start none --quiet || test $$? -eq 1
+	# The paper profile's policy.pt and its warm/cold logs were trained with a failed stride's partial R_s
+	# (examples/train_partial_survival.toml); its push-trained policy extends a default run (R_s = 0).
+	rm -rf runs/policy runs/policy-cold runs/policy-default
+	$(VENV)/bin/sebic train --config examples/train_partial_survival.toml --out runs/policy --quiet || test $$? -eq 1
+	$(VENV)/bin/sebic train --config examples/train_partial_survival.toml --out runs/policy-cold --warm-start none --quiet || test $$? -eq 1
 	cp runs/policy/policy.pt runs/policy/policy.json sebic/data/
 	cp runs/policy/training.json sebic/data/training_warm.json
 	cp runs/policy-cold/training.json sebic/data/training_cold.json
-	rm -rf runs/policy-push && cp -r runs/policy runs/policy-push
+	$(VENV)/bin/sebic train --out runs/policy-default --quiet || test $$? -eq 1
+	rm -rf runs/policy-push && cp -r runs/policy-default runs/policy-push
 	$(VENV)/bin/sebic train --push --out runs/policy-push --quiet || test $$? -eq 1
 	cp runs/policy-push/policy.pt sebic/data/policy_push.pt
 	cp runs/policy-push/policy.json sebic/data/policy_push.json

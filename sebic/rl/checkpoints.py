@@ -77,6 +77,18 @@ def _differences(a: Any, b: Any, where: str = "") -> list[str]:
     return [] if a == b else [where or "<root>"]
 
 
+_ABSENT = object()
+
+
+def _lookup(data: Any, dotted: str) -> Any:
+    """``data``'s entry at the dotted path ``a.b.c`` (as :func:`_differences` names it), or ``_ABSENT``."""
+    for key in dotted.split("."):
+        if not isinstance(data, dict) or key not in data:
+            return _ABSENT
+        data = data[key]
+    return data
+
+
 def write_atomically(path: Path, text: str) -> None:
     """Write ``text`` to ``path`` through a temporary file in the same folder and ``os.replace``:
     a reader sees the old file or the whole new one, never a partial one."""
@@ -129,9 +141,16 @@ class RunDirectory:
                     # Phases 1-3 do not depend on the push stage: a finished run may gain it.
                     write_atomically(stored, json.dumps(identity, indent=2) + "\n")
                 elif diff:
+                    older = [d for d in diff if _lookup(previous, d) is _ABSENT]
+                    hint = (
+                        f"; {', '.join(older)} did not exist when it was trained: add the value it was "
+                        "trained with to its config.json to resume it"
+                        if older
+                        else ""
+                    )
                     raise ValueError(
                         f"{self.path} holds a run with a different configuration (differs in: "
-                        f"{', '.join(diff[:6])}); use another out_dir or delete it"
+                        f"{', '.join(diff[:6])}); use another out_dir or delete it{hint}"
                     )
             else:
                 write_atomically(stored, json.dumps(identity, indent=2) + "\n")

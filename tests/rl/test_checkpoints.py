@@ -73,3 +73,19 @@ def test_a_run_directory_refuses_a_different_config(tmp_path):
         train_phases(dataclasses.replace(cfg, seed=5), out_dir=tmp_path)
     with pytest.raises(ValueError, match="phases"):
         train_phases(cfg, phases=(3, 1), out_dir=tmp_path)
+
+
+def test_a_run_from_before_a_config_field_is_refused_with_a_hint(tmp_path):
+    """A stored config without a field today's config has (an older sebic's run): refused, the field named,
+    and resumable once the value it was trained with is written in."""
+    cfg = tiny_config(caps=(30, 30, 30))
+    train_phases(cfg, phases=(1,), out_dir=tmp_path)
+    stored = tmp_path / "config.json"
+    data = json.loads(stored.read_text())
+    del data["config"]["env"]["failed_survival"]
+    stored.write_text(json.dumps(data))
+    with pytest.raises(ValueError, match=r"config\.env\.failed_survival did not exist when it was trained"):
+        train_phases(cfg, out_dir=tmp_path)
+    data["config"]["env"]["failed_survival"] = "zero"
+    stored.write_text(json.dumps(data))
+    assert [p.phase for p in train_phases(cfg, out_dir=tmp_path).phases] == [1, 2, 3]
