@@ -86,3 +86,16 @@ def test_the_variant_table_sets_each_configuration_beside_the_default():
     row = next(ln for ln in lines if ln.startswith("| strides to 95 %"))
     assert "21,500 [" in row and "125,000 [" in row and "(2 of 4 seeds reach it)" in row
     assert row.count("seeds reach it") == 1
+
+
+def test_the_shipped_seed_variants_load_by_label_and_refuse_another_profile(monkeypatch):
+    from sebic.report import shipped
+
+    cold = shipped.load_seed_variants("realisable")["cold start"]
+    assert cold["profile"] == "realisable" and [s["seed"] for s in cold["summaries"]] == [0, 1, 2, 3, 4]
+    assert all(s["demo_strides"] == 0 for s in cold["summaries"])  # a cold start has no demonstrations
+    default = shipped.load_seeds("realisable")
+    assert all(s["demo_strides"] == 20_000 for s in default["summaries"])
+    monkeypatch.setattr(shipped, "_read", lambda name: {"profile": "paper", "summaries": []})
+    with pytest.raises(ValueError, match="seeds_realisable_cold.json belongs to profile 'paper'"):
+        shipped.load_seed_variants("realisable")
