@@ -99,3 +99,16 @@ def test_the_shipped_seed_variants_load_by_label_and_refuse_another_profile(monk
     monkeypatch.setattr(shipped, "_read", lambda name: {"profile": "paper", "summaries": []})
     with pytest.raises(ValueError, match="seeds_realisable_cold.json belongs to profile 'paper'"):
         shipped.load_seed_variants("realisable")
+
+
+def test_seed_0_of_the_partial_rule_study_is_the_shipped_paper_policy():
+    """policy.pt was trained under the partial failed-stride R_s: that study's seed 0 ends on it."""
+    from sebic.report import shipped
+
+    partial = shipped.load_seed_variants("paper")["failed R_s partial"]
+    assert partial["config"]["env"]["failed_survival"] == "partial"
+    seed0 = next(s for s in partial["summaries"] if s["seed"] == 0)["final"]
+    policy = json.loads(shipped.data_file("policy.json").read_text())
+    assert (seed0["phase"], seed0["end"]) == (policy["phase"], policy["end"])
+    for key in ("mean_velocity", "effort", "friction_demand", "mean_return"):
+        assert seed0[key] == policy["evaluation"][key]
