@@ -102,9 +102,11 @@ seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<p
 		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
 	done
 
-seeds-variants: $(STAMP) ## Train 5 seeds of the cold start (realisable) and of the partial failed-stride R_s (paper); ship sebic/data/seeds_<profile>_{cold,partial}.json
+seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 4 paper seeds) and 5 paper seeds of the partial failed-stride R_s; ship sebic/data/seeds_<profile>_{cold,partial}.json
 	$(VENV)/bin/sebic train --profile realisable --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
+	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-3 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-paper-cold/seeds.json sebic/data/seeds_paper_cold.json
 	$(VENV)/bin/sebic train --profile paper --config examples/train_partial_survival.toml --seeds 0-4 --survival full --out runs/seeds-paper-partial --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-paper-partial/seeds.json sebic/data/seeds_paper_partial.json
 
