@@ -86,22 +86,21 @@ def load_robustness(profile: str) -> RobustnessResults | None:
 def load_seeds(profile: str) -> dict[str, Any] | None:
     """The shipped multi-seed training of ``profile`` (``seeds.json`` of ``sebic train --seeds``;
     ``ValueError`` if it belongs to another profile)."""
-    data = _read(study_file("seeds", profile))
+    return _read_for(study_file("seeds", profile), profile)
+
+
+def _read_for(name: str, profile: str) -> dict[str, Any] | None:
+    """``sebic/data/<name>`` as JSON (None if not shipped), refused if it records another profile."""
+    data = _read(name)
     if data is not None:
-        profiles.load(profile).check(data.get("profile"), f"sebic/data/{study_file('seeds', profile)}")
+        profiles.load(profile).check(data.get("profile"), f"sebic/data/{name}")
     return data
 
 
 def load_seed_variants(profile: str) -> dict[str, dict[str, Any]]:
     """The shipped seed studies of ``profile``'s other configurations (:data:`SEED_VARIANTS`), by label."""
-    out = {}
-    for label, pattern in SEED_VARIANTS.items():
-        name = pattern.format(profile=profile)
-        data = _read(name)
-        if data is not None:
-            profiles.load(profile).check(data.get("profile"), f"sebic/data/{name}")
-            out[label] = data
-    return out
+    studies = {label: _read_for(pattern.format(profile=profile), profile) for label, pattern in SEED_VARIANTS.items()}
+    return {label: data for label, data in studies.items() if data is not None}
 
 
 def load_basins(profile: str) -> BasinResults | None:
