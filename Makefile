@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline policy basins robustness seeds seeds-variants clean
+.PHONY: help install test lint format docs derive report bench baseline encoders policy basins robustness seeds seeds-variants clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -54,6 +54,11 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
+
+encoders: $(STAMP) ## Retrain the shipped state encoders (sebic/data/encoder_<profile>.pt; the realisable one around the gait its policies train on)
+	$(VENV)/bin/sebic encoder --profile paper --out sebic/data/encoder_paper.pt
+	$(VENV)/bin/sebic encoder --profile realisable --gait sebic/data/gait_realisable_survey.json \
+		--out sebic/data/encoder_realisable.pt
 
 policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also extended by the push stage) and their training logs (sebic/data/policy*, training_*.json)
 	# The paper profile's policy.pt and its warm/cold logs were trained with a failed stride's partial R_s

@@ -116,7 +116,9 @@ class GaitSpec:
 class Profile:
     """A named configuration: ``name``, ``description``, the model ``leg``, the ``gait`` it walks,
     and the package resources (file names in ``sebic/data``; empty: none shipped yet) of its
-    ``baseline`` gait, its ``policy`` and its ``push_policy`` (trained on with the push stage)."""
+    ``baseline`` gait, its ``policy``, its ``push_policy`` (trained on with the push stage) and its
+    state ``encoder`` (the 6-3-6 autoencoder of :mod:`sebic.rl.encoder`, trained on states around the
+    gait its policy trains on)."""
 
     name: str
     description: str = ""
@@ -125,11 +127,12 @@ class Profile:
     baseline: str = ""
     policy: str = ""
     push_policy: str = ""
+    encoder: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip() or self.name != self.name.strip():
             raise ValueError(f"Profile.name must be a non-empty name without surrounding spaces, got {self.name!r}")
-        for key in ("description", "baseline", "policy", "push_policy"):
+        for key in ("description", "baseline", "policy", "push_policy", "encoder"):
             if not isinstance(getattr(self, key), str):
                 raise ValueError(f"Profile.{key} must be a string, got {getattr(self, key)!r}")
         if not isinstance(self.leg, Leg):
@@ -157,6 +160,14 @@ class Profile:
                 f"profile {self.name!r} ships no {kind} policy yet (train one: sebic train --profile {self.name}{push})"
             )
         return Path(str(resources.files("sebic").joinpath("data", name)))
+
+    def encoder_path(self) -> Path:
+        """The shipped state encoder file of this profile (``FileNotFoundError`` if none is shipped)."""
+        if not self.encoder:
+            raise FileNotFoundError(
+                f"profile {self.name!r} ships no state encoder (train one: sebic encoder --profile {self.name})"
+            )
+        return Path(str(resources.files("sebic").joinpath("data", self.encoder)))
 
     def baseline_gait(self) -> Gait:
         """The shipped baseline gait of this profile (``ValueError`` if none is shipped)."""

@@ -162,6 +162,15 @@ CASES: list[tuple[str, list[str], str]] = [
         [*ROB, "--profile", "realisable", "--policy", str(SHIPPED_POLICY)],
         "belongs to profile 'paper'",
     ),
+    # encoder: options, --gait, --out (a .pt file)
+    ("encoder-states", ["encoder", "--states", "5", "--out", "{ws}/e.pt"], "--states"),
+    ("encoder-seed", ["encoder", "--seed", "-1", "--out", "{ws}/e.pt"], "--seed"),
+    ("encoder-epochs", ["encoder", "--epochs", "0", "--out", "{ws}/e.pt"], "--epochs"),
+    ("encoder-profile-unknown", ["encoder", "--profile", "fastest", "--out", "{ws}/e.pt"], "--profile"),
+    ("encoder-out-suffix", ["encoder", "--out", "{ws}/e.json"], "e.json"),
+    ("encoder-out-under-file", ["encoder", "--out", "{ws}/file/e.pt"], "file/e.pt"),
+    *_files(["encoder", "--out", "{ws}/e.pt"], "--gait", names=BAD_FILES),
+    ("encoder-gait-other-profile", ["encoder", "--profile", "realisable", "--gait", "{ws}/paper_gait.json"], "paper"),
     # basins: --controllers, options, --out
     ("basins-controller-unknown", [*BAS, "--controllers", "open-loop,frobnicator"], "frobnicator"),
     ("basins-controller-empty", [*BAS, "--controllers", "lqr,"], "--controllers"),

@@ -156,3 +156,45 @@ def test_train_encoder_feeds_the_networks_the_code_and_refuses_a_file_that_is_no
     assert isinstance(features, EncodedImpactState) and features.features_dim == 3
     assert policy.meta["training"]["config"]["encoder"] == str(tmp_path / "encoder.pt")
     assert isinstance(StateEncoder.load(tmp_path / "encoder.pt"), StateEncoder)
+
+
+def test_encoder_command_writes_a_profile_tagged_encoder_that_train_accepts_only_for_its_profile(tmp_path):
+    """sebic encoder: the file records its profile and the held-out report; train refuses it on another profile."""
+    from sebic.rl.encoder import StateEncoder
+
+    out = tmp_path / "enc.pt"
+    made = runner.invoke(app, ["encoder", "--states", "60", "--epochs", "3", "--seed", "1", "--out", str(out)])
+    assert made.exit_code == 0, made.output
+    encoder = StateEncoder.load(out)
+    assert encoder.profile == "paper" and encoder.report is not None
+    assert encoder.report.n_train == 42 and encoder.report.n_eval == 18 and encoder.report.seed == 1
+    assert f"wrote {out}" in made.output
+    config = serialisation.dump(tiny_config(caps=(20, 20, 20)), tmp_path / "tiny.toml")
+    refused = runner.invoke(
+        app,
+        ["train", "--config", str(config), "--quiet", "--phases", "1", "--profile", "realisable"]
+        + ["--encoder", str(out), "--out", str(tmp_path / "refused")],
+    )
+    assert refused.exit_code == 2
+    assert "trained on profile 'paper' states, not on the gait's 'realisable'" in refused.output
+    assert not (tmp_path / "refused").exists()
+
+
+@pytest.mark.parametrize(
+    ("args", "message"),
+    [
+        (["--out", "enc.json"], "--out must be a .pt file"),
+        (["--states", "5"], "--states must be an integer >= 10"),
+        (["--epochs", "0"], "--epochs must be an integer >= 1"),
+        (["--profile", "realisable", "--gait", "sebic/data/baseline.json"], "belongs to profile 'paper'"),
+    ],
+)
+def test_encoder_command_refuses_bad_options_and_writes_nothing(tmp_path, monkeypatch, args, message):
+    from importlib import resources
+
+    data = resources.files("sebic").joinpath("data")
+    args = [a.replace("sebic/data/", f"{data}/") for a in args]
+    monkeypatch.chdir(tmp_path)
+    result = runner.invoke(app, ["encoder", "--out", "enc.pt", *args])
+    assert result.exit_code == 2 and message in result.output, result.output
+    assert list(tmp_path.iterdir()) == []

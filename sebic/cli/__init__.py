@@ -11,8 +11,16 @@ they were. Outputs go through :mod:`sebic.outputs`: complete or absent.
 """
 
 from sebic.cli import model_commands  # noqa: I001  (registration order = the order of `sebic --help`)
-from sebic.cli import gait_commands, learning_commands, study_commands
+from sebic.cli import gait_commands, learning_commands, encoder_commands, study_commands
 from sebic.cli import basin_commands
 from sebic.cli.app import app
 
-__all__ = ["app", "basin_commands", "gait_commands", "learning_commands", "model_commands", "study_commands"]
+__all__ = [
+    "app",
+    "basin_commands",
+    "encoder_commands",
+    "gait_commands",
+    "learning_commands",
+    "model_commands",
+    "study_commands",
+]

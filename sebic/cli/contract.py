@@ -149,3 +149,23 @@ def load_profile(spec: str):  # -> sebic.profiles.Profile (imported when run: it
 
     with reading("--profile"):
         return profiles.load(spec)
+
+
+def read_gait(path: Path, option: str):  # -> sebic.optim.Gait (imported when run: it loads CasADi)
+    """An ok :class:`sebic.optim.Gait` with a fixed point and an LQR gain from ``path``; exit 2 otherwise."""
+    from sebic.optim import Gait
+
+    what = f"{option} {path}"
+    readable_file(path, option)
+    with reading(what):
+        data = json.loads(path.read_text())
+        if not isinstance(data, dict):
+            raise ValueError(f"not a gait file: the top level is a JSON {type(data).__name__}, not an object")
+        gait = Gait.load(path)
+        if not gait.ok:
+            raise ValueError(f"the gait is not ok ({gait.message})")
+        for name, shape in (("impact_state", (6,)), ("theta", (6,)), ("lqr_gain", (6, 6))):
+            value = getattr(gait, name)
+            if value is None or value.shape != shape:
+                raise ValueError(f"{name!r} must be an array of shape {shape}, got {value!r}")
+    return gait

@@ -15,6 +15,7 @@ from sebic.cli.contract import (
     command_contract,
     load_profile,
     positive_option,
+    read_gait,
     readable_file,
     reading,
     writing,
@@ -85,11 +86,11 @@ def train(
         typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
     ] = None,
     encoder: Annotated[
-        Path | None,
+        str | None,
         typer.Option(
             "--encoder",
-            help="A saved state encoder (.pt, sebic.rl.encoder.StateEncoder): the networks see its 3-D code "
-            "of the impact state (the paper's input) instead of the 6-D normalised state.",
+            help="A saved state encoder (.pt, from sebic encoder) or 'shipped' (the profile's): the networks see "
+            "its 3-D code of the impact state (the paper's input) instead of the 6-D normalised state.",
         ),
     ] = None,
     push: Annotated[
@@ -139,8 +140,6 @@ def train(
             cfg = dataclasses.replace(cfg, seed=seed)
         if push and cfg.push is None:
             cfg = dataclasses.replace(cfg, push=PushStage())
-        if encoder is not None:
-            cfg = dataclasses.replace(cfg, encoder=str(readable_file(encoder, "--encoder")))
         if strides is not None:
             if strides < 1:
                 raise ValueError(f"--strides must be a positive integer, got {strides}")
@@ -153,13 +152,17 @@ def train(
         phase_list = None if phases is None else _parse_phases(phases)
     prof = load_profile(profile)
     cfg = cfg.for_profile(prof)
+    if encoder is not None:
+        with reading("--encoder"):
+            path = prof.encoder_path() if encoder == "shipped" else readable_file(Path(encoder), "--encoder")
+            cfg = dataclasses.replace(cfg, encoder=str(path))
     if warm_start in ("none", "baseline"):
         with reading("--profile"):
             gait = prof.baseline_gait()
         if warm_start == "none":
             cfg = dataclasses.replace(cfg, warm_start=None)
     else:
-        gait = _read_gait(Path(warm_start), "--warm-start")
+        gait = read_gait(Path(warm_start), "--warm-start")
         with reading("--warm-start"):
             prof.check(gait.profile, f"gait {warm_start}")
     # a bad phase list or config the trainer refuses, a run directory it cannot resume from
@@ -259,26 +262,6 @@ def _parse_phases(text: str) -> tuple[int, ...]:
     if not phases:
         raise ValueError("--phases is empty")
     return phases
-
-
-def _read_gait(path: Path, option: str):
-    """An ok :class:`sebic.optim.Gait` with a fixed point and an LQR gain from ``path``; exit 2 otherwise."""
-    from sebic.optim import Gait
-
-    what = f"{option} {path}"
-    readable_file(path, option)
-    with reading(what):
-        data = json.loads(path.read_text())
-        if not isinstance(data, dict):
-            raise ValueError(f"not a gait file: the top level is a JSON {type(data).__name__}, not an object")
-        gait = Gait.load(path)
-        if not gait.ok:
-            raise ValueError(f"the gait is not ok ({gait.message})")
-        for name, shape in (("impact_state", (6,)), ("theta", (6,)), ("lqr_gain", (6, 6))):
-            value = getattr(gait, name)
-            if value is None or value.shape != shape:
-                raise ValueError(f"{name!r} must be an array of shape {shape}, got {value!r}")
-    return gait
 
 
 def _term_getter(term: str):

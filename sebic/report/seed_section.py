@@ -7,7 +7,7 @@ from __future__ import annotations
 
 import math
 import time
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from typing import Any
 
 from sebic.report.document import Document
@@ -65,6 +65,12 @@ def seed_table(aggregate: Mapping[str, Any]) -> str:
 VARIANT_NOTES: dict[str, str] = {
     "cold start": "TD3 from random weights (`--warm-start none`): no demonstrations, no cloning, 1,000 "
     "random strides first, episodes around the profile's baseline",
+    "fast learner": "the default training with 16 sub-envs and 4 gradient steps per batched step (0.25 "
+    "per stride instead of 1) on batches of 512 (`--config examples/train_fast.toml`): the same strides "
+    "and phases with a quarter of the updates",
+    "encoded state": "the default training with the networks fed the paper's 3-D encoded impact state "
+    "(`--encoder shipped`: the profile's 6-3-6 autoencoder, `sebic/data/encoder_PROFILE.pt`) instead of the "
+    "6-D normalised one",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",
@@ -92,7 +98,15 @@ def variant_table(configurations: Mapping[str, Mapping[str, Any]]) -> str:
             continue
         cells = [_cell(metric, stats[label].get(metric), len(configurations[label]["summaries"])) for label in labels]
         rows.append(f"| {TABLE_LABELS.get(metric, metric)} | " + " | ".join(cells) + " |")
+    if all(all("seconds" in s for s in configurations[label]["summaries"]) for label in labels):
+        cells = [_minutes([s["seconds"] for s in configurations[label]["summaries"]]) for label in labels]
+        rows.append("| training time per seed (min, range) | " + " | ".join(cells) + " |")
     return "\n".join(rows)
+
+
+def _minutes(seconds: Sequence[float]) -> str:
+    low, high = min(seconds) / 60, max(seconds) / 60
+    return f"{low:.1f}" if round(low, 1) == round(high, 1) else f"{low:.1f}-{high:.1f}"
 
 
 def add_seed_section(

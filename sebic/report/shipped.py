@@ -41,6 +41,8 @@ STUDY_FILES = {
 SEED_VARIANTS = {
     "cold start": "seeds_{profile}_cold.json",
     "failed R_s partial": "seeds_{profile}_partial.json",
+    "fast learner": "seeds_{profile}_fast.json",
+    "encoded state": "seeds_{profile}_encoded.json",
 }
 
 

@@ -31,7 +31,9 @@ Evaluation metrics (:class:`EncoderReport`), all on the held-out 30 %:
   not say what it measures; this is our definition of it.
 
 :meth:`StateEncoder.save` / :meth:`StateEncoder.load` write and read one ``.pt`` file (config,
-state dict with the normalisation, and the training report), so it can be bundled with a policy.
+state dict with the normalisation, the training report and the profile), so it can be bundled with a
+policy. ``sebic encoder --profile NAME`` grows the training set around that profile's gait and writes
+the file; the shipped ones are ``sebic/data/encoder_<profile>.pt`` (``make encoders``).
 """
 
 from __future__ import annotations
@@ -126,6 +128,8 @@ class StateEncoder(nn.Module):
         self.register_buffer("code_low", -torch.ones(CODE_DIM))
         self.register_buffer("code_high", torch.ones(CODE_DIM))
         self.report: EncoderReport | None = None
+        #: The profile whose gait the training states were grown around (None: not recorded, the paper's).
+        self.profile: str | None = None
 
     # -- normalisation -------------------------------------------------------------------------
     def set_normalisation(self, states: np.ndarray, margin: float = 0.05) -> None:
@@ -183,6 +187,7 @@ class StateEncoder(nn.Module):
             "config": {"hidden": self.hidden, "state_dim": STATE_DIM, "code_dim": CODE_DIM},
             "state_dict": {k: v.detach().clone() for k, v in self.state_dict().items()},
             "report": self.report.to_dict() if self.report is not None else None,
+            "profile": self.profile,
         }
         torch.save(payload, path)
         return path
@@ -200,6 +205,8 @@ class StateEncoder(nn.Module):
         enc.load_state_dict(payload["state_dict"])
         if payload.get("report") is not None:
             enc.report = EncoderReport.from_dict(payload["report"])
+        profile = payload.get("profile")
+        enc.profile = profile if isinstance(profile, str) else None
         enc.eval()
         return enc
 

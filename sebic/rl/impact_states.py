@@ -8,7 +8,7 @@ near the gait and then take actions anywhere from "close to the gait's feedback"
 action box".
 
 Procedure (:func:`generate_impact_states`; all randomness from one ``numpy.random.default_rng(seed)``
-drawn in a fixed order, so the set is a deterministic function of ``(n, seed, leg)``):
+drawn in a fixed order, so the set is a deterministic function of ``(n, seed, gait, leg)``):
 
 1. Parents. Generation 0 starts every stride from the gait's impact state ``s*`` perturbed by
    ``s* + c STATE_SCALE * N(0, I)``, with ``c`` uniform in ``[0, state_noise]`` per stride
@@ -34,8 +34,10 @@ The set has heavy tails: the random actions occasionally end in touchdowns with 
 10 rad/s or ``v_x`` over 10 m/s (the 1-99 % quantiles span about -2 to 5 rad/s and -1.5 to 3.5 m/s).
 They are kept: they are real touchdowns an exploring agent reaches.
 
-``leg=None`` takes the baseline's leg. Another leg keeps the baseline's ``s*``, ``theta*`` and gain
-as the centre of the search, with that leg's bounds; the states are then feasible for that leg.
+``gait`` is the centre of the search (its ``s*``, ``theta*`` and LQR gain; default: the shipped paper
+baseline, :func:`sebic.optim.load_baseline`), so a profile's encoder set is grown around that
+profile's gait. ``leg=None`` takes the gait's leg; another leg keeps the gait's ``s*``, ``theta*``
+and gain as the centre of the search, with that leg's bounds; the states are then feasible for that leg.
 """
 
 from __future__ import annotations
@@ -45,7 +47,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import STATE_SCALE, Leg
-from sebic.optim import load_baseline
+from sebic.optim import Gait, load_baseline
 from sebic.optim.stride_feedback import StrideFeedback, action_scales
 
 #: Size of the set the shipped state encoder is trained on (70 / 30 split: 10 500 / 4 500).
@@ -85,6 +87,7 @@ def generate_impact_states(
     seed: int,
     leg: Leg | None = None,
     *,
+    gait: Gait | None = None,
     generations: int = 4,
     uniform_share: float = 0.25,
     restart_share: float = 0.2,
@@ -108,7 +111,9 @@ def generate_impact_states(
     if not float(state_noise) >= 0.0:
         raise ValueError(f"state_noise must be non-negative, got {state_noise!r}")
 
-    gait = load_baseline()
+    gait = load_baseline() if gait is None else gait
+    if not isinstance(gait, Gait) or gait.impact_state is None or gait.theta is None or gait.lqr_gain is None:
+        raise ValueError("gait must be a Gait with a fixed point, an action and an LQR gain (or None: the baseline)")
     leg = gait.leg if leg is None else leg
     if not isinstance(leg, Leg):
         raise ValueError(f"leg must be a Leg or None, got {type(leg).__name__}")
@@ -181,6 +186,6 @@ def generate_impact_states(
     )
 
 
-def feasible_impact_states(n: int, seed: int, leg: Leg | None = None) -> np.ndarray:
+def feasible_impact_states(n: int, seed: int, leg: Leg | None = None, *, gait: Gait | None = None) -> np.ndarray:
     """``n`` feasible impact states (n, 6) for ``seed`` (:func:`generate_impact_states` with its defaults)."""
-    return generate_impact_states(n, seed, leg).states
+    return generate_impact_states(n, seed, leg, gait=gait).states

@@ -76,7 +76,8 @@ def seed_summary(result: TrainingResult, seed: int, profile: str, target: float 
     :data:`FINAL_EXTRA`), or of the last policy when there is none; ``curve``: every periodic
     evaluation, in order (``phase``, ``end`` (strides), ``strides`` run, ``survived``, :data:`CURVE_METRICS`);
     per phase its ``strides`` and ``plateau``; ``seconds``: the phases' wall time plus the warm start's
-    demonstrations (kept across resumes); ``demo_strides``: the demonstrations'. Each curve point
+    (demonstrations, actor cloning, critic warm-up; kept across resumes); ``demo_strides``: the
+    demonstrations'. Each curve point
     holds its ``phase3_return`` (its terms under phase 3's weights), and with a ``target`` return
     per stride ``final`` holds ``strides_to_95`` (:func:`~sebic.rl.seed_statistics.strides_to_return`)."""
     curve = [
@@ -97,7 +98,8 @@ def seed_summary(result: TrainingResult, seed: int, profile: str, target: float 
     else:
         last = result.phases[-1].evaluations[-1]
         final = {**last, "source": "last evaluation"}
-    demo = (result.warm_start or {}).get("demonstrations", {}).get("seconds", 0.0)
+    warm = result.warm_start or {}
+    warm_seconds = sum(float(warm.get(part, {}).get("seconds", 0.0)) for part in ("demonstrations", "clone", "critic"))
     out = {
         "seed": seed,
         "profile": profile,
@@ -106,7 +108,7 @@ def seed_summary(result: TrainingResult, seed: int, profile: str, target: float 
         "phases": [{"phase": p.phase, "strides": p.strides, "plateau": p.plateau} for p in result.phases],
         "parameters": result.parameters,
         "demo_strides": int((result.warm_start or {}).get("demonstrations", {}).get("strides", 0)),
-        "seconds": sum(p.seconds for p in result.phases) + float(demo),
+        "seconds": sum(p.seconds for p in result.phases) + warm_seconds,
     }
     if target is not None:  # None (JSON null) when no evaluation reached it
         n = strides_to_return(out, target)

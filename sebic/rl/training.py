@@ -320,18 +320,24 @@ def check_inputs(
     gait = gait if gait is not None else load_baseline()
     validate_gait(gait)
     if config.encoder is not None:
-        _check_encoder(config.encoder)
+        _check_encoder(config.encoder, gait.profile or "paper")
     return config, phases, gait
 
 
-def _check_encoder(path: str | Path) -> None:
-    """``FileNotFoundError`` if ``path`` is missing, ``ValueError`` naming it unless it is a state encoder file."""
+def _check_encoder(path: str | Path, profile: str) -> None:
+    """``FileNotFoundError`` if ``path`` is missing, ``ValueError`` naming it unless it is a state encoder
+    file of ``profile`` (the gait's; an encoder that records none counts as the paper's)."""
     if not Path(path).is_file():
         raise FileNotFoundError(f"TrainingConfig.encoder: no state encoder file at {path}")
     try:
-        StateEncoder.load(path)
+        encoder = StateEncoder.load(path)
     except Exception as exc:  # torch's unpickling errors have many types
         raise ValueError(f"TrainingConfig.encoder: {path} is not a state encoder file ({exc})") from None
+    recorded = encoder.profile or "paper"
+    if recorded != profile:
+        raise ValueError(
+            f"TrainingConfig.encoder: {path} was trained on profile {recorded!r} states, not on the gait's {profile!r}"
+        )
 
 
 def _train(

@@ -86,6 +86,12 @@ def test_the_variant_table_sets_each_configuration_beside_the_default():
     row = next(ln for ln in lines if ln.startswith("| strides to 95 %"))
     assert "21,500 [" in row and "125,000 [" in row and "(2 of 4 seeds reach it)" in row
     assert row.count("seeds reach it") == 1
+    assert not any(ln.startswith("| training time") for ln in lines)  # no seed records its time
+    for agg, minutes in ((warm, (10, 12.04, 20, 31)), (cold, (18, 18, 18, 18))):
+        for s, m in zip(agg["summaries"], minutes, strict=True):
+            s["seconds"] = 60.0 * m
+    lines = variant_table({"default (warm start)": warm, "cold start": cold}).splitlines()
+    assert lines[-1] == "| training time per seed (min, range) | 10.0-31.0 | 18.0 |"
 
 
 def test_the_shipped_seed_variants_load_by_label_and_refuse_another_profile(monkeypatch):

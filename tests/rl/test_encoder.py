@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import io
 import time
+from importlib import resources
 
 import gymnasium as gym
 import numpy as np
@@ -80,6 +81,24 @@ def test_feasible_states_deterministic_for_a_seed():
     assert a.shape == (40, 6)
     np.testing.assert_array_equal(a, b)
     assert not np.array_equal(a, c)
+
+
+def test_states_grown_around_another_profiles_gait_are_feasible_for_its_leg():
+    """Around the realisable survey gait, every state replays on that gait's (joint-torque) leg and none
+    is a touchdown of the paper leg's search (a different centre gives a different set)."""
+    from sebic.optim import Gait
+
+    gait = Gait.load(resources.files("sebic").joinpath("data", "gait_realisable_survey.json"))
+    found = generate_impact_states(24, 2, gait=gait)
+    assert found.states.shape == (24, 6)
+    for i in (0, 7, 23):
+        r = gait.leg.stride(found.parents[i], found.actions[i])
+        assert r.ok, r.status.label
+        np.testing.assert_allclose(r.impact_state, found.states[i], rtol=0, atol=1e-9)
+    assert np.all(gait.leg.actuation.bounds.clip(found.actions) == found.actions)
+    assert not np.array_equal(found.states, generate_impact_states(24, 2).states)
+    with pytest.raises(ValueError, match="gait must be a Gait"):
+        generate_impact_states(10, 0, gait="baseline.json")
 
 
 def test_feasible_states_reject_bad_arguments():
@@ -174,6 +193,10 @@ def test_save_load_round_trip(tmp_path, states_set, trained):
     np.testing.assert_array_equal(loaded.reconstruct(x), enc.reconstruct(x))
     for name in ("low", "high", "code_low", "code_high"):
         assert torch.equal(getattr(loaded, name), getattr(enc, name))
+    assert loaded.profile is None  # recorded as not set: an encoder older than profiles counts as the paper's
+    enc.profile = "realisable"
+    assert StateEncoder.from_bytes(enc.to_bytes()).profile == "realisable"
+    enc.profile = None
     again = StateEncoder.from_bytes(enc.to_bytes())
     np.testing.assert_array_equal(again.encode(x), enc.encode(x))
     with pytest.raises(ValueError):

@@ -73,6 +73,12 @@ def test_each_seed_is_a_run_directory_and_seeds_json_gathers_them(whole):
         assert s["final"]["strides_to_95"] == expected and s["demo_strides"] == 30  # capped at the phase caps
         first = s["curve"][0]
         assert first["phase"] == 1 and first["phase3_return"] != first["mean_return"]  # phase 3's weights
+        # the wall time: the phases' and the whole warm start's (demonstrations, cloning, critic warm-up)
+        log = json.loads((seed_dir(out, s["seed"]) / "training.json").read_text())
+        warm = log["warm_start"]
+        parts = [p["seconds"] for p in log["phases"]]
+        parts += [warm[k]["seconds"] for k in ("demonstrations", "clone", "critic")]
+        assert warm["critic"]["seconds"] > 0 and s["seconds"] == pytest.approx(sum(parts), rel=1e-12)
 
 
 def test_a_seed_reproduces_the_single_run_bit_for_bit(whole, tmp_path):

@@ -261,3 +261,19 @@ def test_the_partial_survival_example_is_the_default_config_but_for_that_rule():
     assert dataclasses.replace(example, env=dataclasses.replace(example.env, failed_survival="zero")) == default
     paper = profiles.load("paper")
     assert example.for_profile(paper).env.failed_survival == "partial"
+
+
+def test_the_fast_example_is_the_default_config_with_a_quarter_of_the_updates():
+    """examples/train_fast.toml: 16 sub-envs, 4 gradient steps per batched step (0.25 per stride, the
+    default takes 1), batch 512; every other field, the phases and the rewards included, is the default's."""
+    from pathlib import Path
+
+    from sebic.model import serialisation
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "train_fast.toml"
+    example = serialisation.load(TrainingConfig, path)
+    default = TrainingConfig()
+    assert (example.n_envs, example.updates_per_step, example.batch_size) == (16, 4, 512)
+    assert example.updates_per_step / example.n_envs == 0.25 and default.updates_per_step is None
+    same = dataclasses.replace(example, n_envs=default.n_envs, updates_per_step=None, batch_size=default.batch_size)
+    assert same == default
