@@ -68,6 +68,30 @@ def test_the_realisable_baseline_does_not_slip_at_a_finer_step() -> None:
     assert abs(r.effort - gait.metrics["effort"]) <= 1e-5 * gait.metrics["effort"]
 
 
+@pytest.mark.parametrize(
+    ("name", "gait_file"), [("paper", "baseline.json"), ("realisable", "gait_realisable_survey.json")]
+)
+def test_each_profile_ships_a_state_encoder_of_its_own_states(name: str, gait_file: str) -> None:
+    """The encoder records its profile, was trained on the default 15,000 states (70 / 30) and codes the
+    gait its policies train on inside its code box; its held-out reconstruction is the paper's quality."""
+    from importlib import resources
+
+    from sebic.optim import Gait
+    from sebic.rl.encoder import StateEncoder
+
+    enc = StateEncoder.load(profiles.load(name).encoder_path())
+    assert enc.profile == name and enc.report is not None
+    assert (enc.report.n_train, enc.report.n_eval, enc.report.seed) == (10_500, 4_500, 0)
+    assert enc.report.eval_r2_mean >= 0.97 and enc.report.accuracy >= 0.97  # the paper: "97 % accuracy"
+    gait = Gait.load(resources.files("sebic").joinpath("data", gait_file))
+    code = enc.encode(gait.impact_state)
+    assert np.all(code > enc.code_low.numpy()) and np.all(code < enc.code_high.numpy())
+    scale = (enc.high - enc.low).numpy()
+    assert np.max(np.abs(enc.reconstruct(gait.impact_state) - gait.impact_state) / scale) < 0.05
+    with pytest.raises(FileNotFoundError, match="sebic encoder --profile x"):
+        dataclasses.replace(profiles.load(name), name="x", encoder="").encoder_path()
+
+
 def test_artefacts_of_another_profile_are_refused() -> None:
     real, paper = profiles.load("realisable"), profiles.load("paper")
     paper.check(None, "old.json")  # made before profiles: the paper's
