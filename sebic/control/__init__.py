@@ -19,7 +19,7 @@ stride's six pulse parameters.
 """
 
 from sebic.control.controllers import Feedback, OpenLoop, StrideController, validate_controller
-from sebic.control.episode import EpisodeProgress, ScoredStride, score_stride
+from sebic.control.episode import EpisodeProgress, ScoredStride, ScoringRules, score_stride
 from sebic.control.evaluation import PolicyEvaluation, evaluate_controller
 from sebic.control.registry import (
     BASELINE_NAMES,
@@ -48,6 +48,7 @@ __all__ = [
     "PolicyEvaluation",
     "RewardWeights",
     "ScoredStride",
+    "ScoringRules",
     "StrideController",
     "available",
     "baseline_controllers",

@@ -29,7 +29,7 @@ from typing import Any
 import numpy as np
 
 from sebic.control.controllers import StrideController, validate_controller
-from sebic.control.episode import FRICTION_RTOL, EpisodeProgress, score_stride
+from sebic.control.episode import DEFAULT_RULES, FRICTION_RTOL, EpisodeProgress, ScoringRules, score_stride
 from sebic.control.rewards import TERMS, RewardWeights
 from sebic.model import HipDisturbance, StrideResult
 from sebic.model import validation as check
@@ -194,17 +194,15 @@ def evaluate_controller(
     weights: RewardWeights | int = 3,
     disturbance: HipDisturbance | None = None,
     fixed_point: np.ndarray | None = None,
-    max_friction: float = math.inf,
-    friction: str = "contact",
-    failed_survival: str = "zero",
+    rules: ScoringRules = DEFAULT_RULES,
 ) -> PolicyEvaluation:
     """Run ``controller`` for ``strides`` strides from ``start`` (default: the gait's fixed point).
 
     ``disturbance`` (optional) pushes the hip, its times in seconds since the run's start; R_r
-    measures the distance to ``fixed_point`` (6,), by default the gait's fixed point. A stride whose
-    friction demand of kind ``friction`` exceeds ``max_friction`` ends the run (``"friction"``), as in
-    training's env (default: no limit); ``failed_survival`` scores a failed stride's R_s as training's
-    env does (:data:`~sebic.control.rewards.FAILED_SURVIVAL`).
+    measures the distance to ``fixed_point`` (6,), by default the gait's fixed point. ``rules``
+    (:class:`~sebic.control.episode.ScoringRules`; default: no friction or ``f_v`` limit, R_s = 0 on a
+    failed stride) are training's when given its env's (``EnvConfig.rules``): a stride beyond a
+    limit ends the run as it ends an episode there.
 
     Each stride is simulated on ``gait.leg`` (default gait: the shipped baseline) with the
     controller's action clipped to the leg's bounds, and scored by
@@ -233,10 +231,8 @@ def evaluate_controller(
             progress,
             v_ref=v_ref,
             weights=w,
+            rules=rules,
             fixed_point=target,
-            max_friction=max_friction,
-            friction=friction,
-            failed_survival=failed_survival,
         )
         s = np.asarray(result.impact_state, dtype=float).copy()
         thetas.append(theta)

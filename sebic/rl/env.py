@@ -18,7 +18,7 @@ import gymnasium as gym
 import numpy as np
 from gymnasium import spaces
 
-from sebic.control.episode import FRICTION_MEASURES, EpisodeProgress, score_stride
+from sebic.control.episode import FRICTION_MEASURES, EpisodeProgress, ScoringRules, score_stride
 from sebic.control.rewards import FAILED_SURVIVAL, RewardWeights
 from sebic.model import ACTION_NAMES, IMPACT_NAMES, STATE_SCALE, HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
@@ -124,6 +124,12 @@ class EnvConfig:
     def reward_weights(self) -> RewardWeights:
         """``weights`` if given, else the weights of ``phase``."""
         return self.weights if self.weights is not None else RewardWeights.phase(self.phase)
+
+    @property
+    def rules(self) -> ScoringRules:
+        """The episode's :class:`~sebic.control.episode.ScoringRules`: ``f_v_limit``, ``max_friction``,
+        ``friction`` and ``failed_survival``."""
+        return ScoringRules(self.f_v_limit, self.max_friction, self.friction, self.failed_survival)
 
 
 @dataclass(frozen=True)
@@ -290,6 +296,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._pushes = self.config.pushes
         self._disturbance = self.config.disturbance  # the episode's: config.disturbance plus its push
         self._pushed = False  # whether this episode drew a push
+        self._rules = self.config.rules
+        self._free_rules = dataclasses.replace(self._rules, max_friction=math.inf)  # a pushed episode's, unlimited
 
     # ---- public helpers ---------------------------------------------------------------------
 
@@ -427,11 +435,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             self._progress,
             v_ref=cfg.v_ref,
             weights=self._weights,
-            f_v_limit=cfg.f_v_limit,
-            max_friction=self.friction_limit,
-            friction=cfg.friction,
+            rules=self._free_rules if math.isinf(self.friction_limit) else self._rules,
             fixed_point=self._recovery_target,
-            failed_survival=cfg.failed_survival,
         )
         terms, reward, termination = scored.terms, scored.reward, scored.termination
         terminated = scored.terminated

@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 from sebic.control.controllers import StrideController
+from sebic.control.episode import DEFAULT_RULES, ScoringRules
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import RewardWeights
 from sebic.model import HipDisturbance, SquarePulse
@@ -150,12 +151,12 @@ def evaluate_under_pushes(
     v_ref: float,
     weights: RewardWeights,
     fixed_point: np.ndarray | None = None,
-    failed_survival: str = "zero",
+    rules: ScoringRules = DEFAULT_RULES,
 ) -> dict[str, dict[str, Any]]:
     """Run ``controller`` for ``strides`` strides from the gait's fixed point under each of
-    :func:`evaluation_pushes`; per push name: ``strides`` run, ``return`` (summed under ``weights``),
-    ``termination`` (``None`` if it survived) and ``mean_R_r`` (the recovery term's mean, towards
-    ``fixed_point``, by default the gait's)."""
+    :func:`evaluation_pushes`, scored under ``rules``; per push name: ``strides`` run, ``return``
+    (summed under ``weights``), ``termination`` (``None`` if it survived) and ``mean_R_r`` (the recovery
+    term's mean, towards ``fixed_point``, by default the gait's)."""
     out = {}
     for name, push in evaluation_pushes(gait.leg.body_weight):
         ev = evaluate_controller(
@@ -166,7 +167,7 @@ def evaluate_under_pushes(
             weights=weights,
             disturbance=push,
             fixed_point=fixed_point,
-            failed_survival=failed_survival,
+            rules=rules,
         )
         out[name] = {
             "strides": ev.strides,

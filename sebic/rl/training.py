@@ -35,6 +35,7 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 from tqdm.auto import tqdm
 
+from sebic.control.episode import ScoringRules
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import TERMS, RewardWeights
 from sebic.optim import Gait, load_baseline, validate_gait
@@ -155,7 +156,8 @@ class _PhaseCallback(BaseCallback):
             "v_ref": self.training.env.v_ref,
             "weights": self.training.stage_weights(self.phase),
             "fixed_point": self.recovery_target,
-            "failed_survival": self.training.env.failed_survival,
+            # training's R_s rule, but no limit: an evaluation reports the friction demand, not ending on it
+            "rules": ScoringRules(failed_survival=self.training.env.failed_survival),
         }
         ev = evaluate_controller(controller, self.training.eval_strides, **run)
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}

@@ -9,6 +9,7 @@ import numpy as np
 import pytest
 
 from sebic.control.controllers import Feedback, OpenLoop
+from sebic.control.episode import ScoringRules
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import TERMS, total
 from sebic.optim import load_baseline
@@ -59,9 +60,13 @@ def test_a_failing_controller_is_reported_not_raised(gait):
 
 def test_a_friction_limit_ends_the_run_and_r_r_measures_to_the_given_point(gait):
     mu = float(gait.leg.stride(gait.impact_state, gait.theta).ground_friction)
-    limited = evaluate_controller(OpenLoop(gait.theta), 5, gait=gait, max_friction=0.9 * mu, friction="ground")
+    limited = evaluate_controller(
+        OpenLoop(gait.theta), 5, gait=gait, rules=ScoringRules(max_friction=0.9 * mu, friction="ground")
+    )
     assert limited.termination == "friction" and limited.strides == 1
-    free = evaluate_controller(OpenLoop(gait.theta), 5, gait=gait, max_friction=1.1 * mu, friction="ground")
+    free = evaluate_controller(
+        OpenLoop(gait.theta), 5, gait=gait, rules=ScoringRules(max_friction=1.1 * mu, friction="ground")
+    )
     assert free.termination == "" and free.strides == 5
     shifted = gait.impact_state + np.array([0.0, 0.0, 0.5, 0.0, 0.0, 0.0])  # one STATE_SCALE unit in omega_hip
     r_r = evaluate_controller(OpenLoop(gait.theta), 2, gait=gait, fixed_point=shifted).terms[:, TERMS.index("R_r")]
@@ -120,7 +125,7 @@ def test_failed_survival_reaches_the_evaluation_of_a_failing_controller(gait):
     theta = gait.theta.copy()
     theta[:2] = 0.0
     zero = evaluate_controller(OpenLoop(theta), 5, gait=gait)
-    partial = evaluate_controller(OpenLoop(theta), 5, gait=gait, failed_survival="partial")
+    partial = evaluate_controller(OpenLoop(theta), 5, gait=gait, rules=ScoringRules(failed_survival="partial"))
     assert zero.termination == partial.termination == "no_liftoff" and zero.strides == partial.strides == 1
     r_s = TERMS.index("R_s")
     assert zero.terms[0, r_s] == 0.0 and 0.0 < partial.terms[0, r_s] <= 2.0

@@ -6,7 +6,7 @@ import math
 
 import pytest
 
-from sebic.control.episode import EpisodeProgress, score_stride
+from sebic.control.episode import EpisodeProgress, ScoringRules, score_stride
 from sebic.control.rewards import reward_terms
 from sebic.model import Status, StrideResult
 from tests.synthetic import synthetic_stride
@@ -47,13 +47,18 @@ def test_ok_stride_unchanged() -> None:
 )
 def test_friction_limit_ends_the_episode_as_a_slip(friction: str, ground: float, contact: float, ends: bool) -> None:
     stride = _stride(int_hip_surface=0.0, ground_friction=ground, peak_friction=contact)
-    scored = score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, max_friction=0.8, friction=friction)
+    rules = ScoringRules(max_friction=0.8, friction=friction)
+    scored = score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, rules=rules)
     assert scored.termination == ("friction" if ends else "")
     # the reward itself is the paper's, whatever the limit
     assert scored.reward == score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3).reward
     assert score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3).termination == ""
-    with pytest.raises(ValueError, match="friction must be one of"):
-        score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, max_friction=0.8, friction="static")
+    with pytest.raises(ValueError, match="ScoringRules.friction must be one of"):
+        ScoringRules(max_friction=0.8, friction="static")
+    with pytest.raises(ValueError, match="ScoringRules.max_friction"):
+        ScoringRules(max_friction=-0.1)
+    with pytest.raises(ValueError, match="rules must be a ScoringRules"):
+        score_stride(stride, EpisodeProgress(), v_ref=1.5, weights=3, rules={"max_friction": 0.8})
 
 
 @pytest.mark.parametrize("status", [Status.FELL, Status.DIVERGED, Status.NO_LIFTOFF, Status.TIMEOUT])
@@ -64,7 +69,9 @@ def test_partial_rule_scores_a_failed_stride_on_its_partial_integral(status: Sta
         reward_terms(_stride(status=status, int_hip_surface=math.nan), 0.0, 1.5, failed_survival="partial")["R_s"]
         == 0.0
     )
-    scored = score_stride(failed, EpisodeProgress(), v_ref=1.5, weights=1, failed_survival="partial")
+    scored = score_stride(
+        failed, EpisodeProgress(), v_ref=1.5, weights=1, rules=ScoringRules(failed_survival="partial")
+    )
     # phase 1 weights R_s + R_f: 1.6 + 1; the stride still ends the episode
     assert scored.termination == "status" and scored.reward == pytest.approx(2 / 1.25 + 1.0)
     # an ok stride is scored alike under both rules
@@ -75,3 +82,5 @@ def test_partial_rule_scores_a_failed_stride_on_its_partial_integral(status: Sta
 def test_unknown_failed_survival_rule_is_named() -> None:
     with pytest.raises(ValueError, match="failed_survival must be one of \\['zero', 'partial'\\]"):
         reward_terms(_stride(), 0.0, 1.5, failed_survival="half")
+    with pytest.raises(ValueError, match="ScoringRules.failed_survival must be one of"):
+        ScoringRules(failed_survival="half")
