@@ -198,3 +198,35 @@ def test_encoder_command_refuses_bad_options_and_writes_nothing(tmp_path, monkey
     result = runner.invoke(app, ["encoder", "--out", "enc.pt", *args])
     assert result.exit_code == 2 and message in result.output, result.output
     assert list(tmp_path.iterdir()) == []
+
+
+def test_a_terminated_multi_seed_run_takes_its_workers_down_with_it(tmp_path):
+    """`kill` (SIGTERM) on `sebic train --seeds` exits 130 like Ctrl-C and its joblib workers end too:
+    none runs on, orphaned, into the run directories."""
+    import subprocess
+    import sys
+    import time
+
+    import psutil
+
+    config = serialisation.dump(tiny_config(caps=(50_000, 50_000, 50_000)), tmp_path / "long.toml")
+    cmd = [sys.executable, "-m", "sebic.cli", "train", "--config", str(config), "--quiet"]
+    cmd += ["--seeds", "0-1", "--jobs", "2", "--survival", "none", "--out", str(tmp_path / "run")]
+    parent = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        deadline = time.monotonic() + 120
+        while True:  # both seeds have started training in their workers
+            started = [p for p in (tmp_path / "run").glob("seed-*/config.json")]
+            if len(started) == 2 or time.monotonic() > deadline:
+                break
+            time.sleep(0.5)
+        assert len(started) == 2, "the workers never started"
+        workers = psutil.Process(parent.pid).children(recursive=True)
+        assert len(workers) >= 2
+        parent.terminate()
+        _, err = parent.communicate(timeout=60)
+    finally:
+        parent.kill() if parent.poll() is None else None
+    assert parent.returncode == 130 and "interrupted" in err
+    _, alive = psutil.wait_procs(workers, timeout=30)
+    assert alive == [], f"workers still running: {[p.pid for p in alive]}"

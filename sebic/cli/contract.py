@@ -7,7 +7,9 @@ import functools
 import json
 import math
 import os
+import signal
 import sys
+import threading
 from collections.abc import Callable, Iterator
 from pathlib import Path
 from typing import Any
@@ -90,12 +92,20 @@ def positive_option(option: str, value: float) -> float:
     return value
 
 
+def _terminated(signum: int, frame: object) -> None:
+    raise KeyboardInterrupt
+
+
 def command_contract(command: Callable[..., Any]) -> Callable[..., Any]:
     """Run a command under the exit-code contract: :class:`InputError` and
-    :class:`~sebic.outputs.OutputError` -> one ``error:`` line and exit 2; Ctrl-C -> exit 130."""
+    :class:`~sebic.outputs.OutputError` -> one ``error:`` line and exit 2; Ctrl-C or SIGTERM (``kill``)
+    -> exit 130. SIGTERM is handled as Ctrl-C so that a command's parallel workers (joblib's processes)
+    are shut down with it instead of running on, orphaned, into its output folders."""
 
     @functools.wraps(command)
     def run(*args: Any, **kwargs: Any) -> Any:
+        main = threading.current_thread() is threading.main_thread()
+        previous = signal.signal(signal.SIGTERM, _terminated) if main else None
         try:
             return command(*args, **kwargs)
         except (InputError, OutputError) as exc:
@@ -104,6 +114,9 @@ def command_contract(command: Callable[..., Any]) -> Callable[..., Any]:
         except KeyboardInterrupt:
             typer.echo("error: interrupted; the outputs are left as they were before this run", err=True)
             raise typer.Exit(130) from None
+        finally:
+            if main:
+                signal.signal(signal.SIGTERM, previous)
 
     return run
 
