@@ -6,7 +6,7 @@ commands never load torch, CasADi or matplotlib: the function-level imports belo
 Exit codes, the same for every command: 0 success; 1 a reported domain failure (a fall, no gait,
 no feasible design, a policy that misses its targets); 2 bad input or environment (a missing,
 unreadable, corrupt or wrong-kind file, an unusable output path, a bad option), with exactly one
-``error:`` line on stderr naming the file or option; 130 interrupted (Ctrl-C), outputs left as
+``error:`` line on stderr naming the file or option; 130 interrupted (Ctrl-C or SIGTERM), outputs left as
 they were. Outputs go through :mod:`sebic.outputs`: complete or absent.
 """
 
