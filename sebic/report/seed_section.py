@@ -68,9 +68,9 @@ VARIANT_NOTES: dict[str, str] = {
     "fast learner": "the default training with 16 sub-envs and 4 gradient steps per batched step (0.25 "
     "per stride instead of 1) on batches of 512 (`--config examples/train_fast.toml`): the same strides "
     "and phases with a quarter of the updates",
-    "encoded state": "the default training with the networks fed the paper's 3-D encoded impact state "
-    "(`--encoder shipped`: the profile's 6-3-6 autoencoder, `sebic/data/encoder_PROFILE.pt`) instead of the "
-    "6-D normalised one",
+    "encoded state": "the fast learner's training with the networks fed the paper's 3-D encoded impact "
+    "state (`--encoder shipped`: the profile's 6-3-6 autoencoder, `sebic/data/encoder_PROFILE.pt`) instead "
+    "of the 6-D normalised one; its column reads against the fast learner's",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",

@@ -305,7 +305,9 @@ class PhaseResult:
     agent's stride count when the episode ended, the rest sums over the episode's strides), the
     plateau ``checkpoints`` ``(strides, mean return)`` and the periodic ``evaluations`` (each the
     :meth:`~sebic.control.evaluation.PolicyEvaluation.summary` of the deterministic policy plus ``end``);
-    for the push stage, ``recovery``: the record of its R_r target (:func:`~sebic.rl.push_stage.own_cycle`)."""
+    for the push stage, ``recovery``: the record of its R_r target (:func:`~sebic.rl.push_stage.own_cycle`);
+    ``skipped``: phase 1 was not trained because the warm start's clone already held its maximum
+    (:attr:`~sebic.rl.warm_start.WarmStartConfig.skip_held_phase1`)."""
 
     phase: int
     weights: RewardWeights
@@ -316,6 +318,7 @@ class PhaseResult:
     evaluations: list[dict[str, Any]] = field(default_factory=list)
     seconds: float = 0.0
     recovery: dict[str, Any] | None = None
+    skipped: bool = False
 
     def to_dict(self) -> dict[str, Any]:
         return {
@@ -328,6 +331,7 @@ class PhaseResult:
             "evaluations": self.evaluations,
             "seconds": self.seconds,
             **({"recovery": self.recovery} if self.recovery is not None else {}),
+            **({"skipped": True} if self.skipped else {}),
         }
 
     @classmethod
@@ -342,6 +346,7 @@ class PhaseResult:
             list(data.get("evaluations", [])),
             float(data.get("seconds", 0.0)),
             data.get("recovery"),
+            bool(data.get("skipped", False)),
         )
 
 

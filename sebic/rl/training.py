@@ -51,6 +51,9 @@ from sebic.rl.td3_bc import TD3BC, FeedbackReference
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import clone_actor, collect_demonstrations, warm_up_critics
 
+#: Phase 1's largest return per stride: R_s = 2 (the hip never loads its virtual surface) plus R_f = 1.
+PHASE1_MAXIMUM = 3.0
+
 
 def parameter_count(model: TD3) -> int:
     """Trainable parameters of the actor and the twin critics (not their target copies).
@@ -238,13 +241,25 @@ def demo_strides(config: TrainingConfig, phases: Sequence[int]) -> int:
 
 
 def _warm_start(
-    model: TD3, env: SebicVecEnv, gait: Gait, config: TrainingConfig, n_demo: int, bar: tqdm | None
+    model: TD3,
+    env: SebicVecEnv,
+    gait: Gait,
+    config: TrainingConfig,
+    phases: tuple[int, ...],
+    n_demo: int,
+    bar: tqdm | None,
 ) -> dict:
     ws = config.warm_start
     assert ws is not None
     capped = dataclasses.replace(ws, demo_strides=n_demo)
     demos = collect_demonstrations(model, env, gait.controller(), capped, seed=config.seed, progress=bar)
     clone = clone_actor(model, demos, ws, seed=config.seed)
+    held = _phase1_held(model, gait, config) if ws.skip_held_phase1 and phases[0] == 1 and len(phases) > 1 else None
+    if held is not None and held["held"]:  # the critics learn the reward of the phase that trains first
+        env.set_weights(config.stage_weights(phases[1]))
+        buffer = model.replay_buffer
+        assert isinstance(buffer, ReweightableReplayBuffer)
+        buffer.reweight(config.stage_weights(phases[1]))
     critic = warm_up_critics(model, ws.critic_steps)
     env.sim_seconds = 0.0  # the demonstrations are reported on their own
     return {
@@ -259,6 +274,7 @@ def _warm_start(
         },
         "clone": asdict(clone),
         "critic": asdict(critic),
+        **({"phase1_held": held} if held is not None else {}),
     }
 
 
@@ -366,7 +382,7 @@ def _train(
         model = make_model(config, env)
         if config.warm_start is not None:
             bar.set_description("sebic train: warm start")
-            warm = _warm_start(model, env, gait, config, demo, bar)
+            warm = _warm_start(model, env, gait, config, phases, demo, bar)
             if run is not None:
                 run.save_stage("warm", model, env, {"warm_start": warm})
     buffer = model.replay_buffer
@@ -394,10 +410,18 @@ def _train(
             recovery = start_push_stage(model, env, gait, config, best_state, saved)
             callback.recovery_target = np.asarray(recovery["target"])
         pc = config.stage_config(phase)
-        # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
-        model.learn(
-            total_timesteps=pc.max_strides + config.n_envs, callback=callback, reset_num_timesteps=first, log_interval=4
-        )
+        skipped = phase == 1 and bool(((warm or {}).get("phase1_held") or {}).get("held"))
+        if skipped:  # the clone's evaluation is the phase's one evaluation
+            callback.evaluations.append({"phase": 1, "end": model.num_timesteps, **warm["phase1_held"]["evaluation"]})
+            callback.best_state = policy_state(model.policy)
+        else:
+            # The callback stops at the cap; the extra n_envs only keeps SB3's own limit out of the way.
+            model.learn(
+                total_timesteps=pc.max_strides + config.n_envs,
+                callback=callback,
+                reset_num_timesteps=first,
+                log_interval=4,
+            )
         if not callback.evaluations or callback.evaluations[-1]["end"] != model.num_timesteps:
             callback.evaluate()  # the phase's final policy
         bar.total -= pc.max_strides - callback.strides
@@ -412,6 +436,7 @@ def _train(
             callback.evaluations,
             time.perf_counter() - t_phase,
             recovery,
+            skipped,
         )
         best_state = callback.best_state
         results.append(result)
@@ -428,6 +453,20 @@ def _train(
     if run is not None:
         out.best_policy = run.finish(out)
     return out
+
+
+def _phase1_held(model: TD3, gait: Gait, config: TrainingConfig) -> dict[str, Any]:
+    """The warm start's actor evaluated as phase 1's evaluations run it (``eval_strides`` from the gait's
+    fixed point, phase 1's weights): ``evaluation`` (its summary) and ``held``, whether it scores phase
+    1's maximum, R_s + R_f = 3, on every stride of a full-length run."""
+    controller = PolicyController(model.policy, gait.leg.actuation.bounds)
+    rules = ScoringRules(failed_survival=config.env.failed_survival)
+    ev = evaluate_controller(
+        controller, config.eval_strides, gait=gait, v_ref=config.env.v_ref, weights=config.stage_weights(1), rules=rules
+    )
+    model.policy.set_training_mode(False)
+    full = ev.strides == ev.requested and not ev.termination
+    return {"evaluation": ev.summary(), "held": bool(full and float(np.min(ev.returns)) >= PHASE1_MAXIMUM - 1e-9)}
 
 
 def evaluate(policy: Any, config: EnvConfig, seeds: Sequence[int], weights: RewardWeights | int) -> list[float]:

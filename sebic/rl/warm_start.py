@@ -47,6 +47,12 @@ class WarmStartConfig:
     - ``tolerance``: the held-out MSE on scaled actions the cloned actor must reach.
     - ``clone_steps`` / ``clone_batch`` / ``clone_lr``: the cap on Adam steps, batch size, step size.
     - ``critic_steps``: critic updates with the actor fixed.
+    - ``skip_held_phase1``: skip phase 1 when the cloned actor already holds its maximum, R_s = 2 and
+      R_f = 1 on every stride of the evaluation from the gait's fixed point (``False``, the default:
+      phase 1 always trains). Phase 1 rewards only those two terms, so it has nothing left to teach
+      such an actor, and on its flat reward the actor drifts: the realisable profile's warm-started
+      seeds left phase 1 at 0.6-1.0 m/s from a clone at 1.35-1.39 m/s. The phase is then recorded
+      with 0 strides, its one evaluation and ``skipped``; when the clone does not hold it, it trains.
     """
 
     demo_strides: int = 20_000
@@ -56,8 +62,11 @@ class WarmStartConfig:
     clone_batch: int = 256
     clone_lr: float = 1e-3
     critic_steps: int = 10_000
+    skip_held_phase1: bool = False
 
     def __post_init__(self) -> None:
+        if not isinstance(self.skip_held_phase1, bool):
+            raise ValueError(f"WarmStartConfig.skip_held_phase1 must be true or false, got {self.skip_held_phase1!r}")
         for name in ("demo_strides", "clone_steps", "clone_batch"):
             object.__setattr__(self, name, check.integer("WarmStartConfig", name, getattr(self, name)))
         object.__setattr__(self, "critic_steps", check.integer("WarmStartConfig", "critic_steps", self.critic_steps, 0))

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import dataclasses
+import json
 import math
 
 import numpy as np
@@ -277,3 +278,50 @@ def test_the_fast_example_is_the_default_config_with_a_quarter_of_the_updates():
     assert example.updates_per_step / example.n_envs == 0.25 and default.updates_per_step is None
     same = dataclasses.replace(example, n_envs=default.n_envs, updates_per_step=None, batch_size=default.batch_size)
     assert same == default
+
+
+def test_a_clone_that_holds_phase_1s_maximum_skips_it_and_equals_a_run_of_phases_2_and_3(tmp_path):
+    """skip_held_phase1: the clone scores R_s + R_f = 3 on every evaluation stride, so phase 1 is recorded
+    with 0 strides and that one evaluation, the critics warm up on phase 2's reward, and the run then
+    trains exactly as ``phases=(2, 3)`` does."""
+    from sebic.rl.policy import PolicyController
+    from sebic.rl.training import PHASE1_MAXIMUM
+    from tests.rl.conftest import tiny_config
+
+    base = tiny_config(caps=(40, 40, 40))  # equal caps: both runs take the same demonstrations
+    cfg = dataclasses.replace(base, warm_start=dataclasses.replace(base.warm_start, skip_held_phase1=True))
+    skipping = train_phases(cfg, out_dir=tmp_path / "skip")
+    first = skipping.phases[0]
+    assert first.phase == 1 and first.skipped and first.strides == 0 and first.episodes == []
+    assert [e["end"] for e in first.evaluations] == [0]
+    assert first.evaluations[0]["mean_return"] == pytest.approx(PHASE1_MAXIMUM, abs=1e-9)
+    assert first.evaluations[0]["strides"] == cfg.eval_strides
+    assert [p.strides for p in skipping.phases[1:]] == [40, 40]
+    train_phases(base, phases=(2, 3), out_dir=tmp_path / "direct")
+    for a, b in zip(
+        PolicyController.load(tmp_path / "skip" / "policy.pt").policy.state_dict().values(),
+        PolicyController.load(tmp_path / "direct" / "policy.pt").policy.state_dict().values(),
+        strict=True,
+    ):
+        assert th.equal(a, b)
+    stored = json.loads((tmp_path / "skip" / "training.json").read_text())
+    assert stored["phases"][0]["skipped"] is True and "skipped" not in stored["phases"][1]
+    assert stored["warm_start"]["phase1_held"]["held"] is True
+
+
+def test_a_clone_that_misses_phase_1s_maximum_trains_phase_1_as_without_the_option(tmp_path, monkeypatch):
+    import sebic.rl.training as training
+    from tests.rl.conftest import tiny_config
+
+    base = tiny_config(caps=(40, 20, 20))
+    cfg = dataclasses.replace(base, warm_start=dataclasses.replace(base.warm_start, skip_held_phase1=True))
+    monkeypatch.setattr(training, "PHASE1_MAXIMUM", 3.5)  # a maximum no clone can hold
+    trained = train_phases(cfg, phases=(1, 2))
+    plain = train_phases(base, phases=(1, 2))
+    assert not trained.phases[0].skipped and trained.phases[0].strides == 40
+    assert trained.warm_start["phase1_held"]["held"] is False and "phase1_held" not in plain.warm_start
+    assert [e["end"] for e in trained.phases[0].evaluations] == [e["end"] for e in plain.phases[0].evaluations]
+    for a, b in zip(trained.model.policy.state_dict().values(), plain.model.policy.state_dict().values(), strict=True):
+        assert th.equal(a, b)
+    with pytest.raises(ValueError, match="skip_held_phase1 must be true or false"):
+        dataclasses.replace(base.warm_start, skip_held_phase1="yes")
