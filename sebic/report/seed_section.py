@@ -65,6 +65,9 @@ def seed_table(aggregate: Mapping[str, Any]) -> str:
 VARIANT_NOTES: dict[str, str] = {
     "cold start": "TD3 from random weights (`--warm-start none`): no demonstrations, no cloning, 1,000 "
     "random strides first, episodes around the profile's baseline",
+    "short warm start": "the default training from 1,000 demonstrations instead of 20,000, with phase 1 "
+    "skipped when the cloned actor already scores its maximum, R_s = 2 and R_f = 1 on every stride "
+    "(`--config examples/train_short_warm_start.toml`, `WarmStartConfig.skip_held_phase1`)",
     "fast learner": "the default training with 16 sub-envs and 4 gradient steps per batched step (0.25 "
     "per stride instead of 1) on batches of 512 (`--config examples/train_fast.toml`): the same strides "
     "and phases with a quarter of the updates",

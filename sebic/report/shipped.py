@@ -41,6 +41,7 @@ STUDY_FILES = {
 SEED_VARIANTS = {
     "cold start": "seeds_{profile}_cold.json",
     "failed R_s partial": "seeds_{profile}_partial.json",
+    "short warm start": "seeds_{profile}_short.json",
     "fast learner": "seeds_{profile}_fast.json",
     "encoded state": "seeds_{profile}_encoded.json",
 }

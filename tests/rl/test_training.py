@@ -325,3 +325,17 @@ def test_a_clone_that_misses_phase_1s_maximum_trains_phase_1_as_without_the_opti
         assert th.equal(a, b)
     with pytest.raises(ValueError, match="skip_held_phase1 must be true or false"):
         dataclasses.replace(base.warm_start, skip_held_phase1="yes")
+
+
+def test_the_short_warm_start_example_changes_the_demonstrations_and_the_phase_1_rule_only():
+    from pathlib import Path
+
+    from sebic.model import serialisation
+
+    path = Path(__file__).resolve().parents[2] / "examples" / "train_short_warm_start.toml"
+    example = serialisation.load(TrainingConfig, path)
+    default = TrainingConfig()
+    assert example.warm_start.demo_strides == 1000 and example.warm_start.skip_held_phase1
+    assert not default.warm_start.skip_held_phase1
+    restored = dataclasses.replace(example.warm_start, demo_strides=20_000, skip_held_phase1=False)
+    assert dataclasses.replace(example, warm_start=restored) == default
