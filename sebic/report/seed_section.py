@@ -107,6 +107,13 @@ def variant_table(configurations: Mapping[str, Mapping[str, Any]]) -> str:
     return "\n".join(rows)
 
 
+def _seeds_label(label: str, aggregate: Mapping[str, Any]) -> str:
+    """``label (seeds 0-4)`` for a study of seeds 0..4, else ``label (seeds 0, 2, 5)``."""
+    seeds = sorted(int(s["seed"]) for s in aggregate["summaries"])
+    contiguous = len(seeds) > 2 and seeds == list(range(seeds[0], seeds[-1] + 1))
+    return f"{label} (seeds {seeds[0]}-{seeds[-1]})" if contiguous else f"{label} (seeds {', '.join(map(str, seeds))})"
+
+
 def _minutes(seconds: Sequence[float]) -> str:
     low, high = min(seconds) / 60, max(seconds) / 60
     return f"{low:.1f}" if round(low, 1) == round(high, 1) else f"{low:.1f}-{high:.1f}"
@@ -166,13 +173,17 @@ def add_seed_section(
         if others:
             notes = "; ".join(f"*{label}*: {VARIANT_NOTES.get(label, label)}" for label in others)
             doc.add(
-                f"**{profile} profile, other configurations** over the same seeds ({notes}). The default is "
+                f"**{profile} profile, other configurations** ({notes}). Each column names its seeds. The "
+                "training time is wall time on this 2-core machine while 3 to 6 trainings shared it, so it "
+                "compares configurations only roughly. The default is "
                 "the warm start above; the baseline return of *strides to 95 %* is each study's own "
                 f"(the default's: {_fmt('mean_return', aggregate.get('baseline_return'))}"
                 + "".join(
                     f", {label}'s: {_fmt('mean_return', a.get('baseline_return'))}" for label, a in others.items()
                 )
                 + " per stride).\n\n"
-                + variant_table({"default (warm start)": aggregate, **others})
+                + variant_table(
+                    {_seeds_label(label, a): a for label, a in {"default (warm start)": aggregate, **others}.items()}
+                )
             )
     return {"seed section": time.perf_counter() - t}

@@ -118,3 +118,28 @@ def test_seed_0_of_the_partial_rule_study_is_the_shipped_paper_policy():
     assert (seed0["phase"], seed0["end"]) == (policy["phase"], policy["end"])
     for key in ("mean_velocity", "effort", "friction_demand", "mean_return"):
         assert seed0[key] == policy["evaluation"][key]
+
+
+def test_the_shipped_realisable_recipes_are_the_configurations_they_are_labelled():
+    """short: 1,000 demonstrations, phase 1 skipped on every seed and the measure at the demonstrations;
+    fast: 16 sub-envs, 4 updates per batched step, batch 512; encoded: the fast learner fed the shipped encoder."""
+    from sebic.report import shipped
+
+    variants = shipped.load_seed_variants("realisable")
+    short, fast = variants["short warm start"], variants["fast learner"]
+    assert short["config"]["warm_start"]["demo_strides"] == 1000 and short["config"]["warm_start"]["skip_held_phase1"]
+    for s in short["summaries"]:
+        assert s["demo_strides"] == 1000 and s["phases"][0] == {"phase": 1, "strides": 0, "plateau": False}
+        first = s["curve"][0]  # the clone's evaluation, the one of the skipped phase 1
+        assert first["phase"] == 1 and first["end"] == 0 and first["mean_return"] == pytest.approx(3.0, abs=1e-9)
+        reached = next(e for e in s["curve"] if e["phase3_return"] >= 0.95 * short["baseline_return"])
+        assert s["final"]["strides_to_95"] == 1000 + reached["end"]
+    assert (fast["config"]["n_envs"], fast["config"]["updates_per_step"], fast["config"]["batch_size"]) == (16, 4, 512)
+    if "encoded state" in variants:
+        encoded = variants["encoded state"]
+        assert encoded["config"]["encoder"].endswith("encoder_realisable.pt")
+        assert {k: encoded["config"][k] for k in ("n_envs", "updates_per_step", "batch_size")} == {
+            "n_envs": 16,
+            "updates_per_step": 4,
+            "batch_size": 512,
+        }
