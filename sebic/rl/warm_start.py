@@ -50,8 +50,9 @@ class WarmStartConfig:
     - ``skip_held_phase1``: skip phase 1 when the cloned actor already holds its maximum, R_s = 2 and
       R_f = 1 on every stride of the evaluation from the gait's fixed point (``False``, the default:
       phase 1 always trains). Phase 1 rewards only those two terms, so it has nothing left to teach
-      such an actor, and on its flat reward the actor drifts: the realisable profile's warm-started
-      seeds left phase 1 at 0.6-1.0 m/s from a clone at 1.35-1.39 m/s. The phase is then recorded
+      such an actor, and on its flat reward the actor drifts: during phase 1 three of the realisable
+      profile's five warm-started seeds wandered down to 0.6-1.0 m/s from a clone at 1.34-1.39 m/s.
+      The phase is then recorded
       with 0 strides, its one evaluation and ``skipped``; when the clone does not hold it, it trains.
     """
 
