@@ -12,6 +12,7 @@ from typing import Any
 
 from stable_baselines3 import TD3
 
+from sebic.control.episode import ScoringRules
 from sebic.control.rewards import PHASES, PUSH_WEIGHTS, TERMS, RewardWeights
 from sebic.model import serialisation
 from sebic.model import validation as check
@@ -261,6 +262,12 @@ class TrainingConfig:
         if phase == PUSH_PHASE and self.push is not None:
             return self.push.weights
         return RewardWeights.phase(phase)
+
+    @property
+    def evaluation_rules(self) -> ScoringRules:
+        """The rules of training's periodic evaluations: the env's failed-stride R_s but no limit, so an
+        evaluation reports a policy's friction demand rather than ending on it."""
+        return ScoringRules(failed_survival=self.env.failed_survival)
 
     def _buffer_bytes(self) -> int:
         # SB3 keeps buffer_size // n_envs rows (at least one) of n_envs transitions each.

@@ -35,7 +35,6 @@ from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
 from tqdm.auto import tqdm
 
-from sebic.control.episode import ScoringRules
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import TERMS, RewardWeights
 from sebic.optim import Gait, load_baseline, validate_gait
@@ -159,8 +158,7 @@ class _PhaseCallback(BaseCallback):
             "v_ref": self.training.env.v_ref,
             "weights": self.training.stage_weights(self.phase),
             "fixed_point": self.recovery_target,
-            # training's R_s rule, but no limit: an evaluation reports the friction demand, not ending on it
-            "rules": ScoringRules(failed_survival=self.training.env.failed_survival),
+            "rules": self.training.evaluation_rules,
         }
         ev = evaluate_controller(controller, self.training.eval_strides, **run)
         row = {"phase": self.phase, "end": self.num_timesteps, **ev.summary()}
@@ -460,9 +458,13 @@ def _phase1_held(model: TD3, gait: Gait, config: TrainingConfig) -> dict[str, An
     fixed point, phase 1's weights): ``evaluation`` (its summary) and ``held``, whether it scores phase
     1's maximum, R_s + R_f = 3, on every stride of a full-length run."""
     controller = PolicyController(model.policy, gait.leg.actuation.bounds)
-    rules = ScoringRules(failed_survival=config.env.failed_survival)
     ev = evaluate_controller(
-        controller, config.eval_strides, gait=gait, v_ref=config.env.v_ref, weights=config.stage_weights(1), rules=rules
+        controller,
+        config.eval_strides,
+        gait=gait,
+        v_ref=config.env.v_ref,
+        weights=config.stage_weights(1),
+        rules=config.evaluation_rules,
     )
     model.policy.set_training_mode(False)
     full = ev.strides == ev.requested and not ev.termination
