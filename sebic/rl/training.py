@@ -392,10 +392,12 @@ def _train(
             continue
         t_phase = time.perf_counter()
         weights = config.stage_weights(phase)
-        env.set_weights(weights)
-        env.set_pushes(config.push.pushes if phase == PUSH_PHASE and config.push is not None else None)
-        buffer.reweight(weights)
-        model._last_obs = None  # reset the env at the next learn()
+        skipped = phase == 1 and bool(((warm or {}).get("phase1_held") or {}).get("held"))
+        if not skipped:  # a skipped phase 1 leaves the env and buffer on phase 2's weights (the warm start's)
+            env.set_weights(weights)
+            env.set_pushes(config.push.pushes if phase == PUSH_PHASE and config.push is not None else None)
+            buffer.reweight(weights)
+            model._last_obs = None  # reset the env at the next learn()
         first = model.num_timesteps == 0
         best = run.path / f"phase{phase}" / "best_policy.pt" if run is not None else None
         bar.set_description(f"sebic train: phase {phase}")
@@ -408,7 +410,6 @@ def _train(
             recovery = start_push_stage(model, env, gait, config, best_state, saved)
             callback.recovery_target = np.asarray(recovery["target"])
         pc = config.stage_config(phase)
-        skipped = phase == 1 and bool(((warm or {}).get("phase1_held") or {}).get("held"))
         if skipped:  # the clone's evaluation is the phase's one evaluation
             callback.evaluations.append({"phase": 1, "end": model.num_timesteps, **warm["phase1_held"]["evaluation"]})
             callback.best_state = policy_state(model.policy)
