@@ -230,6 +230,14 @@ def family(
     profile: Annotated[str, typer.Option("--profile", help=PROFILE_HELP)] = "paper",
     speeds: Annotated[str, typer.Option("--speeds", help="LOW:HIGH:STEP or a list, m/s.")] = "0.5:2.5:0.1",
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations per speed.")] = 10,
+    peak_caps: Annotated[
+        str | None,
+        typer.Option(
+            "--peak-caps",
+            help="Also continue, under each of these caps on the peak ground force (a list, body weights), "
+            "the baseline or the survey's optimum walked down to it; each speed keeps the least-E_t branch.",
+        ),
+    ] = None,
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("speed_family.json"),
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
@@ -244,6 +252,7 @@ def family(
     from sebic.optim.speed_family import speed_family
 
     values = _grid(speeds, "--speeds", "m/s")
+    caps = _grid(peak_caps, "--peak-caps", "BW") if peak_caps else []
     if max_iter < 1:
         raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
     prof = load_profile(profile)
@@ -251,7 +260,16 @@ def family(
         gait = prof.baseline_gait()
     check_file(out, "--out")
     options = dataclasses.replace(gait.options, max_iter=max_iter)
-    fam = speed_family(gait, values, options=options, progress=not quiet)
+    if caps and options.method != "simulator":
+        raise InputError(f"--peak-caps needs the simulator method, the profile's baseline uses {options.method!r}")
+    cap_starts = [gait]
+    if caps:  # the capped branches may also walk down from the survey's optimum, as the frontier does
+        from sebic.optim.baseline import default_start, optimise_gait
+
+        found = optimise_gait(prof.leg, options, guess=default_start(prof.leg))
+        if found.ok:
+            cap_starts.append(dataclasses.replace(found, profile=prof.name))
+    fam = speed_family(gait, values, options=options, peak_caps=caps, cap_starts=cap_starts, progress=not quiet)
     with writing(out):
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(out, json.dumps(fam.to_dict(), indent=1) + "\n")

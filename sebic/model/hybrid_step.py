@@ -33,9 +33,16 @@ Metrics, updated when a step finishes (the floor is ``grf_floor`` BW):
   model puts it on the contact (``contact_pulse``), sampled at step ends after the transition.
 - ``peak_ground_force``, ``ground_friction``: the ground force alone, sampled at step ends and at
   each step's left limit (its end with the step's own discrete state), so a located event's
-  instant counts: at a stick -> slide event the friction reaches ``mu_stick``.
+  instant counts: at a stick -> slide event the friction reaches ``mu_stick``. The friction demand
+  also counts the instants where the vertical force crosses the floor (both parts interpolated
+  linearly within the step): as a sticking foot unloads, ``|F_x| / F_y`` climbs steeply towards
+  the crossing, and the step-end samples alone can miss up to ``mu_stick - mu_slide`` of it.
 - ``bearing_time``: time with the ground's vertical force above the floor, its crossings
   interpolated linearly between the step's start and its left limit.
+- ``slip_load``: the largest vertical ground force at a stick -> slide event (the slip's left
+  limit), 0 if the foot never slips out of sticking.
+- ``stick_friction``: ``ground_friction`` over the samples where the foot sticks. While it slides
+  the ratio is ``mu_slide`` exactly, so ``ground_friction`` is the larger of the two.
 """
 
 from __future__ import annotations
@@ -142,6 +149,15 @@ def _transition(z, xc, k, theta, P_, t_mid):
 def _friction(force, floor):
     """``|F_x| / F_y`` (1) of a contact force ``force`` (2,) N where ``F_y > floor`` (N), else 0."""
     return ca.if_else(force[1] > floor, ca.fabs(force[0]) / ca.fmax(force[1], 1e-12), 0)
+
+
+def _floor_crossing_friction(g0, g1, floor):
+    """``|F_x| / F_y`` (1) where the force, linear from ``g0`` to ``g1`` (2,) N over a step, crosses
+    ``F_y = floor`` (N); 0 if it does not cross."""
+    a, b = g0[1] > floor, g1[1] > floor
+    crosses = ca.logic_or(ca.logic_and(a, ca.logic_not(b)), ca.logic_and(ca.logic_not(a), b))
+    lam = (g0[1] - floor) / ca.if_else(crosses, g0[1] - g1[1], 1)
+    return ca.if_else(crosses, ca.fabs(g0[0] + lam * (g1[0] - g0[0])) / floor, 0)
 
 
 def _time_above(g0, g1, dt):
@@ -283,11 +299,17 @@ def build_step_parts() -> dict[str, ca.Function]:
     zf = _set(zf, "peak_grf", ca.fmax(zn[Z["peak_grf"]], grf[1]))
     zf = _set(zf, "peak_actuation", ca.fmax(zn[Z["peak_actuation"]], magnitude(f["actuation"])))
     peak_ground = ca.fmax(g_left[1], g_end[1])
-    ground_friction = ca.fmax(_friction(g_left, floor), _friction(g_end, floor))
+    left = ca.fmax(_friction(g_left, floor), _floor_crossing_friction(g_start, g_left, floor))
+    ground_friction = ca.fmax(left, _friction(g_end, floor))
+    stuck, stuck_end = z[Z["stick"]] > 0.5, ca.logic_and(zn[Z["stick"]] > 0.5, zn[Z["contact"]] > 0.5)
+    stick_friction = ca.fmax(ca.if_else(stuck, left, 0), ca.if_else(stuck_end, _friction(g_end, floor), 0))
     zf = _set(zf, "peak_ground_force", ca.fmax(zn[Z["peak_ground_force"]], peak_ground))
     zf = _set(zf, "ground_friction", ca.fmax(zn[Z["ground_friction"]], ground_friction))
     bearing = _time_above(g_start[1] - floor, g_left[1] - floor, t_n - z[Z["t"]])
     zf = _set(zf, "bearing_time", zn[Z["bearing_time"]] + bearing)
+    slipped = ca.logic_and(ca.logic_and(z[Z["stick"]] > 0.5, zn[Z["stick"]] < 0.5), zn[Z["contact"]] > 0.5)
+    zf = _set(zf, "stick_friction", ca.fmax(zn[Z["stick_friction"]], stick_friction))
+    zf = _set(zf, "slip_load", ca.if_else(slipped, ca.fmax(zn[Z["slip_load"]], g_left[1]), zn[Z["slip_load"]]))
 
     knee = eqs.knee_position(x[0:4], leg)
     finite = ca.logic_and(ca.mmax(ca.fabs(zn[0:N_CONTINUOUS])) < 1e6, zn[Z["t"]] == zn[Z["t"]])

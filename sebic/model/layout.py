@@ -45,8 +45,10 @@ Z_NAMES: tuple[str, ...] = (
     "peak_grf",  # max vertical force of ground + contact pulse (N) (step ends)
     "peak_actuation",  # max |F_ag| (N)
     "peak_ground_force",  # max vertical ground force F_pg,y (N) (step ends and event left limits)
-    "ground_friction",  # max |F_pg,x| / F_pg,y where F_pg,y > grf_floor BW (idem)
+    "ground_friction",  # max |F_pg,x| / F_pg,y where F_pg,y > grf_floor BW (idem, and its floor crossings)
     "bearing_time",  # time with F_pg,y > grf_floor BW (s), crossings interpolated within a step
+    "slip_load",  # max F_pg,y at a stick -> slide event in contact (N; 0 if none)
+    "stick_friction",  # ground_friction over the sticking steps only (1)
     "events",  # number of located events (diagnostic)
 )
 Z = FieldMap(Z_NAMES)

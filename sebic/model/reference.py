@@ -49,7 +49,8 @@ Metrics. Peaks (``peak_friction``, ``peak_grf``, ``peak_actuation``, and the gro
 ``peak_ground_force``, ``ground_friction``) are maxima over the solver's step points, which are
 dense in contact and include each located event's left limit (the root, before its transition).
 ``bearing_time`` integrates the time with the vertical ground force above the floor, each crossing
-located on the dense output. The fast path samples only step ends and left limits, so its peaks
+located on the dense output; ``ground_friction`` also counts ``|F_x| / F_y`` at those crossings.
+The fast path samples only step ends and left limits, so its peaks
 may lie slightly below these; the ground-only ones and the bearing time are part of the agreement
 tests (tests/model/test_reference.py).
 """
@@ -307,8 +308,15 @@ class _Peaks:
     ground_force: float = 0.0
     ground_friction: float = 0.0
     bearing_time: float = 0.0
+    slip_load: float = 0.0
+    stick_friction: float = 0.0
 
-    def update(self, sig: np.ndarray, params: np.ndarray) -> None:
+    def slip(self, k: int, sig: np.ndarray) -> None:
+        """Record the vertical ground force at a stick -> slide event ``k`` (applied at ``sig``)."""
+        if k == STICK_TO_SLIDE:
+            self.slip_load = max(self.slip_load, float(sig[_SIG["f_y"]]))
+
+    def update(self, sig: np.ndarray, params: np.ndarray, sticking: bool) -> None:
         """``sig`` (12, n): the same measures as the fast path. The contact force includes a pulse on
         the contact; the ground-only ones are the ground's own, the points include located events."""
         floor = params[S["grf_floor"]] * body_weight(params[P["leg"]])
@@ -318,12 +326,15 @@ class _Peaks:
         self.friction = max(self.friction, float(np.max(_friction(grf, floor), initial=0.0)))
         self.grf = max(self.grf, float(np.max(grf[1], initial=0.0)))
         self.actuation = max(self.actuation, float(np.max(np.hypot(act[0], act[1]), initial=0.0)))
-        self.ground_friction = max(self.ground_friction, float(np.max(_friction(ground, floor), initial=0.0)))
+        demand = float(np.max(_friction(ground, floor), initial=0.0))
+        self.ground_friction = max(self.ground_friction, demand)
+        if sticking:
+            self.stick_friction = max(self.stick_friction, demand)
         self.ground_force = max(self.ground_force, float(np.max(ground[1], initial=0.0)))
 
-    def bear(self, sol: object, model: _Model, sig: np.ndarray, params: np.ndarray) -> None:
+    def bear(self, sol: object, model: _Model, sig: np.ndarray, params: np.ndarray, sticking: bool) -> None:
         """Add the time of the solved segment ``sol`` (``sig`` its signals at ``sol.t``) with the
-        vertical ground force above the floor.
+        vertical ground force above the floor, and the friction demand at each floor crossing.
 
         Between solver points the force is followed on the dense output; a crossing of the floor is
         located by Brent's method (the points are dense in contact, ``max_step``).
@@ -344,6 +355,10 @@ class _Peaks:
             elif ga > 0 or gb > 0:
                 root = brentq(g, a, b, xtol=1e-14, rtol=4 * np.finfo(float).eps)
                 self.bearing_time += (root - a) if ga > 0 else (b - root)
+                f_x = float(model.signals(root, sol.sol(root))[_SIG["f_x"]])
+                self.ground_friction = max(self.ground_friction, abs(f_x) / floor)
+                if sticking:
+                    self.stick_friction = max(self.stick_friction, abs(f_x) / floor)
 
 
 @dataclass
@@ -431,6 +446,7 @@ def _simulate(
         violated = [k for k in range(N_GUARDS) if k in g and g[k] < 0]
         if violated or g.get(LIFTOFF, 1.0) < 0 or g[FELL_HIP] < 0 or g[FELL_KNEE] < 0:
             if violated:
+                peaks.slip(violated[0], sig)
                 _transition(z, violated[0], sig, params)
                 log.events.append((t, violated[0]))
             elif g.get(LIFTOFF, 1.0) < 0:
@@ -465,8 +481,9 @@ def _simulate(
             z[Z["status"]] = float(Status.DIVERGED)
             break
         sig_many = model.signals_many(sol.t, sol.y)
-        peaks.update(sig_many, params)
-        peaks.bear(sol, model, sig_many, params)
+        sticking = _flag(z, "stick")
+        peaks.update(sig_many, params, sticking)
+        peaks.bear(sol, model, sig_many, params, sticking)
         if samples is not None:
             samples.add(sol.t, sol.y, z, sig_many)
 
@@ -479,6 +496,7 @@ def _simulate(
             sig_e = model.signals(t_e, y_e)
             zero_length += 1
             if k < N_GUARDS:
+                peaks.slip(k, sig_e)
                 _transition(z, k, sig_e, params)
                 log.events.append((t_e, k))
             elif k == LIFTOFF:
@@ -574,6 +592,8 @@ def reference_stride(
         peak_ground_force=peaks.ground_force,
         ground_friction=peaks.ground_friction,
         bearing_time=peaks.bearing_time,
+        slip_load=peaks.slip_load,
+        stick_friction=peaks.stick_friction,
         trajectory=samples.trajectory() if samples is not None else None,
     )
 

@@ -73,13 +73,18 @@ class StrideResult:
     - ground force ``F_pg`` alone, the force the ground's friction must supply, sampled at step ends
       and at located events' left limits (the instant of a slip): ``peak_ground_force`` (N) the
       largest vertical ground force, ``ground_friction`` (1) the largest ``|F_pg,x| / F_pg,y`` while
-      the ground force is loaded (the friction demand on the ground; at most ``mu_stick``).
+      the ground force is loaded, the instants its vertical force crosses the floor included (the
+      friction demand on the ground; at most ``mu_stick``).
 
     Stance: ``stance_time`` (s) from the touchdown to the end of the last contact before the foot
     cleared the ground (the time with the foot at or below the surface, bounces included);
     ``bearing_time`` (s) the time within it with the ground's vertical force loaded (the foot
     bearing weight), floor crossings interpolated within a step; :attr:`stance_fraction` and
-    :attr:`bearing_fraction` are each over ``stride_time``. In the ``joint_torque`` model the two
+    :attr:`bearing_fraction` are each over ``stride_time``. ``slip_load`` (N) is the largest
+    vertical ground force at which the foot slipped out of sticking (0: it never did); a slip out
+    of sticking while loaded is what sets ``ground_friction`` to ``mu_stick``. ``stick_friction``
+    (1) is ``ground_friction`` over the times the foot sticks; while it slides the ratio is
+    ``mu_slide``. In the ``joint_torque`` model the two
     families coincide up to the extra left-limit samples of the ground-only ones. The ground-only
     fields default to NaN for records built without them.
     """
@@ -101,6 +106,8 @@ class StrideResult:
     peak_ground_force: float = math.nan
     ground_friction: float = math.nan
     bearing_time: float = math.nan
+    slip_load: float = math.nan
+    stick_friction: float = math.nan
     trajectory: Trajectory | None = field(default=None, repr=False)
 
     @property

@@ -78,5 +78,7 @@ def stride_result(z0: np.ndarray, z: np.ndarray, foot_x: float, trajectory: Traj
         peak_ground_force=float(z[Z["peak_ground_force"]]),
         ground_friction=float(z[Z["ground_friction"]]),
         bearing_time=float(z[Z["bearing_time"]]),
+        slip_load=float(z[Z["slip_load"]]),
+        stick_friction=float(z[Z["stick_friction"]]),
         trajectory=trajectory,
     )

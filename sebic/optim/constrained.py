@@ -17,9 +17,15 @@ every constraint and lowers ``E_t``; otherwise the trust box halves. Every accep
 gait of the simulator itself, so the result needs no correction.
 
 The friction row is the demand the constraints name (``GaitConstraints.friction``): the contact
-force's at step ends, or the ground's own at step ends and located events. A start that violates
-the constraints is first
-moved onto them (the same SQP with the distance to the start as the objective).
+force's at step ends, or the ground's own at step ends, located events and floor crossings. When
+the ground's demand is limited between ``mu_slide`` and ``mu_stick``, the SQP's row is the demand
+while the foot sticks, continued past a loaded slip (``StrideFunctions``'
+``stick_friction_continued``): such a slip pins the demand at ``mu_stick``, and its load above the
+floor tells the SQP which way removes it; a sliding foot's demand is ``mu_slide`` whatever the gait. Acceptance always
+checks the demand itself. A start that violates the constraints is first moved onto them: an SQP
+on the squared violation of the inequalities (plus a small pull towards the start) under the
+fixed-point and speed equalities alone, whose linearisation cannot be inconsistent as the
+inequalities' can be far from them, then the nearest point meeting every constraint from there.
 """
 
 from __future__ import annotations
@@ -36,6 +42,13 @@ from sebic.model import validation as check
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.stride_functions import ROW, ROWS, StrideFunctions
+
+#: The SQP holds the stance fraction and the sticking foot's friction demand this far inside their
+#: limits (1): the polish into an exact fixed point moves them a little.
+STANCE_MARGIN = 1e-4
+FRICTION_MARGIN = 1e-4
+#: Weight of the distance to the start in the restoration's objective (scaled units).
+RESTORE_PULL = 1e-4
 
 
 @dataclass(frozen=True)
@@ -62,11 +75,19 @@ def _constraints(problem: StrideFunctions, v_ref: float, c: GaitConstraints, max
     lo, hi = c.stance_fraction
     fr = c.max_friction if math.isfinite(c.max_friction) else 1e9
     pk = max_peak_bw if max_peak_bw is not None else 1e9
-    # inequality rows g(x) >= 0: stance - lo, hi - stance, fr - friction, pk - peak
+    ground = problem.leg.ground
+    # Between mu_slide and mu_stick, the ground's demand is limited through the demand while sticking,
+    # continued past a loaded slip (which would pin it at mu_stick, with no gradient), held
+    # FRICTION_MARGIN inside; the slides' demand is mu_slide, within the limit whatever the gait.
+    continued = c.friction == "ground" and ground.mu_slide <= fr < ground.mu_stick
+    friction_row = {"ground": "ground_friction", "contact": "friction"}[c.friction]
+    friction_row = "stick_friction_continued" if continued else friction_row
+    # inequality rows g(x) >= 0: stance - lo, hi - stance (each STANCE_MARGIN inside, so that the
+    # polish's drift keeps them), fr - friction, pk - peak
     A = np.zeros((4, len(ROWS)))
     A[0, ROW["stance_fraction"]], A[1, ROW["stance_fraction"]] = 1.0, -1.0
-    A[2, ROW["ground_friction" if c.friction == "ground" else "friction"]], A[3, ROW["peak_ground_bw"]] = -1.0, -1.0
-    b = np.array([-lo, hi, fr, pk])
+    A[2, ROW[friction_row]], A[3, ROW["peak_ground_bw"]] = -1.0, -1.0
+    b = np.array([-lo - STANCE_MARGIN, hi - STANCE_MARGIN, fr - (FRICTION_MARGIN if continued else 0.0), pk])
 
     def eq(x: np.ndarray) -> np.ndarray:
         f = problem.values(x)[0]
@@ -133,20 +154,32 @@ def optimise_constrained(
     cons = _constraints(problem, v_ref, constraints, max_peak_bw)
 
     def solve(x0: np.ndarray, objective: str, box: float) -> np.ndarray:
+        """One SLSQP solve in the box ``x0 +- box``: ``effort`` (the descent step), ``distance`` (the
+        nearest point meeting every constraint) or ``violation`` (the least squared violation of the
+        inequalities under the equalities alone, whose linearisation cannot be inconsistent as the
+        inequalities' can be far from them)."""
         lo = np.maximum(problem.lo, x0 - box)
         hi = np.minimum(problem.hi, x0 + box)
+        ineq, ineq_jac = cons[1]["fun"], cons[1]["jac"]
 
         def fun(x: np.ndarray) -> float:
             if objective == "effort":
                 return float(np.nan_to_num(problem.values(x)[0][ROW["effort"]], nan=1e6))
+            if objective == "violation":
+                return float(np.sum(np.minimum(ineq(x), 0.0) ** 2) + RESTORE_PULL * np.sum((x - x0) ** 2))
             return float(np.sum((x - x0) ** 2))
 
         def jac(x: np.ndarray) -> np.ndarray:
-            return np.nan_to_num(problem.values(x)[1][ROW["effort"]]) if objective == "effort" else 2.0 * (x - x0)
+            if objective == "effort":
+                return np.nan_to_num(problem.values(x)[1][ROW["effort"]])
+            if objective == "violation":
+                return 2.0 * np.minimum(ineq(x), 0.0) @ ineq_jac(x) + 2.0 * RESTORE_PULL * (x - x0)
+            return 2.0 * (x - x0)
 
         bounds = list(zip(lo, hi, strict=True))
         opts = {"maxiter": 50, "ftol": 1e-10}
-        res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=bounds, constraints=cons, options=opts)
+        active = cons[:1] if objective == "violation" else cons
+        res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=bounds, constraints=active, options=opts)
         return np.clip(res.x, lo, hi)
 
     def polish(x: np.ndarray) -> FixedPointResult:
@@ -158,7 +191,9 @@ def optimise_constrained(
         # move the start onto the constraints: the nearest feasible point, then polish
         x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th]) / scale
         for box in (trust, 2 * trust, 4 * trust):
-            cand = polish(solve(x0, "distance", box))
+            # least violation first, then the nearest point meeting every constraint from there
+            near = solve(x0, "violation", box)
+            cand = polish(solve(near, "distance", box))
             if cand.ok and not violations(leg, cand.impact_state, cand.theta, constraints, max_peak_bw):
                 fp = cand
                 break

@@ -3,7 +3,11 @@
 :func:`speed_family` starts from a gait at ``v0`` and walks up and down the requested speeds
 (:func:`~sebic.optim.continuation.continue_gaits` on ``v_ref``: each speed warm-started from its
 neighbour, smaller steps towards a speed that fails, the remaining speeds on that side reported as
-failed, with the reason, when even those fail). Each row holds the gait's
+failed, with the reason, when even those fail). With ``peak_caps``, more branches walk the same
+speeds: the start re-solved under each cap on the peak ground force (walked down to it, as the
+frontier does) and continued in speed under that cap. Lower-impact gaits leave more friction in
+hand, so on the realisable leg they reach speeds the least-effort branch cannot. Each speed's row is
+the least-``E_t`` ok gait over the branches, with its ``peak_cap`` (None: uncapped). Each row holds the gait's
 ``E_t``, stance fraction, friction demand and peak vertical force (of the contact force, and of the
 ground's own with the force-bearing stance), largest Floquet multiplier and the cost of transport.
 
@@ -14,6 +18,7 @@ take energy out).
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Sequence
@@ -38,6 +43,7 @@ COLUMNS = (
     "bearing_fraction",
     "max_multiplier",
     "cost_of_transport",
+    "peak_cap",
     "message",
 )
 
@@ -65,10 +71,18 @@ class SpeedFamily:
         return cls(data.get("profile"), tuple(data["rows"]), float(data["wall_time"]))
 
 
-def _row(v: float, gait: Gait) -> dict:
+def _row(v: float, gait: Gait, cap: float | None = None) -> dict:
     if not gait.ok:
         out = dict.fromkeys(COLUMNS, math.nan)
-        return {**out, "v_ref": v, "ok": False, "message": gait.message, "impact_state": None, "theta": None}
+        return {
+            **out,
+            "v_ref": v,
+            "ok": False,
+            "peak_cap": None,
+            "message": gait.message,
+            "impact_state": None,
+            "theta": None,
+        }
     m = gait.metrics
     cot = m["actuation_work"] / (gait.leg.body_weight * m["stride_length"]) if m["stride_length"] else math.nan
     return {
@@ -83,6 +97,7 @@ def _row(v: float, gait: Gait) -> dict:
         "bearing_fraction": m.get("bearing_fraction", math.nan),
         "max_multiplier": gait.max_multiplier,
         "cost_of_transport": cot,
+        "peak_cap": cap,
         "message": gait.polish.get("message", "ok"),
         "impact_state": gait.impact_state.tolist(),
         "theta": gait.theta.tolist(),
@@ -95,33 +110,65 @@ def speed_family(
     *,
     options: BaselineOptions | None = None,
     min_step: float = 0.025,
+    peak_caps: Sequence[float] = (),
+    cap_starts: Sequence[Gait] = (),
     progress: bool = False,
 ) -> SpeedFamily:
     """The optimal gait of ``start.leg`` at each of ``speeds`` (m/s), continued from ``start``.
 
-    ``options`` (default: ``start.options``) set the method, limits and iterations; their ``v_ref``
-    is replaced per speed. Rows come in the order of ``speeds``.
+        ``options`` (default: ``start.options``) set the method, limits and iterations; their ``v_ref``
+        is replaced per speed. ``peak_caps`` (BW) add capped branches (see the module docstring), each
+    walked down to its cap from the first of ``cap_starts`` (default: ``start``; ok gaits of the same
+    leg at ``start``'s speed) that reaches it. Rows
+        come in the order of ``speeds``; a speed no branch solves names each branch's reason.
     """
     if not isinstance(start, Gait) or not start.ok:
         raise ValueError("speed_family needs an ok Gait to start from")
     values = [check.positive("speed_family", "speeds", v) for v in speeds]
     if not values:
         raise ValueError("speed_family: no speeds given")
+    caps = [check.positive("speed_family", "peak_caps", c) for c in peak_caps]
+    options = options or start.options
     t0 = time.perf_counter()
 
-    def report(v: float, gait: Gait) -> None:
-        if progress:
-            state = f"ok, E_t {gait.metrics['effort']:.2f}" if gait.ok else gait.message
-            print(f"[speed family] {v:.2f} m/s: {state}", flush=True)
+    def walk(gait: Gait, opts: BaselineOptions, label: str) -> dict[float, Gait]:
+        def report(v: float, g: Gait) -> None:
+            if progress:
+                state = f"ok, E_t {g.metrics['effort']:.2f}" if g.ok else g.message
+                print(f"[speed family{label}] {v:.2f} m/s: {state}", flush=True)
 
-    gaits = continue_gaits(
-        start,
-        "v_ref",
-        values,
-        start_value=float(start.options.v_ref),
-        options=options,
-        min_step=min_step,
-        report=report,
-    )
-    rows = {v: _row(v, g) for v, g in gaits.items()}
-    return SpeedFamily(start.profile, tuple(rows[v] for v in values), time.perf_counter() - t0)
+        v0 = float(gait.options.v_ref)
+        return continue_gaits(gait, "v_ref", values, start_value=v0, options=opts, min_step=min_step, report=report)
+
+    branches: list[tuple[float | None, dict[float, Gait]]] = [(None, walk(start, options, ""))]
+    sources = list(cap_starts) or [start]
+    if not all(isinstance(g, Gait) and g.ok and g.leg == start.leg for g in sources):
+        raise ValueError("speed_family: cap_starts must be ok Gaits of the start's leg")
+    for cap in caps:
+        capped = dataclasses.replace(options, max_peak_bw=cap)
+        label = f", peak <= {cap:g} BW"
+        reasons = []
+        for source in sources:
+            top = source.metrics.get("peak_ground_bw", math.inf)
+            down = continue_gaits(source, "max_peak_bw", [cap], start_value=top, options=capped, min_step=0.05)[cap]
+            if down.ok:
+                branches.append((cap, walk(down, capped, label)))
+                break
+            reasons.append(down.message)
+        else:
+            why = f"no gait under the cap at {start.options.v_ref} m/s: {'; '.join(reasons)}"
+            branches.append((cap, dict.fromkeys(values, dataclasses.replace(start, ok=False, message=why))))
+            if progress:
+                print(f"[speed family{label}] {why}", flush=True)
+    rows = []
+    for v in values:
+        solved = [(gaits[v].metrics["effort"], i) for i, (_, gaits) in enumerate(branches) if gaits[v].ok]
+        if solved:
+            cap, gaits = branches[min(solved)[1]]
+            rows.append(_row(v, gaits[v], cap))
+        else:
+            why = "; ".join(
+                f"{'uncapped' if cap is None else f'peak <= {cap:g} BW'}: {gaits[v].message}" for cap, gaits in branches
+            )
+            rows.append(_row(v, dataclasses.replace(start, ok=False, message=why)))
+    return SpeedFamily(start.profile, tuple(rows), time.perf_counter() - t0)

@@ -2,13 +2,19 @@
 
 For the SQP-type searches on the fixed-point family (:mod:`sebic.optim.constrained`,
 :func:`sebic.optim.gait_search.continue_in_speed`): at a point ``x`` of scaled unknowns
-``[s, theta] / scale`` (12,), :meth:`StrideFunctions.values` returns the function vector ``f`` (11,)
-of the stride from ``(s, theta)`` and ``df/dx`` (11, 12), both from one call of 13 strides
+``[s, theta] / scale`` (12,), :meth:`StrideFunctions.values` returns the function vector ``f`` (12,)
+of the stride from ``(s, theta)`` and ``df/dx`` (12, 12), both from one call of 13 strides
 (:meth:`sebic.model.Leg.strides`): the point and a forward step along each unknown (backwards where
 the step would leave the action bounds). Rows (:data:`ROWS`): the periodicity ``S(s) - s`` (6),
 the mean speed (m/s), the stance fraction, the contact friction demand, the peak ground force
-(the ground's own, BW), ``E_t`` (N s/m) and the ground's own friction demand. A stride that is not ok gives NaN
-rows. The last point's values are cached.
+(the ground's own, BW), ``E_t`` (N s/m), the ground's own friction demand and the demand while
+the foot sticks continued past a loaded slip (``stick_friction_continued``): a slip out of
+sticking above the force floor pins the demand at ``mu_stick`` whatever the gait does, so there
+the row is ``mu_stick`` plus the slip's load above the floor (``StrideResult.slip_load``, in BW).
+It is continuous where the slip moves below the floor (the demand at the floor crossing then tends
+to ``mu_stick``) and gives a search that must remove the slip its gradient. (While the foot slides
+the demand is ``mu_slide`` exactly, whatever the gait does.) A stride that is not ok
+gives NaN rows. The last point's values are cached.
 """
 
 from __future__ import annotations
@@ -26,6 +32,7 @@ ROWS: tuple[str, ...] = (
     "peak_ground_bw",
     "effort",
     "ground_friction",
+    "stick_friction_continued",
 )
 ROW = {name: i for i, name in enumerate(ROWS)}
 #: Forward-difference step (scaled units).
@@ -45,7 +52,7 @@ class StrideFunctions:
         self._val: tuple[np.ndarray, np.ndarray] | None = None
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(f (11,), df/dx (11, 12))`` at ``x`` (12,)."""
+        """``(f (12,), df/dx (12, 12))`` at ``x`` (12,)."""
         if self._key == x.tobytes():
             return self._val
         sign = np.where(x + FD_STEP <= self.hi, 1.0, -1.0)
@@ -53,6 +60,8 @@ class StrideFunctions:
         Z = X * self.scale
         F = np.full((13, len(ROWS)), np.nan)
         bw = self.leg.body_weight
+        floor = self.leg.settings.grf_floor * bw
+        mu_stick = self.leg.ground.mu_stick
         for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
             if r.ok:
                 extra = [
@@ -62,6 +71,7 @@ class StrideFunctions:
                     r.peak_ground_force / bw,
                     r.effort,
                     r.ground_friction,
+                    mu_stick + (r.slip_load - floor) / bw if r.slip_load > floor else r.stick_friction,
                 ]
                 F[i] = np.concatenate([r.impact_state - z[:6], extra])
         J = ((F[1:] - F[0]) / (FD_STEP * sign)[:, None]).T

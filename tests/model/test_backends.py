@@ -38,6 +38,8 @@ SCALARS = (
     "peak_ground_force",
     "ground_friction",
     "bearing_time",
+    "slip_load",
+    "stick_friction",
 )
 
 

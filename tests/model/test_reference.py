@@ -4,7 +4,10 @@ The reference integrates the same generated model with an adaptive implicit meth
 events, and implements the discrete logic in plain Python. At the DEFAULT ``SimulationSettings()``
 the fast path must agree with it within 1e-4 per component of the next impact state and 1e-5 s in
 stride, stance and bearing time, with the same status, the same number of events and of stick/slip
-transitions; the ground friction demand within 1e-6 and the peak vertical ground force within 0.1 %.
+transitions; the ground friction demand within 1e-6 (5e-4 where a floor crossing sets it: the
+fast path interpolates within its step; 2e-3 for the demand while sticking), the peak vertical
+ground force within 0.1 % (0.5 % below at a landing spike) and the load at a slip out of sticking
+within 0.1 % or 2 % BW.
 
 Run with ``-s`` to see the agreement table (worst difference per case, and run times).
 """
@@ -17,6 +20,7 @@ import time
 import numpy as np
 import pytest
 
+from sebic import profiles
 from sebic.model import (
     ActuationParams,
     HipDisturbance,
@@ -30,6 +34,8 @@ from sebic.model.reference import SLIDE_TO_STICK, STICK_TO_SLIDE, ReferenceLog, 
 from sebic.model.results import StrideResult, Trajectory
 
 W = sigma_for_width
+_REALISABLE = profiles.load("realisable")
+_BASE = _REALISABLE.baseline_gait()
 S0 = np.array([-math.pi / 2 + 0.25, -0.35, 0.0, 0.0, 1.0, -0.5])
 TH0 = np.array([100.0, 900.0, W(0.05), W(0.05), 0.05, 0.05])
 BW = Leg().body_weight
@@ -37,7 +43,13 @@ BW = Leg().body_weight
 STATE_TOL = 1e-4  # per component of the impact state (rad, rad/s, m/s)
 TIME_TOL = 1e-5  # stride time, stance and bearing times (s)
 FRICTION_TOL = 1e-6  # ground friction demand (1)
+FLOOR_CROSSING_FRICTION_TOL = 5e-4  # the same where a floor crossing sets it (interpolated in the step)
+# The demand while sticking (below mu_slide, it is not hidden by a slide): the fast path's step ends
+# and interpolated crossings against the reference's dense points.
+STICK_FRICTION_TOL = 2e-3
 GROUND_FORCE_RTOL = 1e-3  # peak vertical ground force, relative
+SPIKE_FORCE_RTOL = 5e-3  # the same below the reference at a landing spike (step-end samples)
+SLIP_LOAD_ATOL = 0.02 * BW  # vertical ground force at a slip out of sticking (N)
 
 #: id -> (leg, impact state, action, disturbance, t0)
 CASES = {
@@ -65,6 +77,9 @@ CASES = {
     # events, one in the stance, one in flight); the stride starts at t0 = 0.5 s. The foot unloads
     # while still below the surface and sticks for zero time (the reference's dx = 0 tie-break).
     "hip_pulse": (Leg(), S0, TH0, HipDisturbance(pulses=(SquarePulse(BW, 0.1, 0.51),)), 0.5),
+    # The realisable baseline with its first pulse 0.7 % later: the foot still sticks as it unloads
+    # through the floor, where |F_x| / F_y climbs to about 0.86 (the step-end samples show 0.8).
+    "unloading_stick": (_REALISABLE.leg, _BASE.impact_state, _BASE.theta * [1, 1, 1, 1, 1.007, 1], None, 0.0),
 }
 
 _REPORT: list[str] = []
@@ -101,6 +116,7 @@ def _report():
 @pytest.mark.parametrize("case", list(CASES))
 def test_fast_path_agrees_with_reference(case: str, record_property) -> None:
     fast, fast_traj, ref, log, t_fast, t_ref = _run(case)
+    leg = CASES[case][0]
     diff = np.abs(fast.impact_state - ref.impact_state)
     dt = abs(fast.stride_time - ref.stride_time)
     record_property("max_state_diff", float(diff.max()))
@@ -125,8 +141,21 @@ def test_fast_path_agrees_with_reference(case: str, record_property) -> None:
     # events' instants) and the vertical peak (the fast path samples step ends and events only).
     assert abs(fast.bearing_time - ref.bearing_time) <= TIME_TOL
     assert 0 < ref.bearing_time <= ref.stance_time
-    assert abs(fast.ground_friction - ref.ground_friction) <= FRICTION_TOL
-    assert fast.peak_ground_force == pytest.approx(ref.peak_ground_force, rel=GROUND_FORCE_RTOL)
+    tol = FLOOR_CROSSING_FRICTION_TOL if case == "unloading_stick" else FRICTION_TOL
+    assert abs(fast.ground_friction - ref.ground_friction) <= tol
+    assert abs(fast.stick_friction - ref.stick_friction) <= STICK_FRICTION_TOL
+    # While the foot slides its demand is mu_slide exactly: the demand is the larger of the two.
+    assert ref.ground_friction == pytest.approx(max(ref.stick_friction, leg.ground.mu_slide), abs=1e-9)
+    # The realisable leg lands hard (a 24 BW spike within 2 ms): there the step-end samples miss
+    # 0.27 % of the peak.
+    rtol = SPIKE_FORCE_RTOL if case == "unloading_stick" else GROUND_FORCE_RTOL
+    peak = ref.peak_ground_force
+    assert peak * (1 - rtol) <= fast.peak_ground_force <= peak * (1 + GROUND_FORCE_RTOL)
+    # The load at the largest slip out of sticking, each simulator's at its located event. A foot
+    # that unloads as it slips (kick: F_y falls 0.7 N, 1 % BW, in the 3 us between the two event
+    # instants) differs by that much.
+    assert fast.slip_load == pytest.approx(ref.slip_load, rel=GROUND_FORCE_RTOL, abs=SLIP_LOAD_ATOL)
+    assert (ref.slip_load > 0) == any(k == STICK_TO_SLIDE for _, k in log.stick_slip)
 
 
 def test_cases_exercise_stick_and_slip() -> None:
@@ -137,6 +166,13 @@ def test_cases_exercise_stick_and_slip() -> None:
     _, _, _, log, _, _ = _run("hip_pulse")
     times = [t for t, _ in log.stick_slip]
     assert len(times) == 4 and times[3] - times[2] < 1e-9  # stick and slip at the same instant
+    # A demand set where the unloading force crosses the floor, above every loaded sample.
+    fast, traj, ref, _, _, _ = _run("unloading_stick")
+    tr = traj.trajectory
+    floor = _REALISABLE.leg.settings.grf_floor * _REALISABLE.leg.body_weight
+    loaded = tr.ground[:, 1] > floor
+    sampled = np.max(np.abs(tr.ground[loaded, 0]) / tr.ground[loaded, 1])
+    assert sampled <= _REALISABLE.leg.ground.mu_slide + 1e-9 < ref.ground_friction - 0.05
 
 
 def test_status_agrees_when_the_leg_does_not_lift_off() -> None:

@@ -5,6 +5,7 @@ import math
 import numpy as np
 import pytest
 
+from sebic import profiles
 from sebic.model import (
     ACTION_NAMES,
     ActuationParams,
@@ -115,6 +116,29 @@ def test_ground_friction_reaches_mu_stick_at_the_slip():
     assert abs(f_x) / f_y == pytest.approx(mu_stick, abs=1e-6)
     # Otherwise the two families coincide in this model (the vertical peak is not at an event).
     assert r.peak_ground_force == pytest.approx(r.peak_grf, rel=1e-12)
+    assert r.slip_load == pytest.approx(f_y, rel=1e-12)
+
+
+@pytest.mark.parametrize("t1_scale", [0.98, 1.0, 1.02])
+def test_slip_load_is_the_load_where_the_foot_slips_and_decides_the_demand(t1_scale):
+    """The realisable baseline's foot slips out of sticking as it unloads: at 6 % BW, below the
+    10 % floor (demand 0.8, its sliding start); a later first pulse moves the slip to 16 % BW, above
+    the floor, and the demand is then mu_stick. ``slip_load`` is the trajectory's load at the slip."""
+    prof = profiles.load("realisable")
+    leg, gait = prof.leg, prof.baseline_gait()
+    theta = gait.theta.copy()
+    theta[4] *= t1_scale
+    r = leg.stride(gait.impact_state, theta, trajectory=True)
+    tr = r.trajectory
+    slips = np.flatnonzero(tr.stick[:-1] & ~tr.stick[1:] & tr.contact[1:])
+    assert len(slips) >= 1
+    assert r.slip_load == pytest.approx(np.max(tr.ground[slips, 1]), rel=1e-12)
+    floor = leg.settings.grf_floor * leg.body_weight
+    if r.slip_load > floor:
+        assert r.ground_friction == pytest.approx(leg.ground.mu_stick, abs=1e-6)
+    else:
+        assert r.ground_friction <= leg.ground.mu_slide + 1e-9
+    assert (r.slip_load > floor) == (t1_scale > 1)
 
 
 def test_same_input_same_result_and_batch_equals_single(leg):

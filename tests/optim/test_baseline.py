@@ -117,3 +117,29 @@ def test_gait_with_numpy_scalars_in_its_records_saves(shipped, tmp_path):
     g = replace(shipped, polish={**shipped.polish, "ok": np.True_, "residual": np.float64(1e-12)})
     again = Gait.load(g.save(tmp_path / "np.json"))
     assert again.polish["ok"] is True and again.polish["residual"] == 1e-12
+
+
+@pytest.mark.parametrize("name", ["baseline.json", "baseline_realisable.json", "gait_realisable_survey.json"])
+def test_every_shipped_gait_records_what_its_stride_measures(name):
+    """The stored metrics of each shipped gait equal a fresh stride's; the realisable baseline meets
+    the realisable limits. The survey gait does not: its foot slips out of sticking just under the
+    force floor, where the ground friction demand at the floor crossing is 0.895."""
+    from importlib.resources import files
+
+    from sebic import profiles
+
+    gait = Gait.load(files("sebic.data").joinpath(name))
+    fresh = stride_metrics(gait.leg, gait.impact_state, gait.theta)
+    for key, value in fresh.items():
+        if isinstance(value, float):
+            assert gait.metrics[key] == pytest.approx(value, rel=1e-9, abs=1e-12), key
+    if gait.profile == "realisable":
+        prof = profiles.load("realisable")
+        broken = prof.gait.constraints().violations(gait.leg, gait.impact_state, gait.theta)
+        if name == "baseline_realisable.json":
+            assert broken == ()
+        else:
+            assert broken == ("ground friction demand 0.8953 above 0.8",)
+            r = gait.leg.stride(gait.impact_state, gait.theta)
+            floor = gait.leg.settings.grf_floor * gait.leg.body_weight
+            assert 0.9 * floor < r.slip_load < floor and r.stick_friction == pytest.approx(r.ground_friction)

@@ -9,6 +9,7 @@ from sebic import profiles
 from sebic.optim import BaselineOptions
 from sebic.optim.baseline import default_start
 from sebic.optim.constrained import optimise_constrained, violations
+from sebic.optim.fixed_point import polish_fixed_point
 from sebic.optim.gait_search import GaitConstraints
 
 
@@ -52,3 +53,21 @@ def test_options_refuse_constraints_where_they_cannot_apply() -> None:
     limits = GaitConstraints(stance_fraction=(0.3, 0.6), max_friction=0.8, friction="ground")
     assert profiles.load("realisable").gait.options().constraints == limits
     assert profiles.load("paper").gait.options() == BaselineOptions()
+
+
+def test_a_loaded_slip_out_of_sticking_is_moved_below_the_floor(realisable: profiles.Profile) -> None:
+    """At 1.49 m/s the realisable baseline's fixed point slips out of sticking as the foot unloads,
+    just above the force floor: the ground's demand is pinned at mu_stick (0.9) and has no gradient
+    there. The SQP limits the slip's load instead, and finds a gait inside every limit."""
+    leg, spec = realisable.leg, realisable.gait
+    base = realisable.baseline_gait()
+    floor = leg.settings.grf_floor * leg.body_weight
+    start = polish_fixed_point(leg, base.impact_state, base.theta, v_ref=1.49)
+    r0 = leg.stride(start.impact_state, start.theta)
+    assert r0.slip_load > floor and r0.ground_friction == pytest.approx(leg.ground.mu_stick, abs=1e-6)
+    res = optimise_constrained(base.leg, base.impact_state, base.theta, v_ref=1.49, constraints=spec.constraints())
+    assert res.ok and res.violations == (), res.message
+    r = leg.stride(res.gait.impact_state, res.gait.theta)
+    assert r.ok and abs(r.mean_velocity - 1.49) <= 1.5e-4
+    assert r.ground_friction <= 0.8 + 1e-6 and r.slip_load <= floor
+    assert 0.3 <= r.stance_fraction <= 0.6

@@ -97,10 +97,12 @@ def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> No
         assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6 or math.isinf(row["max_peak_bw"])
     efforts = [r["effort"] for r in front.pareto()]
     assert efforts == sorted(efforts, reverse=True)  # a lower peak costs effort
-    # the default gait is the front's least-effort end; the lowest peak is well below it
+    # the default gait is the front's least-effort end (re-solved from the survey's branch, within
+    # 0.1 %: the walk there finds a point 0.01 N s/m lower); the lowest peak is well below it
     gait = prof.baseline_gait()
-    assert front.pareto()[-1]["effort"] == pytest.approx(gait.metrics["effort"], rel=1e-9)
-    assert front.lowest()["peak_ground_bw"] <= 10.0 + 1e-6
+    least = front.pareto()[-1]["effort"]
+    assert least <= gait.metrics["effort"] + 1e-9 and least == pytest.approx(gait.metrics["effort"], rel=1e-3)
+    assert front.lowest()["peak_ground_bw"] <= 9.0 + 1e-6
     # the touchdown spike grows with the foot's landing speed along the front
     vy = [r["touchdown_foot_vy"] for r in front.pareto()]
-    assert vy == sorted(vy, reverse=True)
+    assert all(a >= b - 1e-6 for a, b in zip(vy, vy[1:], strict=False))  # the two branches meet at the top

@@ -89,3 +89,25 @@ def test_the_shipped_realisable_family_holds_its_limits_and_says_where_it_stops(
     for row in fam.rows:
         if not row["ok"]:
             assert "continuation stopped at v_ref" in row["message"] and "violated" in row["message"]
+
+
+def test_capped_branches_fill_the_speeds_the_uncapped_one_cannot(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Each speed takes the least-E_t ok branch; a speed no branch solves names every branch's reason."""
+    gait = load_baseline()
+
+    def fake(leg: object, options: object, guess: object) -> object:
+        capped = options.max_peak_bw is not None
+        if options.v_ref > (1.92 if capped else 1.62):
+            return dataclasses.replace(gait, ok=False, message=f"no gait (cap {options.max_peak_bw})")
+        effort = (20.0 if capped else 10.0) + options.v_ref
+        return dataclasses.replace(gait, options=options, metrics={**gait.metrics, "effort": effort})
+
+    monkeypatch.setattr(continuation, "optimise_gait", fake)
+    fam = speed_family(gait, [1.5, 1.6, 1.7, 1.8, 2.0], min_step=0.02, peak_caps=[12.0])
+    assert [r["ok"] for r in fam.rows] == [True, True, True, True, False]
+    assert [r["peak_cap"] for r in fam.rows[:4]] == [None, None, 12.0, 12.0]
+    assert fam.rows[2]["effort"] == pytest.approx(21.7) and fam.rows[1]["effort"] == pytest.approx(11.6)
+    assert "uncapped: continuation stopped at v_ref = 1.6" in fam.rows[4]["message"]
+    assert "peak <= 12 BW: continuation stopped at v_ref = 1.9" in fam.rows[4]["message"]
+    with pytest.raises(ValueError, match="peak_caps must be positive"):
+        speed_family(gait, [1.5], peak_caps=[0.0])
