@@ -107,7 +107,7 @@ seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<p
 		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
 	done
 
-seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 4 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, the fast learner and the encoded state; ship sebic/data/seeds_<profile>_{cold,partial,short,fast,encoded}.json
+seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 4 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state; ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded}.json
 	$(VENV)/bin/sebic train --profile realisable --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
 	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-3 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
@@ -117,6 +117,11 @@ seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 4 paper se
 	$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json --config examples/train_short_warm_start.toml \
 		--seeds 0-4 --survival full --out runs/seeds-realisable-short --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-short/seeds.json sebic/data/seeds_realisable_short.json
+	for v in skip:skip_phase1 demos:few_demonstrations; do \
+		$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json --config examples/train_$${v#*:}.toml \
+			--seeds 0-4 --survival full --out runs/seeds-realisable-$${v%%:*} --quiet || test $$? -eq 1 || exit 1; \
+		cp runs/seeds-realisable-$${v%%:*}/seeds.json sebic/data/seeds_realisable_$${v%%:*}.json || exit 1; \
+	done
 	$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json --config examples/train_fast.toml \
 		--seeds 0-4 --survival full --out runs/seeds-realisable-fast --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-fast/seeds.json sebic/data/seeds_realisable_fast.json

@@ -42,6 +42,8 @@ SEED_VARIANTS = {
     "cold start": "seeds_{profile}_cold.json",
     "failed R_s partial": "seeds_{profile}_partial.json",
     "short warm start": "seeds_{profile}_short.json",
+    "phase 1 skipped": "seeds_{profile}_skip.json",
+    "1,000 demonstrations": "seeds_{profile}_demos.json",
     "fast learner": "seeds_{profile}_fast.json",
     "encoded state": "seeds_{profile}_encoded.json",
 }

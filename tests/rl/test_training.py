@@ -339,3 +339,21 @@ def test_the_short_warm_start_example_changes_the_demonstrations_and_the_phase_1
     assert not default.warm_start.skip_held_phase1
     restored = dataclasses.replace(example.warm_start, demo_strides=20_000, skip_held_phase1=False)
     assert dataclasses.replace(example, warm_start=restored) == default
+
+
+@pytest.mark.parametrize(
+    ("name", "changes"),
+    [
+        ("train_skip_phase1.toml", {"skip_held_phase1": True}),
+        ("train_few_demonstrations.toml", {"demo_strides": 1000}),
+    ],
+)
+def test_the_examples_that_separate_the_short_warm_start_change_one_thing_each(name, changes):
+    from pathlib import Path
+
+    from sebic.model import serialisation
+
+    example = serialisation.load(TrainingConfig, Path(__file__).resolve().parents[2] / "examples" / name)
+    default = TrainingConfig()
+    assert example != default
+    assert example == dataclasses.replace(default, warm_start=dataclasses.replace(default.warm_start, **changes))
