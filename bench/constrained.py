@@ -23,7 +23,7 @@ def main() -> None:
     g = optimise_gait(leg, spec.options(), guess=(s0, th0))
     cold = time.perf_counter() - t
     t = time.perf_counter()
-    g16 = optimise_gait(leg, spec.options(v_ref=1.6), guess=(g.impact_state, g.theta)) if g.ok else g
+    g16 = optimise_gait(leg, spec.options(v_ref=1.4), guess=(g.impact_state, g.theta)) if g.ok else g
     warm = time.perf_counter() - t
     print("== constrained baseline (realisable profile) ==")
     print(f"AD stride Jacobian (reference unit): {jac * 1e3:.0f} ms")
@@ -32,4 +32,4 @@ def main() -> None:
         f"E_t {g.metrics.get('effort', float('nan')):.3f}, stance {g.metrics.get('stance_fraction', float('nan')):.3f}"
         "  (target <= 10 s)"
     )
-    print(f"warm, v_ref 1.5 -> 1.6:         {warm:6.1f} s = {warm / jac:5.0f} Jacobians, ok={g16.ok}  (target <= 1 s)")
+    print(f"warm, v_ref 1.5 -> 1.4:         {warm:6.1f} s = {warm / jac:5.0f} Jacobians, ok={g16.ok}  (target <= 1 s)")

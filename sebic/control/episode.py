@@ -9,8 +9,8 @@ the episode when its status is not ``ok`` (``"status"``), when its ``int f_v dt`
 surface's push, N s) exceeds ``f_v_limit`` (``"f_v_limit"``), or when its friction demand exceeds
 ``max_friction`` (``"friction"``: the foot would slip on a ground of that friction coefficient).
 ``friction`` names the demand: ``"contact"``, the force on the foot from below at step ends
-(``StrideResult.peak_friction``), or ``"ground"``, the ground's own ``|F_x| / F_y`` at step ends and
-located events (``StrideResult.ground_friction``). The paper's reward has no friction limit
+(``StrideResult.peak_friction``), or ``"ground"``, the ground's own ``|F_x| / F_y`` at step ends,
+located events and floor crossings (``StrideResult.ground_friction``). The paper's reward has no friction limit
 (``max_friction = inf``); the realisable profile sets its ``0.8``. ``failed_survival`` is the R_s of
 a failed stride (:data:`~sebic.control.rewards.FAILED_SURVIVAL`).
 """

@@ -81,7 +81,8 @@ def add_profile_section(
         "under hardware bounds (|A| <= 1.5 kN, pulses at least 10 ms wide), and asks for the paper's kind of gait "
         "(stance 30-60 %, the ground's friction demand at most 0.8). *Contact* values are those of the force on "
         "the foot from below at step ends (ground plus pulses in the external model); *ground* values are the "
-        "ground's own force, also at located events such as a slip (the physical ones); force-bearing stance is "
+        "ground's own force, also at located events such as a slip and, for the friction demand, where the "
+        "unloading force crosses the 10 % BW floor (the physical ones); force-bearing stance is "
         "the time the ground carries more than 10 % BW. Each profile's baseline gait is in the next section."
     )
     doc.add(

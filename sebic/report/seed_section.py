@@ -68,6 +68,10 @@ VARIANT_NOTES: dict[str, str] = {
     "short warm start": "the default training from 1,000 demonstrations instead of 20,000, with phase 1 "
     "skipped when the cloned actor already scores its maximum, R_s = 2 and R_f = 1 on every stride "
     "(`--config examples/train_short_warm_start.toml`, `WarmStartConfig.skip_held_phase1`)",
+    "phase 1 skipped": "the short warm start's first change alone: 20,000 demonstrations as by default, "
+    "phase 1 skipped when the clone holds its maximum (`--config examples/train_skip_phase1.toml`)",
+    "1,000 demonstrations": "the short warm start's other change alone: 1,000 demonstrations, phase 1 "
+    "trained as by default (`--config examples/train_few_demonstrations.toml`)",
     "fast learner": "the default training with 16 sub-envs and 4 gradient steps per batched step (0.25 "
     "per stride instead of 1) on batches of 512 (`--config examples/train_fast.toml`): the same strides "
     "and phases with a quarter of the updates",
