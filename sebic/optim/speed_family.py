@@ -7,9 +7,10 @@ failed, with the reason, when even those fail). With ``peak_caps``, more branche
 speeds: the start re-solved under each cap on the peak ground force (walked down to it, as the
 frontier does) and continued in speed under that cap. Lower-impact gaits leave more friction in
 hand, so on the realisable leg they reach speeds the least-effort branch cannot. Each speed's row is
-the least-``E_t`` ok gait over the branches, with its ``peak_cap`` (None: uncapped). Each row holds the gait's
-``E_t``, stance fraction, friction demand and peak vertical force (of the contact force, and of the
-ground's own with the force-bearing stance), largest Floquet multiplier and the cost of transport.
+the least-``E_t`` ok gait over the branches, with its ``peak_cap`` (None: uncapped). Each row holds
+the gait's ``E_t``, stance fraction, friction demand and peak vertical force (of the contact force,
+and of the ground's own with the force-bearing stance), largest Floquet multiplier and the cost of
+transport.
 
 Cost of transport: the actuators' net work per stride over body weight times distance,
 ``actuation_work / (BW * stride_length)`` (dimensionless; it can be below zero where the pulses
@@ -116,11 +117,11 @@ def speed_family(
 ) -> SpeedFamily:
     """The optimal gait of ``start.leg`` at each of ``speeds`` (m/s), continued from ``start``.
 
-        ``options`` (default: ``start.options``) set the method, limits and iterations; their ``v_ref``
-        is replaced per speed. ``peak_caps`` (BW) add capped branches (see the module docstring), each
-    walked down to its cap from the first of ``cap_starts`` (default: ``start``; ok gaits of the same
-    leg at ``start``'s speed) that reaches it. Rows
-        come in the order of ``speeds``; a speed no branch solves names each branch's reason.
+    ``options`` (default: ``start.options``) set the method, limits and iterations; their ``v_ref``
+    is replaced per speed. ``peak_caps`` (BW) add capped branches (see the module docstring), each
+    walked down to its cap from the first of ``cap_starts`` (default: ``start``; ok gaits of the
+    same leg at ``start``'s speed) that reaches it. Rows come in the order of ``speeds``; a speed no
+    branch solves names each branch's reason.
     """
     if not isinstance(start, Gait) or not start.ok:
         raise ValueError("speed_family needs an ok Gait to start from")
