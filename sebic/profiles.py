@@ -45,7 +45,9 @@ from sebic.optim.gait_search import GaitConstraints
 DEFAULT_PROFILE = "paper"
 _RESOURCES = ("data", "profiles")
 #: The shipped policies a profile may name: registry-style name -> :class:`Profile` field.
-SHIPPED_POLICIES: dict[str, str] = {"rl": "policy", "rl-push": "push_policy"}
+SHIPPED_POLICIES: dict[str, str] = {"rl": "policy", "rl-push": "push_policy", "rl-speed": "speed_policy"}
+#: The ``sebic train`` options that make each kind of shipped policy.
+_TRAIN_OPTIONS: dict[str, str] = {"rl": "", "rl-push": " --push", "rl-speed": " --vref-range 0.8,2.0"}
 
 
 @dataclass(frozen=True)
@@ -116,9 +118,10 @@ class GaitSpec:
 class Profile:
     """A named configuration: ``name``, ``description``, the model ``leg``, the ``gait`` it walks,
     and the package resources (file names in ``sebic/data``; empty: none shipped yet) of its
-    ``baseline`` gait, its ``policy``, its ``push_policy`` (trained on with the push stage) and its
-    state ``encoder`` (the 6-3-6 autoencoder of :mod:`sebic.rl.encoder`, trained on states around the
-    gait its policy trains on)."""
+    ``baseline`` gait, its ``policy``, its ``push_policy`` (trained on with the push stage), its
+    ``speed_policy`` (one policy for many speeds, ``v_ref`` in its observation) and its state
+    ``encoder`` (the 6-3-6 autoencoder of :mod:`sebic.rl.encoder`, trained on states around the gait
+    its policy trains on)."""
 
     name: str
     description: str = ""
@@ -127,12 +130,13 @@ class Profile:
     baseline: str = ""
     policy: str = ""
     push_policy: str = ""
+    speed_policy: str = ""
     encoder: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip() or self.name != self.name.strip():
             raise ValueError(f"Profile.name must be a non-empty name without surrounding spaces, got {self.name!r}")
-        for key in ("description", "baseline", "policy", "push_policy", "encoder"):
+        for key in ("description", "baseline", "policy", "push_policy", "speed_policy", "encoder"):
             if not isinstance(getattr(self, key), str):
                 raise ValueError(f"Profile.{key} must be a string, got {getattr(self, key)!r}")
         if not isinstance(self.leg, Leg):
@@ -149,15 +153,15 @@ class Profile:
 
     def policy_path(self, kind: str = "rl") -> Path:
         """The shipped policy file of this profile: ``kind`` ``"rl"`` the paper-faithful one (phases
-        1-3), ``"rl-push"`` the one trained on with the push stage (``FileNotFoundError`` if none is
-        shipped, ``ValueError`` for another kind)."""
+        1-3), ``"rl-push"`` the one trained on with the push stage, ``"rl-speed"`` the speed-conditioned
+        one (``FileNotFoundError`` if none is shipped, ``ValueError`` for another kind)."""
         if kind not in SHIPPED_POLICIES:
             raise ValueError(f"policy kind must be one of {', '.join(SHIPPED_POLICIES)}, got {kind!r}")
         name = getattr(self, SHIPPED_POLICIES[kind])
         if not name:
-            push = " --push" if kind == "rl-push" else ""
             raise FileNotFoundError(
-                f"profile {self.name!r} ships no {kind} policy yet (train one: sebic train --profile {self.name}{push})"
+                f"profile {self.name!r} ships no {kind} policy yet "
+                f"(train one: sebic train --profile {self.name}{_TRAIN_OPTIONS[kind]})"
             )
         return Path(str(resources.files("sebic").joinpath("data", name)))
 

@@ -17,7 +17,7 @@ from sebic.control.controllers import StrideController
 from sebic.optim import Gait
 
 #: Display names of the profile's shipped policies (the controller's ``name``).
-POLICY_LABELS: dict[str, str] = {"rl": "RL", "rl-push": "RL+push"}
+POLICY_LABELS: dict[str, str] = {"rl": "RL", "rl-push": "RL+push", "rl-speed": "RL speed"}
 
 
 def profile_controllers(

@@ -101,6 +101,14 @@ def train(
             "pushes and the recovery reward R_r.",
         ),
     ] = False,
+    vref_range: Annotated[
+        str | None,
+        typer.Option(
+            "--vref-range",
+            help="LOW,HIGH (m/s), e.g. 0.8,2.0: one policy for many speeds, v_ref drawn per episode and "
+            "observed; warm-started from the profile's speed family (its gain schedule).",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
@@ -150,6 +158,10 @@ def train(
                 stopping = dataclasses.replace(cfg.push.stopping, max_strides=strides)
                 cfg = dataclasses.replace(cfg, push=dataclasses.replace(cfg.push, stopping=stopping))
         phase_list = None if phases is None else _parse_phases(phases)
+        if vref_range is not None:
+            cfg = dataclasses.replace(
+                cfg, env=dataclasses.replace(cfg.env, v_ref_range=parse_speeds(vref_range, "--vref-range", 2))
+            )
     prof = load_profile(profile)
     cfg = cfg.for_profile(prof)
     if encoder is not None:
@@ -199,6 +211,20 @@ def train(
         raise typer.Exit(1)
     if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True, spec=prof.gait):
         raise typer.Exit(1)
+
+
+def parse_speeds(text: str, option: str, count: int | None = None) -> tuple[float, ...]:
+    """``option``'s comma-separated positive speeds (m/s), ``count`` of them if given; ``ValueError``
+    naming the option otherwise."""
+    try:
+        values = tuple(float(part) for part in text.split(","))
+    except ValueError:
+        raise ValueError(f"{option} must be comma-separated speeds in m/s, e.g. 1.0,1.8,1.2, got {text!r}") from None
+    if any(not (v > 0 and v < float("inf")) for v in values):
+        raise ValueError(f"{option} speeds must be positive and finite, got {text!r}")
+    if count is not None and len(values) != count:
+        raise ValueError(f"{option} must be {count} speeds (LOW,HIGH), got {text!r}")
+    return values
 
 
 def parse_seeds(text: str) -> tuple[int, ...]:
@@ -277,6 +303,8 @@ def _evaluate_and_print(
     from sebic.control import baseline_controllers, evaluate_controller, resolve
 
     policy = resolve(policy, gait=gait) if isinstance(policy, str | Path) else policy
+    if getattr(policy, "speed_conditioned", False):
+        policy.set_v_ref(vref)  # a speed-conditioned policy is asked for the evaluation's speed
     runs = [
         evaluate_controller(c, strides, gait=gait, v_ref=vref) for c in (policy, *baseline_controllers(gait).values())
     ]
@@ -321,26 +349,51 @@ def evaluate(
     out: Annotated[
         Path | None, typer.Option("--out", help="JSON with the summaries and per-stride data (limit-cycle plots).")
     ] = None,
+    vref_schedule: Annotated[
+        str | None,
+        typer.Option(
+            "--vref-schedule",
+            help="Speeds to track in turn, e.g. 1.0,1.8,1.2 (m/s): a speed-conditioned policy (default: the "
+            "profile's shipped one) against the gain-scheduled baseline of the speed family.",
+        ),
+    ] = None,
+    segment_strides: Annotated[
+        int, typer.Option("--segment-strides", help="With --vref-schedule: strides at each speed.")
+    ] = 20,
 ) -> None:
     """Run a policy (and the open-loop and LQR baselines) for STRIDES strides and print its gait metrics.
 
+    With --vref-schedule: track the speeds in turn, the policy beside the gain-scheduled baseline.
+
     Exit codes: 0 the policy ran every stride, 1 it fell or failed (reported), 2 a bad option or file.
     """
+    from sebic.cli.speed_schedule import track_and_print
     from sebic.control import resolve
 
     if strides < 1:
         raise InputError(f"--strides must be positive, got {strides}")
+    if segment_strides < 1:
+        raise InputError(f"--segment-strides must be positive, got {segment_strides}")
     positive_option("--vref", vref)
+    speeds = None
+    if vref_schedule is not None:
+        with reading():
+            speeds = parse_speeds(vref_schedule, "--vref-schedule")
     if out is not None:
         check_file(out, "--out")
     prof = load_profile(profile)
     with reading("--profile"):
         gait = prof.baseline_gait()
+    kind = "rl" if speeds is None else "rl-speed"
     # the one policy loader of evaluate and robustness: sebic.control.resolve (.pt: sebic.rl.policy.read_policy)
-    with reading(f"the {prof.name} profile's shipped policy" if policy is None else policy):
-        path = prof.policy_path() if policy is None else readable_file(policy, "POLICY", missing_ok=True)
+    with reading(f"the {prof.name} profile's shipped {kind} policy" if policy is None else policy):
+        path = prof.policy_path(kind) if policy is None else readable_file(policy, "POLICY", missing_ok=True)
         controller = resolve(path, gait=gait)
         prof.check(getattr(controller, "meta", {}).get("profile"), f"policy {path}")
+    if speeds is not None:
+        if not track_and_print(controller, path, prof, speeds, segment_strides, out):
+            raise typer.Exit(1)
+        return
     survived = _evaluate_and_print(controller, strides, vref, gait, out, spec=prof.gait)
     if not survived:
         raise typer.Exit(1)

@@ -162,6 +162,9 @@ class TrainingConfig:
       to Q). ``None``: plain TD3 after the warm start. Ignored for a cold start.
     - ``push``: the optional push stage, trained after phase 3 as phase 4 (:class:`PushStage`);
       ``None`` (the default, the paper's training) has none.
+    - ``speed_family``: with ``env.v_ref_range`` (a speed-conditioned policy), the speed family
+      (a ``sebic family`` JSON path) whose gain schedule warm-starts, anchors and starts the
+      episodes (:mod:`sebic.rl.speed_schedule`); ``None``: the one shipped for the gait's profile.
 
     Bounds: ``n_envs <= 1024`` (:data:`MAX_N_ENVS`), ``eval_strides <= 100000``
     (:data:`MAX_EVAL_STRIDES`), and the memory the run allocates up front, :meth:`memory_bytes`
@@ -191,8 +194,15 @@ class TrainingConfig:
     bc_alpha: float | None = 2.5
     encoder: str | None = None
     push: PushStage | None = None
+    speed_family: str | None = None
 
     def __post_init__(self) -> None:
+        if self.speed_family is not None:
+            if not isinstance(self.speed_family, str | Path):
+                raise ValueError(
+                    f"TrainingConfig.speed_family must be a path to a speed family file, got {self.speed_family!r}"
+                )
+            object.__setattr__(self, "speed_family", str(self.speed_family))
         if self.push is not None and not isinstance(self.push, PushStage):
             raise ValueError(f"TrainingConfig.push must be a PushStage or None, got {type(self.push).__name__}")
         if self.encoder is not None and not isinstance(self.encoder, str | Path):

@@ -23,6 +23,7 @@ from sebic.control.rewards import FAILED_SURVIVAL, RewardWeights
 from sebic.model import ACTION_NAMES, IMPACT_NAMES, STATE_SCALE, HipDisturbance, Leg, StrideResult
 from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
+from sebic.optim.gain_schedule import GainSchedule
 from sebic.rl.pushes import PushDistribution, describe
 
 #: Names of the observation's entries: the impact state's (:data:`sebic.model.IMPACT_NAMES`).
@@ -37,7 +38,12 @@ RESET_MODES = ("baseline", "visited")
 #: hopping; a million visited states are 48 MB per sub-env (allocated up front).
 MAX_EPISODE_STRIDES = 100_000
 MAX_VISITED_CAPACITY = 1_000_000
-OBSERVATIONS = ("impact",)
+#: Observation kinds: the 6-D impact state, or it and the episode's reference speed (7-D).
+OBSERVATIONS = ("impact", "impact_speed")
+#: Names of the speed-conditioned observation's entries.
+SPEED_OBSERVATION_NAMES: tuple[str, ...] = (*IMPACT_NAMES, "v_ref")
+#: Half-width of the speed-conditioned observation's last entry, the reference speed (m/s).
+V_REF_HIGH = 50.0
 
 
 @dataclass(frozen=True)
@@ -70,7 +76,13 @@ class EnvConfig:
     - ``visited_capacity``: the number of most recent visited impact states kept for
       ``reset_mode="visited"`` (a ring buffer, allocated up front). ``max_strides`` is at most
       :data:`MAX_EPISODE_STRIDES`, ``visited_capacity`` at most :data:`MAX_VISITED_CAPACITY`.
-    - ``observation``: ``"impact"``, the 6-D impact state (the only kind so far).
+    - ``v_ref_range`` (m/s): ``(low, high)`` to condition the policy on speed: each reset draws the
+      episode's reference speed uniformly from it (the env's ``np_random``, before the start state),
+      R_v measures against it, and the observation gains it as a seventh entry. ``None`` (the
+      default): every episode's reference is ``v_ref``.
+    - ``observation``: ``"impact"``, the 6-D impact state, or ``"impact_speed"``, the impact state
+      and the episode's reference speed (7-D); set to ``"impact_speed"`` when ``v_ref_range`` is given
+      and refused without it.
     - ``disturbance``: an optional horizontal push at the hip; its times are seconds since the
       episode's first touchdown.
     - ``pushes``: an optional :class:`~sebic.rl.pushes.PushDistribution`: each reset draws the
@@ -92,9 +104,20 @@ class EnvConfig:
     observation: str = "impact"
     disturbance: HipDisturbance | None = None
     pushes: PushDistribution | None = None
+    v_ref_range: tuple[float, float] | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v_ref", check.positive("EnvConfig", "v_ref", self.v_ref))
+        if self.v_ref_range is not None:
+            pair = self.v_ref_range
+            if isinstance(pair, str | bytes) or not hasattr(pair, "__len__") or len(pair) != 2:
+                raise ValueError(f"EnvConfig.v_ref_range must be two speeds (low, high) in m/s, got {pair!r}")
+            low, high = (check.positive("EnvConfig", "v_ref_range", v) for v in pair)
+            if high < low:
+                raise ValueError(f"EnvConfig.v_ref_range must have low <= high, got ({low}, {high})")
+            object.__setattr__(self, "v_ref_range", (float(low), float(high)))
+            if self.observation == "impact":
+                object.__setattr__(self, "observation", "impact_speed")
         RewardWeights.phase(self.phase)  # validates
         if self.weights is not None:
             object.__setattr__(self, "weights", RewardWeights.of(self.weights))
@@ -115,10 +138,17 @@ class EnvConfig:
         check.choice("EnvConfig", "friction", self.friction, FRICTION_MEASURES)
         check.choice("EnvConfig", "failed_survival", self.failed_survival, FAILED_SURVIVAL)
         check.choice("EnvConfig", "observation", self.observation, OBSERVATIONS)
+        if self.observation == "impact_speed" and self.v_ref_range is None:
+            raise ValueError("EnvConfig.observation 'impact_speed' needs a v_ref_range to draw the speeds from")
         if self.disturbance is not None and not isinstance(self.disturbance, HipDisturbance):
             raise ValueError(f"EnvConfig.disturbance must be a HipDisturbance, got {type(self.disturbance).__name__}")
         if self.pushes is not None and not isinstance(self.pushes, PushDistribution):
             raise ValueError(f"EnvConfig.pushes must be a PushDistribution, got {type(self.pushes).__name__}")
+
+    @property
+    def observation_dim(self) -> int:
+        """Entries of the observation: 6, or 7 with the reference speed."""
+        return 7 if self.observation == "impact_speed" else 6
 
     @property
     def reward_weights(self) -> RewardWeights:
@@ -173,7 +203,12 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``visited_capacity``  10000                   visited impact states kept for resets
     ``disturbance``       None                    a hip push (:class:`~sebic.model.HipDisturbance`)
     ``pushes``            None                    a random push per episode (:class:`~sebic.rl.pushes.PushDistribution`)
+    ``v_ref_range``       None                    (low, high): draw each episode's v_ref, observe it
     ====================  ======================  ==================================================
+
+    ``schedule`` (a :class:`~sebic.optim.gain_schedule.GainSchedule`, needed with ``v_ref_range``)
+    gives the speed-conditioned episodes their start: the fixed point of its gait nearest the
+    episode's reference speed.
 
     Keyword ``options`` are :class:`EnvConfig` fields; they replace those of ``config``.
 
@@ -183,7 +218,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
       the optional friction termination (``max_friction``, off by default) added within v0, since
       the default episode is unchanged; so were the recovery term ``R_r`` (weight 0 unless set)
       and the optional random pushes (``pushes``, off by default), and ``failed_survival``
-      (its default ``"zero"`` changed a failed stride's R_s within v0; ``"partial"`` restores it).
+      (its default ``"zero"`` changed a failed stride's R_s within v0; ``"partial"`` restores it),
+      and the speed-conditioned episodes (``v_ref_range``, off by default; a 7-D observation).
 
     **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
 
@@ -196,6 +232,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     3    ``omega_knee``  knee's angular velocity                            rad/s   200
     4    ``v_x``         hip's horizontal velocity                          m/s     50
     5    ``v_y``         hip's vertical velocity                            m/s     50
+    6    ``v_ref``       the episode's reference speed (``v_ref_range`` only) m/s     50
     ===  ==============  =================================================  ======  =====
 
     The bounds are wide (an ok stride stays far inside); values outside are clipped into the box
@@ -230,7 +267,10 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``N(0, reset_noise^2)`` noise per entry from ``self.np_random`` (same seed, same start).
     ``reset_mode="visited"``: a uniform draw (``self.np_random``) from the last
     ``visited_capacity`` impact states reached by ok, non-terminating strides (no noise added);
-    the baseline start while none is stored. The buffer is the env's own and persists across
+    the baseline start while none is stored. With ``v_ref_range`` the reset then draws the
+    episode's reference speed, and the baseline start is the fixed point of the schedule's gait
+    nearest it; ``reset(options={"v_ref": v})`` sets it instead, :meth:`set_v_ref` changes it
+    within the episode. The buffer is the env's own and persists across
     resets (seeded ones too); :meth:`clear_visited` empties it. ``reset(options={"impact_state":
     s})`` starts at ``s`` (6,) instead. Each episode starts at time 0 with the foot at x = 0.
     With a push distribution (``config.pushes`` or :meth:`set_pushes`) the reset then draws the
@@ -250,8 +290,9 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     (the ground's own), ``peak_grf_bw``, ``theta`` (6,) the
     action in physical units, ``action_clipped``, ``observation_clipped``, ``impact_state`` (6,)
     float64, ``distance`` (foot's world x, m), ``t`` (s since the episode's start) and ``stride``
-    (strides so far). After a reset: ``impact_state``, ``reset_source`` (``"baseline"``,
-    ``"visited"`` or ``"options"``) and ``push`` (:func:`~sebic.rl.pushes.describe` of the drawn push).
+    (strides so far), ``v_ref`` (m/s, the stride's reference speed). After a reset: ``impact_state``,
+    ``reset_source`` (``"baseline"``, ``"visited"`` or ``"options"``), ``push``
+    (:func:`~sebic.rl.pushes.describe` of the drawn push) and ``v_ref``.
     """
 
     metadata: dict[str, Any] = {"render_modes": []}
@@ -262,6 +303,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         *,
         leg: Leg | None = None,
         gait: Gait | None = None,
+        schedule: GainSchedule | None = None,
         render_mode: str | None = None,
         **options: Any,
     ) -> None:
@@ -282,7 +324,21 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         if not isinstance(self.leg, Leg):
             raise ValueError(f"leg must be a sebic.model.Leg, got {type(self.leg).__name__}")
         self.bounds = self.leg.actuation.bounds
-        self.observation_space = spaces.Box(-OBSERVATION_HIGH, OBSERVATION_HIGH, dtype=np.float32)
+        self.schedule = schedule
+        if self.config.v_ref_range is not None:
+            if not isinstance(schedule, GainSchedule):
+                raise ValueError("SebicEnv with v_ref_range needs a GainSchedule (schedule=) for its starts")
+            low, high = self.config.v_ref_range
+            s_low, s_high = schedule.range
+            if low < s_low - 1e-9 or high > s_high + 1e-9:
+                raise ValueError(
+                    f"EnvConfig.v_ref_range ({low}, {high}) m/s is outside the schedule's speeds "
+                    f"[{s_low}, {s_high}] m/s"
+                )
+        self._high = OBSERVATION_HIGH if self.config.observation_dim == 6 else np.append(OBSERVATION_HIGH, V_REF_HIGH)
+        self._high = self._high.astype(np.float32)
+        self.observation_space = spaces.Box(-self._high, self._high, dtype=np.float32)
+        self._v_ref = self.config.v_ref
         self.action_space = spaces.Box(-1.0, 1.0, shape=(6,), dtype=np.float32)
         self._weights = self.config.reward_weights
         self._start = np.asarray(self.gait.impact_state, dtype=float).copy()
@@ -309,6 +365,20 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     def set_weights(self, weights: RewardWeights | int | Sequence[float]) -> None:
         """Change the reward weights: a phase (1, 2, 3), a :class:`RewardWeights` or four numbers."""
         self._weights = RewardWeights.of(weights)
+
+    @property
+    def v_ref(self) -> float:
+        """The current reference speed of R_v (m/s): ``config.v_ref``, or the episode's drawn one."""
+        return self._v_ref
+
+    def set_v_ref(self, v_ref: float) -> None:
+        """Change the reference speed from the next stride on (m/s; with ``v_ref_range``, within it)."""
+        v = check.positive("set_v_ref", "v_ref", v_ref)
+        if self.config.v_ref_range is not None:
+            low, high = self.config.v_ref_range
+            if not low - 1e-9 <= v <= high + 1e-9:
+                raise ValueError(f"v_ref {v} m/s is outside the env's v_ref_range ({low}, {high}) m/s")
+        self._v_ref = v
 
     @property
     def pushes(self) -> PushDistribution | None:
@@ -372,16 +442,22 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     def reset(self, *, seed: int | None = None, options: dict[str, Any] | None = None) -> tuple[np.ndarray, dict]:
         super().reset(seed=seed)
         options = options or {}
-        unknown = set(options) - {"impact_state"}
+        unknown = set(options) - {"impact_state", "v_ref"}
         if unknown:
-            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: ['impact_state']")
+            raise ValueError(f"unknown reset options {sorted(unknown)}; allowed: ['impact_state', 'v_ref']")
+        if "v_ref" in options and self.config.v_ref_range is None:
+            raise ValueError("reset option 'v_ref' needs an env with v_ref_range")
+        if self.config.v_ref_range is not None:  # drawn before the start, which depends on it
+            low, high = self.config.v_ref_range
+            self.set_v_ref(options["v_ref"] if "v_ref" in options else float(self.np_random.uniform(low, high)))
         if "impact_state" in options:
             state, source = check.vector("options['impact_state']", options["impact_state"], 6).copy(), "options"
         elif self.config.reset_mode == "visited" and self._n_visited > 0:
             k = int(self.np_random.integers(min(self._n_visited, self.config.visited_capacity)))
             state, source = self._visited[k].copy(), "visited"
         else:
-            state = self._start + self._noise * self.np_random.standard_normal(6)
+            start = self._start if self.config.v_ref_range is None else self.schedule.fixed_point(self._v_ref)
+            state = start + self._noise * self.np_random.standard_normal(6)
             source = "baseline"
         push = self._pushes.sample(self.np_random, self.leg.body_weight) if self._pushes is not None else None
         base = self.config.disturbance
@@ -391,7 +467,12 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._progress = EpisodeProgress()
         self._done = False
         obs, _ = self._observe(state)
-        info = {"impact_state": state.copy(), "reset_source": source, "push": describe(push, self.leg.body_weight)}
+        info = {
+            "impact_state": state.copy(),
+            "reset_source": source,
+            "push": describe(push, self.leg.body_weight),
+            "v_ref": self._v_ref,
+        }
         return obs, info
 
     def step(self, action: np.ndarray) -> tuple[np.ndarray, float, bool, bool, dict[str, Any]]:
@@ -433,7 +514,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         scored = score_stride(
             result,
             self._progress,
-            v_ref=cfg.v_ref,
+            v_ref=self._v_ref,
             weights=self._weights,
             rules=self._free_rules if math.isinf(self.friction_limit) else self._rules,
             fixed_point=self._recovery_target,
@@ -468,6 +549,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             distance=self._progress.distance,
             t=self._progress.t,
             stride=self._progress.strides,
+            v_ref=self._v_ref,
         )
         return obs, float(reward), bool(terminated), bool(truncated), info
 
@@ -489,6 +571,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             "disturbance": self._disturbance,
             "pushed": self._pushed,
             "recovery_target": self._recovery_target.copy(),
+            "v_ref": self._v_ref,
         }
 
     def set_state(self, state: dict[str, Any]) -> None:
@@ -507,13 +590,17 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
         self._disturbance = state.get("disturbance", self.config.disturbance)
         self._pushed = bool(state.get("pushed", False))
         self.set_recovery_target(state.get("recovery_target"))
+        self._v_ref = float(state.get("v_ref", self.config.v_ref))
 
     def _observe(self, state: np.ndarray) -> tuple[np.ndarray, bool]:
-        """The float32 observation (6,) of impact state ``state`` and whether it had to be clipped."""
+        """The float32 observation (6,) of impact state ``state`` (7,: and the reference speed) and
+        whether the state had to be clipped."""
         finite = np.where(np.isfinite(state), state, 0.0)
         high = OBSERVATION_HIGH.astype(float)  # float32 values: the cast below cannot leave the box
         obs = np.clip(finite, -high, high)
         clipped = bool(np.any(obs != state))
+        if self.config.observation_dim == 7:
+            obs = np.append(obs, min(self._v_ref, V_REF_HIGH))
         return obs.astype(np.float32), clipped
 
     def _remember(self, state: np.ndarray) -> None:

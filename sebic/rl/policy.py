@@ -33,19 +33,22 @@ from sebic.rl.encoder import CODE_DIM, StateEncoder
 #: (0.25 rad, 0.25 rad, 2.5 rad/s, 2.5 rad/s, 0.5 m/s, 0.5 m/s).
 INPUT_SCALE: tuple[float, ...] = tuple(float(x) for x in 5.0 * STATE_SCALE)
 DEFAULT_POLICY = "policy.pt"
+#: The smallest input scale of the reference speed (m/s), for a narrow ``v_ref_range``.
+V_REF_SCALE = 0.1
 
 
 class ImpactStateFeatures(BaseFeaturesExtractor):
-    """``(obs - center) / scale``: (batch, 6) float32 impact states to (batch, 6) normalised features.
+    """``(obs - center) / scale``: (batch, d) float32 observations to (batch, d) normalised features.
 
-    ``center`` (6,) and ``scale`` (6,) in observation units; stored as buffers, so they are saved
-    and loaded with the policy's ``state_dict``.
+    ``center`` (d,) and ``scale`` (d,) in observation units (d = 6, the impact state, or 7 with the
+    reference speed); stored as buffers, so they are saved and loaded with the policy's ``state_dict``.
     """
 
     def __init__(self, observation_space: spaces.Box, center: list[float], scale: list[float]) -> None:
-        super().__init__(observation_space, features_dim=int(np.prod(observation_space.shape)))
-        c = check.vector("ImpactStateFeatures.center", center, 6)
-        s = check.vector("ImpactStateFeatures.scale", scale, 6)
+        dim = int(np.prod(observation_space.shape))
+        super().__init__(observation_space, features_dim=dim)
+        c = check.vector("ImpactStateFeatures.center", center, dim)
+        s = check.vector("ImpactStateFeatures.scale", scale, dim)
         if np.any(s <= 0):
             raise ValueError(f"ImpactStateFeatures.scale must be positive, got {s.tolist()}")
         self.register_buffer("center", th.as_tensor(c, dtype=th.float32))
@@ -75,10 +78,17 @@ class EncodedImpactState(BaseFeaturesExtractor):
 
 
 def features_kwargs(
-    center: np.ndarray, scale: np.ndarray | None = None, encoder: str | Path | None = None
+    center: np.ndarray,
+    scale: np.ndarray | None = None,
+    encoder: str | Path | None = None,
+    v_ref_range: tuple[float, float] | None = None,
 ) -> dict[str, Any]:
     """``policy_kwargs`` entries for the networks' input: :class:`ImpactStateFeatures` around
-    ``center`` (6,), or with ``encoder`` (a saved StateEncoder's path) :class:`EncodedImpactState`."""
+    ``center`` (6,), or with ``encoder`` (a saved StateEncoder's path) :class:`EncodedImpactState`.
+    With ``v_ref_range`` (m/s) the input gains the reference speed, centred on the range's middle and
+    scaled by its half-width (at least :data:`V_REF_SCALE`)."""
+    if encoder is not None and v_ref_range is not None:
+        raise ValueError("the state encoder codes the 6-D impact state; a speed-conditioned policy cannot use one")
     if encoder is not None:
         path = Path(encoder)
         if not path.is_file():
@@ -88,6 +98,10 @@ def features_kwargs(
             "features_extractor_kwargs": {"encoder": StateEncoder.load(path).to_bytes()},
         }
     scale = np.asarray(INPUT_SCALE if scale is None else scale, dtype=float)
+    if v_ref_range is not None:
+        low, high = v_ref_range
+        center = np.append(center, 0.5 * (low + high))
+        scale = np.append(scale, max(0.5 * (high - low), V_REF_SCALE))
     return {
         "features_extractor_class": ImpactStateFeatures,
         "features_extractor_kwargs": {"center": [float(x) for x in center], "scale": [float(x) for x in scale]},
@@ -99,10 +113,22 @@ class PolicyController:
 
     ``policy`` is a :class:`TD3Policy`; ``bounds`` maps its ``[-1, 1]^6`` actions to physical units;
     ``meta`` is the JSON metadata saved beside it (training config, evaluation).
+
+    A speed-conditioned policy (7-D observations, :attr:`speed_conditioned`) reads the reference
+    speed :attr:`v_ref` (m/s) after the impact state; ``v_ref`` (default: ``meta["v_ref"]``, the
+    training's nominal speed, else ``meta["v_ref_range"]``'s middle) sets it, :meth:`set_v_ref`
+    changes it. ``__call__`` takes full observations, ``actions``
+    impact states (the controller protocol) and appends ``v_ref``.
     """
 
     def __init__(
-        self, policy: TD3Policy, bounds: ActionBounds, *, name: str = "RL", meta: dict[str, Any] | None = None
+        self,
+        policy: TD3Policy,
+        bounds: ActionBounds,
+        *,
+        name: str = "RL",
+        meta: dict[str, Any] | None = None,
+        v_ref: float | None = None,
     ) -> None:
         if not isinstance(policy, TD3Policy):
             raise ValueError(f"policy must be a TD3Policy, got {type(policy).__name__}")
@@ -113,18 +139,35 @@ class PolicyController:
         self.bounds = bounds
         self.name = name
         self.meta = dict(meta or {})
+        self.obs_dim = int(np.prod(self.policy.observation_space.shape))
+        if self.obs_dim not in (6, 7):
+            raise ValueError(f"policy observations must have 6 or 7 entries, got {self.obs_dim}")
+        rng = self.meta.get("v_ref_range")
+        default = self.meta.get("v_ref", 0.5 * sum(rng) if rng else 1.5)
+        self.v_ref = float(v_ref if v_ref is not None else default)
+
+    @property
+    def speed_conditioned(self) -> bool:
+        """Whether the policy observes the reference speed (7-D observations)."""
+        return self.obs_dim == 7
+
+    def set_v_ref(self, v_ref: float) -> None:
+        """Set the reference speed (m/s) the speed-conditioned policy is asked for (ignored by a 6-D one)."""
+        self.v_ref = check.positive("PolicyController", "v_ref", v_ref)
 
     def __call__(self, observations: np.ndarray) -> np.ndarray:
-        """Scaled actions (n, 6) in ``[-1, 1]`` for observations (n, 6) (or (6,) -> (6,))."""
+        """Scaled actions (n, 6) in ``[-1, 1]`` for observations (n, d) (or (d,) -> (6,)), d = :attr:`obs_dim`."""
         obs = np.asarray(observations, dtype=np.float32)
         single = obs.ndim == 1
         with th.no_grad():
-            out = self.policy.actor(th.as_tensor(obs.reshape(-1, 6))).numpy()
+            out = self.policy.actor(th.as_tensor(obs.reshape(-1, self.obs_dim))).numpy()
         return out[0] if single else out
 
     def actions(self, states: np.ndarray) -> np.ndarray:
         """Physical actions theta (n, 6) for impact states (n, 6)."""
         s = check.batch("states", states, 6)
+        if self.speed_conditioned:
+            s = np.column_stack([s, np.full(len(s), self.v_ref)])
         return self.bounds.from_unit(self(s.astype(np.float32)).astype(float))
 
     def save(self, path: str | Path) -> Path:

@@ -23,6 +23,7 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.utils import polyak_update
 from torch import nn
 
+from sebic.optim.gain_schedule import GainSchedule
 from sebic.optim.stride_feedback import StrideFeedback
 
 
@@ -51,6 +52,38 @@ class FeedbackReference(nn.Module):
 
     def forward(self, obs: th.Tensor) -> th.Tensor:
         theta = self.theta_star + (obs - self.s_star) @ self.K.T
+        theta = th.minimum(th.maximum(theta, self.low), self.high)
+        return (2.0 * (theta - self.low) / self.span - 1.0).clamp(-1.0, 1.0)
+
+
+class ScheduledReference(nn.Module):
+    """``GainSchedule.action`` in the policy's units: speed-conditioned observations (batch, 7), the
+    impact state and ``v_ref``, to scaled actions (batch, 6), each row by the feedback of the gait
+    nearest its ``v_ref`` (ties to the slower); equal to the NumPy schedule to float32 rounding."""
+
+    def __init__(self, schedule: GainSchedule) -> None:
+        super().__init__()
+        if not isinstance(schedule, GainSchedule):
+            raise ValueError(f"schedule must be a GainSchedule, got {type(schedule).__name__}")
+        bounds = schedule.feedbacks[0].bounds
+        low, high = bounds.low, bounds.high
+        span = np.where(high > low, high - low, 1.0)
+        fbs = schedule.feedbacks
+        for name, value in (
+            ("speeds", np.array(schedule.speeds)),
+            ("s_star", np.stack([f.s_star for f in fbs])),
+            ("theta_star", np.stack([f.theta_star for f in fbs])),
+            ("K", np.stack([f.K for f in fbs])),
+            ("low", low),
+            ("high", high),
+            ("span", span),
+        ):
+            self.register_buffer(name, th.tensor(np.array(value, dtype=float), dtype=th.float32))
+
+    def forward(self, obs: th.Tensor) -> th.Tensor:
+        j = th.argmin((obs[:, 6:7] - self.speeds[None, :]).abs(), dim=1)
+        ds = obs[:, :6] - self.s_star[j]
+        theta = self.theta_star[j] + th.einsum("bij,bj->bi", self.K[j], ds)
         theta = th.minimum(th.maximum(theta, self.low), self.high)
         return (2.0 * (theta - self.low) / self.span - 1.0).clamp(-1.0, 1.0)
 

@@ -38,6 +38,7 @@ from tqdm.auto import tqdm
 from sebic.control.evaluation import evaluate_controller
 from sebic.control.rewards import TERMS, RewardWeights
 from sebic.optim import Gait, load_baseline, validate_gait
+from sebic.optim.gain_schedule import GainSchedule
 from sebic.rl.checkpoints import RunDirectory
 from sebic.rl.config import PUSH_PHASE, PhaseResult, TrainingConfig, TrainingResult
 from sebic.rl.encoder import StateEncoder
@@ -46,7 +47,8 @@ from sebic.rl.policy import PolicyController, features_kwargs
 from sebic.rl.push_stage import policy_state, start_push_stage
 from sebic.rl.pushes import evaluate_under_pushes
 from sebic.rl.replay import ReweightableReplayBuffer
-from sebic.rl.td3_bc import TD3BC, FeedbackReference
+from sebic.rl.speed_schedule import evaluation_speeds, speed_schedule
+from sebic.rl.td3_bc import TD3BC, FeedbackReference, ScheduledReference
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import clone_actor, collect_demonstrations, warm_up_critics
 
@@ -79,9 +81,16 @@ class _PhaseCallback(BaseCallback):
     """Logs episodes (per-term sums), evaluates periodically, stops the phase on its plateau or cap."""
 
     def __init__(
-        self, phase: int, config: TrainingConfig, gait: Gait, bar: tqdm | None, best_path: Path | None
+        self,
+        phase: int,
+        config: TrainingConfig,
+        gait: Gait,
+        bar: tqdm | None,
+        best_path: Path | None,
+        schedule: GainSchedule | None = None,
     ) -> None:
         super().__init__()
+        self.schedule = schedule
         self.phase = phase
         self.training = config
         self.config = config.stage_config(phase)
@@ -152,6 +161,8 @@ class _PhaseCallback(BaseCallback):
 
     def evaluate(self) -> dict[str, Any]:
         """Run the deterministic policy from the fixed point; keep it if it is the phase's best so far."""
+        if self.schedule is not None:
+            return self._evaluate_speeds(self.schedule)
         controller = PolicyController(self.model.policy, self.gait.leg.actuation.bounds)
         run = {
             "gait": self.gait,
@@ -172,12 +183,48 @@ class _PhaseCallback(BaseCallback):
         self.evaluations.append(row)
         for key in ("mean_return", "mean_velocity", "effort", "stance_fraction"):
             self.logger.record(f"eval/{key}", row[key])
+        self._keep_if_best(score, controller, ev.summary())
+        return row
+
+    def _keep_if_best(self, score: float, controller: PolicyController, summary: dict[str, Any]) -> None:
         if score > self.best_return:
             self.best_return = score
             self.best_state = policy_state(self.model.policy)
             if self.best_path is not None:
-                controller.meta = {"phase": self.phase, "end": self.num_timesteps, "evaluation": ev.summary()}
+                controller.meta = {"phase": self.phase, "end": self.num_timesteps, "evaluation": summary}
+                if self.training.env.v_ref_range is not None:
+                    controller.meta["v_ref_range"] = list(self.training.env.v_ref_range)
+                    controller.meta["v_ref"] = self.training.env.v_ref
                 controller.save(self.best_path)
+
+    def _evaluate_speeds(self, schedule: GainSchedule) -> dict[str, Any]:
+        """A speed-conditioned policy's evaluation: one run at each of :func:`evaluation_speeds`, from
+        the schedule's fixed point there; the score sums their returns. The row's own entries are the
+        run at the middle speed's, ``speeds`` holds every run's summary."""
+        controller = PolicyController(self.model.policy, self.gait.leg.actuation.bounds)
+        weights = self.training.stage_weights(self.phase)
+        summaries, score = {}, 0.0
+        for v in evaluation_speeds(self.training.env.v_ref_range, schedule):
+            controller.set_v_ref(v)
+            ev = evaluate_controller(
+                controller,
+                self.training.eval_strides,
+                gait=self.gait,
+                v_ref=v,
+                start=schedule.fixed_point(v),
+                weights=weights,
+                fixed_point=schedule.fixed_point(v),
+                rules=self.training.evaluation_rules,
+            )
+            summaries[f"{v:g}"] = ev.summary()
+            score += float(np.sum(ev.returns))
+        self.model.policy.set_training_mode(False)
+        middle = list(summaries.values())[len(summaries) // 2]
+        row = {"phase": self.phase, "end": self.num_timesteps, **middle, "speeds": summaries, "speed_score": score}
+        self.evaluations.append(row)
+        for key in ("mean_return", "mean_velocity", "effort", "stance_fraction"):
+            self.logger.record(f"eval/{key}", row[key])
+        self._keep_if_best(score, controller, {"speed_score": score, "speeds": summaries})
         return row
 
 
@@ -190,9 +237,10 @@ def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
     """
     n_actions = env.action_space.shape[0]
     gait = env.envs[0].gait
-    reference = None
+    schedule = env.envs[0].schedule if config.env.v_ref_range is not None else None
+    reference: FeedbackReference | ScheduledReference | None = None
     if config.warm_start is not None and config.bc_alpha is not None:
-        reference = FeedbackReference(gait.controller())
+        reference = FeedbackReference(gait.controller()) if schedule is None else ScheduledReference(schedule)
     noise = None
     if config.action_noise > 0:
         noise = NormalActionNoise(np.zeros(n_actions), config.action_noise * np.ones(n_actions))
@@ -214,7 +262,7 @@ def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
         replay_buffer_class=ReweightableReplayBuffer,
         policy_kwargs={
             "net_arch": {"pi": list(config.net_arch), "qf": list(config.net_arch)},
-            **features_kwargs(gait.impact_state, encoder=config.encoder),
+            **features_kwargs(gait.impact_state, encoder=config.encoder, v_ref_range=config.env.v_ref_range),
         },
         seed=config.seed,
         device="cpu",
@@ -250,7 +298,8 @@ def _warm_start(
     ws = config.warm_start
     assert ws is not None
     capped = dataclasses.replace(ws, demo_strides=n_demo)
-    demos = collect_demonstrations(model, env, gait.controller(), capped, seed=config.seed, progress=bar)
+    teacher = env.envs[0].schedule if config.env.v_ref_range is not None else gait.controller()
+    demos = collect_demonstrations(model, env, teacher, capped, seed=config.seed, progress=bar)
     clone = clone_actor(model, demos, ws, seed=config.seed)
     held = _phase1_held(model, gait, config) if ws.skip_held_phase1 and phases[0] == 1 and len(phases) > 1 else None
     if held is not None and held["held"]:  # the critics learn the reward of the phase that trains first
@@ -307,9 +356,10 @@ def train_phases(
     """
     # Every input is checked before anything is written to out_dir (RunDirectory creates it).
     config, phases, gait = check_inputs(config, phases, gait)
+    schedule = speed_schedule(config, gait)
     run = RunDirectory(out_dir, config, phases, gait) if out_dir is not None else None
     try:
-        return _train(config, phases, gait, run, progress)
+        return _train(config, phases, gait, run, progress, schedule)
     finally:
         if run is not None:
             run.close()
@@ -336,7 +386,11 @@ def check_inputs(
     gait = gait if gait is not None else load_baseline()
     validate_gait(gait)
     if config.encoder is not None:
+        if config.env.v_ref_range is not None:
+            raise ValueError("TrainingConfig.encoder codes the 6-D impact state; it cannot serve env.v_ref_range")
         _check_encoder(config.encoder, gait.profile or "paper")
+    if config.env.v_ref_range is not None:
+        speed_schedule(config, gait)  # the range within the family's speeds, every LQR found
     return config, phases, gait
 
 
@@ -357,13 +411,19 @@ def _check_encoder(path: str | Path, profile: str) -> None:
 
 
 def _train(
-    config: TrainingConfig, phases: tuple[int, ...], gait: Gait, run: RunDirectory | None, progress: bool
+    config: TrainingConfig,
+    phases: tuple[int, ...],
+    gait: Gait,
+    run: RunDirectory | None,
+    progress: bool,
+    schedule: GainSchedule | None = None,
 ) -> TrainingResult:
-    """The body of :func:`train_phases` once its inputs are checked and ``run`` (if any) is locked."""
+    """The body of :func:`train_phases` once its inputs are checked and ``run`` (if any) is locked;
+    ``schedule`` the gain schedule of a speed-conditioned config."""
     t_start = time.perf_counter()
     th.set_num_threads(config.torch_threads)
     seed_everything(config.seed)
-    env = SebicVecEnv(config.n_envs, config.env, seed=config.seed, gait=gait)
+    env = SebicVecEnv(config.n_envs, config.env, seed=config.seed, gait=gait, schedule=schedule)
     env.set_weights(config.stage_weights(phases[0]))
     caps = sum(config.stage_config(p).max_strides for p in phases)
     demo = demo_strides(config, phases)
@@ -403,7 +463,7 @@ def _train(
         bar.set_description(f"sebic train: phase {phase}")
         if run is not None:  # a restarted phase's logs replace the interrupted attempt's
             model.set_logger(configure(str(run.clear_logs(phase)), ["csv", "tensorboard"]))
-        callback = _PhaseCallback(phase, config, gait, bar if progress else None, best)
+        callback = _PhaseCallback(phase, config, gait, bar if progress else None, best, schedule)
         recovery = None
         if phase == PUSH_PHASE:
             saved = run.path / "phase3" / "best_policy.pt" if run is not None else None

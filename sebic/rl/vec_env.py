@@ -26,6 +26,7 @@ from stable_baselines3.common.vec_env.base_vec_env import VecEnv, VecEnvIndices,
 from sebic.control.rewards import RewardWeights
 from sebic.model import Leg
 from sebic.optim import Gait, load_baseline
+from sebic.optim.gain_schedule import GainSchedule
 from sebic.rl.env import EnvConfig, SebicEnv
 from sebic.rl.pushes import PushDistribution
 
@@ -34,7 +35,8 @@ class SebicVecEnv(VecEnv):
     """``n`` hoppers of the same ``config`` (and ``leg``, ``gait``), sub-env ``i`` seeded ``seed + i``.
 
     The seeds apply at the next :meth:`reset` (SB3 semantics; ``seed=None`` draws fresh entropy).
-    Observations (n, 6) float32, actions (n, 6) in ``[-1, 1]``, rewards (n,) float32, dones (n,)
+    Observations (n, 6) float32 ((n, 7) with ``config.v_ref_range``, whose starts ``schedule``
+    gives), actions (n, 6) in ``[-1, 1]``, rewards (n,) float32, dones (n,)
     bool. ``envs`` holds the sub-envs (plain :class:`SebicEnv`, so ``get_attr``, ``set_attr`` and
     ``env_method`` reach them directly).
     """
@@ -47,11 +49,12 @@ class SebicVecEnv(VecEnv):
         seed: int | None = None,
         leg: Leg | None = None,
         gait: Gait | None = None,
+        schedule: GainSchedule | None = None,
     ) -> None:
         if isinstance(n, bool) or not isinstance(n, int | np.integer) or n < 1:
             raise ValueError(f"n must be a positive integer, got {n!r}")
         gait = gait if gait is not None else load_baseline()
-        self.envs = [SebicEnv(config, leg=leg, gait=gait) for _ in range(int(n))]
+        self.envs = [SebicEnv(config, leg=leg, gait=gait, schedule=schedule) for _ in range(int(n))]
         self.leg = self.envs[0].leg
         self.config = self.envs[0].config
         super().__init__(int(n), self.envs[0].observation_space, self.envs[0].action_space)
@@ -64,7 +67,7 @@ class SebicVecEnv(VecEnv):
     # ---- stepping -----------------------------------------------------------------------------
 
     def reset(self) -> VecEnvObs:
-        obs = np.zeros((self.num_envs, 6), dtype=np.float32)
+        obs = np.zeros((self.num_envs, *self.observation_space.shape), dtype=np.float32)
         for i, env in enumerate(self.envs):
             maybe_options = {"options": self._options[i]} if self._options[i] else {}
             obs[i], self.reset_infos[i] = env.reset(seed=self._seeds[i], **maybe_options)
@@ -88,7 +91,7 @@ class SebicVecEnv(VecEnv):
         thetas = np.stack([r.theta for r in requests])
         t0s = np.array([r.t0 for r in requests])
         results = self.leg.strides(states, thetas, t0=t0s, disturbance=[r.disturbance for r in requests])
-        obs = np.zeros((self.num_envs, 6), dtype=np.float32)
+        obs = np.zeros((self.num_envs, *self.observation_space.shape), dtype=np.float32)
         rewards = np.zeros(self.num_envs, dtype=np.float32)
         dones = np.zeros(self.num_envs, dtype=bool)
         infos: list[dict[str, Any]] = []

@@ -1,7 +1,8 @@
 """Warm start of TD3 from the model-based baseline: demonstrations, behaviour cloning, critic warm-up.
 
 The optimiser's stride feedback (:meth:`sebic.optim.Gait.controller`, LQR around the baseline's
-fixed point) already walks at ``v_ref``. Instead of starting TD3 from random actions:
+fixed point) already walks at ``v_ref``; for a speed-conditioned policy the gain schedule of the
+speed family (:class:`~sebic.optim.gain_schedule.GainSchedule`) walks at each episode's speed. Instead of starting TD3 from random actions:
 
 1. :func:`collect_demonstrations` runs that controller in the training env with Gaussian
    exploration noise on its scaled action (sub-env ``i`` uses ``noise[i % len(noise)]``; the larger
@@ -31,6 +32,7 @@ from stable_baselines3 import TD3
 from stable_baselines3.common.utils import polyak_update
 
 from sebic.model import validation as check
+from sebic.optim.gain_schedule import GainSchedule
 from sebic.optim.stride_feedback import StrideFeedback
 from sebic.rl.vec_env import SebicVecEnv
 
@@ -92,8 +94,9 @@ class WarmStartConfig:
 class Demonstrations:
     """What :func:`collect_demonstrations` stored and saw.
 
-    ``observations`` (k, 6) float32 and ``targets`` (k, 6) float32: each state the controller acted
-    in and its noise-free scaled action. ``episodes``, ``terminations`` counted over all sub-envs.
+    ``observations`` (k, d) float32 (d = 6, or 7 with the reference speed) and ``targets`` (k, 6)
+    float32: each state the controller acted in and its noise-free scaled action. ``episodes``,
+    ``terminations`` counted over all sub-envs.
     """
 
     observations: np.ndarray
@@ -125,17 +128,21 @@ class CriticReport:
     seconds: float
 
 
-def scaled_actions(controller: StrideFeedback, env: SebicVecEnv) -> np.ndarray:
-    """The controller's actions at the sub-envs' current impact states, in scaled units (n, 6)."""
+def scaled_actions(controller: StrideFeedback | GainSchedule, env: SebicVecEnv) -> np.ndarray:
+    """The controller's actions at the sub-envs' current impact states, in scaled units (n, 6); a
+    :class:`~sebic.optim.gain_schedule.GainSchedule` acts at each sub-env's reference speed."""
     bounds = env.leg.actuation.bounds
-    states = np.stack([e.impact_state for e in env.envs])
-    return np.clip(bounds.to_unit(np.stack([controller.action(s) for s in states])), -1.0, 1.0)
+    if isinstance(controller, GainSchedule):
+        thetas = [controller.action(e.impact_state, e.v_ref) for e in env.envs]
+    else:
+        thetas = [controller.action(e.impact_state) for e in env.envs]
+    return np.clip(bounds.to_unit(np.stack(thetas)), -1.0, 1.0)
 
 
 def collect_demonstrations(
     model: TD3,
     env: SebicVecEnv,
-    controller: StrideFeedback,
+    controller: StrideFeedback | GainSchedule,
     config: WarmStartConfig,
     seed: int = 0,
     progress: Any = None,
@@ -146,8 +153,8 @@ def collect_demonstrations(
     episode is its ``terminal_observation``; truncations are marked as timeouts by the buffer).
     ``progress`` (a tqdm bar, optional) is advanced by the strides done.
     """
-    if not isinstance(controller, StrideFeedback):
-        raise ValueError(f"controller must be a StrideFeedback, got {type(controller).__name__}")
+    if not isinstance(controller, StrideFeedback | GainSchedule):
+        raise ValueError(f"controller must be a StrideFeedback or a GainSchedule, got {type(controller).__name__}")
     t = time.perf_counter()
     rng = np.random.default_rng(seed)
     n = env.num_envs
