@@ -2,7 +2,8 @@
 
 The optimiser's stride feedback (:meth:`sebic.optim.Gait.controller`, LQR around the baseline's
 fixed point) already walks at ``v_ref``; for a speed-conditioned policy the gain schedule of the
-speed family (:class:`~sebic.optim.gain_schedule.GainSchedule`) walks at each episode's speed. Instead of starting TD3 from random actions:
+speed family (:class:`~sebic.optim.gain_schedule.GainSchedule`) walks at each episode's speed.
+Instead of starting TD3 from random actions:
 
 1. :func:`collect_demonstrations` runs that controller in the training env with Gaussian
    exploration noise on its scaled action (sub-env ``i`` uses ``noise[i % len(noise)]``; the larger
