@@ -230,3 +230,64 @@ def test_a_terminated_multi_seed_run_takes_its_workers_down_with_it(tmp_path):
     assert parent.returncode == 130 and "interrupted" in err
     _, alive = psutil.wait_procs(workers, timeout=30)
     assert alive == [], f"workers still running: {[p.pid for p in alive]}"
+
+
+@pytest.fixture(scope="module")
+def speed_trained(tmp_path_factory):
+    root = tmp_path_factory.mktemp("speed")
+    config = serialisation.dump(tiny_config(caps=(20, 20, 20)), root / "tiny.toml")
+    args = ["train", "--profile", "realisable", "--config", str(config), "--vref-range", "1.0,1.6"]
+    result = runner.invoke(app, [*args, "--out", str(root / "run"), "--quiet", "--strides", "20"])
+    return root, result
+
+
+def test_train_vref_range_trains_a_policy_that_observes_the_speed(speed_trained):
+    root, result = speed_trained
+    assert result.exit_code in (0, 1), result.output
+    policy = resolve(root / "run" / "policy.pt")
+    assert policy.speed_conditioned and policy.meta["v_ref_range"] == [1.0, 1.6]
+    stored = json.loads((root / "run" / "config.json").read_text())["config"]
+    assert stored["env"]["v_ref_range"] == [1.0, 1.6] and stored["env"]["observation"] == "impact_speed"
+
+
+def test_evaluate_vref_schedule_tracks_beside_the_gain_schedule(speed_trained):
+    root, _ = speed_trained
+    out_json = root / "track.json"
+    args = ["evaluate", str(root / "run" / "policy.pt"), "--profile", "realisable", "--vref-schedule", "1.0,1.6,1.2"]
+    result = runner.invoke(app, [*args, "--segment-strides", "6", "--out", str(out_json)])
+    assert result.exit_code in (0, 1), result.output
+    data = json.loads(out_json.read_text())
+    policy, schedule = data["runs"]
+    assert schedule["controller"] == "gain schedule" and schedule["speeds"] == [1.0, 1.6, 1.2]
+    assert schedule["v_ref"] == [1.0] * 6 + [1.6] * 6 + [1.2] * 6
+    assert schedule["segments"][0]["settle"] == 0  # it starts on the family's 1.0 m/s gait
+    assert result.exit_code == (0 if not policy["termination"] else 1)
+    assert "gain schedule" in result.output and "strides to settle" not in result.output
+
+
+@pytest.mark.parametrize(
+    "args, message",
+    [
+        (["train", "--vref-range", "1.0"], "--vref-range must be 2 speeds"),
+        (["train", "--vref-range", "1.0,x"], "--vref-range must be comma-separated speeds"),
+        (["train", "--profile", "realisable", "--vref-range", "0.8,2.6", "--strides", "5"], "outside what the speed"),
+        (["train", "--vref-range", "1.0,-1"], "positive"),
+        (["evaluate", "--vref-schedule", "1.0,1.8"], "'paper' ships no rl-speed policy"),
+        (["evaluate", "--vref-schedule", "1.0,inf"], "positive and finite"),
+    ],
+)
+def test_bad_speed_options_give_one_clear_error(args, message, tmp_path):
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "x")] if args[0] == "train" else args)
+    assert result.exit_code == 2, result.output
+    assert "error:" in result.output and message in result.output
+    assert not (tmp_path / "x").exists()
+
+
+def test_evaluate_vref_schedule_refuses_a_policy_that_does_not_observe_the_speed(speed_trained):
+    root, _ = speed_trained
+    args = ["evaluate", "sebic/data/policy_realisable.pt", "--profile", "realisable", "--vref-schedule", "1.0,1.2"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "does not observe v_ref" in result.output
+    args = ["evaluate", str(root / "run" / "policy.pt"), "--profile", "realisable", "--vref-schedule", "1.0,1.8"]
+    result = runner.invoke(app, args)
+    assert result.exit_code == 2 and "outside the policy's training range [1.0, 1.6]" in result.output

@@ -26,6 +26,7 @@ from sebic.report.rl_section import add_rl_section, resolve_policy
 from sebic.report.robustness_section import add_shipped_robustness
 from sebic.report.seed_section import add_seed_section
 from sebic.report.shipped import ProfileArtefacts, evidence, gather
+from sebic.report.speed_tracking_section import add_speed_tracking_section
 from sebic.report.survey_section import add_survey_section
 from sebic.rl.config import TrainingConfig
 from sebic.rl.policy import PolicyController
@@ -188,6 +189,7 @@ def build_report(
                 doc, {n: a.seeds for n, a in arts().items()}, {n: a.seed_variants for n, a in arts().items()}
             ),
         ),
+        ("speed tracking", lambda: add_speed_tracking_section(doc, {n: a.profile for n, a in arts().items()})),
         (
             "robustness",
             lambda: add_shipped_robustness(doc, {n: (a.robustness, a.profile.leg) for n, a in arts().items()}),
