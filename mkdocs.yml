@@ -20,6 +20,7 @@ nav:
   - Design: design.md
   - Robustness protocol: robustness.md
   - Basins of attraction: basins.md
+  - One policy for many speeds: speed.md
   - Command line: cli.md
   - API reference:
       - sebic.model: api/model.md

@@ -4,9 +4,11 @@ from the shipped policy and speed family (about a second per profile)."""
 
 from __future__ import annotations
 
+import json
 import math
 import time
 from collections.abc import Mapping
+from importlib.resources import files
 from typing import Any
 
 import numpy as np
@@ -67,6 +69,40 @@ def tracking_rows(runs: list[SpeedTracking]) -> list[str]:
     return rows
 
 
+#: Per-seed tracking results shipped beside the policy (``make speed-policy``: ``sebic evaluate --out``).
+SEED_FILES = "speed_tracking_{profile}_seed"
+
+
+def seed_results(profile: str) -> dict[int, dict[str, Any]]:
+    """The shipped per-seed tracking files of ``profile`` (seed -> the policy's run, as ``sebic
+    evaluate --vref-schedule --out`` writes it), by seed."""
+    out = {}
+    prefix = SEED_FILES.format(profile=profile)
+    for entry in files("sebic.data").iterdir():
+        if entry.name.startswith(prefix) and entry.name.endswith(".json"):
+            seed = int(entry.name[len(prefix) : -len(".json")])
+            out[seed] = json.loads(entry.read_text())["runs"][0]
+    return dict(sorted(out.items()))
+
+
+def seed_rows(results: Mapping[int, Mapping[str, Any]]) -> list[str]:
+    """Markdown rows: per seed, strides to settle and the E_t ratio at each speed, and whether it completed."""
+    speeds = next(iter(results.values()))["speeds"]
+    head = " | ".join(f"{v:g} m/s: settle / E_t ratio" for v in speeds)
+    rows = [f"| seed | {head} | max ground friction | every stride ran |", "|---" * (len(speeds) + 3) + "|"]
+    for seed, run in results.items():
+        cells = []
+        for seg in run["segments"]:
+            settle = "never" if seg["settle"] is None else str(seg["settle"])
+            ratio = seg["effort_ratio"]
+            cells.append(f"{settle} / {_f(ratio, 3)}")
+        friction = max(seg["peak_ground_friction"] for seg in run["segments"])
+        rows.append(
+            f"| {seed} | {' | '.join(cells)} | {_f(friction, 3)} | {'yes' if not run['termination'] else 'no'} |"
+        )
+    return rows
+
+
 def _f(value: float, digits: int) -> str:
     return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"
 
@@ -116,6 +152,12 @@ def add_speed_tracking_section(doc: Document, profile_list: Mapping[str, profile
             f"Profile `{prof.name}` ({'; '.join(ended) if ended else 'both ran every stride'}):\n\n"
             + "\n".join(tracking_rows(runs))
         )
+        seeds = seed_results(prof.name)
+        if seeds:
+            doc.add(
+                f"Every trained seed of the same configuration (`sebic/data/{SEED_FILES.format(profile=prof.name)}"
+                "N.json`, `make speed-policy`), the same schedule:\n\n" + "\n".join(seed_rows(seeds))
+            )
     others = [p.name for p in profile_list.values() if not p.speed_policy]
     if others:
         doc.add(f"No speed-conditioned policy is shipped for: {', '.join(others)}.")

@@ -98,3 +98,22 @@ def test_basin_section_per_profile(tmp_path: Path) -> None:
     lqr = next(ln for ln in md.splitlines() if ln.startswith("| LQR |"))
     assert lqr.split(" | ")[1] == f"{100 * shipped.share('LQR'):.1f} %"
     assert set(doc.figures) == {"basins_shares_paper", "basins_rays_paper"}
+
+
+def test_speed_tracking_section_runs_the_shipped_speed_policy_beside_the_gain_schedule(tmp_path: Path) -> None:
+    from sebic.report.speed_tracking_section import add_speed_tracking_section, seed_results
+
+    doc = Document(out_dir=tmp_path, title="t")
+    profile_list = {name: profiles.load(name) for name in profiles.available()}
+    add_speed_tracking_section(doc, profile_list)
+    text = "\n".join(doc.blocks)
+    shipped = [p for p in profile_list.values() if p.speed_policy]
+    assert shipped, "a speed-conditioned policy is shipped for the realisable profile"
+    for prof in shipped:
+        assert f"speed_tracking_{prof.name}" in doc.figures
+        rows = [line for line in text.splitlines() if line.startswith("| gain schedule |")]
+        assert [line.split("|")[2].strip() for line in rows] == ["1.0", "1.8", "1.2"]
+        assert rows[0].split("|")[3].strip() == "0"  # the schedule starts on its own 1.0 m/s gait
+        seeds = seed_results(prof.name)
+        assert len(seeds) >= 2 and all(run["speeds"] == [1.0, 1.8, 1.2] for run in seeds.values())
+    assert "No speed-conditioned policy is shipped for: paper" in text
