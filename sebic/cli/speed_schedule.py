@@ -4,7 +4,6 @@ tracking a sequence of speeds (:mod:`sebic.control.speed_tracking`)."""
 from __future__ import annotations
 
 import json
-import math
 from pathlib import Path
 from typing import Any
 
@@ -34,7 +33,7 @@ def track_and_print(
 ) -> bool:
     """Run ``controller`` and the gain-scheduled baseline over ``speeds`` (``segment`` strides each),
     print the per-segment table and write ``out`` (JSON); True if the policy ran every stride."""
-    from sebic.control.speed_tracking import ScheduledFeedback, track_speeds
+    from sebic.control.speed_tracking import ScheduledFeedback, segment_cells, track_speeds
     from sebic.optim.gain_schedule import GainSchedule, load_speed_family
 
     low, high = check_policy_speeds(controller, path, speeds)
@@ -51,13 +50,11 @@ def track_and_print(
     typer.echo(
         f"{'controller':<16}{'v_ref':>7}{'settle':>8}{'final v':>9}{'E_t':>9}{'optimum':>9}{'ratio':>8}{'friction':>10}"
     )
+    widths = (7, 8, 9, 9, 9, 8, 10)
     for run in runs:
         for seg in run.segments():
-            settle = "never" if seg["settle"] is None else str(seg["settle"])
             typer.echo(
-                f"{run.controller:<16}{seg['v_ref']:>7.2f}{settle:>8}{_f(seg['final_velocity'], 3):>9}"
-                f"{_f(seg['effort'], 2):>9}{_f(seg['optimum'], 2):>9}{_f(seg['effort_ratio'], 3):>8}"
-                f"{_f(seg['peak_ground_friction'], 3):>10}"
+                f"{run.controller:<16}" + "".join(f"{c:>{w}}" for c, w in zip(segment_cells(seg), widths, strict=True))
             )
         typer.echo(f"{run.controller:<16}{'ran all strides' if run.completed else 'ended by ' + run.termination}")
     typer.echo("settle: strides until within 5 % of v_ref for good; E_t: mean over the settled strides")
@@ -67,7 +64,3 @@ def track_and_print(
             atomic_write(out, json.dumps({"profile": prof.name, "runs": [r.to_dict() for r in runs]}, indent=1) + "\n")
         typer.echo(f"wrote {out}")
     return runs[0].completed
-
-
-def _f(value: float, digits: int) -> str:
-    return "-" if value is None or not math.isfinite(value) else f"{value:.{digits}f}"

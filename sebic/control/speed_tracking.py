@@ -135,6 +135,27 @@ class SpeedTracking:
         }
 
 
+#: The printed columns of a segment (:func:`segment_cells`) and their digits.
+CELL_DIGITS: dict[str, int] = {
+    "final_velocity": 3,
+    "effort": 2,
+    "optimum": 2,
+    "effort_ratio": 3,
+    "peak_ground_friction": 3,
+}
+
+
+def segment_cells(segment: dict[str, Any]) -> list[str]:
+    """A segment of :meth:`SpeedTracking.segments` as printed cells: ``v_ref``, ``settle`` ("never"
+    when it did not), then :data:`CELL_DIGITS`' entries ("-" where not a finite number)."""
+    settle = "never" if segment["settle"] is None else str(segment["settle"])
+    cells = [f"{segment['v_ref']:.2f}", settle]
+    for key, digits in CELL_DIGITS.items():
+        value = segment[key]
+        cells.append(f"{value:.{digits}f}" if value is not None and math.isfinite(value) else "-")
+    return cells
+
+
 def check_schedule(speeds: Sequence[float], schedule: GainSchedule, owner: str = "speeds") -> tuple[float, ...]:
     """``speeds`` as a tuple of positive floats within the schedule's range; ``ValueError`` naming
     ``owner`` otherwise (a speed the speed family does not cover)."""

@@ -16,7 +16,13 @@ from matplotlib.figure import Figure
 
 from sebic import profiles
 from sebic.analysis.profile_controllers import profile_controllers
-from sebic.control.speed_tracking import DEFAULT_SCHEDULE, ScheduledFeedback, SpeedTracking, track_speeds
+from sebic.control.speed_tracking import (
+    DEFAULT_SCHEDULE,
+    ScheduledFeedback,
+    SpeedTracking,
+    segment_cells,
+    track_speeds,
+)
 from sebic.optim.gain_schedule import GainSchedule, load_speed_family
 from sebic.report.document import Document
 
@@ -60,12 +66,7 @@ def tracking_rows(runs: list[SpeedTracking]) -> list[str]:
     ]
     for run in runs:
         for seg in run.segments():
-            settle = "never" if seg["settle"] is None else str(seg["settle"])
-            rows.append(
-                f"| {run.controller} | {seg['v_ref']:.1f} | {settle} | {_f(seg['final_velocity'], 3)} "
-                f"| {_f(seg['effort'], 2)} | {seg['optimum']:.2f} | {_f(seg['effort_ratio'], 3)} "
-                f"| {_f(seg['peak_ground_friction'], 3)} |"
-            )
+            rows.append(f"| {run.controller} | " + " | ".join(segment_cells(seg)) + " |")
     return rows
 
 

@@ -112,7 +112,7 @@ def test_speed_tracking_section_runs_the_shipped_speed_policy_beside_the_gain_sc
     for prof in shipped:
         assert f"speed_tracking_{prof.name}" in doc.figures
         rows = [line for line in text.splitlines() if line.startswith("| gain schedule |")]
-        assert [line.split("|")[2].strip() for line in rows] == ["1.0", "1.8", "1.2"]
+        assert [line.split("|")[2].strip() for line in rows] == ["1.00", "1.80", "1.20"]
         assert rows[0].split("|")[3].strip() == "0"  # the schedule starts on its own 1.0 m/s gait
         seeds = seed_results(prof.name)
         assert len(seeds) >= 2 and all(run["speeds"] == [1.0, 1.8, 1.2] for run in seeds.values())
