@@ -41,16 +41,19 @@ class ScoringRules:
 
     ``f_v_limit`` (N s, ``>= 0``; inf: none) and ``max_friction`` (``>= 0``; inf: none, the paper's) end
     a run; ``friction`` is the demand ``max_friction`` limits (:data:`FRICTION_MEASURES`);
-    ``failed_survival`` the R_s of a failed stride. The defaults are an evaluation's: no limit on
-    either, R_s = 0 on a failed stride; training's env takes its own from
+    ``failed_survival`` the R_s of a failed stride; ``speed_scale`` (m/s) the speed error's unit in
+    R_v (1, the paper's). The defaults are an evaluation's: no limit on either, R_s = 0 on a failed
+    stride; training's env takes its own from
     :attr:`sebic.rl.EnvConfig.rules` (there ``f_v_limit`` defaults to 5 N s)."""
 
     f_v_limit: float = math.inf
     max_friction: float = math.inf
     friction: str = "contact"
     failed_survival: str = "zero"
+    speed_scale: float = 1.0
 
     def __post_init__(self) -> None:
+        object.__setattr__(self, "speed_scale", check.positive("ScoringRules", "speed_scale", self.speed_scale))
         for name in ("f_v_limit", "max_friction"):
             value = check.real("ScoringRules", name, getattr(self, name), low=0.0, high=math.inf, high_open=False)
             object.__setattr__(self, name, value)
@@ -104,7 +107,7 @@ def score_stride(
     """
     if not isinstance(rules, ScoringRules):
         raise ValueError(f"rules must be a ScoringRules, got {type(rules).__name__}")
-    terms = reward_terms(result, progress.distance, v_ref, fixed_point, rules.failed_survival)
+    terms = reward_terms(result, progress.distance, v_ref, fixed_point, rules.failed_survival, rules.speed_scale)
     reward = total(terms, weights)
     progress.distance += result.stride_length if math.isfinite(result.stride_length) else 0.0
     progress.t += result.stride_time if math.isfinite(result.stride_time) else 0.0

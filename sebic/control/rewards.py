@@ -10,8 +10,9 @@ term    value                                                 from :class:`~sebi
 R_s     ``2 / (int f_v dt + 1)``, at most 2; 0 when the       ``int_hip_surface`` (N s), ``status``
         stride is not ``ok`` (``failed_survival="zero"``)
 R_f     ``sign(stride length)``: +1, -1 (0 if exactly 0)      ``stride_length`` (m, foot displacement)
-R_v     ``-(v - v_ref)^2`` while ``x_foot <= 1 m``,            ``mean_velocity`` (m/s) and the foot's
-        else ``exp(-(v - v_ref)^2)``, at most 1               world x at the stride's end (see below)
+R_v     ``-e^2`` while ``x_foot <= 1 m``, else                ``mean_velocity`` (m/s) and the foot's
+        ``exp(-e^2)``, at most 1; ``e = (v - v_ref) / c``     world x at the stride's end (see below)
+        with ``c`` = 1 m/s (the paper's speed scale)
 R_e     ``2 / (E_t + 1)``, at most 2                          ``effort`` = int |F_ag| dt / |stride length|
 R_r     ``exp(-(d / RECOVERY_SCALE)^2)``, in ``[0, 1]``; 0     ``impact_state`` (the end touchdown) and the
         when the stride is not ``ok`` or no fixed point is     gait's fixed point ``s*``
@@ -161,12 +162,14 @@ def reward_terms(
     v_ref: float,
     fixed_point: np.ndarray | None = None,
     failed_survival: str = "zero",
+    speed_scale: float = 1.0,
 ) -> dict[str, float]:
     """The reward terms of one stride (see the module docstring), as plain floats.
 
     ``distance_before`` (m) is the foot's world x at the stride's start, ``v_ref`` (m/s) the
     reference speed, ``fixed_point`` (6,) the gait's fixed point ``s*`` of R_r (``None``: R_r = 0),
-    ``failed_survival`` (one of :data:`FAILED_SURVIVAL`) the R_s of a stride that is not ``ok``.
+    ``failed_survival`` (one of :data:`FAILED_SURVIVAL`) the R_s of a stride that is not ``ok``;
+    ``speed_scale`` (m/s) divides the speed error in R_v (1, the paper's: the error in m/s).
     Returns ``{"R_s", "R_f", "R_v", "R_e", "R_r"}``.
     """
     if not isinstance(stride, StrideResult):
@@ -182,7 +185,8 @@ def reward_terms(
     r_s = 2.0 / (int_f_v + 1.0) if counted and math.isfinite(int_f_v) else 0.0
     r_e = 2.0 / (effort + 1.0) if math.isfinite(effort) else 0.0
     r_f = float(np.sign(length))
-    err2 = (_finite_or(stride.mean_velocity, 0.0) - v_ref) ** 2
+    speed_scale = check.positive("reward_terms", "speed_scale", speed_scale)
+    err2 = ((_finite_or(stride.mean_velocity, 0.0) - v_ref) / speed_scale) ** 2
     r_v = -err2 if distance_before + length <= SWITCH_DISTANCE else math.exp(-err2)
     r_r = 0.0
     if fixed_point is not None and stride.ok:

@@ -275,9 +275,9 @@ class TrainingConfig:
 
     @property
     def evaluation_rules(self) -> ScoringRules:
-        """The rules of training's periodic evaluations: the env's failed-stride R_s but no limit, so an
-        evaluation reports a policy's friction demand rather than ending on it."""
-        return ScoringRules(failed_survival=self.env.failed_survival)
+        """The rules of training's periodic evaluations: the env's failed-stride R_s and speed scale but
+        no limit, so an evaluation reports a policy's friction demand rather than ending on it."""
+        return ScoringRules(failed_survival=self.env.failed_survival, speed_scale=self.env.speed_scale)
 
     def _buffer_bytes(self) -> int:
         # SB3 keeps buffer_size // n_envs rows (at least one) of n_envs transitions each.

@@ -80,6 +80,8 @@ class EnvConfig:
       episode's reference speed uniformly from it (the env's ``np_random``, before the start state),
       R_v measures against it, and the observation gains it as a seventh entry. ``None`` (the
       default): every episode's reference is ``v_ref``.
+    - ``speed_scale`` (m/s): the speed error's unit in R_v, ``exp(-((v - v_ref) / speed_scale)^2)``;
+      1 (the default) is the paper's, under which a speed 0.3 m/s off still earns 91 % of R_v.
     - ``observation``: ``"impact"``, the 6-D impact state, or ``"impact_speed"``, the impact state
       and the episode's reference speed (7-D); set to ``"impact_speed"`` when ``v_ref_range`` is given
       and refused without it.
@@ -105,9 +107,11 @@ class EnvConfig:
     disturbance: HipDisturbance | None = None
     pushes: PushDistribution | None = None
     v_ref_range: tuple[float, float] | None = None
+    speed_scale: float = 1.0
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "v_ref", check.positive("EnvConfig", "v_ref", self.v_ref))
+        object.__setattr__(self, "speed_scale", check.positive("EnvConfig", "speed_scale", self.speed_scale))
         if self.v_ref_range is not None:
             pair = self.v_ref_range
             if isinstance(pair, str | bytes) or not hasattr(pair, "__len__") or len(pair) != 2:
@@ -158,8 +162,8 @@ class EnvConfig:
     @property
     def rules(self) -> ScoringRules:
         """The episode's :class:`~sebic.control.episode.ScoringRules`: ``f_v_limit``, ``max_friction``,
-        ``friction`` and ``failed_survival``."""
-        return ScoringRules(self.f_v_limit, self.max_friction, self.friction, self.failed_survival)
+        ``friction``, ``failed_survival`` and ``speed_scale``."""
+        return ScoringRules(self.f_v_limit, self.max_friction, self.friction, self.failed_survival, self.speed_scale)
 
 
 @dataclass(frozen=True)
@@ -204,6 +208,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``disturbance``       None                    a hip push (:class:`~sebic.model.HipDisturbance`)
     ``pushes``            None                    a random push per episode (:class:`~sebic.rl.pushes.PushDistribution`)
     ``v_ref_range``       None                    (low, high): draw each episode's v_ref, observe it
+    ``speed_scale``       1.0                     the speed error's unit in R_v (m/s; the paper's: 1)
     ====================  ======================  ==================================================
 
     ``schedule`` (a :class:`~sebic.optim.gain_schedule.GainSchedule`, needed with ``v_ref_range``)

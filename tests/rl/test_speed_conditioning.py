@@ -174,3 +174,19 @@ def test_a_range_the_family_does_not_cover_is_refused_before_anything_is_written
         check_inputs(_tiny(encoder=str(tmp_path / "x.pt")), None, gait)
     with pytest.raises(ValueError, match="no speed family file"):
         check_inputs(_tiny(speed_family=str(tmp_path / "none.json")), None, gait)
+
+
+def test_the_speed_scale_is_the_unit_of_the_speed_error_in_r_v(gait, schedule):
+    cfg = dataclasses.replace(QUIET, phase=3, speed_scale=0.25)
+    env = SebicEnv(cfg, gait=gait, schedule=schedule)
+    _, info = env.reset(seed=0, options={"v_ref": 1.2})
+    s = info["impact_state"]
+    action = np.clip(env.bounds.to_unit(schedule.action(s, 1.6)), -1, 1).astype(np.float32)  # walks off 1.2
+    for _ in range(5):  # past the first metre, where R_v is exp(-e^2)
+        _, _, _, _, info = env.step(action)
+    v = info["mean_velocity"]
+    assert info["distance"] > 1.0 and abs(v - 1.2) > 0.05
+    assert info["R_v"] == pytest.approx(np.exp(-(((v - 1.2) / 0.25) ** 2)), rel=1e-12)
+    assert info["R_v"] < np.exp(-((v - 1.2) ** 2))  # sharper than the paper's 1 m/s unit
+    with pytest.raises(ValueError, match="speed_scale"):
+        EnvConfig(speed_scale=0.0)
