@@ -246,6 +246,7 @@ def test_train_vref_range_trains_a_policy_that_observes_the_speed(speed_trained)
     assert result.exit_code in (0, 1), result.output
     policy = resolve(root / "run" / "policy.pt")
     assert policy.speed_conditioned and policy.meta["v_ref_range"] == [1.0, 1.6]
+    assert "speed schedule 1 -> 1.6 -> 1.3 m/s" in result.output and "gain schedule" in result.output
     stored = json.loads((root / "run" / "config.json").read_text())["config"]
     assert stored["env"]["v_ref_range"] == [1.0, 1.6] and stored["env"]["observation"] == "impact_speed"
 

@@ -209,7 +209,16 @@ def train(
     typer.echo(f"{result.seconds:.0f} s ({100 * share:.1f} % simulating); policy: {result.best_policy}")
     if result.best_policy is None:
         raise typer.Exit(1)
-    if not _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True, spec=prof.gait):
+    met = _evaluate_and_print(result.best_policy, 100, cfg.env.v_ref, gait, None, targets=True, spec=prof.gait)
+    if cfg.env.v_ref_range is not None:  # a speed-conditioned policy: its tracking beside the gain schedule
+        from sebic.cli.speed_schedule import report_schedule, track_and_print
+        from sebic.control import resolve
+
+        speeds = report_schedule(cfg.env.v_ref_range)
+        met = (
+            track_and_print(resolve(result.best_policy, gait=gait), result.best_policy, prof, speeds, 20, None) and met
+        )
+    if not met:
         raise typer.Exit(1)
 
 

@@ -13,6 +13,17 @@ from sebic.cli.contract import InputError, reading, writing
 from sebic.outputs import atomic_write
 
 
+def report_schedule(v_ref_range: tuple[float, float]) -> tuple[float, ...]:
+    """The schedule ``sebic train`` tracks after training a speed-conditioned policy: 1.0 -> 1.8 ->
+    1.2 m/s when the range holds it, else its low end, high end and middle."""
+    from sebic.control.speed_tracking import DEFAULT_SCHEDULE
+
+    low, high = v_ref_range
+    if all(low <= v <= high for v in DEFAULT_SCHEDULE):
+        return DEFAULT_SCHEDULE
+    return (low, high, 0.5 * (low + high))
+
+
 def check_policy_speeds(controller: Any, path: object, speeds: tuple[float, ...]) -> tuple[float, float]:
     """The speed range a speed-conditioned ``controller`` was trained on; ``InputError`` when it is not
     speed-conditioned or a speed of the schedule lies outside that range."""
