@@ -4,7 +4,17 @@ from __future__ import annotations
 
 import sys
 
-from bench import constrained, mpc, optimiser, passive, rollout, speed_family, stride_throughput, training
+from bench import (
+    constrained,
+    mpc,
+    optimiser,
+    passive,
+    rollout,
+    speed_family,
+    speed_policy,
+    stride_throughput,
+    training,
+)
 
 BENCHMARKS = {
     "strides": stride_throughput.main,
@@ -15,6 +25,7 @@ BENCHMARKS = {
     "passive": passive.main,
     "training": training.main,
     "mpc": mpc.main,
+    "speed_policy": speed_policy.main,
 }
 
 
