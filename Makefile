@@ -88,8 +88,8 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also exten
 	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
 	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
 
-speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0 m/s) on seeds 0 and 1; ship seed 0's (sebic/data/policy_realisable_speed.*) and each seed's tracking of 1.0 -> 1.8 -> 1.2 m/s (speed_tracking_realisable_seedN.json)
-	for s in 0 1; do \
+speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0 m/s) on seeds 0-4; ship seed 0's (sebic/data/policy_realisable_speed.*) and each seed's tracking of 1.0 -> 1.8 -> 1.2 m/s (speed_tracking_realisable_seedN.json)
+	for s in 0 1 2 3 4; do \
 		rm -rf runs/speed-realisable-s$$s; \
 		$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_conditioned.toml --seed $$s \
 			--out runs/speed-realisable-s$$s --quiet || test $$? -eq 1 || exit 1; \
@@ -98,7 +98,6 @@ speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0
 	done
 	cp runs/speed-realisable-s0/policy.pt sebic/data/policy_realisable_speed.pt
 	cp runs/speed-realisable-s0/policy.json sebic/data/policy_realisable_speed.json
-	cp runs/speed-realisable-s0/training.json sebic/data/training_realisable_speed.json
 
 basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/basins_*.json)
 	for p in paper realisable; do \

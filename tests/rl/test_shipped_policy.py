@@ -53,3 +53,28 @@ def test_the_realisable_policy_meets_every_target_of_its_profile():
     goals = ev.targets(prof.gait, gait.metrics["effort"])
     assert len(goals) == 6 and all(goals.values()), (goals, ev.summary())
     assert np.max(ev.ground_friction) <= 0.8 + 1e-9
+
+
+def test_the_shipped_speed_policy_reproduces_its_shipped_tracking_and_was_trained_on_its_example():
+    import json
+    from importlib.resources import files
+
+    import numpy as np
+
+    from sebic import profiles
+    from sebic.analysis.profile_controllers import profile_controllers
+    from sebic.control.speed_tracking import track_speeds
+    from sebic.model import serialisation
+    from sebic.optim.gain_schedule import GainSchedule, load_speed_family
+
+    prof = profiles.load("realisable")
+    policy = profile_controllers(prof, ["rl-speed"], prof.baseline_gait())[0]
+    assert policy.speed_conditioned and policy.meta["profile"] == "realisable" and policy.v_ref == 1.5
+    schedule = GainSchedule.from_family(load_speed_family("realisable"), prof.leg, *policy.meta["v_ref_range"])
+    run = track_speeds(policy, (1.0, 1.8, 1.2), schedule=schedule, leg=prof.leg)
+    shipped = json.loads(files("sebic.data").joinpath("speed_tracking_realisable_seed0.json").read_text())["runs"][0]
+    np.testing.assert_allclose(run.velocity, shipped["velocity"], rtol=0, atol=1e-9)  # same policy, same strides
+    assert [s["settle"] for s in run.segments()] == [s["settle"] for s in shipped["segments"]]
+    example = serialisation.load(TrainingConfig, "examples/train_speed_conditioned.toml").for_profile(prof)
+    stored = TrainingConfig.from_dict(policy.meta["training"]["config"])
+    assert stored == example  # `make speed-policy` regenerates it from the example (seed 0)
