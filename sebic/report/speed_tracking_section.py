@@ -87,21 +87,26 @@ def seed_results(profile: str) -> dict[int, dict[str, Any]]:
 
 
 def seed_rows(results: Mapping[int, Mapping[str, Any]]) -> list[str]:
-    """Markdown rows: per seed, strides to settle and the E_t ratio at each speed, and whether it completed."""
+    """Markdown rows: per seed, strides to settle, the final speed and the E_t ratio at each speed, and
+    whether every stride ran."""
     speeds = next(iter(results.values()))["speeds"]
-    head = " | ".join(f"{v:g} m/s: settle / E_t ratio" for v in speeds)
+    head = " | ".join(f"{v:g} m/s: settle / final v / E_t ratio" for v in speeds)
     rows = [f"| seed | {head} | max ground friction | every stride ran |", "|---" * (len(speeds) + 3) + "|"]
     for seed, run in results.items():
         cells = []
         for seg in run["segments"]:
             settle = "never" if seg["settle"] is None else str(seg["settle"])
             ratio = seg["effort_ratio"]
-            cells.append(f"{settle} / {_f(ratio, 3)}")
+            cells.append(f"{settle} / {_f(seg['final_velocity'], 2)} / {_f(ratio, 3)}")
         friction = max(seg["peak_ground_friction"] for seg in run["segments"])
-        rows.append(
-            f"| {seed} | {' | '.join(cells)} | {_f(friction, 3)} | {'yes' if not run['termination'] else 'no'} |"
-        )
+        rows.append(f"| {seed} | {' | '.join(cells)} | {_f(friction, 3)} | {_ran(run)} |")
     return rows
+
+
+def _ran(run: Mapping[str, Any]) -> str:
+    if not run["termination"]:
+        return "yes"
+    return f"no: {run['termination']} after {len(run['velocity'])} ok strides"
 
 
 def _f(value: float, digits: int) -> str:
