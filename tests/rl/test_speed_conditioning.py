@@ -190,3 +190,17 @@ def test_the_speed_scale_is_the_unit_of_the_speed_error_in_r_v(gait, schedule):
     assert info["R_v"] < np.exp(-((v - 1.2) ** 2))  # sharper than the paper's 1 m/s unit
     with pytest.raises(ValueError, match="speed_scale"):
         EnvConfig(speed_scale=0.0)
+
+
+def test_a_resumed_speed_conditioned_run_equals_the_uninterrupted_one(gait, tmp_path):
+    env = EnvConfig(reset_mode="visited", v_ref_range=RANGE, max_strides=5)  # many episodes, many speeds
+    cfg = _tiny(env=env)
+    whole = train_phases(cfg, gait=gait, out_dir=tmp_path / "whole")
+    assert all(len(p.episodes) >= 4 for p in whole.phases)
+    train_phases(cfg, phases=(1,), gait=gait, out_dir=tmp_path / "resumed")  # "interrupted" after phase 1
+    resumed = train_phases(cfg, gait=gait, out_dir=tmp_path / "resumed")
+    assert [p.phase for p in resumed.phases] == [1, 2, 3]
+    for a, b in zip(whole.phases, resumed.phases, strict=True):
+        assert a.episodes == b.episodes  # the episodes' drawn speeds and their rewards alike
+    for p, q in zip(whole.model.policy.parameters(), resumed.model.policy.parameters(), strict=True):
+        assert th.equal(p, q)
