@@ -226,7 +226,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
       (its default ``"zero"`` changed a failed stride's R_s within v0; ``"partial"`` restores it),
       and the speed-conditioned episodes (``v_ref_range``, off by default; a 7-D observation).
 
-    **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown:
+    **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown (``(7,)`` with
+    ``v_ref_range``: the episode's reference speed follows):
 
     ===  ==============  =================================================  ======  =====
     i    name            meaning                                            unit    high

@@ -10,7 +10,9 @@
   to a cold start's phase 1 only: the step counter carries over, so later phases never warm up
   again, and a warm start has none. With ``out_dir`` it logs, checkpoints and resumes
   (:class:`~sebic.rl.checkpoints.RunDirectory`). With ``config.push`` (:class:`~sebic.rl.config.PushStage`)
-  a fourth phase follows: phase 3's task under random hip pushes with the recovery term R_r.
+  a fourth phase follows: phase 3's task under random hip pushes with the recovery term R_r. With
+  ``config.env.v_ref_range`` the policy is speed-conditioned: the speed family's gain schedule
+  (:mod:`sebic.rl.speed_schedule`) warm-starts, anchors and starts it, and it is evaluated at several speeds.
 
 One "stride" is one env step of one sub-env (SB3's ``num_timesteps``).
 """
