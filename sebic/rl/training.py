@@ -357,8 +357,7 @@ def train_phases(
     ``logs/phaseK/`` first.
     """
     # Every input is checked before anything is written to out_dir (RunDirectory creates it).
-    config, phases, gait = check_inputs(config, phases, gait)
-    schedule = speed_schedule(config, gait)
+    config, phases, gait, schedule = _checked_inputs(config, phases, gait)
     run = RunDirectory(out_dir, config, phases, gait) if out_dir is not None else None
     try:
         return _train(config, phases, gait, run, progress, schedule)
@@ -371,8 +370,15 @@ def check_inputs(
     config: TrainingConfig | None, phases: Sequence[int], gait: Gait | None
 ) -> tuple[TrainingConfig, tuple[int, ...], Gait]:
     """The inputs of :func:`train_phases` checked, with their defaults filled in (the default config,
-    the shipped baseline): ``ValueError`` naming a bad config, phase list or gait, ``FileNotFoundError``
-    for a missing encoder file. Writes nothing."""
+    the shipped baseline): ``ValueError`` naming a bad config, phase list, gait or speed range,
+    ``FileNotFoundError`` for a missing encoder file. Writes nothing."""
+    return _checked_inputs(config, phases, gait)[:3]
+
+
+def _checked_inputs(
+    config: TrainingConfig | None, phases: Sequence[int], gait: Gait | None
+) -> tuple[TrainingConfig, tuple[int, ...], Gait, GainSchedule | None]:
+    """:func:`check_inputs` and the gain schedule of a speed-conditioned config (``None`` otherwise)."""
     config = config if config is not None else TrainingConfig()
     if not isinstance(config, TrainingConfig):
         raise ValueError(f"config must be a TrainingConfig, got {type(config).__name__}")
@@ -391,9 +397,8 @@ def check_inputs(
         if config.env.v_ref_range is not None:
             raise ValueError("TrainingConfig.encoder codes the 6-D impact state; it cannot serve env.v_ref_range")
         _check_encoder(config.encoder, gait.profile or "paper")
-    if config.env.v_ref_range is not None:
-        speed_schedule(config, gait)  # the range within the family's speeds, every LQR found
-    return config, phases, gait
+    # a speed range within the family's speeds, every LQR found (None without a range)
+    return config, phases, gait, speed_schedule(config, gait)
 
 
 def _check_encoder(path: str | Path, profile: str) -> None:
