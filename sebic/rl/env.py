@@ -40,8 +40,6 @@ MAX_EPISODE_STRIDES = 100_000
 MAX_VISITED_CAPACITY = 1_000_000
 #: Observation kinds: the 6-D impact state, or it and the episode's reference speed (7-D).
 OBSERVATIONS = ("impact", "impact_speed")
-#: Names of the speed-conditioned observation's entries.
-SPEED_OBSERVATION_NAMES: tuple[str, ...] = (*IMPACT_NAMES, "v_ref")
 #: Half-width of the speed-conditioned observation's last entry, the reference speed (m/s).
 V_REF_HIGH = 50.0
 
