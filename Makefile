@@ -5,7 +5,7 @@ STAMP = $(VENV)/.installed
 PYTEST_ARGS ?=
 
 .DEFAULT_GOAL := help
-.PHONY: help install test lint format docs derive report bench baseline encoders policy speed-policy basins robustness seeds seeds-variants clean
+.PHONY: help install test lint format docs derive report bench baseline encoders policy speed-policy basins robustness seeds seeds-push seeds-variants clean
 
 help: ## List the targets
 	@echo "Targets (VENV=$(VENV)):"
@@ -116,6 +116,14 @@ seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<p
 	for profile in paper realisable; do \
 		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --survival full $$(test $$profile = realisable && echo --warm-start sebic/data/gait_realisable_survey.json) --out runs/seeds-$$profile --quiet || test $$? -eq 1 || exit 1; \
 		cp runs/seeds-$$profile/seeds.json sebic/data/seeds_$$profile.json || exit 1; \
+	done
+
+seeds-push: $(STAMP) ## Train on each seed of each profile's default study (make seeds: runs/seeds-<profile>) with the push stage; ship sebic/data/seeds_<profile>_push.json
+	for profile in paper realisable; do \
+		test -f runs/seeds-$$profile/seeds.json || { echo "runs/seeds-$$profile/seeds.json missing: run make seeds first"; exit 1; }; \
+		rm -rf runs/seeds-$$profile-push && cp -r runs/seeds-$$profile runs/seeds-$$profile-push; \
+		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --push --survival full $$(test $$profile = realisable && echo --warm-start sebic/data/gait_realisable_survey.json) --out runs/seeds-$$profile-push --quiet || test $$? -eq 1 || exit 1; \
+		cp runs/seeds-$$profile-push/seeds.json sebic/data/seeds_$${profile}_push.json || exit 1; \
 	done
 
 seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 4 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state; ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded}.json

@@ -9,6 +9,7 @@ import pytest
 from typer.testing import CliRunner
 
 from sebic.analysis.robustness import compute_robustness
+from sebic.analysis.seed_survival import fallen_record, robustness_record
 from sebic.cli import app
 from sebic.control import resolve
 from sebic.model import serialisation
@@ -116,10 +117,12 @@ def test_train_seeds_trains_each_seed_and_gathers_them(tmp_path):
     assert data["survival_protocol"] == "quick" and set(data["survival"]) == {"0", "2"}
     policy = resolve(out / "seed-0" / "policy.pt", gait=load_baseline())
     try:
-        direct = survival_rate(compute_robustness([policy], True, gait=load_baseline()).to_dict(), policy.name)
+        results = compute_robustness([policy], True, gait=load_baseline())
+        direct, record = survival_rate(results.to_dict(), policy.name), robustness_record(results, policy.name)
     except ValueError:  # the tiny policy does not walk: it survives nothing
-        direct = 0.0
+        direct, record = 0.0, fallen_record()
     assert data["survival"]["0"] == direct
+    assert data["robustness"]["0"] == json.loads(json.dumps(record))  # the seed's whole record, as JSON
     assert data["statistics"]["survival"]["iqm"] == pytest.approx(np.mean(list(data["survival"].values())))
 
 

@@ -258,7 +258,8 @@ def parse_seeds(text: str) -> tuple[int, ...]:
 
 
 def _add_survival(aggregate: dict, out: Path, prof, protocol: str, n_jobs: int) -> dict:  # prof: a Profile
-    """``aggregate`` with each seed's robustness survival rate (``--survival``), rewritten to OUT/seeds.json."""
+    """``aggregate`` with each seed's robustness record (``--survival``: the survival and recovery shares,
+    the paper's cases; :mod:`sebic.analysis.seed_survival`), rewritten to OUT/seeds.json."""
     import json
 
     from sebic.analysis.seed_survival import seed_survival, with_survival
@@ -267,8 +268,8 @@ def _add_survival(aggregate: dict, out: Path, prof, protocol: str, n_jobs: int) 
     typer.echo(f"robustness ({protocol} protocol) of each seed's policy ...", err=True)
     with reading("--profile"):
         gait = prof.baseline_gait()
-    rates = seed_survival(aggregate, out, gait, quick=protocol == "quick", n_jobs=max(n_jobs, 1))
-    aggregate = with_survival(aggregate, rates, protocol)
+    records = seed_survival(aggregate, out, gait, quick=protocol == "quick", n_jobs=max(n_jobs, 1))
+    aggregate = with_survival(aggregate, records, protocol)
     write_atomically(out / "seeds.json", json.dumps(aggregate, indent=1) + "\n")
     return aggregate
 

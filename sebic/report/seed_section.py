@@ -10,6 +10,7 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from sebic.analysis.seed_survival import ROBUSTNESS_SHARES, SPEED_TOLERANCE, shares_by_seed
 from sebic.report.document import Document
 from sebic.report.seed_figures import final_metrics_figure, iqm_curves_figure
 from sebic.rl.seed_statistics import FINAL_METRICS, seed_statistics
@@ -24,7 +25,13 @@ TABLE_LABELS: dict[str, str] = {
     "ground_friction_demand": "ground friction demand (ground force only)",
     "strides_to_95": "strides to 95 % of the baseline's return",
     "survival": "robustness survival rate",
+    "recovery": "recovered: back on its own gait after a vanishing push",
+    "sweep_survival": "pulse sweep survived",
+    "sweep_recovery": "pulse sweep recovered",
+    "speed_kept": f"ends within {100 * SPEED_TOLERANCE:.0f} % of v_ref after a vanishing push",
 }
+#: The rows of the tables, in order.
+TABLE_METRICS = (*FINAL_METRICS, *ROBUSTNESS_SHARES)
 
 
 def _fmt(metric: str, v: float | None) -> str:
@@ -32,7 +39,7 @@ def _fmt(metric: str, v: float | None) -> str:
         return "-"
     if metric == "velocity_error":
         return f"{100 * v:+.1f} %"
-    if metric == "survival":
+    if metric in ROBUSTNESS_SHARES:
         return f"{100 * v:.0f} %"
     if metric == "strides_to_95":
         return f"{v:,.0f}"
@@ -45,11 +52,24 @@ def survival(aggregate: Mapping[str, Any]) -> dict[int, float] | None:
     return {int(k): float(v) for k, v in rates.items()} if rates else None
 
 
+def robustness_shares(aggregate: Mapping[str, Any]) -> dict[str, dict[int, float]] | None:
+    """``{share: {seed: value}}`` of the per-seed robustness records an aggregate may hold
+    (``robustness``); None for a study without them (an older one has ``survival`` alone)."""
+    records = aggregate.get("robustness")
+    return shares_by_seed({int(k): v for k, v in records.items()}) if records else None
+
+
+def _stats(aggregate: Mapping[str, Any]) -> dict[str, Any]:
+    return seed_statistics(
+        aggregate["summaries"], survival(aggregate), extra=robustness_shares(aggregate), reps=REPORT_REPS
+    )
+
+
 def seed_table(aggregate: Mapping[str, Any]) -> str:
     """Markdown: per final metric its IQM, 95 % interval and the seeds' values."""
-    stats = seed_statistics(aggregate["summaries"], survival(aggregate), reps=REPORT_REPS)
+    stats = _stats(aggregate)
     rows = ["| metric | IQM | 95 % interval | per seed |", "|---|---|---|---|"]
-    for metric in (*FINAL_METRICS, "survival"):
+    for metric in TABLE_METRICS:
         e = stats.get(metric)
         if e is None:
             continue
@@ -78,6 +98,9 @@ VARIANT_NOTES: dict[str, str] = {
     "encoded state": "the fast learner's training with the networks fed the paper's 3-D encoded impact "
     "state (`--encoder shipped`: the profile's 6-3-6 autoencoder, `sebic/data/encoder_PROFILE.pt`) instead "
     "of the 6-D normalised one; its column reads against the fast learner's",
+    "push stage": "each seed of the default study above trained on by the push stage (phase 4: random hip "
+    "pushes, both directions, vanishing and constant, and the recovery reward R_r towards the policy's own "
+    "cycle; `sebic train --push`, `make seeds-push`); its robustness rows read against the default's",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",
@@ -95,12 +118,10 @@ def variant_table(configurations: Mapping[str, Mapping[str, Any]]) -> str:
     """Markdown: per final metric, each configuration's IQM and 95 % interval over its seeds
     (``configurations``: label -> seeds aggregate). A seed that never reaches 95 % of the baseline's
     return is left out of that row's IQM, and the cell says how many did."""
-    stats = {
-        label: seed_statistics(a["summaries"], survival(a), reps=REPORT_REPS) for label, a in configurations.items()
-    }
+    stats = {label: _stats(a) for label, a in configurations.items()}
     labels = list(configurations)
     rows = ["| metric | " + " | ".join(labels) + " |", "|---" * (len(labels) + 1) + "|"]
-    for metric in (*FINAL_METRICS, "survival"):
+    for metric in TABLE_METRICS:
         if all(stats[label].get(metric) is None for label in labels):
             continue
         cells = [_cell(metric, stats[label].get(metric), len(configurations[label]["summaries"])) for label in labels]
@@ -109,6 +130,52 @@ def variant_table(configurations: Mapping[str, Mapping[str, Any]]) -> str:
         cells = [_minutes([s["seconds"] for s in configurations[label]["summaries"]]) for label in labels]
         rows.append("| training time per seed (min, range) | " + " | ".join(cells) + " |")
     return "\n".join(rows)
+
+
+def _table3_cell(case: Mapping[str, Any]) -> str:
+    if not case["survived"]:
+        return "falls"
+    v = case.get("final_velocity")
+    speed = "" if v is None else f", {v:.2f} m/s"
+    if case.get("recovery") is not None:
+        return f"{case['recovery']}{speed}"
+    if "constant" in case["key"]:
+        return f"walks{speed}"
+    return f"not back{speed}" if case.get("settled") is None else f"elsewhere after {case['settled']}{speed}"
+
+
+def table3_by_seed(aggregate: Mapping[str, Any]) -> str | None:
+    """Markdown: each seed's outcome of the paper's cases (Table 3 layout, both directions):
+    strides to recover (back on its own gait), *elsewhere after N* (settled on another cycle),
+    *not back*, *walks* (a constant push survived) or *falls*, with the last strides' speed.
+    None for a study without per-seed records."""
+    records = aggregate.get("robustness")
+    if not records:
+        return None
+    columns: list[tuple[str, str]] = []
+    for r in records.values():
+        for c in r["table3"]:
+            if (c["key"], c["direction"]) not in columns:
+                columns.append((c["key"], c["direction"]))
+    if not columns:
+        return None
+    head = " | ".join(f"{k} {d}" for k, d in columns)
+    rows = [f"| seed | {head} |", "|---" * (len(columns) + 1) + "|"]
+    for seed in sorted(records, key=int):
+        cases = {(c["key"], c["direction"]): c for c in records[seed]["table3"]}
+        cells = [_table3_cell(cases[col]) if col in cases else "does not walk" for col in columns]
+        rows.append(f"| {seed} | " + " | ".join(cells) + " |")
+    return "\n".join(rows)
+
+
+def _add_table3(doc: Document, label: str, aggregate: Mapping[str, Any]) -> None:
+    table = table3_by_seed(aggregate)
+    if table is not None:
+        doc.add(
+            f"*{label}*, the paper's pushes per seed (strides to recover; *elsewhere after N*: settled on "
+            "another cycle after N strides; *not back*: neither; *walks*: a constant push survived; each "
+            "with the last strides' mean speed):\n\n" + table
+        )
 
 
 def _seeds_label(label: str, aggregate: Mapping[str, Any]) -> str:
@@ -145,7 +212,12 @@ def add_seed_section(
         "measure: demonstration plus agent strides until a periodic evaluation's return per stride, under "
         "phase 3's weights, reaches 95 % of the baseline LQR's (a seed that never reaches it is left out). "
         "*Survival*: the share of the robustness study's pushes (the paper's cases both ways and the pulse "
-        "sweep) the seed's policy survives, around the profile's baseline."
+        "sweep) the seed's policy survives, around the profile's baseline. *Recovered*: the share of its "
+        "vanishing pushes after which the policy returns to its own undisturbed gait (impact state within "
+        "0.5 of it in the state scale's units for 3 strides); a policy that walks on at another cycle or "
+        "speed has not recovered. The *pulse sweep* rows count the sweep alone (issue targets: survive "
+        f">= 95 %, recover >= 90 %). *Ends within {100 * SPEED_TOLERANCE:.0f} % of v_ref*: the share of "
+        "vanishing pushes after whose run the last 10 strides' mean speed is within that band of v_ref = 1.5 m/s."
     )
     for profile, aggregate in studies.items():
         if aggregate is None:
@@ -161,6 +233,7 @@ def add_seed_section(
             f"{min(minutes):.0f} to {max(minutes):.0f} min of training each on this machine. Final policies:\n\n"
             + seed_table(aggregate)
         )
+        _add_table3(doc, "default", aggregate)
         doc.figure(
             iqm_curves_figure({profile: aggregate}),
             f"seed_curves_{profile}",
@@ -190,4 +263,6 @@ def add_seed_section(
                     {_seeds_label(label, a): a for label, a in {"default (warm start)": aggregate, **others}.items()}
                 )
             )
+            for label, a in others.items():
+                _add_table3(doc, label, a)
     return {"seed section": time.perf_counter() - t}

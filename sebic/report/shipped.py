@@ -46,6 +46,7 @@ SEED_VARIANTS = {
     "1,000 demonstrations": "seeds_{profile}_demos.json",
     "fast learner": "seeds_{profile}_fast.json",
     "encoded state": "seeds_{profile}_encoded.json",
+    "push stage": "seeds_{profile}_push.json",
 }
 
 

@@ -177,25 +177,31 @@ def seed_statistics(
     summaries: Sequence[Mapping[str, Any]],
     survival: Mapping[int, float] | None = None,
     *,
+    extra: Mapping[str, Mapping[int, float]] | None = None,
     reps: int = DEFAULT_REPS,
     size: float = DEFAULT_SIZE,
     seed: int = DEFAULT_SEED,
 ) -> dict[str, Estimate | None]:
-    """IQM and interval over the seeds of one configuration, for each of :data:`FINAL_METRICS` and
+    """IQM and interval over the seeds of one configuration, for each of :data:`FINAL_METRICS`,
     ``survival`` (the robustness survival rate per seed, e.g. from :func:`survival_rate`; None when
-    not given). Every interval uses the same bootstrap ``seed``."""
+    not given) and each per-seed metric of ``extra`` (``{name: {seed: value}}``, e.g. the robustness
+    study's recovery share; a ``survival`` there stands for the argument). Every interval uses the
+    same bootstrap ``seed``."""
     rows = _summaries(summaries)
     seeds = [int(s["seed"]) for s in rows]
     out: dict[str, Estimate | None] = {
         m: estimate(m, seeds, [_number(s["final"].get(m)) for s in rows], reps=reps, size=size, seed=seed)
         for m in FINAL_METRICS
     }
-    out["survival"] = None
-    if survival is not None:
-        missing = [s for s in seeds if s not in survival]
+    per_seed = {"survival": survival, **(extra or {})}
+    for name, values in per_seed.items():
+        if values is None:
+            out[name] = None
+            continue
+        missing = [s for s in seeds if s not in values]
         if missing:
-            raise ValueError(f"survival: no rate for seed(s) {missing}")
-        out["survival"] = estimate("survival", seeds, [survival[s] for s in seeds], reps=reps, size=size, seed=seed)
+            raise ValueError(f"{name}: no value for seed(s) {missing}")
+        out[name] = estimate(name, seeds, [values[s] for s in seeds], reps=reps, size=size, seed=seed)
     return out
 
 
