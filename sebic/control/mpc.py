@@ -37,14 +37,13 @@ from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
-import scipy.linalg
 
 from sebic.control.controllers import Feedback, _name, _states
 from sebic.model import ActionBounds, Leg
 from sebic.model import validation as check
 from sebic.model.impact_state import STATE_SCALE
 from sebic.optim import Gait
-from sebic.optim.stride_feedback import StrideFeedback, _weight, action_scales, default_weights
+from sebic.optim.stride_feedback import StrideFeedback, _weight, action_scales, default_weights, lqr_solution
 from sebic.optim.stride_functions import ROW, StrideFunctions
 
 #: CasADi QP plugins the controller knows how to configure (and silence).
@@ -176,14 +175,6 @@ def _quiet_stdout():
         os.close(saved)
 
 
-def _riccati(A: np.ndarray, Bu: np.ndarray, Q: np.ndarray, Ru: np.ndarray) -> np.ndarray:
-    try:
-        P = scipy.linalg.solve_discrete_are(A, Bu, Q, Ru)
-    except (np.linalg.LinAlgError, ValueError) as exc:
-        raise ValueError(f"StrideMPC: no stabilising Riccati solution for the terminal cost: {exc}") from exc
-    return 0.5 * (P + P.T)
-
-
 @dataclass(eq=False)
 class StrideMPC:
     """Constrained stride MPC around ``gait`` (module docstring); a :class:`StrideController`.
@@ -220,7 +211,8 @@ class StrideMPC:
             raise ValueError(f"StrideMPC: the stride from the gait is not ok (status {jac.nominal.status.label})")
         A, D = jac.A, np.diag(scales)  # scaled actions theta = theta* + D u, as in StrideFeedback.from_lqr
         Bu, Ru = jac.B @ D, D @ R @ D
-        P_lqr = _riccati(A, Bu, Q, Ru)
+        P_lqr = lqr_solution(A, jac.B, Q, R, scales)[1]
+        P_lqr = 0.5 * (P_lqr + P_lqr.T)
         Ku = -np.linalg.solve(Ru + Bu.T @ P_lqr @ Bu, Bu.T @ P_lqr @ A)
         #: The LQR of the same weights: the fallback (clipped) and the unconstrained limit.
         self.lqr = StrideFeedback(self.s_star, self.theta_star, D @ Ku, self.bounds)

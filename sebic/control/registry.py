@@ -8,6 +8,7 @@ spec           controller                                                       
 ``open-loop``  :class:`~sebic.control.controllers.OpenLoop`: the gait's ``theta*``  nothing
 ``lqr``        :class:`~sebic.control.controllers.Feedback`: the gait's LQR         nothing
 ``mpc``        :class:`~sebic.control.mpc.StrideMPC`: constrained stride MPC        nothing
+``lookahead``  :class:`~sebic.control.lookahead.StrideLookahead`: sampled search    nothing
 ``rl``         the shipped policy of the learning layer                             torch
 ``PATH.pt``    a saved policy (``sebic train`` writes one)                          torch
 =============  ==================================================================  ==============
@@ -45,6 +46,7 @@ _NAMED: dict[str, NamedFactory | str] = {
     "open-loop": _open_loop,
     "lqr": _lqr,
     "mpc": "sebic.control.mpc:mpc_controller",
+    "lookahead": "sebic.control.lookahead:lookahead_controller",
     "rl": "sebic.rl.policy:shipped_controller",
 }
 _SUFFIXES: dict[str, FileFactory | str] = {".pt": "sebic.rl.policy:controller_from_file"}

@@ -77,6 +77,29 @@ def _weight(name: str, value: object, scale: np.ndarray, *, definite: bool) -> n
     return 0.5 * (arr + arr.T)
 
 
+def lqr_solution(
+    A: np.ndarray, B: np.ndarray, Q: np.ndarray, R: np.ndarray, scales: np.ndarray
+) -> tuple[np.ndarray, np.ndarray]:
+    """``(K, P)`` of the discrete LQR of ``ds' = A ds + B dtheta`` with weights ``Q`` (6, 6, impact-state
+    units) and ``R`` (6, 6, action units): the gain ``K`` (6, 6, ``dtheta = K ds``) and the Riccati
+    solution ``P`` (6, 6, SciPy's, symmetric to rounding: the loop's cost-to-go ``ds' P ds``). Solved in scaled actions
+    ``dtheta = diag(scales) u`` (:func:`action_scales`; the columns of ``B`` differ by ~10 orders of
+    magnitude). ``ValueError`` when no finite stabilising solution exists."""
+    D = np.diag(scales)
+    Bu, Ru = B @ D, D @ R @ D
+    try:
+        P = scipy.linalg.solve_discrete_are(A, Bu, Q, Ru)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ValueError(
+            f"discrete LQR failed: no stabilising Riccati solution for the linearised stride map "
+            f"(is (A, B) stabilisable?): {exc}"
+        ) from exc
+    if not np.all(np.isfinite(P)):
+        raise ValueError("discrete LQR failed: the Riccati solution is not finite")
+    Ku = -np.linalg.solve(Ru + Bu.T @ P @ Bu, Bu.T @ P @ A)
+    return D @ Ku, P
+
+
 @dataclass(frozen=True)
 class StrideFeedback:
     """Linear stride feedback ``theta = clip(theta_star + K (s - s_star), bounds)``.
@@ -161,20 +184,7 @@ class StrideFeedback:
         Q = Q0 if Q is None else _weight("Q", Q, STATE_SCALE, definite=False)
         R = R0 if R is None else _weight("R", R, scales, definite=True)
         A, B = jacobian.A, jacobian.B
-        # Solve in scaled actions theta = theta* + D u: the columns of B differ by ~10 orders of magnitude.
-        D = np.diag(scales)
-        Bu, Ru = B @ D, D @ R @ D
-        try:
-            P = scipy.linalg.solve_discrete_are(A, Bu, Q, Ru)
-        except (np.linalg.LinAlgError, ValueError) as exc:
-            raise ValueError(
-                f"discrete LQR failed: no stabilising Riccati solution for the linearised stride map "
-                f"(is (A, B) stabilisable?): {exc}"
-            ) from exc
-        if not np.all(np.isfinite(P)):
-            raise ValueError("discrete LQR failed: the Riccati solution is not finite")
-        Ku = -np.linalg.solve(Ru + Bu.T @ P @ Bu, Bu.T @ P @ A)
-        K = D @ Ku
+        K, _ = lqr_solution(A, B, Q, R, scales)
         rho = float(np.max(np.abs(np.linalg.eigvals(A + B @ K))))
         if not rho < 1.0:
             raise ValueError(

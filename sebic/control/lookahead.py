@@ -1,0 +1,159 @@
+"""Sampled lookahead: a stride controller that searches the leg's own stride map when far from its gait.
+
+Near its gait the LQR stride feedback is the best linear law. Far from it, after a push, its
+clipped linear action can leave the leg unable to lift off although other actions within the
+bounds would not (on the realisable profile after the 100 % BW, 0.1 s forward push, the LQR's
+action fails the next stride where 92 % of uniformly drawn actions do not). So at a touchdown
+whose impact state ``s`` lies farther than ``trigger`` from the gait's ``s*`` (scaled distance
+``max_i |s_i - s*_i| / STATE_SCALE_i``, :func:`sebic.model.scaled_distance`, the robustness study's
+recovery measure), :class:`StrideLookahead` simulates candidate actions on the
+leg's stride map and applies the one of least LQR cost-to-go:
+
+    J(theta) = (theta - theta*)' R (theta - theta*) + (s_m - s*)' P (s_m - s*)
+
+``s_m`` the impact state after the candidate's stride and ``depth`` more strides of the LQR, ``P``
+the LQR's Riccati solution (:func:`sebic.optim.stride_feedback.lqr_solution`) for Bryson's
+weights ``Q``, ``R`` (:func:`~sebic.optim.stride_feedback.default_weights`), the LQR's own. A
+candidate any of whose predicted strides is not ``ok`` is discarded; when none is left the LQR
+action is applied and counted in :attr:`StrideLookahead.fallbacks`. Within ``trigger`` the
+controller *is* the LQR, bit for bit.
+
+Candidates (:class:`LookaheadConfig`): the LQR's action, ``theta*``, ``samples`` Gaussian
+perturbations of the LQR's action (standard deviation ``spread`` action scales,
+:func:`~sebic.optim.stride_feedback.action_scales`; clipped to the bounds) and ``uniform`` draws
+uniform in the bounds (the pulse widths ``sigma`` log-uniform). The perturbations are drawn once,
+from ``seed``, at construction: the same state always gets the same action, and each row of a
+batch is decided by itself (batch invariance, :mod:`sebic.control.controllers`).
+
+The prediction is the undisturbed stride map: the controller does not know a push is acting, as
+no stride controller does. Cost: ``(2 + samples + uniform) * (1 + depth)`` strides per searched
+decision, in ``1 + depth`` batched :meth:`~sebic.model.Leg.strides` calls (with the defaults 324
+strides, about 0.2 s on one core).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sebic.control.controllers import _name, _states
+from sebic.model import Leg, scaled_distance
+from sebic.model import validation as check
+from sebic.optim import Gait
+from sebic.optim.stride_feedback import StrideFeedback, action_scales, default_weights, lqr_solution
+
+
+@dataclass(frozen=True)
+class LookaheadConfig:
+    """Parameters of :class:`StrideLookahead` (module docstring): ``samples`` (>= 0) Gaussian and
+    ``uniform`` (>= 0) uniform candidates, ``spread`` (> 0, action scales), ``trigger`` (>= 0, scaled
+    distance from ``s*`` above which it searches; 0.5 is the robustness study's recovery tolerance),
+    ``depth`` (>= 0) LQR strides predicted after the candidate's, ``seed`` of the candidates."""
+
+    samples: int = 128
+    uniform: int = 32
+    spread: float = 1.0
+    trigger: float = 0.5
+    depth: int = 1
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        owner = "LookaheadConfig"
+        check.integer(owner, "samples", self.samples, 0)
+        check.integer(owner, "uniform", self.uniform, 0)
+        check.integer(owner, "depth", self.depth, 0)
+        check.integer(owner, "seed", self.seed, 0)
+        object.__setattr__(self, "spread", check.positive(owner, "spread", self.spread))
+        object.__setattr__(self, "trigger", check.non_negative(owner, "trigger", self.trigger))
+
+
+@dataclass(eq=False)
+class StrideLookahead:
+    """The sampled lookahead around ``gait`` (module docstring); a stride controller.
+
+    Construction computes the AD Jacobian at the gait (for the LQR's ``K`` and ``P``) and draws the
+    candidates. :attr:`decisions` counts the rows decided, :attr:`searched` those that searched and
+    :attr:`fallbacks` the searches no candidate survived (counts of this process's object).
+    """
+
+    gait: Gait
+    config: LookaheadConfig = field(default_factory=LookaheadConfig)
+    name: str = "lookahead"
+
+    def __post_init__(self) -> None:
+        if not isinstance(self.gait, Gait) or not self.gait.ok:
+            raise ValueError("StrideLookahead.gait must be an ok sebic.optim.Gait")
+        if not isinstance(self.config, LookaheadConfig):
+            raise ValueError(f"StrideLookahead.config must be a LookaheadConfig, got {type(self.config).__name__}")
+        _name("StrideLookahead", self.name)
+        leg: Leg = self.gait.leg
+        bounds = leg.actuation.bounds
+        s_star = np.asarray(self.gait.impact_state, dtype=float)
+        theta_star = np.asarray(self.gait.theta, dtype=float)
+        jac = leg.stride_jacobian(s_star, theta_star)
+        if not jac.ok:
+            raise ValueError(f"StrideLookahead: the stride from the gait is not ok (status {jac.nominal.status.label})")
+        scales = action_scales(bounds, theta_star)
+        Q, self.R = default_weights(bounds, theta_star)
+        K, self.P = lqr_solution(jac.A, jac.B, Q, self.R, scales)
+        #: The LQR stride feedback it is within ``trigger`` and falls back to.
+        self.lqr = StrideFeedback(s_star, theta_star, K, bounds)
+        cfg = self.config
+        rng = np.random.default_rng(cfg.seed)
+        self._offsets = rng.standard_normal((cfg.samples, 6)) * cfg.spread * scales
+        u = rng.random((cfg.uniform, 6))
+        uniform = bounds.low + u * (bounds.high - bounds.low)
+        for j in (2, 3):  # sigma spans three decades: log-uniform
+            lo, hi = np.log(bounds.low[j]), np.log(bounds.high[j])
+            uniform[:, j] = np.exp(lo + u[:, j] * (hi - lo))
+        self._uniform = uniform
+        self.decisions = 0
+        self.searched = 0
+        self.fallbacks = 0
+
+    @property
+    def candidates(self) -> int:
+        """Candidate actions per searched decision."""
+        return 2 + self.config.samples + self.config.uniform
+
+    def actions(self, states: np.ndarray) -> np.ndarray:
+        """Actions (n, 6) for impact states (n, 6), each row decided by itself."""
+        S = _states("StrideLookahead", states)
+        return np.array([self._decide(s) for s in S]).reshape(-1, 6)
+
+    def _decide(self, s: np.ndarray) -> np.ndarray:
+        self.decisions += 1
+        lqr = self.lqr.action(s)
+        if float(scaled_distance(s[None], self.lqr.s_star[None])[0]) <= self.config.trigger:
+            return lqr
+        self.searched += 1
+        cands = np.vstack([lqr, self.lqr.theta_star, self.lqr.bounds.clip(lqr + self._offsets), self._uniform])
+        cost = self.cost_to_go(s, cands)
+        best = int(np.argmin(cost))
+        if not np.isfinite(cost[best]):
+            self.fallbacks += 1
+            return lqr
+        return cands[best]
+
+    def cost_to_go(self, s: np.ndarray, thetas: np.ndarray) -> np.ndarray:
+        """``J`` (k,) of actions ``thetas`` (k, 6) from impact state ``s`` (6,) (module docstring);
+        ``inf`` where a predicted stride is not ok."""
+        th = check.batch("StrideLookahead.cost_to_go: thetas", thetas, 6)
+        x = np.repeat(check.vector("s", s, 6)[None], len(th), axis=0)
+        ok = np.ones(len(th), dtype=bool)
+        for k in range(1 + self.config.depth):
+            results = self.gait.leg.strides(x, th if k == 0 else self.lqr.action(x), check_bounds=False)
+            ok &= np.array([r.ok for r in results])
+            x = np.array([r.impact_state if r.ok else s for r in results])
+        dx, dth = x - self.lqr.s_star, th - self.lqr.theta_star
+        cost = np.einsum("ij,jk,ik->i", dx, self.P, dx) + np.einsum("ij,jk,ik->i", dth, self.R, dth)
+        return np.where(ok, cost, np.inf)
+
+
+def lookahead_controller(gait: Gait) -> StrideLookahead:
+    """The registry's ``lookahead``: :class:`StrideLookahead` around ``gait`` with the default config."""
+    return StrideLookahead(gait)
+
+
+__all__ = ["LookaheadConfig", "StrideLookahead", "lookahead_controller"]

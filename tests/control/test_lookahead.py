@@ -1,0 +1,117 @@
+"""Sampled lookahead: the LQR bit for bit near the gait, the Riccati cost-to-go against the Riccati
+equation, a search that never does worse than the LQR's action by its own measure, the fallback when
+nothing survives, determinism, batch invariance, pickling, the realisable forward push that fells
+the LQR and that it recovers from, and config errors."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from sebic import profiles
+from sebic.analysis.robustness import Push, RobustnessProtocol, run_pushes
+from sebic.control.lookahead import LookaheadConfig, StrideLookahead
+from sebic.control.registry import resolve
+from sebic.optim import Gait
+from sebic.optim.stride_feedback import action_scales, default_weights
+
+SMALL = LookaheadConfig(samples=24, uniform=8)
+
+
+@pytest.fixture(scope="module")
+def gait() -> Gait:
+    return profiles.load("realisable").baseline_gait()
+
+
+@pytest.fixture(scope="module")
+def lookahead(gait: Gait) -> StrideLookahead:
+    return StrideLookahead(gait, SMALL)
+
+
+def test_near_the_gait_it_is_the_shipped_lqr_bit_for_bit(gait: Gait, lookahead: StrideLookahead) -> None:
+    lqr = gait.controller()  # StrideFeedback.from_lqr: the same weights through lqr_solution
+    np.testing.assert_array_equal(lookahead.lqr.K, lqr.K)
+    near = gait.impact_state + 0.1 * np.array([0.05, 0.05, 0.5, 0.5, 0.1, 0.1])  # well inside trigger 0.5
+    before = lookahead.searched
+    np.testing.assert_array_equal(lookahead.actions(near[None])[0], lqr.action(near))
+    assert lookahead.searched == before
+
+
+def test_cost_to_go_weight_solves_the_riccati_equation(gait: Gait, lookahead: StrideLookahead) -> None:
+    jac = gait.leg.stride_jacobian(gait.impact_state, gait.theta)
+    A, B, P = jac.A, jac.B, lookahead.P
+    Q, R = default_weights(gait.leg.actuation.bounds, gait.theta)
+    D = np.diag(action_scales(gait.leg.actuation.bounds, gait.theta))
+    Bu, Ru = B @ D, D @ R @ D
+    rhs = A.T @ P @ A - A.T @ P @ Bu @ np.linalg.solve(Ru + Bu.T @ P @ Bu, Bu.T @ P @ A) + Q
+    assert np.max(np.abs(rhs - P)) <= 1e-8 * np.max(np.abs(P))
+
+
+@pytest.mark.parametrize("offset", [(0, 0, 0, 0, -1.5, 0), (0, 0, 0, 0, 0, -3.0), (0, 0, 0, 0, 3.0, 0)])
+def test_far_from_the_gait_the_choice_costs_at_most_the_lqr_action(
+    gait: Gait, lookahead: StrideLookahead, offset: tuple[float, ...]
+) -> None:
+    s = gait.impact_state + np.array(offset)
+    theta = lookahead.actions(s[None])[0]
+    lqr = lookahead.lqr.action(s)
+    chosen, by_lqr = lookahead.cost_to_go(s, np.vstack([theta, lqr]))
+    assert np.isfinite(chosen) and chosen <= by_lqr  # inf where the LQR's own action falls (v_x + 3 m/s)
+    assert np.all(theta >= gait.leg.actuation.bounds.low) and np.all(theta <= gait.leg.actuation.bounds.high)
+    # its predicted strides really are ok: the candidate's, then depth = 1 stride of the LQR
+    r1 = gait.leg.stride(s, theta)
+    assert r1.ok and gait.leg.stride(r1.impact_state, lookahead.lqr.action(r1.impact_state)).ok
+
+
+def test_with_no_surviving_candidate_it_falls_back_to_the_lqr_and_counts_it(gait: Gait) -> None:
+    bare = StrideLookahead(gait, LookaheadConfig(samples=0, uniform=0))  # candidates: the LQR's action and theta*
+    s = gait.impact_state + np.array([0, 0, 0, 0, 3.0, 0])  # both fail from here
+    np.testing.assert_array_equal(bare.actions(s[None])[0], bare.lqr.action(s))
+    assert (bare.decisions, bare.searched, bare.fallbacks) == (1, 1, 1)
+    assert bare.candidates == 2
+
+
+def test_deterministic_batch_invariant_and_picklable(gait: Gait, lookahead: StrideLookahead) -> None:
+    S = gait.impact_state + np.array([[0, 0, 0, 0, -1.5, 0], [0, 0, 0, 0, 0.0, 0], [0, 0, 0, 0, 0, -3.0]])
+    batch = lookahead.actions(S)
+    for i in range(len(S)):
+        np.testing.assert_array_equal(batch[i], lookahead.actions(S[i : i + 1])[0])
+    np.testing.assert_array_equal(StrideLookahead(gait, SMALL).actions(S), batch)
+    np.testing.assert_array_equal(pickle.loads(pickle.dumps(lookahead)).actions(S), batch)
+    other = StrideLookahead(gait, LookaheadConfig(samples=24, uniform=8, seed=1)).actions(S)
+    assert not np.array_equal(other[0], batch[0])  # another seed, other candidates
+    np.testing.assert_array_equal(other[1], batch[1])  # at the gait both are the LQR
+
+
+def test_it_survives_and_recovers_from_the_forward_push_that_fells_the_lqr(gait: Gait) -> None:
+    """Realisable profile, Table 3's first case forward (1 BW for 0.1 s at the onset touchdown): the LQR's
+    clipped action fails the stride after the push; the lookahead (registry defaults) walks on and
+    returns to its gait within the paper's 10 strides."""
+    push = Push.of_bw(1.0, gait.leg.body_weight, 0.1, key="pulse_100bw_0.1s")
+    protocol = RobustnessProtocol(n_strides=25)
+    lqr, la = run_pushes(["lqr", resolve("lookahead", gait=gait)], [push], gait=gait, protocol=protocol)
+    assert not lqr.survived and lqr.fail_status == "no_liftoff"
+    assert la.survived and la.recovery is not None and la.recovery <= 10
+    assert abs(la.final_velocity - 1.5) < 0.01
+
+
+@pytest.mark.parametrize(
+    ("field", "value", "message"),
+    [
+        ("samples", -1, "LookaheadConfig.samples must be an integer >= 0"),
+        ("spread", 0.0, "LookaheadConfig.spread must be positive"),
+        ("trigger", -0.1, "LookaheadConfig.trigger must be non-negative"),
+        ("depth", 1.5, "LookaheadConfig.depth must be an integer >= 0"),
+    ],
+)
+def test_bad_config_names_the_field(field: str, value: object, message: str) -> None:
+    with pytest.raises(ValueError, match=message):
+        LookaheadConfig(**{field: value})
+
+
+def test_bad_arguments_are_refused(gait: Gait) -> None:
+    with pytest.raises(ValueError, match="config must be a LookaheadConfig"):
+        StrideLookahead(gait, {"samples": 3})  # type: ignore[arg-type]
+    with pytest.raises(ValueError, match="StrideLookahead.actions: states"):
+        StrideLookahead(gait, SMALL).actions(np.zeros((2, 5)))
