@@ -106,9 +106,9 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/robustness_*.json)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json)
 	for p in paper realisable; do \
-		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,rl,rl-push \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
 	done
 

@@ -6,6 +6,7 @@ import sys
 
 from bench import (
     constrained,
+    lookahead,
     mpc,
     optimiser,
     passive,
@@ -25,6 +26,7 @@ BENCHMARKS = {
     "passive": passive.main,
     "training": training.main,
     "mpc": mpc.main,
+    "lookahead": lookahead.main,
     "speed_policy": speed_policy.main,
 }
 

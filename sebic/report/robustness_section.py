@@ -302,7 +302,9 @@ def add_shipped_robustness(
         "## Robustness to pushes at the hip\n\n"
         "The paper's Table 3, a pulse sweep and the largest constant push, for each profile's controllers, read "
         "from the shipped studies (`sebic/data/robustness_PROFILE.json`, `make robustness` regenerates them: "
-        "`sebic robustness --profile PROFILE --controllers open-loop,lqr,mpc,rl[,rl-push]`; RL is the profile's "
+        "`sebic robustness --profile PROFILE --controllers open-loop,lqr,mpc,lookahead,rl[,rl-push]`; the lookahead "
+        "is the LQR near the gait and a sampled search of the stride map far from it (docs/api/control.md); "
+        "RL is the profile's "
         "shipped paper-faithful policy, RL+push the one trained on with the push stage, where shipped; nothing "
         "is run for the report). Pushes are horizontal forces at the hip, not contact forces."
     )
