@@ -100,7 +100,11 @@ VARIANT_NOTES: dict[str, str] = {
     "of the 6-D normalised one; its column reads against the fast learner's",
     "push stage": "each seed of the default study above trained on by the push stage (phase 4: random hip "
     "pushes, both directions, vanishing and constant, and the recovery reward R_r towards the policy's own "
-    "cycle; `sebic train --push`, `make seeds-push`); its robustness rows read against the default's",
+    "cycle; `sebic train --push`, `make seeds-push`); its robustness rows read against the default's, its "
+    "return per stride is under phase 4's weights (R_r included) and does not",
+    "slips simulated": "the default training with episodes that do not end on a slip (`--config "
+    "examples/train_slips_simulated.toml`: friction limit 1.0, above mu_stick = 0.9): a slip under load is "
+    "simulated, the foot slides on mu_slide = 0.8, and it is reported, not punished",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",

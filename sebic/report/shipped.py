@@ -47,6 +47,7 @@ SEED_VARIANTS = {
     "fast learner": "seeds_{profile}_fast.json",
     "encoded state": "seeds_{profile}_encoded.json",
     "push stage": "seeds_{profile}_push.json",
+    "slips simulated": "seeds_{profile}_slips.json",
 }
 
 
