@@ -101,7 +101,7 @@ VARIANT_NOTES: dict[str, str] = {
     "push stage": "each seed of the default study above trained on by the push stage (phase 4: random hip "
     "pushes, both directions, vanishing and constant, and the recovery reward R_r towards the policy's own "
     "cycle; `sebic train --push`, `make seeds-push`); its robustness rows read against the default's, its "
-    "return per stride is under phase 4's weights (R_r included) and does not",
+    "return per stride is under phase 4's weights (R_r included) and does not compare with the others'",
     "slips simulated": "the default training with episodes that do not end on a slip (`--config "
     "examples/train_slips_simulated.toml`: friction limit 1.0, above mu_stick = 0.9): a slip under load is "
     "simulated, the foot slides on mu_slide = 0.8, and it is reported, not punished",
