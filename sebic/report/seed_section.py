@@ -172,6 +172,16 @@ def table3_by_seed(aggregate: Mapping[str, Any]) -> str | None:
     return "\n".join(rows)
 
 
+def _remeasured(aggregate: Mapping[str, Any]) -> str:
+    """A note for a study trained before the ground friction demand counted the unloading foot's slip."""
+    if not aggregate.get("remeasured"):
+        return ""
+    return (
+        " (trained while the friction termination missed the unloading foot's slip; its final policies "
+        "re-measured with the corrected demand, not retrained)"
+    )
+
+
 def _add_table3(doc: Document, label: str, aggregate: Mapping[str, Any]) -> None:
     table = table3_by_seed(aggregate)
     if table is not None:
@@ -252,7 +262,9 @@ def add_seed_section(
         )
         others = dict((variants or {}).get(profile) or {})
         if others:
-            notes = "; ".join(f"*{label}*: {VARIANT_NOTES.get(label, label)}" for label in others)
+            notes = "; ".join(
+                f"*{label}*: {VARIANT_NOTES.get(label, label)}{_remeasured(a)}" for label, a in others.items()
+            )
             doc.add(
                 f"**{profile} profile, other configurations** ({notes}). Each column names its seeds. The "
                 "training time is wall time on this 2-core machine while 3 to 6 trainings shared it, so it "
