@@ -216,7 +216,9 @@ def add_seed_section(
     doc.add(
         "## Training over seeds\n\n"
         "Each profile's default training repeated on several seeds (the realisable profile's is its shipped "
-        "policy's recipe; the paper profile's shipped `policy.pt` is seed 0 of its *failed R_s partial* study) "
+        "policy's recipe, here trained under the corrected friction demand, which ends an episode on a slip "
+        "the shipped policy's training missed; the paper profile's shipped `policy.pt` is seed 0 of its "
+        "*failed R_s partial* study) "
         "(`sebic train --seeds 0-4`, read from the shipped `sebic/data/seeds_PROFILE.json`; `make seeds` "
         "regenerates them; nothing is trained for the report). Per seed, the final policy is the run's "
         "`policy.pt` (phase 3's best evaluated policy), evaluated over 100 strides from the training gait's "
