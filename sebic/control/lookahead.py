@@ -28,7 +28,7 @@ batch is decided by itself (batch invariance, :mod:`sebic.control.controllers`).
 The prediction is the undisturbed stride map: the controller does not know a push is acting, as
 no stride controller does. Cost: ``(2 + samples + uniform) * (1 + depth)`` strides per searched
 decision, in ``1 + depth`` batched :meth:`~sebic.model.Leg.strides` calls (with the defaults 324
-strides, about 0.2 s on one core).
+strides, about 0.7 s on one core idle: ``python -m bench lookahead``).
 """
 
 from __future__ import annotations
