@@ -10,6 +10,7 @@ import time
 from collections.abc import Mapping, Sequence
 from typing import Any
 
+from sebic.analysis.robustness import PAPER_PUSHES
 from sebic.analysis.seed_survival import ROBUSTNESS_SHARES, SPEED_TOLERANCE, shares_by_seed
 from sebic.report.document import Document
 from sebic.report.seed_figures import final_metrics_figure, iqm_curves_figure
@@ -143,7 +144,7 @@ def _table3_cell(case: Mapping[str, Any]) -> str:
     speed = "" if v is None else f", {v:.2f} m/s"
     if case.get("recovery") is not None:
         return f"{case['recovery']}{speed}"
-    if "constant" in case["key"]:
+    if PAPER_PUSHES[case["key"]][1] is None:  # no width: the non-vanishing push
         return f"walks{speed}"
     return f"not back{speed}" if case.get("settled") is None else f"elsewhere after {case['settled']}{speed}"
 
