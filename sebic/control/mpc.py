@@ -212,7 +212,7 @@ class StrideMPC:
         A, D = jac.A, np.diag(scales)  # scaled actions theta = theta* + D u, as in StrideFeedback.from_lqr
         Bu, Ru = jac.B @ D, D @ R @ D
         P_lqr = lqr_solution(A, jac.B, Q, R, scales)[1]
-        P_lqr = 0.5 * (P_lqr + P_lqr.T)
+        P_lqr = 0.5 * (P_lqr + P_lqr.T)  # the gain from the symmetrised P, as the MPC always had it (bit for bit)
         Ku = -np.linalg.solve(Ru + Bu.T @ P_lqr @ Bu, Bu.T @ P_lqr @ A)
         #: The LQR of the same weights: the fallback (clipped) and the unconstrained limit.
         self.lqr = StrideFeedback(self.s_star, self.theta_star, D @ Ku, self.bounds)
