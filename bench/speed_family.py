@@ -1,6 +1,7 @@
 """The paper profile's speed family (0.5 to 2.5 m/s in steps of 0.1, continued from the shipped
-baseline) against the target of 3 minutes on 2 cores, with the time per gait in units of one
-warm single-speed re-solve measured in the same run."""
+baseline) against the target of 3 minutes on 2 cores (the walks up and down from 1.5 m/s in two
+processes, as ``sebic family`` runs them), with the time in units of one warm single-speed re-solve
+measured in the same run."""
 
 from __future__ import annotations
 
@@ -18,11 +19,11 @@ def main() -> None:
     optimise_gait(gait.leg, BaselineOptions(v_ref=1.6), guess=(gait.impact_state, gait.theta))
     warm = time.perf_counter() - t
     speeds = [round(float(v), 1) for v in np.arange(0.5, 2.51, 0.1)]
-    fam = speed_family(gait, speeds)
+    fam = speed_family(gait, speeds, n_jobs=2)
     n_ok = len(fam.ok_rows())
     print("== speed family (paper profile) ==")
     print(f"warm re-solve 1.5 -> 1.6 m/s (reference unit): {warm:.2f} s")
     print(
         f"{len(speeds)} speeds, {n_ok} gaits found: {fam.wall_time:.1f} s = {fam.wall_time / warm:.0f} warm re-solves "
-        f"({fam.wall_time / len(speeds):.1f} s per speed; target <= 180 s)"
+        f"({fam.wall_time / len(speeds):.1f} s per speed, 2 processes; target <= 180 s)"
     )

@@ -239,6 +239,9 @@ def family(
         ),
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("speed_family.json"),
+    jobs: Annotated[
+        int, typer.Option("--jobs", help="Local processes: the walks up and down from the baseline run at once.")
+    ] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
     """The profile's optimal gait at each speed, continued from its baseline (a speed family).
@@ -253,6 +256,7 @@ def family(
 
     values = _grid(speeds, "--speeds", "m/s")
     caps = _grid(peak_caps, "--peak-caps", "BW") if peak_caps else []
+    n_jobs, _ = check_jobs_option(jobs)
     if max_iter < 1:
         raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
     prof = load_profile(profile)
@@ -269,7 +273,9 @@ def family(
         found = optimise_gait(prof.leg, options, guess=default_start(prof.leg))
         if found.ok:
             cap_starts.append(dataclasses.replace(found, profile=prof.name))
-    fam = speed_family(gait, values, options=options, peak_caps=caps, cap_starts=cap_starts, progress=not quiet)
+    fam = speed_family(
+        gait, values, options=options, peak_caps=caps, cap_starts=cap_starts, progress=not quiet, n_jobs=n_jobs
+    )
     with writing(out):
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(out, json.dumps(fam.to_dict(), indent=1) + "\n")

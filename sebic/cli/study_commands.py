@@ -49,8 +49,8 @@ def robustness(
         str,
         typer.Option(
             "--controllers",
-            help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc) and the "
-            "profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of "
+            help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc, lookahead) "
+            "and the profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of "
             "--policy comes after them (by default the shipped one, unless rl is named here).",
         ),
     ] = "open-loop,lqr",

@@ -7,6 +7,8 @@ requested value, nearest first on each side, solving every value with
 fails is approached in smaller steps (halving towards it from the last solved value, down to
 ``min_step``); if it still fails, the walk stops on that side and the remaining values there are
 reported failed, with the reason. The speed family and the gait frontier are both such walks.
+The two sides are independent walks: with ``n_jobs=2`` they run at once (:mod:`sebic.parallel`),
+with the same result as one after the other.
 """
 
 from __future__ import annotations
@@ -16,6 +18,7 @@ from collections.abc import Callable, Sequence
 
 from sebic.model import validation as check
 from sebic.optim.baseline import BaselineOptions, Gait, optimise_gait
+from sebic.parallel import check_jobs, parallel_map
 
 
 def continue_gaits(
@@ -27,44 +30,65 @@ def continue_gaits(
     options: BaselineOptions | None = None,
     min_step: float,
     report: Callable[[float, Gait], None] | None = None,
+    n_jobs: int = 1,
 ) -> dict[float, Gait]:
     """The optimal gait of ``start.leg`` at each of ``values`` of option ``field``, continued from
     ``start`` (solved at ``start_value``). Failed values map to a not-ok copy of ``start`` whose
     ``message`` says where the continuation stopped and why. ``report(value, gait)`` is called as
-    each value is settled (progress)."""
+    each value is settled (progress; in the worker with ``n_jobs`` > 1). ``n_jobs``: local processes
+    for the two sides (:func:`sebic.parallel.parallel_map`)."""
     if not isinstance(start, Gait) or not start.ok:
         raise ValueError("continuation needs an ok Gait to start from")
     options = options or start.options
     if field not in {f.name for f in dataclasses.fields(BaselineOptions)}:
         raise ValueError(f"continuation: {field!r} is not a BaselineOptions field")
     min_step = check.positive("continuation", "min_step", min_step)
-    leg = start.leg
-
-    def solve(value: float, guess: Gait) -> Gait:
-        opts = dataclasses.replace(options, **{field: value})
-        return optimise_gait(leg, opts, guess=(guess.impact_state, guess.theta))
-
-    out: dict[float, Gait] = {}
-    for side in (1, -1):
-        ahead = sorted(
+    n_jobs, _ = check_jobs(n_jobs, owner="continuation.n_jobs")
+    sides = [
+        sorted(
             {v for v in values if (v >= start_value if side > 0 else v < start_value)},
             key=lambda v: abs(v - start_value),
         )
-        last, v_last, stopped = start, start_value, ""
-        for v in ahead:
-            target = v
-            while not stopped:
-                g = solve(target, last)
-                if g.ok:
-                    last, v_last = g, target
-                    if target == v:
-                        break
-                    target = v
-                elif abs(target - v_last) / 2 < min_step:
-                    stopped = f"continuation stopped at {field} = {v_last:.3f}: {g.message}"
-                else:
-                    target = v_last + (target - v_last) / 2
-            out[v] = dataclasses.replace(start, ok=False, message=stopped) if stopped else last
-            if report is not None:
-                report(v, out[v])
+        for side in (1, -1)
+    ]
+    tasks = [(start, field, ahead, start_value, options, min_step, report) for ahead in sides if ahead]
+    out: dict[float, Gait] = {}
+    for walked in parallel_map(_walk, tasks, n_jobs=min(n_jobs, max(len(tasks), 1))):
+        out.update(walked)
+    return out
+
+
+def _walk(
+    start: Gait,
+    field: str,
+    ahead: Sequence[float],
+    start_value: float,
+    options: BaselineOptions,
+    min_step: float,
+    report: Callable[[float, Gait], None] | None,
+) -> dict[float, Gait]:
+    """One side of :func:`continue_gaits`: ``ahead`` nearest first."""
+
+    def solve(value: float, guess: Gait) -> Gait:
+        opts = dataclasses.replace(options, **{field: value})
+        return optimise_gait(start.leg, opts, guess=(guess.impact_state, guess.theta))
+
+    out: dict[float, Gait] = {}
+    last, v_last, stopped = start, start_value, ""
+    for v in ahead:
+        target = v
+        while not stopped:
+            g = solve(target, last)
+            if g.ok:
+                last, v_last = g, target
+                if target == v:
+                    break
+                target = v
+            elif abs(target - v_last) / 2 < min_step:
+                stopped = f"continuation stopped at {field} = {v_last:.3f}: {g.message}"
+            else:
+                target = v_last + (target - v_last) / 2
+        out[v] = dataclasses.replace(start, ok=False, message=stopped) if stopped else last
+        if report is not None:
+            report(v, out[v])
     return out

@@ -19,7 +19,13 @@ starting value; ``mu`` by 10 ms), so the polished gait stays close to the starti
 action is kept in ``leg.actuation.bounds``: entries at a bound whose step points outwards are held
 (removed from the step and the step recomputed), and each trial point is projected onto the box.
 A backtracking line search on ``||r||_2`` accepts the first trial that decreases it
-sufficiently; a trial whose stride does not end ``ok`` is a rejected step, not an error.
+sufficiently; a trial whose stride does not end ``ok`` is a rejected step, not an error. After a
+step that shrinks ``||r||`` at least tenfold to below 1e-4 (:data:`CHORD_RATIO`,
+:data:`CHORD_BELOW`) the next step reuses the same Jacobian (a chord step: one stride instead of
+an AD pass, about 50 times cheaper); a chord step that fails its line search refreshes the
+Jacobian and retries. The result always carries the Jacobian at its own point. On the paper
+profile a warm solve (1.5 -> 1.6 m/s) takes 7 AD passes instead of 9 and the cold one 49 instead
+of 64, reaching the same gait to 1e-8.
 
 Safety net for a non-smooth map. Newton converges quadratically where the stride map is smooth
 (residuals of 1e-13 are typical). Before commit 9ca4922 the map had small, dense jumps (about 1e-6
@@ -53,6 +59,12 @@ MU_SCALE = 0.01
 _V = METRIC_NAMES.index("mean_velocity")
 _MIN_STEP = 2.0**-12  # smallest line-search fraction
 _ARMIJO = 1e-4
+#: Chord steps: after a step that shrinks ``||r||`` at least ``CHORD_RATIO``-fold to at most
+#: ``CHORD_BELOW``, the next step reuses the Jacobian (one stride instead of an AD pass); a chord step
+#: that fails refreshes it. Below 1e-4 the chord moves the polished point by under 1e-8, so re-solving
+#: reproduces the shipped gaits; from 1e-3 it moves the optimiser's stopping point by 1e-5.
+CHORD_RATIO = 0.1
+CHORD_BELOW = 1e-4
 
 
 @dataclass(frozen=True)
@@ -292,6 +304,7 @@ def polish_fixed_point(
         return text if v_ref is None else text + f", speed error {res[6] / v_ref:+.3e}"
 
     it = rescues = 0
+    current = True  # whether ``jac`` is the Jacobian at (s, th) (chord steps reuse an older one)
     stop = f"reached max_iter = {max_iter}"
     while True:
         if _converged(res, v_ref, tol, tol):
@@ -302,11 +315,20 @@ def polish_fixed_point(
         J = _jacobian_matrix(jac, v_ref, free_theta)
         z = np.concatenate([s, th])[:n_free]
         dz = _min_norm_step(J, res, scale, z, lo, hi)
+        norm0 = float(np.linalg.norm(res))
+        if np.all(np.isfinite(dz)) and np.max(np.abs(dz / scale)) >= 1e-15:
+            accepted, rejected_status = _line_search(leg, z, dz, lo, hi, th, v_ref, free_theta, norm0)
+        else:
+            accepted, rejected_status = None, []
+        if accepted is None and not current:  # a chord step that failed: refresh the Jacobian, retry
+            jac, current = leg.stride_jacobian(s, th), True
+            if not jac.ok:
+                stop = f"the AD stride at an accepted point is not ok (status {jac.nominal.status.label})"
+                break
+            continue
         if not np.all(np.isfinite(dz)) or np.max(np.abs(dz / scale)) < 1e-15:
             stop = "the Newton step vanished (the residual's Jacobian has no useful direction)"
             break
-        norm0 = float(np.linalg.norm(res))
-        accepted, rejected_status = _line_search(leg, z, dz, lo, hi, th, v_ref, free_theta, norm0)
         if accepted is None:
             accepted, more = _rescue(leg, z, dz, J, scale, lo, hi, th, v_ref, free_theta, norm0, seed=it)
             rejected_status += more
@@ -320,10 +342,15 @@ def polish_fixed_point(
         s, th, stride = accepted[0].copy(), np.asarray(accepted[1], dtype=float).copy(), accepted[2]
         res = _residual(stride, s, v_ref)
         it += 1
-        jac = leg.stride_jacobian(s, th)
+        if float(np.linalg.norm(res)) <= min(CHORD_RATIO * norm0, CHORD_BELOW):
+            current = False  # the model still predicts well: the next step reuses it
+            continue
+        jac, current = leg.stride_jacobian(s, th), True
         if not jac.ok:  # cannot happen unless the AD pass and the simulator disagree
             stop = f"the AD stride at an accepted point is not ok (status {jac.nominal.status.label})"
             break
+    if not current:  # the result carries the Jacobian at its own point
+        jac = leg.stride_jacobian(s, th)
 
     ok = _converged(res, v_ref, PERIODICITY_TOL, SPEED_TOL)
     extra = f", {rescues} rescued steps" if rescues else ""

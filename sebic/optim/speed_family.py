@@ -114,6 +114,7 @@ def speed_family(
     peak_caps: Sequence[float] = (),
     cap_starts: Sequence[Gait] = (),
     progress: bool = False,
+    n_jobs: int = 1,
 ) -> SpeedFamily:
     """The optimal gait of ``start.leg`` at each of ``speeds`` (m/s), continued from ``start``.
 
@@ -121,7 +122,8 @@ def speed_family(
     is replaced per speed. ``peak_caps`` (BW) add capped branches (see the module docstring), each
     walked down to its cap from the first of ``cap_starts`` (default: ``start``; ok gaits of the
     same leg at ``start``'s speed) that reaches it. Rows come in the order of ``speeds``; a speed no
-    branch solves names each branch's reason.
+    branch solves names each branch's reason. ``n_jobs``: local processes for the two directions of
+    each walk (:func:`~sebic.optim.continuation.continue_gaits`; the same result for any value).
     """
     if not isinstance(start, Gait) or not start.ok:
         raise ValueError("speed_family needs an ok Gait to start from")
@@ -139,7 +141,9 @@ def speed_family(
                 print(f"[speed family{label}] {v:.2f} m/s: {state}", flush=True)
 
         v0 = float(gait.options.v_ref)
-        return continue_gaits(gait, "v_ref", values, start_value=v0, options=opts, min_step=min_step, report=report)
+        return continue_gaits(
+            gait, "v_ref", values, start_value=v0, options=opts, min_step=min_step, report=report, n_jobs=n_jobs
+        )
 
     branches: list[tuple[float | None, dict[float, Gait]]] = [(None, walk(start, options, ""))]
     sources = list(cap_starts) or [start]

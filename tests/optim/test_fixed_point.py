@@ -124,6 +124,29 @@ def test_polish_reaches_another_speed(leg):
     assert fp.stride.mean_velocity == pytest.approx(1.6, rel=1e-4)
 
 
+def test_chord_steps_save_ad_passes_and_reach_the_same_fixed_point(leg, monkeypatch):
+    """The chord steps (reusing the Jacobian once the residual is small) need fewer AD passes than
+    Newton's, land on the same fixed point, and the result carries the Jacobian at its own point."""
+    import sebic.optim.fixed_point as fixed_point
+
+    passes = []
+    real = Leg.stride_jacobian
+    monkeypatch.setattr(Leg, "stride_jacobian", lambda self, *a, **k: passes.append(1) or real(self, *a, **k))
+    chord = polish_fixed_point(leg, S_STAR, THETA_STAR, v_ref=1.6)
+    n_chord = len(passes)
+    passes.clear()
+    monkeypatch.setattr(fixed_point, "CHORD_BELOW", 0.0)  # every step a Newton step
+    newton = polish_fixed_point(leg, S_STAR, THETA_STAR, v_ref=1.6)
+    assert_gait(leg, chord, 1.6)
+    assert_gait(leg, newton, 1.6)
+    assert n_chord < len(passes) == newton.iterations + 1
+    np.testing.assert_allclose(chord.impact_state, newton.impact_state, atol=1e-8)
+    np.testing.assert_allclose(chord.theta / newton.theta, 1.0, atol=1e-8)
+    own = real(leg, chord.impact_state, chord.theta)
+    np.testing.assert_array_equal(chord.jacobian.A, own.A)
+    np.testing.assert_array_equal(chord.jacobian.B, own.B)
+
+
 def test_with_the_action_fixed_the_fixed_point_is_isolated(leg, star):
     # No multiplier at 1: for a fixed action Newton on s alone returns to s* itself.
     s_star, theta_star = star

@@ -26,6 +26,8 @@ def test_rows_are_fixed_points_at_their_speeds() -> None:
     assert fam.rows[1]["effort"] <= gait.metrics["effort"] + 1e-9  # re-solved from the shipped gait: no worse
     back = SpeedFamily.from_dict(fam.to_dict())
     assert back.rows == fam.rows and set(COLUMNS) <= set(back.rows[0])
+    # the walks up and down from 1.5 m/s in two processes: the same rows, bit for bit
+    assert speed_family(gait, [1.4, 1.5, 1.6], n_jobs=2).rows == fam.rows
 
 
 def test_a_failing_speed_stops_that_direction(monkeypatch: pytest.MonkeyPatch) -> None:
