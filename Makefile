@@ -106,12 +106,10 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, RL, RL+push; the realisable one also the lookahead; sebic/data/robustness_*.json)
-	# the lookahead on the realisable profile only: under a constant push it searches every stride (324 strides
-	# per decision), and the push-limit bisection runs up to 16 such 50-stride runs per direction
-	for p in paper:open-loop,lqr,mpc,rl,rl-push realisable:open-loop,lqr,mpc,lookahead,rl,rl-push; do \
-		$(VENV)/bin/sebic robustness --profile $${p%%:*} --controllers $${p#*:} \
-			--out runs/robustness-$${p%%:*} --overwrite --quiet && cp runs/robustness-$${p%%:*}/robustness.json sebic/data/robustness_$${p%%:*}.json || exit 1; \
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches)
+	for p in paper realisable; do \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
+			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
 	done
 
 seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
