@@ -132,6 +132,7 @@ CASES: list[tuple[str, list[str], str]] = [
     ("family-speeds-text", ["family", "--speeds", "fast"], "--speeds"),
     ("family-speeds-negative", ["family", "--speeds", "1.0,-1"], "--speeds"),
     ("family-max-iter", ["family", "--max-iter", "0"], "--max-iter"),
+    ("family-jobs", ["family", "--speeds", "1.5", "--jobs", "0"], "--jobs"),
     ("family-profile", ["family", "--profile", "fastest"], "--profile"),
     ("family-out-dir", ["family", "--speeds", "1.5", "--out", "{ws}/adir"], "adir"),
     ("frontier-caps-text", ["frontier", "--caps", "soft"], "--caps"),
