@@ -15,6 +15,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, RobustnessResults, Table3Row, compute_robustness
+from sebic.analysis.robustness_targets import TargetScore, target_scores
 from sebic.model import Leg
 from sebic.report.document import Document
 from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
@@ -26,6 +27,7 @@ __all__ = [
     "controller_scores",
     "robustness_verdict",
     "table3_markdown",
+    "targets_markdown",
 ]
 
 
@@ -290,6 +292,24 @@ def robustness_verdict(
     return text + (" Beside it: " + "; ".join(others) + "." if others else "")
 
 
+def targets_markdown(profile: str, scores: list[TargetScore], controllers: tuple[str, ...]) -> str:
+    """The targets table of one study (:mod:`sebic.analysis.robustness_targets`): a row per target,
+    each controller's measure (``+x / -x`` where the target has two directions; a check mark where it
+    is met) and the row's best controller."""
+    lines = [
+        f"**Targets, {profile} profile** (each controller's measure, `+x / -x` where a push has two "
+        "directions, ✓ where the target is met; *best*: the controller with the best measure, none where no "
+        "controller has one; the paper's policy as its Table 3 reports it):",
+        "",
+        "| target | " + " | ".join(controllers) + " | best | paper's policy |",
+        "|---|" + "---|" * (len(controllers) + 2),
+    ]
+    for t in scores:
+        cells = [f"{t.values[n]}{' ✓' if t.met[n] else ''}" for n in controllers]
+        lines.append(f"| {t.target} | " + " | ".join(cells) + f" | {t.best or 'none'} | {t.paper} |")
+    return "\n".join(lines)
+
+
 def add_shipped_robustness(
     doc: Document, studies: Mapping[str, tuple[RobustnessResults | None, Leg]]
 ) -> dict[str, float]:
@@ -324,4 +344,6 @@ def add_shipped_robustness(
         efforts = {n: m["effort"] for n, m in nominal.items()}
         friction = {n: m["ground_friction"] for n, m in nominal.items()}
         doc.blocks.insert(before + 1, robustness_verdict(profile, results, efforts, friction))
+        scores = target_scores(results)
+        doc.blocks.insert(before + 2, targets_markdown(profile, scores, results.controllers))
     return {"robustness section": time.perf_counter() - t}
