@@ -63,10 +63,10 @@ class TargetScore:
 
 
 def _case(results: RobustnessResults, controller: str, key: str, direction: int) -> CaseResult | None:
-    for c in results.cases:
-        if c.controller == controller and c.push.key == key and (c.push.amplitude >= 0) == (direction > 0):
-            return c
-    return None
+    try:
+        return results.case(controller, key, direction)
+    except ValueError:  # a study without the paper's cases
+        return None
 
 
 def _failure(c: CaseResult) -> str:
