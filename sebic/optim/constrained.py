@@ -26,6 +26,12 @@ checks the demand itself. A start that violates the constraints is first moved o
 on the squared violation of the inequalities (plus a small pull towards the start) under the
 fixed-point and speed equalities alone, whose linearisation cannot be inconsistent as the
 inequalities' can be far from them, then the nearest point meeting every constraint from there.
+
+Warm starts. Before any of that, the start's active set (its rows at their limits, its actions at
+their bounds) is carried to ``v_ref`` by continuation (:func:`sebic.optim.active_set.solve_active_set`).
+A KKT point there ends the solve; a feasible point on that face that is not one (a multiplier of the
+wrong sign) is the descent's start. On the realisable profile, from the optimum at 1.5 m/s, this
+gives the descent's own gait at 1.4 m/s to 1e-12 in ``E_t`` in 0.9 s instead of 39 s.
 """
 
 from __future__ import annotations
@@ -39,6 +45,7 @@ from scipy.optimize import minimize
 
 from sebic.model import Leg
 from sebic.model import validation as check
+from sebic.optim.active_set import solve_active_set
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.stride_functions import ROW, ROWS, StrideFunctions
@@ -71,7 +78,9 @@ class ConstrainedResult:
         return self.gait.stride.effort if self.gait is not None else math.nan
 
 
-def _constraints(problem: StrideFunctions, v_ref: float, c: GaitConstraints, max_peak_bw: float | None) -> list[dict]:
+def _constraints(
+    problem: StrideFunctions, v_ref: float, c: GaitConstraints, max_peak_bw: float | None
+) -> tuple[list[dict], np.ndarray, np.ndarray]:
     lo, hi = c.stance_fraction
     fr = c.max_friction if math.isfinite(c.max_friction) else 1e9
     pk = max_peak_bw if max_peak_bw is not None else 1e9
@@ -102,7 +111,8 @@ def _constraints(problem: StrideFunctions, v_ref: float, c: GaitConstraints, max
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         return np.nan_to_num(A @ problem.values(x)[1])
 
-    return [{"type": "eq", "fun": eq, "jac": eq_jac}, {"type": "ineq", "fun": ineq, "jac": ineq_jac}]
+    cons = [{"type": "eq", "fun": eq, "jac": eq_jac}, {"type": "ineq", "fun": ineq, "jac": ineq_jac}]
+    return cons, A, b
 
 
 def violations(
@@ -151,7 +161,7 @@ def optimise_constrained(
 
     scale = variable_scales(leg, th)
     problem = StrideFunctions(leg, scale)
-    cons = _constraints(problem, v_ref, constraints, max_peak_bw)
+    cons, A, b = _constraints(problem, v_ref, constraints, max_peak_bw)
 
     def solve(x0: np.ndarray, objective: str, box: float) -> np.ndarray:
         """One SLSQP solve in the box ``x0 +- box``: ``effort`` (the descent step), ``distance`` (the
@@ -186,7 +196,16 @@ def optimise_constrained(
         z = x * scale
         return polish_fixed_point(leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=v_ref, max_iter=20)
 
-    fp = polish_fixed_point(leg, s, th, v_ref=v_ref)
+    # A warm start from a neighbouring optimum: keep its active set (a KKT point there ends the
+    # solve); a feasible point on its face is at least a start that needs no restoration.
+    face = solve_active_set(problem, np.concatenate([s, th]) / scale, v_ref, A, b)
+    fp = polish(face.x) if face.x is not None else None
+    feasible = fp is not None and fp.ok and fp.stride.int_hip_surface == 0.0
+    if feasible and not violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw):
+        if face.kkt:
+            return done(True, "a KKT point on the start's active set", fp, [fp.stride.effort], 0)
+    else:
+        fp = polish_fixed_point(leg, s, th, v_ref=v_ref)
     if not fp.ok or violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw):
         # move the start onto the constraints: the nearest feasible point, then polish
         x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th]) / scale

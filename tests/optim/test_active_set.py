@@ -1,0 +1,96 @@
+"""The active-set continuation: exact KKT points and multipliers on a problem solved by hand, the
+failures it reports, and the realisable baseline carried to another speed."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from sebic import profiles
+from sebic.optim.active_set import solve_active_set
+from sebic.optim.constrained import optimise_constrained, violations
+from sebic.optim.stride_functions import ROW, ROWS
+
+C = np.array([0.1, -0.2, 0.3, 0.0, 1.0, -0.5])  # the fixed point's impact state
+
+
+class HandProblem:
+    """Stride functions with a known optimum: S(s) - s = s - C, speed = x6 + x7, friction = x6^2,
+    E_t = (x6 - 2)^2 + x7^2 - x8 with x8 <= 1. Under speed = v and friction <= L (active:
+    x6 = sqrt(L)), the KKT multipliers are mu_friction = (v + 2 - 2 sqrt(L)) / sqrt(L) and
+    mu_bound(x8) = 1."""
+
+    def __init__(self) -> None:
+        self.lo = np.concatenate([np.full(6, -np.inf), np.full(6, -10.0)])
+        self.hi = np.concatenate([np.full(6, np.inf), np.full(2, 10.0), [1.0], np.full(3, 10.0)])
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, J = np.zeros(len(ROWS)), np.zeros((len(ROWS), 12))
+        f[:6], J[:6, :6] = x[:6] - C, np.eye(6)
+        f[ROW["speed"]], J[ROW["speed"], 6:8] = x[6] + x[7], 1.0
+        f[ROW["stance_fraction"]] = 0.45
+        f[ROW["friction"]], J[ROW["friction"], 6] = x[6] ** 2, 2 * x[6]
+        f[ROW["effort"]] = (x[6] - 2) ** 2 + x[7] ** 2 - x[8]
+        J[ROW["effort"], 6:9] = 2 * (x[6] - 2), 2 * x[7], -1.0
+        return f, J
+
+
+def _inequalities(limit: float) -> tuple[np.ndarray, np.ndarray]:
+    A = np.zeros((4, len(ROWS)))
+    A[0, ROW["stance_fraction"]], A[1, ROW["stance_fraction"]] = 1.0, -1.0
+    A[2, ROW["friction"]] = -1.0
+    return A, np.array([-0.3, 0.6, limit, 1e9])
+
+
+def _start(limit: float, v0: float) -> np.ndarray:
+    x = np.zeros(12)
+    x[:6], x[6], x[8] = C + 0.01, np.sqrt(limit), 1.0  # off the fixed point: Newton repairs it
+    x[7] = v0 - x[6]
+    return x
+
+
+@pytest.mark.parametrize(("limit", "v_ref"), [(1.0, 1.2), (0.81, 2.5), (1.44, 0.7)])
+def test_reaches_the_hand_solved_kkt_point_and_its_multipliers(limit: float, v_ref: float) -> None:
+    A, b = _inequalities(limit)
+    res = solve_active_set(HandProblem(), _start(limit, 1.5), v_ref, A, b)
+    root = np.sqrt(limit)
+    assert res.kkt, res.message
+    np.testing.assert_allclose(res.x[:6], C, atol=1e-11)
+    assert res.x[6] == pytest.approx(root, abs=1e-11) and res.x[7] == pytest.approx(v_ref - root, abs=1e-11)
+    assert res.x[8] == 1.0  # held at its bound
+    np.testing.assert_allclose(res.multipliers, [(v_ref + 2 - 2 * root) / root, 1.0], rtol=1e-9)
+
+
+def test_a_constraint_that_should_be_released_is_not_called_kkt() -> None:
+    """At v = -0.5 the unconstrained optimum x6 = 0.75 lies inside friction <= 1: mu = -0.5."""
+    A, b = _inequalities(1.0)
+    res = solve_active_set(HandProblem(), _start(1.0, 1.5), -0.5, A, b)
+    assert not res.kkt and "multiplier is negative" in res.message
+    assert res.multipliers[0] == pytest.approx(-0.5, rel=1e-9)
+    assert res.x is not None and res.x[6] == pytest.approx(1.0, abs=1e-11)  # a feasible point on the face
+
+
+def test_a_start_off_every_limit_is_not_a_kkt_point() -> None:
+    A, b = _inequalities(4.0)  # friction 1 < 4: inactive, and E_t descends in x6 at v = 1.5
+    res = solve_active_set(HandProblem(), _start(1.0, 1.5), 1.5, A, b)
+    assert not res.kkt and "descends" in res.message
+
+
+def test_the_realisable_optimum_carried_to_1_4_m_s_is_the_sqp_descents_gait() -> None:
+    """From the SQP's optimum at 1.5 m/s (re-solved from the shipped baseline, as ``bench
+    constrained`` does), the SQP's descent to 1.4 m/s (before the active-set start: 39 s) ended at
+    E_t = 18.7575025481 N s/m with the friction row and sigma_x's bound active; the continuation
+    reaches the same gait as a KKT point."""
+    p = profiles.load("realisable")
+    leg, limits = p.leg, p.gait.constraints()
+    s0, th0 = p.gait.start()
+    opt = optimise_constrained(leg, s0, th0, v_ref=1.5, constraints=limits)
+    assert opt.ok and "KKT" not in opt.message  # the shipped baseline is not on the optimum's face
+    res = optimise_constrained(leg, opt.gait.impact_state, opt.gait.theta, v_ref=1.4, constraints=limits)
+    assert res.ok and "KKT" in res.message, res.message
+    fp = res.gait
+    assert violations(leg, fp.impact_state, fp.theta, limits) == ()
+    r = leg.stride(fp.impact_state, fp.theta)
+    assert np.max(np.abs(r.impact_state - fp.impact_state)) <= 1e-8 and abs(r.mean_velocity - 1.4) <= 1.4e-4
+    assert r.effort == pytest.approx(18.7575025481, rel=1e-8)
+    assert fp.theta[2] == leg.actuation.bounds.high[2]
