@@ -29,9 +29,9 @@ inequalities' can be far from them, then the nearest point meeting every constra
 
 Warm starts. Before any of that, the start's active set (its rows at their limits, its actions at
 their bounds) is carried to ``v_ref`` by continuation (:func:`sebic.optim.active_set.solve_active_set`).
-A KKT point there ends the solve; a feasible point on that face that is not one (a multiplier of the
-wrong sign) is the descent's start. On the realisable profile, from the optimum at 1.5 m/s, this
-gives the descent's own gait at 1.4 m/s to 1e-12 in ``E_t`` in 0.9 s instead of 39 s.
+A KKT point there ends the solve; otherwise the solve goes on as above, from the start. On the
+realisable profile, from the optimum at 1.5 m/s, this gives the descent's own gait at 1.4 m/s to
+1e-12 in ``E_t`` in 0.9 s instead of 39 s.
 """
 
 from __future__ import annotations
@@ -196,16 +196,17 @@ def optimise_constrained(
         z = x * scale
         return polish_fixed_point(leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=v_ref, max_iter=20)
 
-    # A warm start from a neighbouring optimum: keep its active set (a KKT point there ends the
-    # solve); a feasible point on its face is at least a start that needs no restoration.
+    # A warm start from a neighbouring optimum keeps its active set: a KKT point there ends the solve.
     face = solve_active_set(problem, np.concatenate([s, th]) / scale, v_ref, A, b)
-    fp = polish(face.x) if face.x is not None else None
-    feasible = fp is not None and fp.ok and fp.stride.int_hip_surface == 0.0
-    if feasible and not violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw):
-        if face.kkt:
+    if face.kkt:
+        fp = polish(face.x)
+        if (
+            fp.ok
+            and fp.stride.int_hip_surface == 0.0
+            and not violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw)
+        ):
             return done(True, "a KKT point on the start's active set", fp, [fp.stride.effort], 0)
-    else:
-        fp = polish_fixed_point(leg, s, th, v_ref=v_ref)
+    fp = polish_fixed_point(leg, s, th, v_ref=v_ref)
     if not fp.ok or violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw):
         # move the start onto the constraints: the nearest feasible point, then polish
         x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th]) / scale

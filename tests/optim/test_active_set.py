@@ -94,3 +94,25 @@ def test_the_realisable_optimum_carried_to_1_4_m_s_is_the_sqp_descents_gait() ->
     assert np.max(np.abs(r.impact_state - fp.impact_state)) <= 1e-8 and abs(r.mean_velocity - 1.4) <= 1.4e-4
     assert r.effort == pytest.approx(18.7575025481, rel=1e-8)
     assert fp.theta[2] == leg.actuation.bounds.high[2]
+
+
+class SaturatingSpeed(HandProblem):
+    """As :class:`HandProblem` with speed = x6 + tanh(x7): on the face x6 = sqrt(L) no speed at or
+    beyond sqrt(L) + 1 exists."""
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        f, J = super().values(x)
+        f[ROW["speed"]], J[ROW["speed"], 7] = x[6] + np.tanh(x[7]), 1.0 - np.tanh(x[7]) ** 2
+        return f, J
+
+
+def test_a_speed_the_face_cannot_reach_is_a_reported_failure() -> None:
+    A, b = _inequalities(1.0)
+    start = _start(1.0, 1.5)
+    start[7] = np.arctanh(0.5)
+    reached = solve_active_set(SaturatingSpeed(), start, 1.9, A, b)
+    assert reached.kkt and np.tanh(reached.x[7]) == pytest.approx(0.9, abs=1e-10)
+    res = solve_active_set(SaturatingSpeed(), start, 2.5, A, b)
+    assert not res.kkt and res.x is None
+    share = float(res.message.removeprefix("no solution on the face beyond ").split("%")[0])
+    assert 40 <= share < 50  # speed 2.0, half of the way from 1.5 to 2.5, is the face's supremum
