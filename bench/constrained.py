@@ -36,8 +36,9 @@ def main() -> None:
         f"warm, v_ref 1.5 -> 1.4:         {warm:6.1f} s = {warm / jac:5.0f} Jacobians, ok={g16.ok}, "
         f"E_t {g16.metrics.get('effort', float('nan')):.6f}  (target <= 1 s; {g16.polish.get('message', '')})"
     )
-    for v in (1.35, 1.45, 1.55):  # the active-set start holds at some speeds and not at others
+    for v in (1.3, 1.35, 1.45, 1.55):  # the active-set walk's cost varies with the speed
         t = time.perf_counter()
         gv = optimise_gait(leg, spec.options(v_ref=v), guess=(g.impact_state, g.theta)) if g.ok else g
         dt = time.perf_counter() - t
-        print(f"warm, v_ref 1.5 -> {v}:        {dt:6.1f} s, ok={gv.ok}, ({gv.polish.get('message', '')})")
+        e_t = gv.metrics.get("effort", float("nan"))
+        print(f"warm, v_ref 1.5 -> {v}:        {dt:6.1f} s, ok={gv.ok}, E_t {e_t:.6f} ({gv.polish.get('message', '')})")

@@ -15,9 +15,11 @@ bounds. :func:`solve_active_set` keeps that face and walks the speed from the st
   residual below :data:`KKT_TOL`), every inequality's multiplier is non-negative and every
   inequality holds.
 
-Each Newton step costs one batched call of 13 strides. On the realisable profile a warm solve from
-the 1.5 m/s baseline to 1.4 m/s takes about 40 such calls (0.7 s) where the SQP's descent took
-about 5,000; the gait found is the same to 1e-12 in ``E_t``.
+Each trial point costs one batched call of 13 strides (20 ms on the realisable leg). The friction
+row has kinks (it is sampled at located instants and interpolated floor crossings), so the line
+search often needs many halvings; its merit lets an active row move to its feasible side. On the
+realisable profile a warm solve from the 1.5 m/s optimum takes 8 calls to 1.55 m/s and about 140 to
+1.4 m/s (4 s, where the SQP's descent took 39 s), landing on the SQP's own gait.
 """
 
 from __future__ import annotations
@@ -37,6 +39,8 @@ NEWTON_STEPS = 12
 RESIDUAL_TOL = 1e-11
 HALVINGS = 10
 MAX_CALLS = 300
+#: Weight of an active row's slack (its feasible side) in the line search's merit.
+SLACK_WEIGHT = 1e-2
 #: Smallest speed increment of the continuation, as a share of the whole change.
 MIN_INCREMENT = 1.0 / 64
 #: Relative residual of the split of grad E_t into the active constraints' gradients accepted as KKT.
@@ -56,6 +60,14 @@ class ActiveSetResult:
     multipliers: np.ndarray
     message: str
     calls: int
+
+
+def _merit(r: np.ndarray) -> float:
+    """Line-search merit: the equalities' residual, the active rows' violations and, weighted by
+    :data:`SLACK_WEIGHT`, their slack: past a kink of a row its slope changes, and a step that
+    leaves a row on its feasible side is then still progress."""
+    g = r[len(_EQ) :]
+    return float(np.linalg.norm(np.concatenate([r[: len(_EQ)], np.minimum(g, 0.0), SLACK_WEIGHT * np.maximum(g, 0.0)])))
 
 
 def _newton(
@@ -80,12 +92,11 @@ def _newton(
         Jr = np.vstack([J[_EQ], (A @ J)[rows]])
         dx = np.zeros(x.size)
         dx[free] = np.linalg.lstsq(Jr[:, free], -r, rcond=1e-12)[0]
-        norm = np.linalg.norm(r)
         for alpha in 0.5 ** np.arange(HALVINGS + 1):
             xt = np.clip(x + alpha * dx, problem.lo, problem.hi)
             ft, Jt = problem.values(xt)
             calls += 1
-            if np.all(np.isfinite(ft)) and np.linalg.norm(residual(ft)) < (1.0 - 1e-4 * alpha) * norm:
+            if np.all(np.isfinite(ft)) and _merit(residual(ft)) < (1.0 - 1e-4 * alpha) * _merit(r):
                 x, f, J, r = xt, ft, Jt, residual(ft)
                 break
         else:
@@ -117,7 +128,7 @@ def solve_active_set(
         if calls > MAX_CALLS:
             return ActiveSetResult(None, False, np.zeros(0), f"more than {MAX_CALLS} stride calls on the face", calls)
         if step is None:
-            dt /= 2
+            dt = (t_try - t) / 2
             if dt < MIN_INCREMENT:
                 return ActiveSetResult(
                     None, False, np.zeros(0), f"no solution on the face beyond {t:.0%} of the way", calls

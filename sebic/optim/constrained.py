@@ -30,8 +30,8 @@ inequalities' can be far from them, then the nearest point meeting every constra
 Warm starts. Before any of that, the start's active set (its rows at their limits, its actions at
 their bounds) is carried to ``v_ref`` by continuation (:func:`sebic.optim.active_set.solve_active_set`).
 A KKT point there ends the solve; otherwise the solve goes on as above, from the start. On the
-realisable profile, from the optimum at 1.5 m/s, this gives the descent's own gait at 1.4 m/s to
-1e-12 in ``E_t`` in 0.9 s instead of 39 s.
+realisable profile, from the optimum at 1.5 m/s, this gives the descent's own gait at 1.4 m/s
+(``E_t`` equal to 1e-9) in 4 s instead of 39 s.
 """
 
 from __future__ import annotations
@@ -42,6 +42,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy.optimize import minimize
+from threadpoolctl import threadpool_limits
 
 from sebic.model import Leg
 from sebic.model import validation as check
@@ -127,6 +128,7 @@ def violations(
     return tuple(out)
 
 
+@threadpool_limits.wrap(limits=1, user_api="blas")
 def optimise_constrained(
     leg: Leg,
     impact_state: np.ndarray,
@@ -143,7 +145,9 @@ def optimise_constrained(
 
     ``max_peak_bw`` bounds the peak vertical force (in body weights); ``trust`` is the first trust
     box (scaled units); ``tol`` stops on a relative E_t decrease below it. A failure never raises:
-    it is a result with ``ok=False``, the reason and the violated constraints.
+    it is a result with ``ok=False``, the reason and the violated constraints. BLAS runs on one
+    thread inside: SLSQP's path depends on the thread count's rounding, so a solve in a worker
+    process (one thread) and in the main process (one per core) would otherwise differ.
     """
     s = check.vector("impact_state", impact_state, 6).copy()
     th = leg.actuation.bounds.clip(check.vector("theta", theta, 6))

@@ -6,7 +6,10 @@ requested value, nearest first on each side, solving every value with
 :func:`~sebic.optim.baseline.optimise_gait` warm-started from the last solved gait. A value that
 fails is approached in smaller steps (halving towards it from the last solved value, down to
 ``min_step``); if it still fails, the walk stops on that side and the remaining values there are
-reported failed, with the reason. The speed family and the gait frontier are both such walks.
+reported failed, with the reason. When ``start_value`` is itself requested it is solved first and
+both sides walk from that solution (a guess that is not quite optimal, such as a gait shipped by an
+older optimiser, would otherwise start the side below from another point than the side above).
+The speed family and the gait frontier are both such walks.
 The two sides are independent walks: with ``n_jobs=2`` they run at once (:mod:`sebic.parallel`),
 with the same result as one after the other.
 """
@@ -44,15 +47,22 @@ def continue_gaits(
         raise ValueError(f"continuation: {field!r} is not a BaselineOptions field")
     min_step = check.positive("continuation", "min_step", min_step)
     n_jobs, _ = check_jobs(n_jobs, owner="continuation.n_jobs")
+    out: dict[float, Gait] = {}
+    if start_value in values:  # re-solve the start first: both sides then walk from that optimum
+        opts = dataclasses.replace(options, **{field: start_value})
+        here = optimise_gait(start.leg, opts, guess=(start.impact_state, start.theta))
+        if here.ok:
+            out[start_value], start = here, here
+            if report is not None:
+                report(start_value, here)
     sides = [
         sorted(
-            {v for v in values if (v >= start_value if side > 0 else v < start_value)},
+            {v for v in values if (v >= start_value if side > 0 else v < start_value) and v not in out},
             key=lambda v: abs(v - start_value),
         )
         for side in (1, -1)
     ]
     tasks = [(start, field, ahead, start_value, options, min_step, report) for ahead in sides if ahead]
-    out: dict[float, Gait] = {}
     for walked in parallel_map(_walk, tasks, n_jobs=min(n_jobs, max(len(tasks), 1))):
         out.update(walked)
     return out

@@ -93,7 +93,7 @@ def test_the_realisable_optimum_carried_to_1_4_m_s_is_the_sqp_descents_gait() ->
     r = leg.stride(fp.impact_state, fp.theta)
     assert np.max(np.abs(r.impact_state - fp.impact_state)) <= 1e-8 and abs(r.mean_velocity - 1.4) <= 1.4e-4
     assert r.effort == pytest.approx(18.7575025481, rel=1e-8)
-    assert fp.theta[2] == leg.actuation.bounds.high[2]
+    assert fp.theta[2] == pytest.approx(leg.actuation.bounds.high[2], rel=1e-12)  # held at its bound
 
 
 class SaturatingSpeed(HandProblem):

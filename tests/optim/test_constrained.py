@@ -71,3 +71,23 @@ def test_a_loaded_slip_out_of_sticking_is_moved_below_the_floor(realisable: prof
     assert r.ok and abs(r.mean_velocity - 1.49) <= 1.5e-4
     assert r.ground_friction <= 0.8 + 1e-6 and r.slip_load <= floor
     assert 0.3 <= r.stance_fraction <= 0.6
+
+
+def _solve_at_1_4(base_profile: str) -> tuple[list[float], list[float]]:
+    p = profiles.load(base_profile)
+    base = p.baseline_gait()
+    res = optimise_constrained(
+        base.leg, base.impact_state, base.theta, v_ref=1.4, constraints=p.gait.constraints(), max_iter=0
+    )
+    return list(res.history), res.gait.impact_state.tolist()
+
+
+def test_a_worker_process_finds_the_same_gait_bit_for_bit() -> None:
+    """SLSQP's path depends on BLAS's rounding, which depends on its thread count (one per core in
+    the main process, one in a worker); the solve pins it to one thread. The restoration from the
+    baseline to 1.4 m/s is a case where a two-thread BLAS ends elsewhere (18.899 instead of 18.906)."""
+    from sebic.parallel import parallel_map
+
+    here = _solve_at_1_4("realisable")
+    (there,) = parallel_map(_solve_at_1_4, [("realisable",)], n_jobs=2)
+    assert here == there
