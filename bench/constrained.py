@@ -23,7 +23,7 @@ def main() -> None:
     g = optimise_gait(leg, spec.options(), guess=(s0, th0))
     cold = time.perf_counter() - t
     t = time.perf_counter()
-    g16 = optimise_gait(leg, spec.options(v_ref=1.4), guess=(g.impact_state, g.theta)) if g.ok else g
+    g14 = optimise_gait(leg, spec.options(v_ref=1.4), guess=(g.impact_state, g.theta)) if g.ok else g
     warm = time.perf_counter() - t
     print("== constrained baseline (realisable profile) ==")
     print(f"AD stride Jacobian (reference unit): {jac * 1e3:.0f} ms")
@@ -33,8 +33,8 @@ def main() -> None:
         "  (target <= 10 s)"
     )
     print(
-        f"warm, v_ref 1.5 -> 1.4:         {warm:6.1f} s = {warm / jac:5.0f} Jacobians, ok={g16.ok}, "
-        f"E_t {g16.metrics.get('effort', float('nan')):.6f}  (target <= 1 s; {g16.polish.get('message', '')})"
+        f"warm, v_ref 1.5 -> 1.4:         {warm:6.1f} s = {warm / jac:5.0f} Jacobians, ok={g14.ok}, "
+        f"E_t {g14.metrics.get('effort', float('nan')):.6f}  (target <= 1 s; {g14.polish.get('message', '')})"
     )
     for v in (1.3, 1.35, 1.45, 1.55):  # the active-set walk's cost varies with the speed
         t = time.perf_counter()
