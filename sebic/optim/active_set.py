@@ -15,11 +15,11 @@ bounds. :func:`solve_active_set` keeps that face and walks the speed from the st
   residual below :data:`KKT_TOL`), every inequality's multiplier is non-negative and every
   inequality holds.
 
-Each trial point costs one batched call of 13 strides (20 ms on the realisable leg). The friction
-row has kinks (it is sampled at located instants and interpolated floor crossings), so the line
-search often needs many halvings; its merit lets an active row move to its feasible side. On the
-realisable profile a warm solve from the 1.5 m/s optimum takes 8 calls to 1.55 m/s and about 140 to
-1.4 m/s (4 s, where the SQP's descent took 39 s), landing on the SQP's own gait.
+A trial point costs one stride, a Jacobian one batched call of 13 (forward differences), taken
+only where a trial is accepted. The friction row has kinks (it is sampled at located instants and
+interpolated floor crossings), so the line search often needs many halvings; its merit lets an
+active row move to its feasible side. On the realisable profile a warm solve from the 1.5 m/s
+optimum to 1.4 m/s takes 1.3 s in all (the SQP's descent took 39 s) and lands on the SQP's own gait.
 """
 
 from __future__ import annotations
@@ -34,11 +34,12 @@ from sebic.optim.stride_functions import ROW, StrideFunctions
 ACTIVE_TOL = 1e-3
 #: Gauss-Newton steps per target speed, the residual (max abs) that ends them, line-search halvings
 #: (deep: at a kink of the friction row the first-order model holds only very near), and the
-#: batched calls the whole continuation may make.
+#: strides the whole continuation may simulate (a trial point is one, a Jacobian BATCH).
 NEWTON_STEPS = 12
 RESIDUAL_TOL = 1e-11
 HALVINGS = 10
-MAX_CALLS = 300
+BATCH = 13
+MAX_STRIDES = 300 * BATCH
 #: Weight of an active row's slack (its feasible side) in the line search's merit.
 SLACK_WEIGHT = 1e-2
 #: Smallest speed increment of the continuation, as a share of the whole change.
@@ -53,7 +54,7 @@ class ActiveSetResult:
     """Outcome of :func:`solve_active_set`. ``x`` (12,) is the scaled point reached at ``v_ref``
     on the start's face (``None`` if the continuation failed), ``kkt`` whether it is a KKT point,
     ``multipliers`` those of the active inequalities (rows, then bounds; >= 0 at a KKT point),
-    ``message`` the reason when not ``kkt``, ``calls`` the batched stride calls made."""
+    ``message`` the reason when not ``kkt``, ``calls`` the strides simulated."""
 
     x: np.ndarray | None
     kkt: bool
@@ -79,7 +80,7 @@ def _newton(
     rows: np.ndarray,
     free: np.ndarray,
 ) -> tuple[tuple[np.ndarray, np.ndarray, np.ndarray] | None, int]:
-    """Gauss-Newton on the face's equalities at ``target`` m/s from ``x``: ``((x, f, J) or None, calls)``."""
+    """Gauss-Newton on the face's equalities at ``target`` m/s from ``x``: ``((x, f, J) or None, strides)``."""
 
     def residual(f: np.ndarray) -> np.ndarray:
         return np.concatenate([f[:6], [f[ROW["speed"]] - target], (A @ f + b)[rows]])
@@ -94,10 +95,10 @@ def _newton(
         dx[free] = np.linalg.lstsq(Jr[:, free], -r, rcond=1e-12)[0]
         for alpha in 0.5 ** np.arange(HALVINGS + 1):
             xt = np.clip(x + alpha * dx, problem.lo, problem.hi)
-            ft, Jt = problem.values(xt)
-            calls += 1
+            ft, calls = problem.value(xt), calls + 1  # one stride; the Jacobian only where it is accepted
             if np.all(np.isfinite(ft)) and _merit(residual(ft)) < (1.0 - 1e-4 * alpha) * _merit(r):
-                x, f, J, r = xt, ft, Jt, residual(ft)
+                (f, J), calls = problem.values(xt), calls + BATCH
+                x, r = xt, residual(f)
                 break
         else:
             return None, calls
@@ -113,7 +114,7 @@ def solve_active_set(
     failed solve: the result says why.
     """
     f, J = problem.values(x0)
-    calls = 1
+    calls = BATCH
     if not np.all(np.isfinite(f)):
         return ActiveSetResult(None, False, np.zeros(0), "the start's stride is not ok", calls)
     rows = np.flatnonzero(A @ f + b <= ACTIVE_TOL)
@@ -125,8 +126,8 @@ def solve_active_set(
         t_try = min(1.0, t + dt)
         step, n = _newton(problem, x, v0 + t_try * (v_ref - v0), A, b, rows, free)
         calls += n
-        if calls > MAX_CALLS:
-            return ActiveSetResult(None, False, np.zeros(0), f"more than {MAX_CALLS} stride calls on the face", calls)
+        if calls > MAX_STRIDES:
+            return ActiveSetResult(None, False, np.zeros(0), f"more than {MAX_STRIDES} strides on the face", calls)
         if step is None:
             dt = (t_try - t) / 2
             if dt < MIN_INCREMENT:

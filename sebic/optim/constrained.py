@@ -31,7 +31,7 @@ Warm starts. Before any of that, the start's active set (its rows at their limit
 their bounds) is carried to ``v_ref`` by continuation (:func:`sebic.optim.active_set.solve_active_set`).
 A KKT point there ends the solve; otherwise the solve goes on as above, from the start. On the
 realisable profile, from the optimum at 1.5 m/s, this gives the descent's own gait at 1.4 m/s
-(``E_t`` equal to 1e-9) in 4 s instead of 39 s.
+(``E_t`` equal to 1e-9) in 1.3 s instead of 39 s.
 """
 
 from __future__ import annotations

@@ -51,14 +51,10 @@ class StrideFunctions:
         self._key: bytes | None = None
         self._val: tuple[np.ndarray, np.ndarray] | None = None
 
-    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(f (12,), df/dx (12, 12))`` at ``x`` (12,)."""
-        if self._key == x.tobytes():
-            return self._val
-        sign = np.where(x + FD_STEP <= self.hi, 1.0, -1.0)
-        X = np.vstack([x, x + FD_STEP * np.diag(sign)])
+    def _rows(self, X: np.ndarray) -> np.ndarray:
+        """:data:`ROWS` (n, 13) of the strides from the scaled points ``X`` (n, 12), in one call."""
         Z = X * self.scale
-        F = np.full((13, len(ROWS)), np.nan)
+        F = np.full((len(Z), len(ROWS)), np.nan)
         bw = self.leg.body_weight
         floor = self.leg.settings.grf_floor * bw
         mu_stick = self.leg.ground.mu_stick
@@ -74,6 +70,20 @@ class StrideFunctions:
                     mu_stick + (r.slip_load - floor) / bw if r.slip_load > floor else r.stick_friction,
                 ]
                 F[i] = np.concatenate([r.impact_state - z[:6], extra])
+        return F
+
+    def value(self, x: np.ndarray) -> np.ndarray:
+        """``f`` (13,) at ``x`` (12,) alone: one stride (a trial point that may be rejected)."""
+        if self._key == x.tobytes():
+            return self._val[0]
+        return self._rows(x[None, :])[0]
+
+    def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(f (13,), df/dx (13, 12))`` at ``x`` (12,)."""
+        if self._key == x.tobytes():
+            return self._val
+        sign = np.where(x + FD_STEP <= self.hi, 1.0, -1.0)
+        F = self._rows(np.vstack([x, x + FD_STEP * np.diag(sign)]))
         J = ((F[1:] - F[0]) / (FD_STEP * sign)[:, None]).T
         self._key, self._val = x.tobytes(), (F[0], J)
         return self._val

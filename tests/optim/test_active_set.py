@@ -24,6 +24,9 @@ class HandProblem:
         self.lo = np.concatenate([np.full(6, -np.inf), np.full(6, -10.0)])
         self.hi = np.concatenate([np.full(6, np.inf), np.full(2, 10.0), [1.0], np.full(3, 10.0)])
 
+    def value(self, x: np.ndarray) -> np.ndarray:
+        return self.values(x)[0]
+
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         f, J = np.zeros(len(ROWS)), np.zeros((len(ROWS), 12))
         f[:6], J[:6, :6] = x[:6] - C, np.eye(6)
