@@ -54,13 +54,14 @@ class ActiveSetResult:
     """Outcome of :func:`solve_active_set`. ``x`` (12,) is the scaled point reached at ``v_ref``
     on the start's face (``None`` if the continuation failed), ``kkt`` whether it is a KKT point,
     ``multipliers`` those of the active inequalities (rows, then bounds; >= 0 at a KKT point),
-    ``message`` the reason when not ``kkt``, ``calls`` the strides simulated."""
+    ``message`` the reason when not ``kkt``, ``strides`` the strides simulated (a trial point one,
+    a Jacobian :data:`BATCH`)."""
 
     x: np.ndarray | None
     kkt: bool
     multipliers: np.ndarray
     message: str
-    calls: int
+    strides: int
 
 
 def _merit(r: np.ndarray) -> float:
@@ -86,23 +87,23 @@ def _newton(
         return np.concatenate([f[:6], [f[ROW["speed"]] - target], (A @ f + b)[rows]])
 
     f, J = problem.values(x)
-    r, calls = residual(f), 0
+    r, strides = residual(f), 0
     for _ in range(NEWTON_STEPS):
         if np.max(np.abs(r)) <= RESIDUAL_TOL:
-            return (x, f, J), calls
+            return (x, f, J), strides
         Jr = np.vstack([J[_EQ], (A @ J)[rows]])
         dx = np.zeros(x.size)
         dx[free] = np.linalg.lstsq(Jr[:, free], -r, rcond=1e-12)[0]
         for alpha in 0.5 ** np.arange(HALVINGS + 1):
             xt = np.clip(x + alpha * dx, problem.lo, problem.hi)
-            ft, calls = problem.value(xt), calls + 1  # one stride; the Jacobian only where it is accepted
+            ft, strides = problem.value(xt), strides + 1  # one stride; the Jacobian only where it is accepted
             if np.all(np.isfinite(ft)) and _merit(residual(ft)) < (1.0 - 1e-4 * alpha) * _merit(r):
-                (f, J), calls = problem.values(xt), calls + BATCH
+                (f, J), strides = problem.values(xt), strides + BATCH
                 x, r = xt, residual(f)
                 break
         else:
-            return None, calls
-    return ((x, f, J) if np.max(np.abs(r)) <= RESIDUAL_TOL else None), calls
+            return None, strides
+    return ((x, f, J) if np.max(np.abs(r)) <= RESIDUAL_TOL else None), strides
 
 
 def solve_active_set(
@@ -114,9 +115,9 @@ def solve_active_set(
     failed solve: the result says why.
     """
     f, J = problem.values(x0)
-    calls = BATCH
+    strides = BATCH
     if not np.all(np.isfinite(f)):
-        return ActiveSetResult(None, False, np.zeros(0), "the start's stride is not ok", calls)
+        return ActiveSetResult(None, False, np.zeros(0), "the start's stride is not ok", strides)
     rows = np.flatnonzero(A @ f + b <= ACTIVE_TOL)
     tol = 1e-9 * np.maximum(1.0, np.abs(x0))
     at_lo, at_hi = x0 <= problem.lo + tol, x0 >= problem.hi - tol
@@ -125,14 +126,14 @@ def solve_active_set(
     while True:
         t_try = min(1.0, t + dt)
         step, n = _newton(problem, x, v0 + t_try * (v_ref - v0), A, b, rows, free)
-        calls += n
-        if calls > MAX_STRIDES:
-            return ActiveSetResult(None, False, np.zeros(0), f"more than {MAX_STRIDES} strides on the face", calls)
+        strides += n
+        if strides > MAX_STRIDES:
+            return ActiveSetResult(None, False, np.zeros(0), f"more than {MAX_STRIDES} strides on the face", strides)
         if step is None:
             dt = (t_try - t) / 2
             if dt < MIN_INCREMENT:
                 return ActiveSetResult(
-                    None, False, np.zeros(0), f"no solution on the face beyond {t:.0%} of the way", calls
+                    None, False, np.zeros(0), f"no solution on the face beyond {t:.0%} of the way", strides
                 )
             continue
         (x, f, J), t, dt = step, t_try, min(2 * dt, 1.0)
@@ -144,9 +145,9 @@ def solve_active_set(
     lam = np.linalg.lstsq(G.T, grad, rcond=1e-12)[0]
     mult, scale = lam[len(_EQ) :], np.linalg.norm(grad)
     if np.any(A @ f + b < -RESIDUAL_TOL):
-        return ActiveSetResult(x, False, mult, "an inactive inequality is violated on the face", calls)
+        return ActiveSetResult(x, False, mult, "an inactive inequality is violated on the face", strides)
     if np.linalg.norm(G.T @ lam - grad) > KKT_TOL * scale:
-        return ActiveSetResult(x, False, mult, "E_t still descends along the face", calls)
+        return ActiveSetResult(x, False, mult, "E_t still descends along the face", strides)
     if np.any(mult < -KKT_TOL * scale):
-        return ActiveSetResult(x, False, mult, "an active inequality's multiplier is negative", calls)
-    return ActiveSetResult(x, True, mult, "KKT point", calls)
+        return ActiveSetResult(x, False, mult, "an active inequality's multiplier is negative", strides)
+    return ActiveSetResult(x, True, mult, "KKT point", strides)
