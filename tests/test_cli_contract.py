@@ -139,6 +139,8 @@ CASES: list[tuple[str, list[str], str]] = [
     ("frontier-caps-negative", ["frontier", "--caps", "10,-1"], "--caps"),
     ("frontier-caps-reversed", ["frontier", "--caps", "20:10:1"], "--caps"),
     ("frontier-max-iter", ["frontier", "--max-iter", "0"], "--max-iter"),
+    ("frontier-codesign", ["frontier", "--codesign", "k_hip,spring", "--no-survey"], "--codesign"),
+    ("frontier-codesign-repeated", ["frontier", "--codesign", "k_hip,k_hip", "--no-survey"], "repeats"),
     ("frontier-profile", ["frontier", "--profile", "fastest"], "--profile"),
     ("frontier-start-missing", ["frontier", "--start", "{ws}/nope.json"], "nope.json"),
     ("frontier-start-list", ["frontier", "--start", "{ws}/list.json"], "list.json"),

@@ -97,10 +97,10 @@ def optimise(
             leg, guess, owner = leg.with_(actuation=dataclasses.replace(act, model=model, bounds=box)), None, None
         free = tuple(n.strip() for n in codesign.split(",") if n.strip())
         common = {"v_ref": vref, "method": method.value, "free_passive": free, "max_iter": max_iter}
-        if prof.gait.limited and (method is not Method.simulator or free):
+        if prof.gait.limited and method is not Method.simulator:
             raise InputError(
-                f"--method {method.value}{' with --codesign' if free else ''} cannot keep the {prof.name} profile's "
-                "gait limits (stance, friction, peak force): only the simulator method without co-design does"
+                f"--method {method.value} cannot keep the {prof.name} profile's gait limits (stance, friction, "
+                "peak force): only the simulator method does"
             )
         options = prof.gait.options(**common) if prof.gait.limited else BaselineOptions(**common)
     check_file(out, "--out")
@@ -305,6 +305,14 @@ def frontier(
         ),
     ] = True,
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations per cap.")] = 15,
+    codesign: Annotated[
+        str,
+        typer.Option(
+            "--codesign",
+            help="Passive parameters to co-design at every cap, e.g. k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee "
+            "(each row then records its design).",
+        ),
+    ] = "",
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("frontier.json"),
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
@@ -335,7 +343,9 @@ def frontier(
                 raise ValueError(f"the gait is not ok ({gait.message})")
             gaits.append(gait)
     check_file(out, "--out")
-    options = prof.gait.options(max_iter=max_iter)
+    free = tuple(n.strip() for n in codesign.split(",") if n.strip())
+    with reading("--codesign"):
+        options = prof.gait.options(max_iter=max_iter, free_passive=free)
     if survey:
         import dataclasses
 

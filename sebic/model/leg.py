@@ -291,6 +291,7 @@ class Leg:
         t0: float | np.ndarray = 0.0,
         trajectory: bool = False,
         check_bounds: bool = True,
+        passive: Sequence[PassiveParams] | None = None,
     ) -> list[StrideResult]:
         """Batched strides: ``impact_states`` and ``thetas`` of shape (n, 6) (or (6,)) in one compiled call.
 
@@ -304,7 +305,8 @@ class Leg:
         amplitude 0 is off: its ``sigma`` and ``mu`` are not checked). ``check_bounds=False`` admits actions outside
         the box (finite-difference probes, exploration): amplitudes of any sign and size and
         ``mu < 0`` (a pulse whose peak lies before touchdown, of which only the tail acts) are then
-        the caller's responsibility.
+        the caller's responsibility. ``passive``: one :class:`PassiveParams` per stride in place of
+        ``self.passive`` (co-design searches probe several designs in one call).
         """
         s = check.batch("impact_states", impact_states, 6)
         th = check.batch("thetas", thetas, 6)
@@ -331,6 +333,11 @@ class Leg:
             if d is not None and not isinstance(d, HipDisturbance):
                 raise ValueError(f"disturbance[{i}] must be a HipDisturbance or None, got {type(d).__name__}")
             pm[P["disturbance"], i] = (d or HipDisturbance()).vector()
+        if passive is not None:
+            designs = list(passive)
+            if len(designs) != n or not all(isinstance(p, PassiveParams) for p in designs):
+                raise ValueError(f"passive must be {n} PassiveParams, one per stride, got {passive!r}")
+            pm[P["passive"]] = np.array([p.vector() for p in designs]).T
         sim = chunk_functions(self.settings.chunk, self.backend)
         if trajectory:
             results = []

@@ -2,7 +2,8 @@
 
 For the constrained SQP (:mod:`sebic.optim.constrained`), whose inequality rows read
 ``A f(x) + b >= 0`` over the stride functions ``f`` (:mod:`sebic.optim.stride_functions`) at the
-scaled unknowns ``x = [s, theta] / scale`` (12,). A gait that is optimal at one speed usually stays
+scaled unknowns ``x = [s, theta] / scale`` (12,; 12 + m with m co-designed passive parameters). A
+gait that is optimal at one speed usually stays
 on the same face at a nearby speed: the same rows at their limits, the same actions at their
 bounds. :func:`solve_active_set` keeps that face and walks the speed from the start's to ``v_ref``:
 
@@ -15,7 +16,7 @@ bounds. :func:`solve_active_set` keeps that face and walks the speed from the st
   residual below :data:`KKT_TOL`), every inequality's multiplier is non-negative and every
   inequality holds.
 
-A trial point costs one stride, a Jacobian one batched call of 13 (forward differences), taken
+A trial point costs one stride, a Jacobian one batched call of 13 (forward differences; 13 + m), taken
 only where a trial is accepted. The friction row has kinks (it is sampled at located instants and
 interpolated floor crossings), so the line search often needs many halvings; its merit lets an
 active row move to its feasible side. On the realisable profile a warm solve from the 1.5 m/s
@@ -34,7 +35,8 @@ from sebic.optim.stride_functions import ROW, StrideFunctions
 ACTIVE_TOL = 1e-3
 #: Gauss-Newton steps per target speed, the residual (max abs) that ends them, line-search halvings
 #: (deep: at a kink of the friction row the first-order model holds only very near), and the
-#: strides the whole continuation may simulate (a trial point is one, a Jacobian BATCH).
+#: strides the whole continuation may simulate (a trial point is one, a Jacobian BATCH, or BATCH + m
+#: with m co-designed passive parameters).
 NEWTON_STEPS = 12
 RESIDUAL_TOL = 1e-11
 HALVINGS = 10
@@ -51,7 +53,7 @@ _EQ = [*range(6), ROW["speed"]]
 
 @dataclass(frozen=True)
 class ActiveSetResult:
-    """Outcome of :func:`solve_active_set`. ``x`` (12,) is the scaled point reached at ``v_ref``
+    """Outcome of :func:`solve_active_set`. ``x`` (12 + m,) is the scaled point reached at ``v_ref``
     on the start's face (``None`` if the continuation failed), ``kkt`` whether it is a KKT point,
     ``multipliers`` those of the active inequalities (rows, then bounds; >= 0 at a KKT point),
     ``message`` the reason when not ``kkt``, ``strides`` the strides simulated (a trial point one,
@@ -98,7 +100,7 @@ def _newton(
             xt = np.clip(x + alpha * dx, problem.lo, problem.hi)
             ft, strides = problem.value(xt), strides + 1  # one stride; the Jacobian only where it is accepted
             if np.all(np.isfinite(ft)) and _merit(residual(ft)) < (1.0 - 1e-4 * alpha) * _merit(r):
-                (f, J), strides = problem.values(xt), strides + BATCH
+                (f, J), strides = problem.values(xt), strides + x.size + 1
                 x, r = xt, residual(f)
                 break
         else:
@@ -109,13 +111,13 @@ def _newton(
 def solve_active_set(
     problem: StrideFunctions, x0: np.ndarray, v_ref: float, A: np.ndarray, b: np.ndarray
 ) -> ActiveSetResult:
-    """Carry the active set at ``x0`` (12,, scaled) to ``v_ref`` (m/s) and test it for a KKT point.
+    """Carry the active set at ``x0`` (12 + m,, scaled) to ``v_ref`` (m/s) and test it for a KKT point.
 
     ``A`` (4, rows) and ``b`` (4,) define the inequalities ``A f + b >= 0``. Never raises on a
     failed solve: the result says why.
     """
     f, J = problem.values(x0)
-    strides = BATCH
+    strides = x0.size + 1
     if not np.all(np.isfinite(f)):
         return ActiveSetResult(None, False, np.zeros(0), "the start's stride is not ok", strides)
     rows = np.flatnonzero(A @ f + b <= ACTIVE_TOL)

@@ -103,10 +103,8 @@ class BaselineOptions:
             raise ValueError(f"BaselineOptions.constraints must be a GaitConstraints, got {self.constraints!r}")
         if self.max_peak_bw is not None:
             check.positive("BaselineOptions", "max_peak_bw", self.max_peak_bw)
-        if (self.constraints is not None or self.max_peak_bw is not None) and (
-            self.method != "simulator" or self.free_passive
-        ):
-            raise ValueError("BaselineOptions: gait constraints need method='simulator' and no free_passive")
+        if (self.constraints is not None or self.max_peak_bw is not None) and self.method != "simulator":
+            raise ValueError("BaselineOptions: gait constraints need method='simulator'")
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 0:
             raise ValueError(f"BaselineOptions.max_iter must be a non-negative integer, got {self.max_iter!r}")
 
@@ -415,6 +413,7 @@ def optimise_gait(
             constraints=options.constraints,
             max_peak_bw=options.max_peak_bw,
             max_iter=options.max_iter,
+            free_passive=options.free_passive,
         )
         pol_rec = {
             "method": "SQP on the fixed-point family under the gait constraints",
@@ -426,7 +425,7 @@ def optimise_gait(
         }
         if con.gait is None:
             return failed(f"no gait of the simulator: {pol_rec['message']}", polish=pol_rec)
-        fp = con.gait
+        fp, leg = con.gait, con.leg
         if progress:
             print(f"[optimise] E_t {' -> '.join(f'{e:.2f}' for e in con.history)} ({con.message})", flush=True)
     else:

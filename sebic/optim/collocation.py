@@ -46,24 +46,12 @@ from sebic.model.dynamics import solve_inertia
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.ground import GROUND, stick_force_smooth, vertical_force_smooth
 from sebic.model.leg import IMPACT_INDEX
-from sebic.model.passive import PASSIVE_FIELDS, PASSIVE_VECTOR_SIZE, passive_torque
+from sebic.model.passive import PASSIVE_VECTOR_SIZE, passive_torque
 from sebic.model.results import StrideResult
+from sebic.optim.design_variables import PASSIVE_BOUNDS, PASSIVE_NAMES
 
 SCHEMES = ("radau", "legendre")
 OBJECTIVES = ("effort", "force_squared", "peak_force")
-PASSIVE_NAMES = PASSIVE_FIELDS
-
-#: Default bounds for passive parameters that are decision variables.
-PASSIVE_BOUNDS: dict[str, tuple[float, float]] = {
-    "k_hip": (10.0, 400.0),
-    "k_knee": (5.0, 300.0),
-    "b_hip": (0.0, 20.0),
-    "b_knee": (0.0, 20.0),
-    "rest_hip": (-np.pi / 2 - 0.8, -np.pi / 2 + 0.8),
-    "rest_knee": (-1.5, 0.3),
-    "cubic_hip": (0.0, 20.0),
-    "cubic_knee": (0.0, 20.0),
-}
 
 
 @dataclass(frozen=True)

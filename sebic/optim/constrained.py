@@ -32,6 +32,11 @@ their bounds) is carried to ``v_ref`` by continuation (:func:`sebic.optim.active
 A KKT point there ends the solve; otherwise the solve goes on as above, from the start. On the
 realisable profile, from the optimum at 1.5 m/s, this gives the descent's own gait at 1.4 m/s
 (``E_t`` equal to 1e-9) in 1.3 s instead of 39 s.
+
+Co-design: ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields) joins those
+parameters to the unknowns, ``z = [s, theta, p]``, inside
+:data:`~sebic.optim.design_variables.PASSIVE_BOUNDS`; every iterate is then a fixed point of the
+leg with its own springs and dampers, and the result carries that leg.
 """
 
 from __future__ import annotations
@@ -47,6 +52,7 @@ from threadpoolctl import threadpool_limits
 from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.optim.active_set import solve_active_set
+from sebic.optim.design_variables import check_free_passive, passive_scale, passive_values, with_passive
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.stride_functions import ROW, ROWS, StrideFunctions
@@ -64,7 +70,8 @@ class ConstrainedResult:
     """Outcome of :func:`optimise_constrained`: ``ok`` when a gait meeting every constraint was
     found; the gait (:class:`~sebic.optim.fixed_point.FixedPointResult`, ``None`` if none),
     ``history`` of E_t (N s/m) over accepted iterations, ``violations`` of the last point when not
-    ``ok`` (each names the constraint), ``iterations`` and wall time ``solve_time`` (s)."""
+    ``ok`` (each names the constraint), ``iterations``, wall time ``solve_time`` (s) and the
+    ``leg`` the gait is a fixed point of (with its co-designed passive elements, if any)."""
 
     ok: bool
     message: str
@@ -73,6 +80,7 @@ class ConstrainedResult:
     violations: tuple[str, ...]
     iterations: int
     solve_time: float
+    leg: Leg | None = None
 
     @property
     def effort(self) -> float:
@@ -140,11 +148,13 @@ def optimise_constrained(
     max_iter: int = 30,
     trust: float = 0.2,
     tol: float = 1e-4,
+    free_passive: tuple[str, ...] = (),
 ) -> ConstrainedResult:
     """Lowest-``E_t`` fixed point of ``leg`` at ``v_ref`` meeting ``constraints`` near the start.
 
     ``max_peak_bw`` bounds the peak vertical force (in body weights); ``trust`` is the first trust
-    box (scaled units); ``tol`` stops on a relative E_t decrease below it. A failure never raises:
+    box (scaled units); ``tol`` stops on a relative E_t decrease below it; ``free_passive`` names
+    the passive parameters to co-design, starting from ``leg.passive``. A failure never raises:
     it is a result with ``ok=False``, the reason and the violated constraints. BLAS runs on one
     thread inside: SLSQP's path depends on the thread count's rounding, so a solve in a worker
     process (one thread) and in the main process (one per core) would otherwise differ.
@@ -157,15 +167,27 @@ def optimise_constrained(
     if max_peak_bw is not None:
         max_peak_bw = check.positive("optimise_constrained", "max_peak_bw", max_peak_bw)
     constraints = constraints or GaitConstraints()
+    free = check_free_passive("optimise_constrained", free_passive)
     t_start = time.perf_counter()
+    Solution = tuple[FixedPointResult, Leg]  # a fixed point and the leg (design) it belongs to
 
-    def done(ok: bool, message: str, fp: FixedPointResult | None, history: list[float], it: int) -> ConstrainedResult:
-        bad = violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw) if fp is not None else ()
-        return ConstrainedResult(ok, message, fp, tuple(history), bad, it, time.perf_counter() - t_start)
+    def done(ok: bool, message: str, gait: Solution | None, history: list[float], it: int) -> ConstrainedResult:
+        fp, at = gait if gait is not None else (None, None)
+        bad = violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw) if fp is not None else ()
+        return ConstrainedResult(ok, message, fp, tuple(history), bad, it, time.perf_counter() - t_start, at)
 
-    scale = variable_scales(leg, th)
-    problem = StrideFunctions(leg, scale)
+    p0 = passive_values(leg, free)
+    scale = np.concatenate([variable_scales(leg, th), [passive_scale(n, v) for n, v in zip(free, p0, strict=True)]])
+    problem = StrideFunctions(leg, scale, free)
     cons, A, b = _constraints(problem, v_ref, constraints, max_peak_bw)
+
+    def point(gait: Solution) -> np.ndarray:
+        fp, at = gait
+        return np.concatenate([fp.impact_state, fp.theta, passive_values(at, free)]) / scale
+
+    def meets(gait: Solution) -> bool:
+        fp, at = gait
+        return fp.ok and not violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw)
 
     def solve(x0: np.ndarray, objective: str, box: float) -> np.ndarray:
         """One SLSQP solve in the box ``x0 +- box``: ``effort`` (the descent step), ``distance`` (the
@@ -196,44 +218,43 @@ def optimise_constrained(
         res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=bounds, constraints=active, options=opts)
         return np.clip(res.x, lo, hi)
 
-    def polish(x: np.ndarray) -> FixedPointResult:
+    def polish(x: np.ndarray) -> Solution:
         z = x * scale
-        return polish_fixed_point(leg, z[:6], leg.actuation.bounds.clip(z[6:]), v_ref=v_ref, max_iter=20)
+        at = with_passive(leg, free, z[12:])
+        return polish_fixed_point(at, z[:6], leg.actuation.bounds.clip(z[6:12]), v_ref=v_ref, max_iter=20), at
 
     # A warm start from a neighbouring optimum keeps its active set: a KKT point there ends the solve.
-    face = solve_active_set(problem, np.concatenate([s, th]) / scale, v_ref, A, b)
+    face = solve_active_set(problem, np.concatenate([s, th, p0]) / scale, v_ref, A, b)
     if face.kkt:
-        fp = polish(face.x)
-        if (
-            fp.ok
-            and fp.stride.int_hip_surface == 0.0
-            and not violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw)
-        ):
-            return done(True, "a KKT point on the start's active set", fp, [fp.stride.effort], 0)
-    fp = polish_fixed_point(leg, s, th, v_ref=v_ref)
-    if not fp.ok or violations(leg, fp.impact_state, fp.theta, constraints, max_peak_bw):
+        gait = polish(face.x)
+        if meets(gait) and gait[0].stride.int_hip_surface == 0.0:
+            return done(True, "a KKT point on the start's active set", gait, [gait[0].stride.effort], 0)
+    gait = polish_fixed_point(leg, s, th, v_ref=v_ref), leg
+    if not meets(gait):
         # move the start onto the constraints: the nearest feasible point, then polish
-        x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th]) / scale
+        fp = gait[0]
+        x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th, p0]) / scale
         for box in (trust, 2 * trust, 4 * trust):
             # least violation first, then the nearest point meeting every constraint from there
             near = solve(x0, "violation", box)
             cand = polish(solve(near, "distance", box))
-            if cand.ok and not violations(leg, cand.impact_state, cand.theta, constraints, max_peak_bw):
-                fp = cand
+            if meets(cand):
+                gait = cand
                 break
         else:
-            last = cand if cand.ok else (fp if fp.ok else None)
+            last = cand if cand[0].ok else (gait if fp.ok else None)
             why = "no gait meeting the constraints near the start"
             return done(False, why, last, [], 0)
+    fp = gait[0]
     history = [fp.stride.effort]
     message, it, box = f"stopped after {max_iter} iterations", 0, trust
     for it in range(1, max_iter + 1):  # noqa: B007
-        x0 = np.concatenate([fp.impact_state, fp.theta]) / scale
-        cand = polish(solve(x0, "effort", box))
-        good = cand.ok and cand.stride.effort < fp.stride.effort and cand.stride.int_hip_surface == 0.0
-        if good and not violations(leg, cand.impact_state, cand.theta, constraints, max_peak_bw):
-            gain = (fp.stride.effort - cand.stride.effort) / fp.stride.effort
-            fp = cand
+        cand = polish(solve(point(gait), "effort", box))
+        good = cand[0].ok and cand[0].stride.effort < fp.stride.effort and cand[0].stride.int_hip_surface == 0.0
+        if good and meets(cand):
+            gain = (fp.stride.effort - cand[0].stride.effort) / fp.stride.effort
+            gait = cand
+            fp = gait[0]
             history.append(fp.stride.effort)
             if gain < tol:
                 message = f"relative decrease {gain:.1e} below {tol:g}"
@@ -244,4 +265,4 @@ def optimise_constrained(
             if box < 1e-3:
                 message = "no feasible descent step (a constrained local minimum at this resolution)"
                 break
-    return done(True, message, fp, history, it)
+    return done(True, message, gait, history, it)

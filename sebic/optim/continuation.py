@@ -81,7 +81,7 @@ def _walk(
 
     def solve(value: float, guess: Gait) -> Gait:
         opts = dataclasses.replace(options, **{field: value})
-        return optimise_gait(start.leg, opts, guess=(guess.impact_state, guess.theta))
+        return optimise_gait(guess.leg, opts, guess=(guess.impact_state, guess.theta))  # co-design: its design
 
     out: dict[float, Gait] = {}
     last, v_last, stopped = start, start_value, ""

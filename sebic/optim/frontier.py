@@ -11,6 +11,10 @@ reached, stance and force-bearing stance, ground friction demand, the largest Fl
 and the foot's vertical velocity at touchdown (what the touchdown spike of the ground force grows
 with). The lowest cap that solves is the frontier's answer to "how gently can this leg land"; a
 cap that fails says which constraint stopped the walk.
+
+Co-design (``BaselineOptions.free_passive``): the springs and dampers named move with the gait at
+every cap (:func:`~sebic.optim.constrained.optimise_constrained`), each cap starting from the last
+one's design; each row then records its design (``passive``: name to value).
 """
 
 from __future__ import annotations
@@ -120,6 +124,11 @@ def _row(branch: int, cap: float, gait: Gait) -> dict:
         "message": gait.polish.get("message", "ok"),
         "impact_state": gait.impact_state.tolist(),
         "theta": gait.theta.tolist(),
+        **(
+            {"passive": {n: getattr(gait.leg.passive, n) for n in gait.options.free_passive}}
+            if gait.options.free_passive
+            else {}
+        ),
     }
 
 

@@ -13,7 +13,7 @@ Action bounds are kept by projecting steps onto the box.
 
 Co-design: with ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields), those
 parameters join the unknowns (their AD sensitivities come from the same forward pass), bounded by
-:data:`sebic.optim.collocation.PASSIVE_BOUNDS`; each step moves them too, then the polish returns
+:data:`sebic.optim.design_variables.PASSIVE_BOUNDS`; each step moves them too, then the polish returns
 ``(s, theta)`` to the fixed-point family of the leg with the new springs and dampers.
 """
 
@@ -28,7 +28,7 @@ import numpy as np
 from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.model.sensitivity import METRIC_NAMES
-from sebic.optim.collocation import PASSIVE_BOUNDS, PASSIVE_NAMES
+from sebic.optim.design_variables import PASSIVE_NAMES, passive_scale, with_passive
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 
 _ROW = {name: i for i, name in enumerate(METRIC_NAMES)}
@@ -67,10 +67,6 @@ def _effort_gradient(fp: FixedPointResult, dp: np.ndarray | None) -> np.ndarray:
     return rows["int_actuation"] / abs(length) - r.int_actuation * np.sign(length) * rows["stride_length"] / length**2
 
 
-def _passive_scale(name: str, value: float) -> float:
-    return 0.1 if name.startswith("rest") else max(abs(value), 1.0)
-
-
 def optimise_on_simulator(
     leg: Leg,
     impact_state: np.ndarray,
@@ -107,7 +103,7 @@ def optimise_on_simulator(
     for it in range(1, max_iter + 1):  # noqa: B007
         p_now = leg.passive.vector()[idx]
         scale = np.concatenate(
-            [variable_scales(leg, fp.theta), [_passive_scale(n, v) for n, v in zip(free_passive, p_now, strict=True)]]
+            [variable_scales(leg, fp.theta), [passive_scale(n, v) for n, v in zip(free_passive, p_now, strict=True)]]
         )
         j = fp.jacobian
         dpm = None
@@ -140,8 +136,7 @@ def optimise_on_simulator(
         for trial_step in step * 0.5 ** np.arange(6):
             x = (z + trial_step * d) * scale
             th = b.clip(x[6:12])
-            changes = {n: float(np.clip(v, *PASSIVE_BOUNDS[n])) for n, v in zip(free_passive, x[12:], strict=True)}
-            trial_leg = leg.with_(passive=dataclasses.replace(leg.passive, **changes)) if changes else leg
+            trial_leg = with_passive(leg, free_passive, x[12:])
             cand = polish_fixed_point(trial_leg, x[:6], th, v_ref=v_ref)
             if cand.ok and cand.stride.effort < fp.stride.effort and cand.stride.int_hip_surface == 0.0:
                 accepted = True

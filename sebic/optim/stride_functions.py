@@ -15,13 +15,21 @@ It is continuous where the slip moves below the floor (the demand at the floor c
 to ``mu_stick``) and gives a search that must remove the slip its gradient. (While the foot slides
 the demand is ``mu_slide`` exactly, whatever the gait does.) A stride that is not ok
 gives NaN rows. The last point's values are cached.
+
+Co-design: with ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields) the point
+is ``[s, theta, p] / scale`` (12 + m,), ``p`` those parameters inside
+:data:`~sebic.optim.design_variables.PASSIVE_BOUNDS`, and the Jacobian has 12 + m columns (13 + m
+strides per call, each with its own design).
 """
 
 from __future__ import annotations
 
+import dataclasses
+
 import numpy as np
 
-from sebic.model import Leg
+from sebic.model import Leg, PassiveParams
+from sebic.optim.design_variables import PASSIVE_BOUNDS, check_free_passive
 
 #: Row names of :meth:`StrideFunctions.values`.
 ROWS: tuple[str, ...] = (
@@ -40,25 +48,37 @@ FD_STEP = 1e-6
 
 
 class StrideFunctions:
-    """Values and forward-difference Jacobians of :data:`ROWS` for ``leg`` at scaled points (``scale`` (12,))."""
+    """Values and forward-difference Jacobians of :data:`ROWS` for ``leg`` at scaled points
+    (``scale`` (12 + m,), ``m = len(free_passive)``)."""
 
-    def __init__(self, leg: Leg, scale: np.ndarray) -> None:
+    def __init__(self, leg: Leg, scale: np.ndarray, free_passive: tuple[str, ...] = ()) -> None:
+        self.free_passive = check_free_passive("StrideFunctions", free_passive)
         self.leg, self.scale = leg, np.asarray(scale, dtype=float)
+        if self.scale.shape != (12 + len(self.free_passive),):
+            raise ValueError(f"StrideFunctions: scale must have shape ({12 + len(self.free_passive)},)")
         b = leg.actuation.bounds
-        #: Scaled box of the unknowns: free impact state, the action inside the bounds.
-        self.lo = np.concatenate([np.full(6, -np.inf), b.low]) / self.scale
-        self.hi = np.concatenate([np.full(6, np.inf), b.high]) / self.scale
+        p_lo, p_hi = (np.array([PASSIVE_BOUNDS[n][i] for n in self.free_passive]) for i in (0, 1))
+        #: Scaled box of the unknowns: free impact state, the action and the design inside their bounds.
+        self.lo = np.concatenate([np.full(6, -np.inf), b.low, p_lo]) / self.scale
+        self.hi = np.concatenate([np.full(6, np.inf), b.high, p_hi]) / self.scale
         self._key: bytes | None = None
         self._val: tuple[np.ndarray, np.ndarray] | None = None
 
+    def designs(self, Z: np.ndarray) -> list[PassiveParams] | None:
+        """The passive design of each unscaled point of ``Z`` (n, 12 + m); None without co-design."""
+        if not self.free_passive:
+            return None
+        return [dataclasses.replace(self.leg.passive, **dict(zip(self.free_passive, z[12:], strict=True))) for z in Z]
+
     def _rows(self, X: np.ndarray) -> np.ndarray:
-        """:data:`ROWS` (n, 13) of the strides from the scaled points ``X`` (n, 12), in one call."""
+        """:data:`ROWS` (n, 13) of the strides from the scaled points ``X`` (n, 12 + m), in one call."""
         Z = X * self.scale
         F = np.full((len(Z), len(ROWS)), np.nan)
         bw = self.leg.body_weight
         floor = self.leg.settings.grf_floor * bw
         mu_stick = self.leg.ground.mu_stick
-        for i, (z, r) in enumerate(zip(Z, self.leg.strides(Z[:, :6], Z[:, 6:]), strict=True)):
+        results = self.leg.strides(Z[:, :6], Z[:, 6:12], passive=self.designs(Z))
+        for i, (z, r) in enumerate(zip(Z, results, strict=True)):
             if r.ok:
                 extra = [
                     r.mean_velocity,
@@ -73,13 +93,13 @@ class StrideFunctions:
         return F
 
     def value(self, x: np.ndarray) -> np.ndarray:
-        """``f`` (13,) at ``x`` (12,) alone: one stride (a trial point that may be rejected)."""
+        """``f`` (13,) at ``x`` (12 + m,) alone: one stride (a trial point that may be rejected)."""
         if self._key == x.tobytes():
             return self._val[0]
         return self._rows(x[None, :])[0]
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        """``(f (13,), df/dx (13, 12))`` at ``x`` (12,)."""
+        """``(f (13,), df/dx (13, 12 + m))`` at ``x`` (12 + m,)."""
         if self._key == x.tobytes():
             return self._val
         sign = np.where(x + FD_STEP <= self.hi, 1.0, -1.0)

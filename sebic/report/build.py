@@ -181,7 +181,12 @@ def build_report(
         ("baseline", lambda: add_baseline_section(doc, {n: a.gait for n, a in arts().items()})),
         ("survey", lambda: add_survey_section(doc)),
         ("passive", lambda: add_passive_section(doc)),
-        ("frontier", lambda: add_frontier_section(doc, {n: (a.frontier, a.gait) for n, a in arts().items()})),
+        (
+            "frontier",
+            lambda: add_frontier_section(
+                doc, {n: (a.frontier, a.gait, a.frontier_codesign) for n, a in arts().items()}
+            ),
+        ),
         ("rl", lambda: _rl_steps(doc, state)),
         (
             "seeds",

@@ -1,6 +1,8 @@
 """The gait frontier in the report: least E_t against the ground's own peak vertical force, per branch,
 its Pareto front, the default and the lowest-peak gait, read from ``sebic/data/frontier_PROFILE.json``
-(:class:`~sebic.optim.frontier.GaitFrontier`; ``sebic frontier`` writes it)."""
+(:class:`~sebic.optim.frontier.GaitFrontier`; ``sebic frontier`` writes it), and the frontier with the
+springs and dampers co-designed at every cap (``frontier_PROFILE_codesign.json``, ``sebic frontier
+--codesign``) beside it."""
 
 from __future__ import annotations
 
@@ -22,9 +24,12 @@ def default_point(gait: Gait) -> tuple[float, float]:
     return r.peak_ground_force / gait.leg.body_weight, r.effort
 
 
-def frontier_figure(frontier: GaitFrontier, default: Gait, profile: str) -> Figure:
+def frontier_figure(
+    frontier: GaitFrontier, default: Gait, profile: str, codesign: GaitFrontier | None = None
+) -> Figure:
     """E_t (N s/m) against the peak ground force (BW): each branch's solved rows (line, by cap), the
-    Pareto front (black), the default gait (star) and the lowest-peak gait (circle)."""
+    Pareto front (black), the default gait (star), the lowest-peak gait (circle) and, if given, the
+    co-designed frontier's Pareto front (dashed)."""
     fig = Figure(figsize=(6.8, 4.4), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
@@ -48,6 +53,16 @@ def frontier_figure(frontier: GaitFrontier, default: Gait, profile: str) -> Figu
             lw=2.2,
             alpha=0.5,
             label="Pareto front",
+        )
+    if codesign is not None and codesign.pareto():
+        rows = codesign.pareto()
+        ax.plot(
+            [r["peak_ground_bw"] for r in rows],
+            [r["effort"] for r in rows],
+            "s--",
+            ms=4,
+            color="C4",
+            label="springs and dampers co-designed",
         )
     peak, effort = default_point(default)
     ax.plot([peak], [effort], "*", ms=14, color="C3", label="default gait")
@@ -84,9 +99,72 @@ def front_table(frontier: GaitFrontier) -> str:
     return "\n".join(lines)
 
 
-def add_frontier_section(doc: Document, studies: Mapping[str, tuple[GaitFrontier | None, Gait]]) -> dict[str, float]:
-    """The frontier section: per profile (``studies``: its frontier, None if not shipped, and its default
-    gait) the figure, the front's table, the lowest peak and what stopped the walk down."""
+#: Passive parameters of a co-designed row, with their units, in table order.
+DESIGN_COLUMNS = (
+    ("k_hip", "N m/rad"),
+    ("k_knee", "N m/rad"),
+    ("b_hip", "N m s/rad"),
+    ("b_knee", "N m s/rad"),
+    ("rest_hip", "rad"),
+    ("rest_knee", "rad"),
+)
+
+
+def codesign_table(frontier: GaitFrontier, fixed: Gait) -> str:
+    """Markdown: the co-designed frontier's Pareto front with each row's springs and dampers, after a row
+    of the fixed design (``fixed``'s leg)."""
+    names = [n for n, _ in DESIGN_COLUMNS if any(n in r.get("passive", {}) for r in frontier.ok_rows())]
+    units = dict(DESIGN_COLUMNS)
+    head = " | ".join(f"{n} ({units[n]})" for n in names)
+    lines = [
+        "| cap (BW) | peak ground force (BW) | E_t (N s/m) | stance % | ground friction | max abs multiplier | "
+        + head
+        + " |",
+        "|---" * (6 + len(names)) + "|",
+        "| fixed design | | | | | | " + " | ".join(f"{getattr(fixed.leg.passive, n):.3g}" for n in names) + " |",
+    ]
+    for r in frontier.pareto():
+        design = r.get("passive", {})
+        lines.append(
+            f"| {_f(float(r['max_peak_bw']), '.1f')} | {r['peak_ground_bw']:.2f} | {r['effort']:.2f} | "
+            f"{100 * r['stance_fraction']:.1f} | {r['ground_friction']:.3f} | {r['max_multiplier']:.3f} | "
+            + " | ".join(_f(design.get(n), ".3g") for n in names)
+            + " |"
+        )
+    return "\n".join(lines)
+
+
+def _codesign_text(codesign: GaitFrontier, frontier: GaitFrontier) -> str:
+    low, fixed_low = codesign.lowest(), frontier.lowest()
+    text = (
+        "\n\n**Co-designed springs and dampers** (`sebic frontier --codesign ...`, shipped as "
+        "`sebic/data/frontier_PROFILE_codesign.json`): the same walk with the hip and knee springs' stiffnesses "
+        "and rest angles and both dampers as unknowns at every cap, inside the co-design bounds; "
+        f"{len(codesign.ok_rows())} of {len(codesign.rows)} caps solved ({codesign.wall_time:.0f} s)."
+    )
+    if low is not None:
+        text += (
+            f" Its lowest peak: **{low['peak_ground_bw']:.2f} BW** at E_t {low['effort']:.2f} N s/m (stance "
+            f"{100 * low['stance_fraction']:.1f} %, touchdown foot v_y {low['touchdown_foot_vy']:.3f} m/s)"
+        )
+        if fixed_low is not None:
+            text += (
+                f", against {fixed_low['peak_ground_bw']:.2f} BW at E_t {fixed_low['effort']:.2f} with the fixed design"
+            )
+        text += "."
+    for b in sorted({int(r["branch"]) for r in codesign.rows}):
+        fail = codesign.first_failure(b)
+        if fail is not None:
+            text += f" Its walk stops at the cap {fail['max_peak_bw']:.2f} BW: {fail['message']}."
+    return text
+
+
+def add_frontier_section(
+    doc: Document, studies: Mapping[str, tuple[GaitFrontier | None, Gait, GaitFrontier | None]]
+) -> dict[str, float]:
+    """The frontier section: per profile (``studies``: its frontier, None if not shipped, its default
+    gait and its co-designed frontier, None if not shipped) the figure, the front's table, the lowest
+    peak and what stopped the walk down, then the co-designed frontier's front with its designs."""
     t = time.perf_counter()
     doc.add(
         "## The gait frontier: how gently can the leg land?\n\n"
@@ -96,11 +174,11 @@ def add_frontier_section(doc: Document, studies: Mapping[str, tuple[GaitFrontier
         "limit of the profile kept."
         + "".join(
             f" Not shipped for the {p} profile (`sebic/data/frontier_{p}.json`)."
-            for p, (f, _) in studies.items()
+            for p, (f, _, _) in studies.items()
             if f is None
         )
     )
-    for profile, (frontier, gait) in studies.items():
+    for profile, (frontier, gait, codesign) in studies.items():
         if frontier is None:
             continue
         low = frontier.lowest()
@@ -125,13 +203,14 @@ def add_frontier_section(doc: Document, studies: Mapping[str, tuple[GaitFrontier
             text
             + "\n\nThe Pareto front (no other solved gait has both a lower peak and a lower E_t):\n\n"
             + front_table(frontier)
+            + ("" if codesign is None else _codesign_text(codesign, frontier) + "\n\n" + codesign_table(codesign, gait))
         )
         doc.figure(
-            frontier_figure(frontier, gait, profile),
+            frontier_figure(frontier, gait, profile, codesign),
             f"frontier_{profile}",
             f"Gait frontier, {profile} profile: E_t against the peak ground force (ground only, BW).",
         )
     return {"frontier section": time.perf_counter() - t}
 
 
-__all__ = ["add_frontier_section", "front_table", "frontier_figure"]
+__all__ = ["add_frontier_section", "codesign_table", "front_table", "frontier_figure"]

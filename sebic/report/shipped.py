@@ -32,6 +32,7 @@ FIT_DT = 2.0e-4
 STUDY_FILES = {
     "speed family": "speed_family_{profile}.json",
     "frontier": "frontier_{profile}.json",
+    "co-designed frontier": "frontier_{profile}_codesign.json",
     "robustness": "robustness_{profile}.json",
     "basins": "basins_{profile}.json",
     "seeds": "seeds_{profile}.json",
@@ -75,8 +76,10 @@ def load_family(profile: str) -> SpeedFamily | None:
     return None if data is None else SpeedFamily.from_dict(data)
 
 
-def load_frontier(profile: str) -> GaitFrontier | None:
-    data = _read(study_file("frontier", profile))
+def load_frontier(profile: str, study: str = "frontier") -> GaitFrontier | None:
+    """The shipped ``study`` (``"frontier"`` or ``"co-designed frontier"``) of ``profile``; ``ValueError``
+    if it belongs to another profile."""
+    data = _read_for(study_file(study, profile), profile)
     return None if data is None else GaitFrontier.from_dict(data)
 
 
@@ -129,6 +132,7 @@ class ProfileArtefacts:
     evaluations: dict[str, PolicyEvaluation] = field(default_factory=dict)
     family: SpeedFamily | None = None
     frontier: GaitFrontier | None = None
+    frontier_codesign: GaitFrontier | None = None
     robustness: RobustnessResults | None = None
     basins: BasinResults | None = None
     seeds: dict[str, Any] | None = None
@@ -173,6 +177,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         evaluations,
         family=load_family(name),
         frontier=load_frontier(name),
+        frontier_codesign=load_frontier(name, "co-designed frontier"),
         robustness=load_robustness(name),
         basins=load_basins(name),
         seeds=load_seeds(name),

@@ -155,6 +155,19 @@ def test_same_input_same_result_and_batch_equals_single(leg):
         assert batch[i].stride_time == pytest.approx(one.stride_time, abs=1e-12)
 
 
+def test_a_design_per_stride_equals_the_leg_of_that_design(leg):
+    designs = [PassiveParams(k_knee=30.0, b_knee=0.0), PassiveParams(), PassiveParams(rest_hip=-1.4, k_hip=150.0)]
+    batch = leg.strides(np.repeat(S0[None], 3, axis=0), THETA, passive=designs)
+    for design, r in zip(designs, batch, strict=True):
+        own = leg.with_(passive=design).stride(S0, THETA)
+        assert r.status == own.status == Status.OK
+        np.testing.assert_allclose(r.impact_state, own.impact_state, rtol=0, atol=1e-12)
+        assert r.effort == pytest.approx(own.effort, abs=1e-12)
+    assert abs(batch[0].stride_time - batch[1].stride_time) > 1e-3  # the design reaches the dynamics
+    with pytest.raises(ValueError, match="passive must be 3 PassiveParams"):
+        leg.strides(np.repeat(S0[None], 3, axis=0), THETA, passive=designs[:2])
+
+
 def test_no_actuation_means_no_liftoff():
     leg = Leg(settings=SimulationSettings(t_stance_max=0.4))
     r = leg.stride(S0, NO_ACTION)

@@ -50,7 +50,7 @@ def test_frontier_section_states_the_front_the_lowest_peak_and_what_stopped_it(t
     frontier = GaitFrontier("realisable", 1.5, rows, 12.0)
     gait = profiles.load("realisable").baseline_gait()
     doc = Document(tmp_path, "t")
-    add_frontier_section(doc, {"paper": (None, gait), "realisable": (frontier, gait)})
+    add_frontier_section(doc, {"paper": (None, gait, None), "realisable": (frontier, gait, None)})
     md = doc.markdown()
     assert "Not shipped for the paper profile" in md and "### paper profile" not in md
     assert "The lowest peak reached: **18.00 BW** (branch 1, E_t 26.00 N s/m" in md
@@ -59,6 +59,27 @@ def test_frontier_section_states_the_front_the_lowest_peak_and_what_stopped_it(t
     front = [ln for ln in md.splitlines() if ln.startswith(("| 0 |", "| 1 |"))]
     assert [ln.split(" | ")[2] for ln in front] == ["18.00", "20.00", "22.00"]  # the Pareto front, by peak
     assert set(doc.figures) == {"frontier_realisable"}
+
+
+def test_codesigned_frontier_shows_each_design_beside_the_fixed_one(tmp_path: Path) -> None:
+    fixed = GaitFrontier("realisable", 1.5, (row(0, 9.0, 9.0, 48.5),), 10.0)
+    designs = [{"k_knee": 22.0, "b_knee": 0.0}, {"k_knee": 20.0, "b_knee": 0.0}]
+    rows = (
+        {**row(0, 8.0, 8.0, 8.4), "passive": designs[0]},
+        {**row(0, 6.0, 6.0, 9.1), "passive": designs[1]},
+        row(0, 4.0, None, message="stance fraction 0.2990 outside [0.3, 0.6]"),
+    )
+    codesign = GaitFrontier("realisable", 1.5, rows, 30.0)
+    gait = profiles.load("realisable").baseline_gait()
+    doc = Document(tmp_path, "t")
+    add_frontier_section(doc, {"realisable": (fixed, gait, codesign)})
+    md = doc.markdown()
+    assert "Its lowest peak: **6.00 BW** at E_t 9.10 N s/m" in md
+    assert "against 9.00 BW at E_t 48.50 with the fixed design" in md
+    assert "Its walk stops at the cap 4.00 BW: stance fraction 0.2990 outside [0.3, 0.6]." in md
+    table = [ln for ln in md.splitlines() if ln.startswith("| 6.0 |") or ln.startswith("| fixed design |")]
+    assert table[0].endswith(f"| {gait.leg.passive.k_knee:.3g} | {gait.leg.passive.b_knee:.3g} |")
+    assert table[1].endswith("| 20 | 0 |")  # only the parameters that moved, in their units' order
 
 
 def case(name: str, vanishing: bool, survived: bool, recovery: int | None) -> SimpleNamespace:

@@ -1,0 +1,58 @@
+"""Passive parameters as design variables (co-design): their names, default bounds and scales.
+
+A co-design search moves some :class:`~sebic.model.PassiveParams` fields (``free_passive``) with
+the gait. Every method keeps them in :data:`PASSIVE_BOUNDS` and steps them in the scaled units of
+:func:`passive_scale`; :func:`with_passive` gives the leg with a new design.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+from collections.abc import Sequence
+
+import numpy as np
+
+from sebic.model import Leg
+from sebic.model import validation as check
+from sebic.model.passive import PASSIVE_FIELDS
+
+#: Names of the passive parameters a search may free, in the packed vector's order.
+PASSIVE_NAMES: tuple[str, ...] = PASSIVE_FIELDS
+
+#: Default bounds of each free passive parameter: N m/rad, N m s/rad, rad, rad^-2.
+PASSIVE_BOUNDS: dict[str, tuple[float, float]] = {
+    "k_hip": (10.0, 400.0),
+    "k_knee": (5.0, 300.0),
+    "b_hip": (0.0, 20.0),
+    "b_knee": (0.0, 20.0),
+    "rest_hip": (-np.pi / 2 - 0.8, -np.pi / 2 + 0.8),
+    "rest_knee": (-1.5, 0.3),
+    "cubic_hip": (0.0, 20.0),
+    "cubic_knee": (0.0, 20.0),
+}
+
+
+def check_free_passive(owner: str, names: Sequence[str]) -> tuple[str, ...]:
+    """``names`` as a tuple, each a :data:`PASSIVE_NAMES` entry and none repeated (``ValueError`` naming ``owner``)."""
+    names = tuple(names)
+    for name in names:
+        check.choice(owner, "free_passive", name, PASSIVE_NAMES)
+    if len(set(names)) != len(names):
+        raise ValueError(f"{owner}.free_passive repeats a name: {names}")
+    return names
+
+
+def passive_scale(name: str, value: float) -> float:
+    """The scaled unit of passive parameter ``name`` at ``value``: 0.1 rad (rest angles), else ``max(|value|, 1)``."""
+    return 0.1 if name.startswith("rest") else max(abs(value), 1.0)
+
+
+def passive_values(leg: Leg, names: Sequence[str]) -> np.ndarray:
+    """The leg's current values of the passive parameters ``names``, shape (len(names),)."""
+    return np.array([getattr(leg.passive, n) for n in names], dtype=float)
+
+
+def with_passive(leg: Leg, names: Sequence[str], values: Sequence[float]) -> Leg:
+    """``leg`` with the passive parameters ``names`` set to ``values``, each clipped to its bounds."""
+    changes = {n: float(np.clip(v, *PASSIVE_BOUNDS[n])) for n, v in zip(names, values, strict=True)}
+    return leg.with_(passive=dataclasses.replace(leg.passive, **changes)) if changes else leg
