@@ -314,6 +314,7 @@ def frontier(
         ),
     ] = "",
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("frontier.json"),
+    jobs: Annotated[int, typer.Option("--jobs", help="Local processes: the branches run at once.")] = 1,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
     """The impact-aware frontier: least E_t under each cap on the ground's peak vertical force.
@@ -328,6 +329,7 @@ def frontier(
     from sebic.optim.frontier import gait_frontier
 
     values = _grid(caps, "--caps", "BW")
+    n_jobs, _ = check_jobs_option(jobs)
     if max_iter < 1:
         raise InputError(f"--max-iter must be a positive integer, got {max_iter}")
     prof = load_profile(profile)
@@ -357,7 +359,7 @@ def frontier(
         else:
             typer.echo(f"note: no gait from the survey's start ({found.message}); that branch is left out")
     with reading("--start"):
-        result = gait_frontier(gaits, values, options=options, progress=not quiet)
+        result = gait_frontier(gaits, values, options=options, progress=not quiet, n_jobs=n_jobs)
     with writing(out):
         out.parent.mkdir(parents=True, exist_ok=True)
         atomic_write(out, json.dumps(result.to_dict(), indent=1) + "\n")

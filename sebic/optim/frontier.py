@@ -29,6 +29,7 @@ import numpy as np
 from sebic.model import validation as check
 from sebic.optim.baseline import BaselineOptions, Gait
 from sebic.optim.continuation import continue_gaits
+from sebic.parallel import check_jobs, parallel_map
 
 #: Columns of :attr:`GaitFrontier.rows`, in order (besides ``impact_state`` and ``theta``).
 COLUMNS = (
@@ -132,6 +133,24 @@ def _row(branch: int, cap: float, gait: Gait) -> dict:
     }
 
 
+def _branch(
+    branch: int, start: Gait, values: list[float], options: BaselineOptions, min_step: float, progress: bool
+) -> list[dict]:
+    """The rows of one branch of :func:`gait_frontier`: ``start`` walked down ``values``, in their order."""
+    top = _row(branch, math.inf, start)["peak_ground_bw"]
+
+    def report(cap: float, gait: Gait) -> None:
+        if progress:
+            state = f"ok, E_t {gait.metrics['effort']:.2f}" if gait.ok else gait.message
+            print(f"[frontier {branch}] peak <= {cap:.2f} BW: {state}", flush=True)
+
+    below = [c for c in values if c < top]
+    gaits = continue_gaits(
+        start, "max_peak_bw", below, start_value=top, options=options, min_step=min_step, report=report
+    )
+    return [_row(branch, c, gaits.get(c, start)) for c in values]
+
+
 def gait_frontier(
     starts: Gait | Sequence[Gait],
     caps: Sequence[float],
@@ -139,13 +158,15 @@ def gait_frontier(
     options: BaselineOptions | None = None,
     min_step: float = 0.05,
     progress: bool = False,
+    n_jobs: int = 1,
 ) -> GaitFrontier:
     """The minimum-``E_t`` gait of the leg under each cap in ``caps`` (BW) on the peak ground force,
     walked down from each start gait (one *branch* per start: local optima of different basins).
 
-    ``options`` (default: the first start's options, the profile's gait limits) set the speed and
-    the other constraints; ``max_peak_bw`` is replaced per cap. Rows come by branch, then in the
-    order of ``caps``; :meth:`GaitFrontier.pareto` merges the branches.
+    ``options`` (default: the first start's options) set the speed and the other constraints;
+    ``max_peak_bw`` is replaced per cap. Rows come by branch, then in the order of ``caps``;
+    :meth:`GaitFrontier.pareto` merges the branches. ``n_jobs``: local processes, one branch each
+    (:func:`sebic.parallel.parallel_map`; the same rows for any value).
     """
     starts = [starts] if isinstance(starts, Gait) else list(starts)
     if not starts or not all(isinstance(g, Gait) and g.ok for g in starts):
@@ -155,22 +176,11 @@ def gait_frontier(
     values = [check.positive("gait_frontier", "caps", c) for c in caps]
     if not values:
         raise ValueError("gait_frontier: no caps given")
+    n_jobs, _ = check_jobs(n_jobs, owner="gait_frontier.n_jobs")
     options = options or starts[0].options
     if options.method != "simulator":
         raise ValueError(f"gait_frontier needs the simulator method (force caps), got method={options.method!r}")
     t0 = time.perf_counter()
-    rows: list[dict] = []
-    for branch, start in enumerate(starts):
-        top = _row(branch, math.inf, start)["peak_ground_bw"]
-
-        def report(cap: float, gait: Gait, branch: int = branch) -> None:
-            if progress:
-                state = f"ok, E_t {gait.metrics['effort']:.2f}" if gait.ok else gait.message
-                print(f"[frontier {branch}] peak <= {cap:.2f} BW: {state}", flush=True)
-
-        below = [c for c in values if c < top]
-        gaits = continue_gaits(
-            start, "max_peak_bw", below, start_value=top, options=options, min_step=min_step, report=report
-        )
-        rows += [_row(branch, c, gaits.get(c, start)) for c in values]
+    tasks = [(branch, start, values, options, min_step, progress) for branch, start in enumerate(starts)]
+    rows = [row for branch in parallel_map(_branch, tasks, n_jobs=min(n_jobs, len(tasks))) for row in branch]
     return GaitFrontier(starts[0].profile, float(options.v_ref), tuple(rows), time.perf_counter() - t0)
