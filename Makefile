@@ -51,6 +51,8 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 	$(VENV)/bin/sebic family --profile paper --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_paper.json --quiet
 	$(VENV)/bin/sebic family --profile realisable --speeds 0.5:2.5:0.1 --peak-caps 16,12 --out sebic/data/speed_family_realisable.json --quiet
 	$(VENV)/bin/sebic frontier --profile realisable --caps 7:24:0.5 --out sebic/data/frontier_realisable.json --quiet
+	$(VENV)/bin/sebic frontier --profile realisable --codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee \
+		--caps 3,4,5,6,7,8,9,10,12,16,20 --jobs 2 --out sebic/data/frontier_realisable_codesign.json --quiet
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json

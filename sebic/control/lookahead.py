@@ -97,8 +97,11 @@ class StrideLookahead:
         scales = action_scales(bounds, theta_star)
         Q, self.R = default_weights(bounds, theta_star)
         K, self.P = lqr_solution(jac.A, jac.B, Q, self.R, scales)
-        #: The LQR stride feedback it is within ``trigger`` and falls back to.
-        self.lqr = StrideFeedback(s_star, theta_star, K, bounds)
+        #: The LQR stride feedback it is within ``trigger`` and falls back to: the gait's own gain when
+        #: it has one (the same weights; re-solved on another machine it may differ in the last bits).
+        self.lqr = (
+            self.gait.controller() if self.gait.lqr_gain is not None else StrideFeedback(s_star, theta_star, K, bounds)
+        )
         cfg = self.config
         rng = np.random.default_rng(cfg.seed)
         self._offsets = rng.standard_normal((cfg.samples, 6)) * cfg.spread * scales

@@ -12,6 +12,7 @@ import pytest
 
 import sebic.optim.continuation as continuation
 from sebic import profiles
+from sebic.optim.design_variables import PASSIVE_BOUNDS
 from sebic.optim.frontier import COLUMNS, GaitFrontier, gait_frontier, touchdown_foot_vy
 
 
@@ -106,3 +107,28 @@ def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> No
     # the touchdown spike grows with the foot's landing speed along the front
     vy = [r["touchdown_foot_vy"] for r in front.pareto()]
     assert all(a >= b - 1e-6 for a, b in zip(vy, vy[1:], strict=False))  # the two branches meet at the top
+
+
+def test_the_shipped_codesigned_frontier_is_made_of_fixed_points_of_their_own_designs() -> None:
+    """sebic/data/frontier_realisable_codesign.json (``make baseline``): each solved row, re-simulated on
+    the realisable leg with the row's springs and dampers, is a fixed point at 1.5 m/s inside every limit
+    and its cap, with a design inside the co-design bounds; the fixed design's leg does not hold it."""
+    data = json.loads(files("sebic.data").joinpath("frontier_realisable_codesign.json").read_text())
+    front = GaitFrontier.from_dict(data)
+    prof = profiles.load("realisable")
+    c = prof.gait.constraints()
+    assert front.profile == "realisable" and len(front.ok_rows()) >= 10
+    for row in front.ok_rows():
+        assert set(row["passive"]) == {"k_hip", "k_knee", "b_hip", "b_knee", "rest_hip", "rest_knee"}
+        for name, value in row["passive"].items():
+            lo, hi = PASSIVE_BOUNDS[name]
+            assert lo <= value <= hi
+        leg = prof.leg.with_(passive=dataclasses.replace(prof.leg.passive, **row["passive"]))
+        s, th = np.array(row["impact_state"]), np.array(row["theta"])
+        r = leg.stride(s, th)
+        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-6
+        assert r.mean_velocity == pytest.approx(1.5, rel=1e-4)
+        assert r.effort == pytest.approx(row["effort"], rel=1e-6)
+        assert not c.violations(leg, s, th)
+        assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6
+        assert np.max(np.abs(prof.leg.stride(s, th).impact_state - s)) > 1e-4  # the design is part of the gait
