@@ -69,7 +69,14 @@ def frontier_figure(
     low = frontier.lowest()
     if low is not None:
         ax.plot(
-            [low["peak_ground_bw"]], [low["effort"]], "o", ms=11, mfc="none", mew=2, color="C2", label="lowest peak"
+            [low["peak_ground_bw"]],
+            [low["effort"]],
+            "o",
+            ms=11,
+            mfc="none",
+            mew=2,
+            color="C2",
+            label="lowest peak" + ("" if codesign is None else ", fixed design"),
         )
     ax.set_xlabel("peak vertical ground force (ground only) [BW]")
     ax.set_ylabel("E_t [N s/m]")
@@ -155,7 +162,7 @@ def _codesign_text(codesign: GaitFrontier, frontier: GaitFrontier) -> str:
     for b in sorted({int(r["branch"]) for r in codesign.rows}):
         fail = codesign.first_failure(b)
         if fail is not None:
-            text += f" Its walk stops at the cap {fail['max_peak_bw']:.2f} BW: {fail['message']}."
+            text += f" Its branch {b} stops at the cap {fail['max_peak_bw']:.2f} BW: {fail['message']}."
     return text
 
 

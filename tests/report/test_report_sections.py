@@ -76,7 +76,7 @@ def test_codesigned_frontier_shows_each_design_beside_the_fixed_one(tmp_path: Pa
     md = doc.markdown()
     assert "Its lowest peak: **6.00 BW** at E_t 9.10 N s/m" in md
     assert "against 9.00 BW at E_t 48.50 with the fixed design" in md
-    assert "Its walk stops at the cap 4.00 BW: stance fraction 0.2990 outside [0.3, 0.6]." in md
+    assert "Its branch 0 stops at the cap 4.00 BW: stance fraction 0.2990 outside [0.3, 0.6]." in md
     table = [ln for ln in md.splitlines() if ln.startswith("| 6.0 |") or ln.startswith("| fixed design |")]
     assert table[0].endswith(f"| {gait.leg.passive.k_knee:.3g} | {gait.leg.passive.b_knee:.3g} |")
     assert table[1].endswith("| 20 | 0 |")  # only the parameters that moved, in their units' order
