@@ -81,6 +81,17 @@ def _shipped() -> GaitFrontier:
     return GaitFrontier.from_dict(json.loads(files("sebic.data").joinpath("frontier_realisable.json").read_text()))
 
 
+def _assert_gait_of(leg: object, row: dict, c: object) -> None:
+    """The row, re-simulated on ``leg``: a fixed point at 1.5 m/s with its E_t, inside ``c`` and its cap."""
+    s, th = np.array(row["impact_state"]), np.array(row["theta"])
+    r = leg.stride(s, th)
+    assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-6
+    assert r.mean_velocity == pytest.approx(1.5, rel=1e-4)
+    assert r.effort == pytest.approx(row["effort"], rel=1e-6)
+    assert not c.violations(leg, s, th)
+    assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6 or math.isinf(row["max_peak_bw"])
+
+
 def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> None:
     """sebic/data/frontier_realisable.json (``make baseline``): every solved row re-simulated is a
     fixed point at 1.5 m/s meeting the realisable limits by the ground-only metrics and its cap."""
@@ -89,13 +100,7 @@ def test_the_shipped_frontier_is_made_of_fixed_points_within_the_profile() -> No
     leg, c = prof.leg, prof.gait.constraints()
     assert front.profile == "realisable" and len(front.pareto()) >= 10
     for row in front.ok_rows():
-        s, th = np.array(row["impact_state"]), np.array(row["theta"])
-        r = leg.stride(s, th)
-        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-6
-        assert r.mean_velocity == pytest.approx(1.5, rel=1e-4)
-        assert r.effort == pytest.approx(row["effort"], rel=1e-6)
-        assert not c.violations(leg, s, th)
-        assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6 or math.isinf(row["max_peak_bw"])
+        _assert_gait_of(leg, row, c)
     efforts = [r["effort"] for r in front.pareto()]
     assert efforts == sorted(efforts, reverse=True)  # a lower peak costs effort
     # the default gait is the front's least-effort end (re-solved from the survey's branch, within
@@ -123,12 +128,6 @@ def test_the_shipped_codesigned_frontier_is_made_of_fixed_points_of_their_own_de
         for name, value in row["passive"].items():
             lo, hi = PASSIVE_BOUNDS[name]
             assert lo <= value <= hi
-        leg = prof.leg.with_(passive=dataclasses.replace(prof.leg.passive, **row["passive"]))
+        _assert_gait_of(prof.leg.with_(passive=dataclasses.replace(prof.leg.passive, **row["passive"])), row, c)
         s, th = np.array(row["impact_state"]), np.array(row["theta"])
-        r = leg.stride(s, th)
-        assert r.ok and np.max(np.abs(r.impact_state - s)) <= 1e-6
-        assert r.mean_velocity == pytest.approx(1.5, rel=1e-4)
-        assert r.effort == pytest.approx(row["effort"], rel=1e-6)
-        assert not c.violations(leg, s, th)
-        assert r.peak_ground_force / leg.body_weight <= row["max_peak_bw"] + 1e-6
         assert np.max(np.abs(prof.leg.stride(s, th).impact_state - s)) > 1e-4  # the design is part of the gait
