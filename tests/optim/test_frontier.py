@@ -131,3 +131,33 @@ def test_the_shipped_codesigned_frontier_is_made_of_fixed_points_of_their_own_de
         _assert_gait_of(prof.leg.with_(passive=dataclasses.replace(prof.leg.passive, **row["passive"])), row, c)
         s, th = np.array(row["impact_state"]), np.array(row["theta"])
         assert np.max(np.abs(prof.leg.stride(s, th).impact_state - s)) > 1e-4  # the design is part of the gait
+
+
+def test_the_codesigned_gaits_barely_hold_under_their_lqr() -> None:
+    """docs/design.md: the default gait's LQR returns from a 0.1-scaled push of the impact state; the
+    co-designed 8 BW gait's falls from one a hundred times smaller, though its linear loop is stable."""
+    from sebic.optim.stride_feedback import StrideFeedback
+
+    prof = profiles.load("realisable")
+    data = json.loads(files("sebic.data").joinpath("frontier_realisable_codesign.json").read_text())
+    row = min(GaitFrontier.from_dict(data).ok_rows(), key=lambda r: r["peak_ground_bw"])
+    leg = prof.leg.with_(passive=dataclasses.replace(prof.leg.passive, **row["passive"]))
+    push = np.array([1.0, 1.0, 5.0, 5.0, 2.0, 2.0])
+
+    def final_distance(leg: object, s: np.ndarray, th: np.ndarray, eps: float) -> float:
+        fb = StrideFeedback.from_lqr(leg, s, th)
+        x = s + eps * push
+        for _ in range(60):
+            r = leg.stride(x, fb.action(x))
+            if not r.ok:
+                return math.inf
+            x = r.impact_state
+        return float(np.max(np.abs(x - s)))
+
+    base = prof.baseline_gait()
+    assert final_distance(base.leg, base.impact_state, base.theta, 0.1) < 1e-9
+    s, th = np.array(row["impact_state"]), np.array(row["theta"])
+    jac = leg.stride_jacobian(s, th)
+    K = StrideFeedback.from_lqr(leg, s, th).K
+    assert np.max(np.abs(np.linalg.eigvals(jac.A + jac.B @ K))) < 1.0
+    assert final_distance(leg, s, th, 1e-3) == math.inf
