@@ -270,8 +270,7 @@ def family(
     if caps:  # the capped branches may also walk down from the survey's optimum, as the frontier does
         from sebic.optim.baseline import default_start, optimise_gait
 
-        # the branch starts from the fixed design's optimum; with --codesign every cap then moves the design
-        found = optimise_gait(prof.leg, prof.gait.options(max_iter=max_iter), guess=default_start(prof.leg))
+        found = optimise_gait(prof.leg, options, guess=default_start(prof.leg))
         if found.ok:
             cap_starts.append(dataclasses.replace(found, profile=prof.name))
     fam = speed_family(
