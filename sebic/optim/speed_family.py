@@ -121,11 +121,9 @@ def speed_family(
     ``options`` (default: ``start.options``) set the method, limits and iterations; their ``v_ref``
     is replaced per speed. ``peak_caps`` (BW) add capped branches (see the module docstring), each
     walked down to its cap from the first of ``cap_starts`` (default: ``start``; ok gaits of the
-    same leg at ``start``'s speed) that reaches it, nearest first: by how far the source's own peak
-    ground force lies above the cap (a source already below it first: only that far needs walking).
-    Rows come in the order of ``speeds``; a speed no branch solves names each branch's reason.
-    ``n_jobs``: local processes for the two directions of each walk
-    (:func:`~sebic.optim.continuation.continue_gaits`; the same result for any value).
+    same leg at ``start``'s speed) that reaches it. Rows come in the order of ``speeds``; a speed no
+    branch solves names each branch's reason. ``n_jobs``: local processes for the two directions of
+    each walk (:func:`~sebic.optim.continuation.continue_gaits`; the same result for any value).
     """
     if not isinstance(start, Gait) or not start.ok:
         raise ValueError("speed_family needs an ok Gait to start from")
@@ -155,7 +153,7 @@ def speed_family(
         capped = dataclasses.replace(options, max_peak_bw=cap)
         label = f", peak <= {cap:g} BW"
         reasons = []
-        for source in sorted(sources, key=lambda g: max(g.metrics.get("peak_ground_bw", math.inf) - cap, 0.0)):
+        for source in sources:
             top = source.metrics.get("peak_ground_bw", math.inf)
             down = continue_gaits(source, "max_peak_bw", [cap], start_value=top, options=capped, min_step=0.05)[cap]
             if down.ok:

@@ -113,20 +113,3 @@ def test_capped_branches_fill_the_speeds_the_uncapped_one_cannot(monkeypatch: py
     assert "peak <= 12 BW: continuation stopped at v_ref = 1.9" in fam.rows[4]["message"]
     with pytest.raises(ValueError, match="peak_caps must be positive"):
         speed_family(gait, [1.5], peak_caps=[0.0])
-
-
-def test_a_cap_walks_down_from_the_source_nearest_above_it_first(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Sources by how far their own peak lies above the cap (the action tells the fake which one)."""
-    gait = load_baseline()
-    high = dataclasses.replace(gait, metrics={**gait.metrics, "peak_ground_bw": 24.0})
-    low = dataclasses.replace(gait, metrics={**gait.metrics, "peak_ground_bw": 15.0}, theta=gait.theta * 1.001)
-    capped_guesses: list[np.ndarray] = []
-
-    def fake(leg: object, options: object, guess: object) -> object:
-        if options.max_peak_bw is not None:
-            capped_guesses.append(guess[1])
-        return dataclasses.replace(gait, options=options)
-
-    monkeypatch.setattr(continuation, "optimise_gait", fake)
-    speed_family(gait, [1.5], peak_caps=[16.0], cap_starts=[high, low])
-    np.testing.assert_array_equal(capped_guesses[0], low.theta)  # 1 BW to walk down, not 8
