@@ -3,9 +3,9 @@
 For the constrained SQP (:mod:`sebic.optim.constrained`), whose inequality rows read
 ``A f(x) + b >= 0`` over the stride functions ``f`` (:mod:`sebic.optim.stride_functions`) at the
 scaled unknowns ``x = [s, theta] / scale`` (12,; 12 + m with m co-designed passive parameters). A
-gait that is optimal at one speed usually stays
-on the same face at a nearby speed: the same rows at their limits, the same actions at their
-bounds. :func:`solve_active_set` keeps that face and walks the speed from the start's to ``v_ref``:
+gait that is optimal at one speed usually stays on the same face at a nearby speed: the same rows
+at their limits, the same actions at their bounds. :func:`solve_active_set` keeps that face and
+walks the speed from the start's to ``v_ref``:
 
 - the rows within :data:`ACTIVE_TOL` of zero and the unknowns at a bound are the active set;
 - at each target speed, damped Gauss-Newton (minimum norm, bounded unknowns held) solves the

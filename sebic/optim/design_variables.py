@@ -12,7 +12,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from sebic.model import Leg
+from sebic.model import Leg, PassiveParams
 from sebic.model import validation as check
 from sebic.model.passive import PASSIVE_FIELDS
 
@@ -52,7 +52,12 @@ def passive_values(leg: Leg, names: Sequence[str]) -> np.ndarray:
     return np.array([getattr(leg.passive, n) for n in names], dtype=float)
 
 
+def passive_design(passive: PassiveParams, names: Sequence[str], values: Sequence[float]) -> PassiveParams:
+    """``passive`` with the parameters ``names`` set to ``values``, each clipped to its bounds."""
+    changes = {n: float(np.clip(v, *PASSIVE_BOUNDS[n])) for n, v in zip(names, values, strict=True)}
+    return dataclasses.replace(passive, **changes) if changes else passive
+
+
 def with_passive(leg: Leg, names: Sequence[str], values: Sequence[float]) -> Leg:
     """``leg`` with the passive parameters ``names`` set to ``values``, each clipped to its bounds."""
-    changes = {n: float(np.clip(v, *PASSIVE_BOUNDS[n])) for n, v in zip(names, values, strict=True)}
-    return leg.with_(passive=dataclasses.replace(leg.passive, **changes)) if changes else leg
+    return leg.with_(passive=passive_design(leg.passive, names, values)) if names else leg

@@ -24,12 +24,10 @@ strides per call, each with its own design).
 
 from __future__ import annotations
 
-import dataclasses
-
 import numpy as np
 
 from sebic.model import Leg, PassiveParams
-from sebic.optim.design_variables import PASSIVE_BOUNDS, check_free_passive
+from sebic.optim.design_variables import PASSIVE_BOUNDS, check_free_passive, passive_design
 
 #: Row names of :meth:`StrideFunctions.values`.
 ROWS: tuple[str, ...] = (
@@ -68,7 +66,7 @@ class StrideFunctions:
         """The passive design of each unscaled point of ``Z`` (n, 12 + m); None without co-design."""
         if not self.free_passive:
             return None
-        return [dataclasses.replace(self.leg.passive, **dict(zip(self.free_passive, z[12:], strict=True))) for z in Z]
+        return [passive_design(self.leg.passive, self.free_passive, z[12:]) for z in Z]
 
     def _rows(self, X: np.ndarray) -> np.ndarray:
         """:data:`ROWS` (n, 13) of the strides from the scaled points ``X`` (n, 12 + m), in one call."""
