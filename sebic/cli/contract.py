@@ -92,6 +92,12 @@ def positive_option(option: str, value: float) -> float:
     return value
 
 
+def non_negative_option(option: str, value: float) -> float:
+    if not (math.isfinite(value) and value >= 0):
+        raise InputError(f"{option} must be a non-negative number, got {value}")
+    return value
+
+
 def _terminated(signum: int, frame: object) -> None:
     raise KeyboardInterrupt
 

@@ -15,12 +15,23 @@ from sebic.cli.contract import (
     check_jobs_option,
     command_contract,
     load_profile,
+    non_negative_option,
     positive_option,
     readable_file,
     reading,
     writing,
 )
-from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, Actuation, BoundSet, JobsOption, Method, SchedulerOption
+from sebic.cli.options import (
+    MIN_DAMPING_HELP,
+    OVERWRITE_HELP,
+    PROFILE_HELP,
+    RECOVERY_HELP,
+    Actuation,
+    BoundSet,
+    JobsOption,
+    Method,
+    SchedulerOption,
+)
 from sebic.outputs import MANIFEST, OutputFolder, atomic_path, atomic_write, check_file
 
 
@@ -48,6 +59,8 @@ def optimise(
             "--codesign", help="Passive parameters to co-design, e.g. k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee"
         ),
     ] = "",
+    min_damping: Annotated[float, typer.Option("--min-damping", help=MIN_DAMPING_HELP)] = 0.0,
+    recovery: Annotated[float | None, typer.Option("--recovery", help=RECOVERY_HELP)] = None,
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
     start: Annotated[
         str,
@@ -97,6 +110,7 @@ def optimise(
             leg, guess, owner = leg.with_(actuation=dataclasses.replace(act, model=model, bounds=box)), None, None
         free = tuple(n.strip() for n in codesign.split(",") if n.strip())
         common = {"v_ref": vref, "method": method.value, "free_passive": free, "max_iter": max_iter}
+        common.update(_stability_options(min_damping, recovery))
         if prof.gait.limited and method is not Method.simulator:
             raise InputError(
                 f"--method {method.value} cannot keep the {prof.name} profile's gait limits (stance, friction, "
@@ -209,6 +223,20 @@ def passive(
         raise typer.Exit(1)
 
 
+def _stability_options(min_damping: float, recovery: float | None) -> dict:
+    """``BaselineOptions`` fields of ``--min-damping`` and ``--recovery`` (only those given)."""
+    from sebic.optim.recovery import RecoveryBound
+
+    out: dict = {}
+    if min_damping != 0.0:
+        with reading("--min-damping"):
+            out["min_damping"] = non_negative_option("--min-damping", min_damping)
+    if recovery is not None:
+        with reading("--recovery"):
+            out["recovery"] = RecoveryBound(radius=positive_option("--recovery", recovery))
+    return out
+
+
 def _grid(text: str, option: str, unit: str) -> list[float]:
     """``LOW:HIGH:STEP`` (inclusive) or a comma-separated list of positive values (``unit``)."""
     with reading(option):
@@ -313,6 +341,8 @@ def frontier(
             "(each row then records its design).",
         ),
     ] = "",
+    min_damping: Annotated[float, typer.Option("--min-damping", help=MIN_DAMPING_HELP)] = 0.0,
+    recovery: Annotated[float | None, typer.Option("--recovery", help=RECOVERY_HELP)] = None,
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("frontier.json"),
     jobs: Annotated[int, typer.Option("--jobs", help="Local processes: the branches run at once.")] = 1,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
@@ -347,7 +377,7 @@ def frontier(
     check_file(out, "--out")
     free = tuple(n.strip() for n in codesign.split(",") if n.strip())
     with reading("--codesign"):
-        options = prof.gait.options(max_iter=max_iter, free_passive=free)
+        options = prof.gait.options(max_iter=max_iter, free_passive=free, **_stability_options(min_damping, recovery))
     if survey:
         import dataclasses
 

@@ -57,3 +57,12 @@ SchedulerOption = Annotated[
     str | None,
     typer.Option("--scheduler", help="Dask scheduler address (e.g. tcp://host:8786): run the work on that cluster."),
 ]
+
+MIN_DAMPING_HELP = (
+    "Floor of the co-designed dampers b_hip, b_knee (N m s/rad; with --codesign naming one). Without it a "
+    "co-design drives them to zero."
+)
+RECOVERY_HELP = (
+    "Stability bound: admit only gaits whose own LQR loop returns from pushes of this radius (STATE_SCALE "
+    "units) along every impact-state direction, both signs, within 30 strides to a tenth of it."
+)

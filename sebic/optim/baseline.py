@@ -33,9 +33,11 @@ from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
 from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, GaitNLP, solve_from_stride
 from sebic.optim.constrained import optimise_constrained
+from sebic.optim.design_variables import DAMPERS
 from sebic.optim.fixed_point import polish_fixed_point
 from sebic.optim.floquet import multipliers_of
 from sebic.optim.gait_search import GaitConstraints
+from sebic.optim.recovery import RecoveryBound
 from sebic.optim.shooting import optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback
 
@@ -82,7 +84,9 @@ class BaselineOptions:
     iteration limit, ``free_passive``: passive parameters to co-design with the gait, and the gait
     limits: ``constraints`` (stance fraction, friction demand, foot sticking) and ``max_peak_bw``
     (peak ground force: the ground's own, in body weights). With limits the simulator method is the constrained SQP of
-    :mod:`sebic.optim.constrained`."""
+    :mod:`sebic.optim.constrained`, which also takes ``min_damping`` (the co-designed dampers' floor,
+    N m s/rad) and ``recovery`` (a :class:`~sebic.optim.recovery.RecoveryBound`: the gait's own LQR
+    loop must return from finite pushes)."""
 
     v_ref: float = 1.5
     method: str = "simulator"
@@ -91,6 +95,13 @@ class BaselineOptions:
     free_passive: tuple[str, ...] = ()
     constraints: GaitConstraints | None = None
     max_peak_bw: float | None = None
+    min_damping: float = 0.0
+    recovery: RecoveryBound | None = None
+
+    @property
+    def constrained(self) -> bool:
+        """Whether the simulator method is the constrained SQP (any gait limit or stability bound)."""
+        return self.constraints is not None or self.max_peak_bw is not None or self.recovery is not None
 
     def __post_init__(self) -> None:
         check.positive("BaselineOptions", "v_ref", self.v_ref)
@@ -103,8 +114,16 @@ class BaselineOptions:
             raise ValueError(f"BaselineOptions.constraints must be a GaitConstraints, got {self.constraints!r}")
         if self.max_peak_bw is not None:
             check.positive("BaselineOptions", "max_peak_bw", self.max_peak_bw)
-        if (self.constraints is not None or self.max_peak_bw is not None) and self.method != "simulator":
+        if self.recovery is not None and not isinstance(self.recovery, RecoveryBound):
+            raise ValueError(f"BaselineOptions.recovery must be a RecoveryBound, got {self.recovery!r}")
+        if self.constrained and self.method != "simulator":
             raise ValueError("BaselineOptions: gait constraints need method='simulator'")
+        check.non_negative("BaselineOptions", "min_damping", self.min_damping)
+        if self.min_damping > 0 and not (self.constrained and set(DAMPERS) & set(self.free_passive)):
+            raise ValueError(
+                "BaselineOptions.min_damping needs a co-designed damper (b_hip or b_knee in free_passive) "
+                "and the constrained SQP (gait constraints, max_peak_bw or recovery)"
+            )
         if isinstance(self.max_iter, bool) or not isinstance(self.max_iter, int) or self.max_iter < 0:
             raise ValueError(f"BaselineOptions.max_iter must be a non-negative integer, got {self.max_iter!r}")
 
@@ -404,7 +423,7 @@ def optimise_gait(
         leg = leg.with_(passive=col.passive)
         fp = polish_fixed_point(leg, col.impact_state, col.theta, v_ref=options.v_ref)
         pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
-    elif options.constraints is not None or options.max_peak_bw is not None:
+    elif options.constrained:
         con = optimise_constrained(
             leg,
             s0,
@@ -414,6 +433,8 @@ def optimise_gait(
             max_peak_bw=options.max_peak_bw,
             max_iter=options.max_iter,
             free_passive=options.free_passive,
+            min_damping=options.min_damping,
+            recovery=options.recovery,
         )
         pol_rec = {
             "method": "SQP on the fixed-point family under the gait constraints",

@@ -36,7 +36,13 @@ realisable profile, from the optimum at 1.5 m/s, this gives the descent's own ga
 Co-design: ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields) joins those
 parameters to the unknowns, ``z = [s, theta, p]``, inside
 :data:`~sebic.optim.design_variables.PASSIVE_BOUNDS`; every iterate is then a fixed point of the
-leg with its own springs and dampers, and the result carries that leg.
+leg with its own springs and dampers, and the result carries that leg. ``min_damping`` raises the
+dampers' lower bound (:func:`~sebic.optim.design_variables.codesign_bounds`).
+
+Stability: ``recovery`` (a :class:`~sebic.optim.recovery.RecoveryBound`) admits only iterates whose
+own LQR loop returns from finite pushes. It is checked on the nonlinear stride map, not linearised,
+so it filters the accepted iterates and the descent stops where the next step would lose it (the
+start must meet it).
 """
 
 from __future__ import annotations
@@ -52,9 +58,16 @@ from threadpoolctl import threadpool_limits
 from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.optim.active_set import solve_active_set
-from sebic.optim.design_variables import check_free_passive, passive_scale, passive_values, with_passive
+from sebic.optim.design_variables import (
+    check_free_passive,
+    codesign_bounds,
+    passive_scale,
+    passive_values,
+    with_passive,
+)
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point, variable_scales
 from sebic.optim.gait_search import GaitConstraints
+from sebic.optim.recovery import RecoveryBound
 from sebic.optim.stride_functions import ROW, ROWS, StrideFunctions
 
 #: The SQP holds the stance fraction and the sticking foot's friction demand this far inside their
@@ -125,14 +138,23 @@ def _constraints(
 
 
 def violations(
-    leg: Leg, s: np.ndarray, theta: np.ndarray, constraints: GaitConstraints, max_peak_bw: float | None = None
+    leg: Leg,
+    s: np.ndarray,
+    theta: np.ndarray,
+    constraints: GaitConstraints,
+    max_peak_bw: float | None = None,
+    recovery: RecoveryBound | None = None,
 ) -> tuple[str, ...]:
-    """The constraints the stride from ``(s, theta)`` violates, each named (empty: none)."""
+    """The constraints the stride from ``(s, theta)`` violates, each named (empty: none). The
+    recovery bound, the costly one, is checked last and only when every other constraint holds."""
     out = list(constraints.violations(leg, s, theta))
     if max_peak_bw is not None and not out:
         peak = leg.stride(s, theta).peak_ground_force / leg.body_weight
         if peak > max_peak_bw + 1e-9:
             out.append(f"peak ground force {peak:.3f} BW above {max_peak_bw} BW")
+    if recovery is not None and not out:
+        why = recovery.violation(leg, s, theta)
+        out.extend([why] if why else [])
     return tuple(out)
 
 
@@ -149,12 +171,15 @@ def optimise_constrained(
     trust: float = 0.2,
     tol: float = 1e-4,
     free_passive: tuple[str, ...] = (),
+    min_damping: float = 0.0,
+    recovery: RecoveryBound | None = None,
 ) -> ConstrainedResult:
     """Lowest-``E_t`` fixed point of ``leg`` at ``v_ref`` meeting ``constraints`` near the start.
 
     ``max_peak_bw`` bounds the peak vertical force (in body weights); ``trust`` is the first trust
     box (scaled units); ``tol`` stops on a relative E_t decrease below it; ``free_passive`` names
-    the passive parameters to co-design, starting from ``leg.passive``. A failure never raises:
+    the passive parameters to co-design, starting from ``leg.passive`` (its dampers raised to
+    ``min_damping``, N m s/rad, if below); ``recovery`` the stability bound. A failure never raises:
     it is a result with ``ok=False``, the reason and the violated constraints. BLAS runs on one
     thread inside: SLSQP's path depends on the thread count's rounding, so a solve in a worker
     process (one thread) and in the main process (one per core) would otherwise differ.
@@ -168,17 +193,21 @@ def optimise_constrained(
         max_peak_bw = check.positive("optimise_constrained", "max_peak_bw", max_peak_bw)
     constraints = constraints or GaitConstraints()
     free = check_free_passive("optimise_constrained", free_passive)
+    bounds = codesign_bounds(check.non_negative("optimise_constrained", "min_damping", min_damping))
+    if recovery is not None and not isinstance(recovery, RecoveryBound):
+        raise ValueError(f"optimise_constrained.recovery must be a RecoveryBound, got {recovery!r}")
     t_start = time.perf_counter()
     Solution = tuple[FixedPointResult, Leg]  # a fixed point and the leg (design) it belongs to
 
     def done(ok: bool, message: str, gait: Solution | None, history: list[float], it: int) -> ConstrainedResult:
         fp, at = gait if gait is not None else (None, None)
-        bad = violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw) if fp is not None else ()
+        bad = violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw, recovery) if fp is not None else ()
         return ConstrainedResult(ok, message, fp, tuple(history), bad, it, time.perf_counter() - t_start, at)
 
+    leg = with_passive(leg, free, passive_values(leg, free), bounds)  # the start's design inside the bounds
     p0 = passive_values(leg, free)
     scale = np.concatenate([variable_scales(leg, th), [passive_scale(n, v) for n, v in zip(free, p0, strict=True)]])
-    problem = StrideFunctions(leg, scale, free)
+    problem = StrideFunctions(leg, scale, free, bounds)
     cons, A, b = _constraints(problem, v_ref, constraints, max_peak_bw)
 
     def point(gait: Solution) -> np.ndarray:
@@ -187,7 +216,7 @@ def optimise_constrained(
 
     def meets(gait: Solution) -> bool:
         fp, at = gait
-        return fp.ok and not violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw)
+        return fp.ok and not violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw, recovery)
 
     def solve(x0: np.ndarray, objective: str, box: float) -> np.ndarray:
         """One SLSQP solve in the box ``x0 +- box``: ``effort`` (the descent step), ``distance`` (the
@@ -220,7 +249,7 @@ def optimise_constrained(
 
     def polish(x: np.ndarray) -> Solution:
         z = x * scale
-        at = with_passive(leg, free, z[12:])
+        at = with_passive(leg, free, z[12:], bounds)
         return polish_fixed_point(at, z[:6], leg.actuation.bounds.clip(z[6:12]), v_ref=v_ref, max_iter=20), at
 
     # A warm start from a neighbouring optimum keeps its active set: a KKT point there ends the solve.

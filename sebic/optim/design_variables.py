@@ -1,14 +1,15 @@
 """Passive parameters as design variables (co-design): their names, default bounds and scales.
 
 A co-design search moves some :class:`~sebic.model.PassiveParams` fields (``free_passive``) with
-the gait. Every method keeps them in :data:`PASSIVE_BOUNDS` and steps them in the scaled units of
+the gait. Every method keeps them in :data:`PASSIVE_BOUNDS` (or the bounds of
+:func:`codesign_bounds`, which can raise the dampers' floor) and steps them in the scaled units of
 :func:`passive_scale`; :func:`with_passive` gives the leg with a new design.
 """
 
 from __future__ import annotations
 
 import dataclasses
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 import numpy as np
 
@@ -32,6 +33,22 @@ PASSIVE_BOUNDS: dict[str, tuple[float, float]] = {
 }
 
 
+DAMPERS: tuple[str, ...] = ("b_hip", "b_knee")
+
+
+def codesign_bounds(min_damping: float = 0.0) -> dict[str, tuple[float, float]]:
+    """:data:`PASSIVE_BOUNDS` with both dampers' lower bound raised to ``min_damping`` (N m s/rad).
+
+    A co-design without a floor drives the dampers to zero (a damper only takes out energy the
+    pulses must put back); a real joint has friction, so a floor is the physical bound.
+    """
+    floor = check.non_negative("codesign_bounds", "min_damping", min_damping)
+    top = min(PASSIVE_BOUNDS[n][1] for n in DAMPERS)
+    if floor > top:
+        raise ValueError(f"codesign_bounds.min_damping must be at most {top} N m s/rad, got {floor}")
+    return {n: (max(lo, floor), hi) if n in DAMPERS else (lo, hi) for n, (lo, hi) in PASSIVE_BOUNDS.items()}
+
+
 def check_free_passive(owner: str, names: Sequence[str]) -> tuple[str, ...]:
     """``names`` as a tuple, each a :data:`PASSIVE_NAMES` entry and none repeated (``ValueError`` naming ``owner``)."""
     names = tuple(names)
@@ -52,12 +69,22 @@ def passive_values(leg: Leg, names: Sequence[str]) -> np.ndarray:
     return np.array([getattr(leg.passive, n) for n in names], dtype=float)
 
 
-def passive_design(passive: PassiveParams, names: Sequence[str], values: Sequence[float]) -> PassiveParams:
-    """``passive`` with the parameters ``names`` set to ``values``, each clipped to its bounds."""
-    changes = {n: float(np.clip(v, *PASSIVE_BOUNDS[n])) for n, v in zip(names, values, strict=True)}
+def passive_design(
+    passive: PassiveParams,
+    names: Sequence[str],
+    values: Sequence[float],
+    bounds: Mapping[str, tuple[float, float]] = PASSIVE_BOUNDS,
+) -> PassiveParams:
+    """``passive`` with the parameters ``names`` set to ``values``, each clipped to its ``bounds``."""
+    changes = {n: float(np.clip(v, *bounds[n])) for n, v in zip(names, values, strict=True)}
     return dataclasses.replace(passive, **changes) if changes else passive
 
 
-def with_passive(leg: Leg, names: Sequence[str], values: Sequence[float]) -> Leg:
-    """``leg`` with the passive parameters ``names`` set to ``values``, each clipped to its bounds."""
-    return leg.with_(passive=passive_design(leg.passive, names, values)) if names else leg
+def with_passive(
+    leg: Leg,
+    names: Sequence[str],
+    values: Sequence[float],
+    bounds: Mapping[str, tuple[float, float]] = PASSIVE_BOUNDS,
+) -> Leg:
+    """``leg`` with the passive parameters ``names`` set to ``values``, each clipped to its ``bounds``."""
+    return leg.with_(passive=passive_design(leg.passive, names, values, bounds)) if names else leg

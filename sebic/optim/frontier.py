@@ -14,7 +14,9 @@ cap that fails says which constraint stopped the walk.
 
 Co-design (``BaselineOptions.free_passive``): the springs and dampers named move with the gait at
 every cap (:func:`~sebic.optim.constrained.optimise_constrained`), each cap starting from the last
-one's design; each row then records its design (``passive``: name to value).
+one's design; each row then records its design (``passive``: name to value). ``min_damping`` and
+``recovery`` (the stability bound of :mod:`sebic.optim.recovery`) hold at every cap too; the
+frontier's ``setup`` records all three.
 """
 
 from __future__ import annotations
@@ -22,7 +24,7 @@ from __future__ import annotations
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -51,12 +53,14 @@ COLUMNS = (
 class GaitFrontier:
     """Gaits of one leg under caps on the peak ground force: ``rows`` (one dict per start gait
     (``branch``, its index) and cap, :data:`COLUMNS` plus ``impact_state``/``theta`` lists, None
-    when failed), the ``profile``, the speed ``v_ref`` (m/s) and ``wall_time`` (s)."""
+    when failed), the ``profile``, the speed ``v_ref`` (m/s), ``wall_time`` (s) and the ``setup``
+    of the search (:func:`search_setup`; empty in files written before it was recorded)."""
 
     profile: str | None
     v_ref: float
     rows: tuple[dict, ...]
     wall_time: float
+    setup: dict = field(default_factory=dict)
 
     def column(self, name: str) -> np.ndarray:
         return np.array([r[name] for r in self.rows], dtype=float if name != "message" else object)
@@ -88,6 +92,7 @@ class GaitFrontier:
             "profile": self.profile,
             "v_ref": self.v_ref,
             "wall_time": self.wall_time,
+            "setup": self.setup,
             "columns": list(COLUMNS),
             "rows": list(self.rows),
         }
@@ -97,7 +102,20 @@ class GaitFrontier:
         missing = [k for k in ("profile", "v_ref", "wall_time", "rows") if k not in data]
         if missing:
             raise ValueError(f"not a gait frontier: missing {missing}")
-        return cls(data["profile"], float(data["v_ref"]), tuple(data["rows"]), float(data["wall_time"]))
+        setup = data.get("setup", {})
+        return cls(data["profile"], float(data["v_ref"]), tuple(data["rows"]), float(data["wall_time"]), setup)
+
+
+def search_setup(options: BaselineOptions) -> dict:
+    """What a frontier's rows were searched under besides the caps: the co-designed parameters
+    (``free_passive``), the dampers' floor (``min_damping``, N m s/rad) and the stability bound
+    (``recovery``: its fields, or None)."""
+    rec = options.recovery
+    return {
+        "free_passive": list(options.free_passive),
+        "min_damping": options.min_damping,
+        "recovery": {f.name: getattr(rec, f.name) for f in fields(rec)} if rec is not None else None,
+    }
 
 
 def touchdown_foot_vy(gait: Gait) -> float:
@@ -183,4 +201,5 @@ def gait_frontier(
     t0 = time.perf_counter()
     tasks = [(branch, start, values, options, min_step, progress) for branch, start in enumerate(starts)]
     rows = [row for branch in parallel_map(_branch, tasks, n_jobs=min(n_jobs, len(tasks))) for row in branch]
-    return GaitFrontier(starts[0].profile, float(options.v_ref), tuple(rows), time.perf_counter() - t0)
+    wall = time.perf_counter() - t0
+    return GaitFrontier(starts[0].profile, float(options.v_ref), tuple(rows), wall, search_setup(options))

@@ -24,6 +24,8 @@ strides per call, each with its own design).
 
 from __future__ import annotations
 
+from collections.abc import Mapping
+
 import numpy as np
 
 from sebic.model import Leg, PassiveParams
@@ -47,15 +49,22 @@ FD_STEP = 1e-6
 
 class StrideFunctions:
     """Values and forward-difference Jacobians of :data:`ROWS` for ``leg`` at scaled points
-    (``scale`` (12 + m,), ``m = len(free_passive)``)."""
+    (``scale`` (12 + m,), ``m = len(free_passive)``, the design inside ``passive_bounds``)."""
 
-    def __init__(self, leg: Leg, scale: np.ndarray, free_passive: tuple[str, ...] = ()) -> None:
+    def __init__(
+        self,
+        leg: Leg,
+        scale: np.ndarray,
+        free_passive: tuple[str, ...] = (),
+        passive_bounds: Mapping[str, tuple[float, float]] = PASSIVE_BOUNDS,
+    ) -> None:
         self.free_passive = check_free_passive("StrideFunctions", free_passive)
+        self.passive_bounds = passive_bounds
         self.leg, self.scale = leg, np.asarray(scale, dtype=float)
         if self.scale.shape != (12 + len(self.free_passive),):
             raise ValueError(f"StrideFunctions: scale must have shape ({12 + len(self.free_passive)},)")
         b = leg.actuation.bounds
-        p_lo, p_hi = (np.array([PASSIVE_BOUNDS[n][i] for n in self.free_passive]) for i in (0, 1))
+        p_lo, p_hi = (np.array([passive_bounds[n][i] for n in self.free_passive]) for i in (0, 1))
         #: Scaled box of the unknowns: free impact state, the action and the design inside their bounds.
         self.lo = np.concatenate([np.full(6, -np.inf), b.low, p_lo]) / self.scale
         self.hi = np.concatenate([np.full(6, np.inf), b.high, p_hi]) / self.scale
@@ -66,7 +75,7 @@ class StrideFunctions:
         """The passive design of each unscaled point of ``Z`` (n, 12 + m); None without co-design."""
         if not self.free_passive:
             return None
-        return [passive_design(self.leg.passive, self.free_passive, z[12:]) for z in Z]
+        return [passive_design(self.leg.passive, self.free_passive, z[12:], self.passive_bounds) for z in Z]
 
     def _rows(self, X: np.ndarray) -> np.ndarray:
         """:data:`ROWS` (n, 13) of the strides from the scaled points ``X`` (n, 12 + m), in one call."""

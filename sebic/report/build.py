@@ -184,7 +184,7 @@ def build_report(
         (
             "frontier",
             lambda: add_frontier_section(
-                doc, {n: (a.frontier, a.gait, a.frontier_codesign) for n, a in arts().items()}
+                doc, {n: (a.frontier, a.gait, a.codesigned_frontiers) for n, a in arts().items()}
             ),
         ),
         ("rl", lambda: _rl_steps(doc, state)),

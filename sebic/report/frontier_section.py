@@ -1,20 +1,26 @@
 """The gait frontier in the report: least E_t against the ground's own peak vertical force, per branch,
 its Pareto front, the default and the lowest-peak gait, read from ``sebic/data/frontier_PROFILE.json``
-(:class:`~sebic.optim.frontier.GaitFrontier`; ``sebic frontier`` writes it), and the frontier with the
-springs and dampers co-designed at every cap (``frontier_PROFILE_codesign.json``, ``sebic frontier
---codesign``) beside it."""
+(:class:`~sebic.optim.frontier.GaitFrontier`; ``sebic frontier`` writes it), and the frontiers with the
+springs and dampers co-designed at every cap beside it: free (``frontier_PROFILE_codesign.json``,
+``sebic frontier --codesign``) and under a damper floor and the stability bound
+(``frontier_PROFILE_robust.json``, ``--min-damping``, ``--recovery``). Each co-designed row is checked
+against the stability bound here, on its own leg (:class:`~sebic.optim.recovery.RecoveryBound`)."""
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import time
 from collections.abc import Mapping
 
+import numpy as np
 from matplotlib.backends.backend_agg import FigureCanvasAgg
 from matplotlib.figure import Figure
 
+from sebic.model import Leg
 from sebic.optim import Gait
 from sebic.optim.frontier import GaitFrontier
+from sebic.optim.recovery import RecoveryBound
 from sebic.report.document import Document
 
 
@@ -24,12 +30,23 @@ def default_point(gait: Gait) -> tuple[float, float]:
     return r.peak_ground_force / gait.leg.body_weight, r.effort
 
 
+def setup_label(frontier: GaitFrontier) -> str:
+    """What a co-designed frontier searched under, in words (from its ``setup``)."""
+    setup = frontier.setup
+    text = "springs and dampers co-designed"
+    if setup.get("min_damping"):
+        text += f", dampers >= {setup['min_damping']:g} N m s/rad"
+    if setup.get("recovery"):
+        text += f", returning from {setup['recovery']['radius']:g} STATE_SCALE pushes"
+    return text
+
+
 def frontier_figure(
-    frontier: GaitFrontier, default: Gait, profile: str, codesign: GaitFrontier | None = None
+    frontier: GaitFrontier, default: Gait, profile: str, codesigns: tuple[GaitFrontier, ...] = ()
 ) -> Figure:
     """E_t (N s/m) against the peak ground force (BW): each branch's solved rows (line, by cap), the
-    Pareto front (black), the default gait (star), the lowest-peak gait (circle) and, if given, the
-    co-designed frontier's Pareto front (dashed)."""
+    Pareto front (black), the default gait (star), the lowest-peak gait (circle) and each co-designed
+    frontier's Pareto front (dashed)."""
     fig = Figure(figsize=(6.8, 4.4), layout="constrained")
     FigureCanvasAgg(fig)
     ax = fig.subplots()
@@ -54,15 +71,15 @@ def frontier_figure(
             alpha=0.5,
             label="Pareto front",
         )
-    if codesign is not None and codesign.pareto():
+    for i, codesign in enumerate(c for c in codesigns if c.pareto()):
         rows = codesign.pareto()
         ax.plot(
             [r["peak_ground_bw"] for r in rows],
             [r["effort"] for r in rows],
-            "s--",
+            "sD"[i % 2] + "--",
             ms=4,
-            color="C4",
-            label="springs and dampers co-designed",
+            color=f"C{4 + i}",
+            label=setup_label(codesign),
         )
     peak, effort = default_point(default)
     ax.plot([peak], [effort], "*", ms=14, color="C3", label="default gait")
@@ -76,7 +93,7 @@ def frontier_figure(
             mfc="none",
             mew=2,
             color="C2",
-            label="lowest peak" + ("" if codesign is None else ", fixed design"),
+            label="lowest peak" + (", fixed design" if codesigns else ""),
         )
     ax.set_xlabel("peak vertical ground force (ground only) [BW]")
     ax.set_ylabel("E_t [N s/m]")
@@ -117,18 +134,35 @@ DESIGN_COLUMNS = (
 )
 
 
+#: The stability bound every co-designed row of the report is checked against.
+REPORT_BOUND = RecoveryBound()
+
+
+def recovers(row: dict, fixed: Leg, bound: RecoveryBound = REPORT_BOUND) -> str:
+    """Whether the row's gait, on the fixed leg with the row's design, meets ``bound`` ("yes", or
+    "no: k of 12 fall"; "-" for a row without a gait)."""
+    if row.get("impact_state") is None or row.get("theta") is None:
+        return "-"
+    leg = fixed.with_(passive=dataclasses.replace(fixed.passive, **row.get("passive", {})))
+    d = bound.distances(leg, np.asarray(row["impact_state"]), np.asarray(row["theta"]))
+    bad = d > bound.contraction * bound.radius
+    return "yes" if not bad.any() else f"no: {int(np.isinf(d).sum())} of 12 fall"
+
+
 def codesign_table(frontier: GaitFrontier, fixed: Gait) -> str:
-    """Markdown: the co-designed frontier's Pareto front with each row's springs and dampers, after a row
-    of the fixed design (``fixed``'s leg)."""
+    """Markdown: the co-designed frontier's Pareto front with each row's springs and dampers and whether
+    it meets :data:`REPORT_BOUND` (:func:`recovers`), after a row of the fixed design (``fixed``'s leg)."""
     names = [n for n, _ in DESIGN_COLUMNS if any(n in r.get("passive", {}) for r in frontier.ok_rows())]
     units = dict(DESIGN_COLUMNS)
     head = " | ".join(f"{n} ({units[n]})" for n in names)
     lines = [
         "| cap (BW) | peak ground force (BW) | E_t (N s/m) | stance % | ground friction | max abs multiplier | "
         + head
-        + " |",
-        "|---" * (6 + len(names)) + "|",
-        "| fixed design | | | | | | " + " | ".join(f"{getattr(fixed.leg.passive, n):.3g}" for n in names) + " |",
+        + f" | returns from {REPORT_BOUND.radius:g} STATE_SCALE pushes |",
+        "|---" * (7 + len(names)) + "|",
+        "| fixed design | | | | | | "
+        + " | ".join(f"{getattr(fixed.leg.passive, n):.3g}" for n in names)
+        + f" | {recovers({'impact_state': fixed.impact_state, 'theta': fixed.theta}, fixed.leg)} |",
     ]
     for r in frontier.pareto():
         design = r.get("passive", {})
@@ -136,18 +170,31 @@ def codesign_table(frontier: GaitFrontier, fixed: Gait) -> str:
             f"| {_f(float(r['max_peak_bw']), '.1f')} | {r['peak_ground_bw']:.2f} | {r['effort']:.2f} | "
             f"{100 * r['stance_fraction']:.1f} | {r['ground_friction']:.3f} | {r['max_multiplier']:.3f} | "
             + " | ".join(_f(design.get(n), ".3g") for n in names)
-            + " |"
+            + f" | {recovers(r, fixed.leg)} |"
         )
     return "\n".join(lines)
 
 
 def _codesign_text(codesign: GaitFrontier, frontier: GaitFrontier) -> str:
     low, fixed_low = codesign.lowest(), frontier.lowest()
+    setup = codesign.setup
+    bounded = bool(setup.get("recovery"))
+    how = (
+        f"`sebic frontier --codesign ... --min-damping {setup.get('min_damping', 0):g} --recovery "
+        f"{setup['recovery']['radius']:g}`, shipped as `sebic/data/frontier_PROFILE_robust.json`"
+        if bounded
+        else "`sebic frontier --codesign ...`, shipped as `sebic/data/frontier_PROFILE_codesign.json`"
+    )
     text = (
-        "\n\n**Co-designed springs and dampers** (`sebic frontier --codesign ...`, shipped as "
-        "`sebic/data/frontier_PROFILE_codesign.json`): the same walk with the hip and knee springs' stiffnesses "
-        "and rest angles and both dampers as unknowns at every cap, inside the co-design bounds; "
-        f"{len(codesign.ok_rows())} of {len(codesign.rows)} caps solved ({codesign.wall_time:.0f} s)."
+        f"\n\n**{setup_label(codesign)[0].upper() + setup_label(codesign)[1:]}** ({how}): the same walk with "
+        "the hip and knee springs' stiffnesses and rest angles and both dampers as unknowns at every cap, inside "
+        "the co-design bounds"
+        + (
+            "; every accepted gait's own LQR loop returns from pushes along each impact-state direction"
+            if bounded
+            else ""
+        )
+        + f"; {len(codesign.ok_rows())} of {len(codesign.rows)} caps solved ({codesign.wall_time:.0f} s)."
     )
     if low is not None:
         text += (
@@ -166,12 +213,24 @@ def _codesign_text(codesign: GaitFrontier, frontier: GaitFrontier) -> str:
     return text
 
 
+def _fragility_text(codesigns: tuple[GaitFrontier, ...]) -> str:
+    return (
+        "\n\nThe last column tests each gait on the nonlinear stride map: pushed by "
+        f"{REPORT_BOUND.radius:g} STATE_SCALE along each of the six impact-state directions, both signs, its own "
+        f"LQR loop must come back to within {REPORT_BOUND.contraction * REPORT_BOUND.radius:g} in "
+        f"{REPORT_BOUND.horizon} strides. A linearised loop can be stable (spectral radius below 1) and still "
+        "fail: the stride map is piecewise smooth, and a gait that sits on a stick-slip switch or an extra contact "
+        "event has another Jacobian on the other side. Lowering E_t alone walks into such gaits; the bounded "
+        "co-design keeps only gaits that pass."
+    )
+
+
 def add_frontier_section(
-    doc: Document, studies: Mapping[str, tuple[GaitFrontier | None, Gait, GaitFrontier | None]]
+    doc: Document, studies: Mapping[str, tuple[GaitFrontier | None, Gait, tuple[GaitFrontier, ...]]]
 ) -> dict[str, float]:
     """The frontier section: per profile (``studies``: its frontier, None if not shipped, its default
-    gait and its co-designed frontier, None if not shipped) the figure, the front's table, the lowest
-    peak and what stopped the walk down, then the co-designed frontier's front with its designs."""
+    gait and its shipped co-designed frontiers) the figure, the front's table, the lowest peak and what
+    stopped the walk down, then each co-designed frontier's front with its designs."""
     t = time.perf_counter()
     doc.add(
         "## The gait frontier: how gently can the leg land?\n\n"
@@ -185,7 +244,7 @@ def add_frontier_section(
             if f is None
         )
     )
-    for profile, (frontier, gait, codesign) in studies.items():
+    for profile, (frontier, gait, codesigns) in studies.items():
         if frontier is None:
             continue
         low = frontier.lowest()
@@ -210,10 +269,11 @@ def add_frontier_section(
             text
             + "\n\nThe Pareto front (no other solved gait has both a lower peak and a lower E_t):\n\n"
             + front_table(frontier)
-            + ("" if codesign is None else _codesign_text(codesign, frontier) + "\n\n" + codesign_table(codesign, gait))
+            + "".join(_codesign_text(c, frontier) + "\n\n" + codesign_table(c, gait) for c in codesigns)
+            + (_fragility_text(codesigns) if codesigns else "")
         )
         doc.figure(
-            frontier_figure(frontier, gait, profile, codesign),
+            frontier_figure(frontier, gait, profile, codesigns),
             f"frontier_{profile}",
             f"Gait frontier, {profile} profile: E_t against the peak ground force (ground only, BW).",
         )

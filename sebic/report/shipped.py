@@ -33,6 +33,7 @@ STUDY_FILES = {
     "speed family": "speed_family_{profile}.json",
     "frontier": "frontier_{profile}.json",
     "co-designed frontier": "frontier_{profile}_codesign.json",
+    "bounded co-designed frontier": "frontier_{profile}_robust.json",
     "robustness": "robustness_{profile}.json",
     "basins": "basins_{profile}.json",
     "seeds": "seeds_{profile}.json",
@@ -77,7 +78,8 @@ def load_family(profile: str) -> SpeedFamily | None:
 
 
 def load_frontier(profile: str, study: str = "frontier") -> GaitFrontier | None:
-    """The shipped ``study`` (``"frontier"`` or ``"co-designed frontier"``) of ``profile``; ``ValueError``
+    """The shipped ``study`` (``"frontier"``, ``"co-designed frontier"`` or ``"bounded co-designed
+    frontier"``) of ``profile``; ``ValueError``
     if it belongs to another profile."""
     data = _read_for(study_file(study, profile), profile)
     return None if data is None else GaitFrontier.from_dict(data)
@@ -133,6 +135,7 @@ class ProfileArtefacts:
     family: SpeedFamily | None = None
     frontier: GaitFrontier | None = None
     frontier_codesign: GaitFrontier | None = None
+    frontier_robust: GaitFrontier | None = None
     robustness: RobustnessResults | None = None
     basins: BasinResults | None = None
     seeds: dict[str, Any] | None = None
@@ -141,6 +144,11 @@ class ProfileArtefacts:
     @property
     def name(self) -> str:
         return self.profile.name
+
+    @property
+    def codesigned_frontiers(self) -> tuple[GaitFrontier, ...]:
+        """The shipped co-designed frontiers: free, then bounded."""
+        return tuple(f for f in (self.frontier_codesign, self.frontier_robust) if f is not None)
 
 
 def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> ProfileArtefacts:
@@ -178,6 +186,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         family=load_family(name),
         frontier=load_frontier(name),
         frontier_codesign=load_frontier(name, "co-designed frontier"),
+        frontier_robust=load_frontier(name, "bounded co-designed frontier"),
         robustness=load_robustness(name),
         basins=load_basins(name),
         seeds=load_seeds(name),

@@ -67,6 +67,22 @@ def test_caps_above_the_start_keep_it_and_a_failing_cap_stops_the_walk(monkeypat
         gait_frontier([gait, profiles.load("paper").baseline_gait()], [10.0])
 
 
+def test_branches_in_two_processes_give_the_rows_of_one_process() -> None:
+    """``n_jobs=2`` runs one branch per worker: the rows equal the one-process rows bit for bit, and
+    the frontier records what it searched under."""
+    prof = profiles.load("realisable")
+    gait = prof.baseline_gait()
+    top = gait.leg.stride(gait.impact_state, gait.theta).peak_ground_force / gait.leg.body_weight
+    options = dataclasses.replace(gait.options, max_iter=2)
+    caps = [top - 0.25]
+    one = gait_frontier([gait, gait], caps, options=options, n_jobs=1)
+    two = gait_frontier([gait, gait], caps, options=options, n_jobs=2)
+    assert one.rows == two.rows
+    assert all(r["ok"] for r in one.rows) and one.rows[0]["peak_ground_bw"] <= caps[0] + 1e-9
+    assert {**one.rows[0], "branch": 1} == one.rows[1]  # the same start walks the same way in either branch
+    assert one.setup == {"free_passive": [], "min_damping": 0.0, "recovery": None}
+
+
 def test_touchdown_foot_velocity_is_the_kinematics_of_the_impact_state() -> None:
     """Against a finite difference of the foot position along the full state's velocity."""
     gait = profiles.load("realisable").baseline_gait()

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import math
 from pathlib import Path
 from types import SimpleNamespace
@@ -50,7 +51,7 @@ def test_frontier_section_states_the_front_the_lowest_peak_and_what_stopped_it(t
     frontier = GaitFrontier("realisable", 1.5, rows, 12.0)
     gait = profiles.load("realisable").baseline_gait()
     doc = Document(tmp_path, "t")
-    add_frontier_section(doc, {"paper": (None, gait, None), "realisable": (frontier, gait, None)})
+    add_frontier_section(doc, {"paper": (None, gait, ()), "realisable": (frontier, gait, ())})
     md = doc.markdown()
     assert "Not shipped for the paper profile" in md and "### paper profile" not in md
     assert "The lowest peak reached: **18.00 BW** (branch 1, E_t 26.00 N s/m" in md
@@ -72,14 +73,27 @@ def test_codesigned_frontier_shows_each_design_beside_the_fixed_one(tmp_path: Pa
     codesign = GaitFrontier("realisable", 1.5, rows, 30.0)
     gait = profiles.load("realisable").baseline_gait()
     doc = Document(tmp_path, "t")
-    add_frontier_section(doc, {"realisable": (fixed, gait, codesign)})
+    add_frontier_section(doc, {"realisable": (fixed, gait, (codesign,))})
     md = doc.markdown()
     assert "Its lowest peak: **6.00 BW** at E_t 9.10 N s/m" in md
     assert "against 9.00 BW at E_t 48.50 with the fixed design" in md
     assert "Its branch 0 stops at the cap 4.00 BW: stance fraction 0.2990 outside [0.3, 0.6]." in md
     table = [ln for ln in md.splitlines() if ln.startswith("| 6.0 |") or ln.startswith("| fixed design |")]
-    assert table[0].endswith(f"| {gait.leg.passive.k_knee:.3g} | {gait.leg.passive.b_knee:.3g} |")
-    assert table[1].endswith("| 20 | 0 |")  # only the parameters that moved, in their units' order
+    # only the parameters that moved, in their units' order, then the stability bound's verdict (the
+    # default gait meets it; a row without a gait has none)
+    assert table[0].endswith(f"| {gait.leg.passive.k_knee:.3g} | {gait.leg.passive.b_knee:.3g} | yes |")
+    assert table[1].endswith("| 20 | 0 | - |")
+    bounded = dataclasses.replace(
+        codesign, setup={"free_passive": ["k_knee", "b_knee"], "min_damping": 0.5, "recovery": {"radius": 0.5}}
+    )
+    doc = Document(tmp_path, "t2")
+    add_frontier_section(doc, {"realisable": (fixed, gait, (codesign, bounded))})
+    md = doc.markdown()
+    assert "**Springs and dampers co-designed** (`sebic frontier --codesign ...`" in md
+    assert (
+        "**Springs and dampers co-designed, dampers >= 0.5 N m s/rad, returning from 0.5 STATE_SCALE pushes** "
+        "(`sebic frontier --codesign ... --min-damping 0.5 --recovery 0.5`" in md
+    )
 
 
 def case(name: str, vanishing: bool, survived: bool, recovery: int | None) -> SimpleNamespace:
