@@ -53,6 +53,9 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 	$(VENV)/bin/sebic frontier --profile realisable --caps 7:24:0.5 --out sebic/data/frontier_realisable.json --quiet
 	$(VENV)/bin/sebic frontier --profile realisable --codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee \
 		--caps 3,4,5,6,7,8,9,10,12,16,20 --jobs 2 --out sebic/data/frontier_realisable_codesign.json --quiet
+	$(VENV)/bin/sebic frontier --profile realisable --codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee \
+		--min-damping 0.5 --recovery 0.5 --caps 4,6,8,10,12,16,20 --jobs 2 \
+		--out sebic/data/frontier_realisable_robust.json --quiet
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json

@@ -1,6 +1,6 @@
 """The realisable profile's constrained baseline (SQP on the fixed-point family): cold from the
 profile's start and warm at another speed, in seconds and in AD stride Jacobians measured in the
-same run (the polish's unit of work)."""
+same run (the polish's unit of work), and the cost of the stability bound's check on that gait."""
 
 from __future__ import annotations
 
@@ -8,6 +8,7 @@ import time
 
 from sebic import profiles
 from sebic.optim import optimise_gait
+from sebic.optim.recovery import RecoveryBound
 
 
 def main() -> None:
@@ -42,3 +43,8 @@ def main() -> None:
         dt = time.perf_counter() - t
         e_t = gv.metrics.get("effort", float("nan"))
         print(f"warm, v_ref 1.5 -> {v}:        {dt:6.1f} s, ok={gv.ok}, E_t {e_t:.6f} ({gv.polish.get('message', '')})")
+    if g.ok:  # the stability bound: 12 pushed starts, 30 strides each, one batched call per stride
+        t = time.perf_counter()
+        passes = RecoveryBound().violation(leg, g.impact_state, g.theta) is None
+        rec = time.perf_counter() - t
+        print(f"recovery bound check on the gait: {rec:6.2f} s = {rec / jac:5.0f} Jacobians, passes={passes}")
