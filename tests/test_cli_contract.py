@@ -169,6 +169,10 @@ CASES: list[tuple[str, list[str], str]] = [
     ("robustness-scheduler", [*ROB, "--scheduler", " ", "--policy", "none"], "--scheduler"),
     *_outs([*ROB, "--policy", "none"]),
     ("robustness-profile-unknown", [*ROB, "--profile", "fastest", "--policy", "none"], "--profile"),
+    ("robustness-gait-missing", [*ROB, "--gait", "{ws}/nope.json"], "nope.json"),
+    ("robustness-gait-list", [*ROB, "--gait", "{ws}/list.json"], "list.json"),
+    ("robustness-gait-profile", [*ROB, "--profile", "realisable", "--gait", "{ws}/paper_gait.json"], "paper"),
+    ("robustness-gait-rl", [*ROB, "--gait", "{ws}/paper_gait.json", "--controllers", "lqr,rl"], "--controllers"),
     (
         "robustness-policy-other-profile",
         [*ROB, "--profile", "realisable", "--policy", str(SHIPPED_POLICY)],

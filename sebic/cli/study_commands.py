@@ -54,6 +54,15 @@ def robustness(
             "--policy comes after them (by default the shipped one, unless rl is named here).",
         ),
     ] = "open-loop,lqr",
+    gait_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--gait",
+            help="Gait JSON of the profile to push instead of its baseline, on the gait's own leg (e.g. "
+            "a co-designed one from sebic optimise --codesign); the shipped policies, made for the baseline's "
+            "leg, are then left out unless --policy names one.",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
     overwrite: Annotated[bool, typer.Option("--overwrite", help=OVERWRITE_HELP)] = False,
 ) -> None:
@@ -71,12 +80,24 @@ def robustness(
 
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
     prof = load_profile(profile)
-    with reading("--profile"):
-        gait = prof.baseline_gait()
+    if gait_file is None:
+        with reading("--profile"):
+            gait = prof.baseline_gait()
+    else:
+        from sebic.optim import Gait, validate_gait
+
+        with reading(f"--gait {gait_file}"):
+            gait = Gait.load(readable_file(gait_file, "--gait"))
+            prof.check(gait.profile, f"gait {gait_file}")
+            validate_gait(gait)
+        policy = "none" if policy is None else policy
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     with reading("--controllers"):
+        if gait_file is not None and {"rl", "rl-push"} & {n.lower() for n in names}:
+            raise ValueError("the shipped policies were trained on the baseline's leg, not on the --gait's")
         chosen = list(profile_controllers(prof, names, gait))
     options = {"profile": prof.name, "quick": quick, "policy": policy, "controllers": ",".join(names)}
+    options["gait"] = str(gait_file) if gait_file is not None else None
     folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
     named_rl = "rl" in (n.lower() for n in names)
     rl = None if named_rl and policy is None else _robustness_policy(policy, prof, gait)

@@ -149,6 +149,26 @@ def test_the_shipped_codesigned_frontier_is_made_of_fixed_points_of_their_own_de
         assert np.max(np.abs(prof.leg.stride(s, th).impact_state - s)) > 1e-4  # the design is part of the gait
 
 
+def test_the_bounded_codesigned_frontier_keeps_the_floor_and_returns_from_pushes() -> None:
+    """sebic/data/frontier_realisable_robust.json (``make baseline``): each gait of its Pareto front,
+    re-simulated on its own design, is a fixed point inside every limit, its dampers at or above the
+    floor it records, and its LQR loop returns from every push of the recorded bound, checked here
+    again on the nonlinear stride map."""
+    from sebic.optim.recovery import RecoveryBound
+
+    data = json.loads(files("sebic.data").joinpath("frontier_realisable_robust.json").read_text())
+    front = GaitFrontier.from_dict(data)
+    prof = profiles.load("realisable")
+    c = prof.gait.constraints()
+    floor, bound = front.setup["min_damping"], RecoveryBound(**front.setup["recovery"])
+    assert front.profile == "realisable" and floor > 0 and len(front.pareto()) >= 3
+    for row in front.pareto():
+        leg = prof.leg.with_(passive=dataclasses.replace(prof.leg.passive, **row["passive"]))
+        _assert_gait_of(leg, row, c)
+        assert min(row["passive"]["b_hip"], row["passive"]["b_knee"]) >= floor
+        assert bound.violation(leg, np.array(row["impact_state"]), np.array(row["theta"])) is None
+
+
 def test_the_codesigned_gaits_barely_hold_under_their_lqr() -> None:
     """docs/design.md: the default gait's LQR returns from a 0.1-scaled push of the impact state; the
     co-designed 8 BW gait's falls from one a hundred times smaller, though its linear loop is stable."""
