@@ -44,7 +44,7 @@ derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 report: $(STAMP) ## Build the report into report/ from the shipped artefacts (no study is run; see robustness, basins)
 	$(VENV)/bin/sebic report --out report
 
-baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed family, co-designed gait and passive sweep
+baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed families, frontiers (fixed, co-designed, bounded co-designed), co-designed gaits and passive sweep
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/baseline_realisable.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --start survey --out sebic/data/gait_realisable_survey.json --no-figures
@@ -58,6 +58,8 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed fa
 		--out sebic/data/frontier_realisable_robust.json --quiet
 	$(VENV)/bin/sebic optimise --out sebic/data/codesign.json --no-figures --max-iter 60 \
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee
+	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/codesign_realisable_robust.json --no-figures \
+		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee --min-damping 0.5 --recovery 0.5
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
 
 encoders: $(STAMP) ## Retrain the shipped state encoders (sebic/data/encoder_<profile>.pt; the realisable one around the gait its policies train on)
@@ -111,11 +113,14 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min)
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
 	done
+	$(VENV)/bin/sebic robustness --profile realisable --gait sebic/data/codesign_realisable_robust.json \
+		--controllers open-loop,lqr --out runs/robustness-realisable-codesign --overwrite --quiet
+	cp runs/robustness-realisable-codesign/robustness.json sebic/data/robustness_realisable_codesign.json
 
 seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
 	for profile in paper realisable; do \

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated
 
@@ -105,6 +106,8 @@ def robustness(
         chosen.append(rl)
     with reading(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler
         results = compute_robustness(chosen, quick, gait=gait, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
+    if gait_file is not None:
+        results = dataclasses.replace(results, gait=gait_file.name)
     with folder, writing(out):
         stage = folder.stage
         staged = save_results(results, stage) + write_figures(results, stage / "figures")

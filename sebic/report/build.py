@@ -197,7 +197,11 @@ def build_report(
         ("speed tracking", lambda: add_speed_tracking_section(doc, {n: a.profile for n, a in arts().items()})),
         (
             "robustness",
-            lambda: add_shipped_robustness(doc, {n: (a.robustness, a.profile.leg) for n, a in arts().items()}),
+            lambda: add_shipped_robustness(
+                doc,
+                {n: (a.robustness, a.profile.leg) for n, a in arts().items()},
+                {n: (a.gait, a.robustness_codesign) for n, a in arts().items()},
+            ),
         ),
         ("basins", lambda: add_basin_section(doc, {n: a.basins for n, a in arts().items()})),
     ]

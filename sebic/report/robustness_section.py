@@ -17,6 +17,8 @@ import numpy as np
 from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, RobustnessResults, Table3Row, compute_robustness
 from sebic.analysis.robustness_targets import TargetScore, target_scores
 from sebic.model import Leg
+from sebic.optim import Gait
+from sebic.report.codesign_robustness import add_codesign_robustness
 from sebic.report.document import Document
 from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
 
@@ -311,11 +313,14 @@ def targets_markdown(profile: str, scores: list[TargetScore], controllers: tuple
 
 
 def add_shipped_robustness(
-    doc: Document, studies: Mapping[str, tuple[RobustnessResults | None, Leg]]
+    doc: Document,
+    studies: Mapping[str, tuple[RobustnessResults | None, Leg]],
+    codesigned: Mapping[str, tuple[Gait, tuple[RobustnessResults, Gait] | None]] | None = None,
 ) -> dict[str, float]:
     """The robustness section from the shipped studies: ``studies`` maps each profile to its results
     (None: not shipped) and its leg. The protocol once, then per profile Table 3, the verdict, the
-    figures, the sweep and the limits."""
+    figures, the sweep and the limits; then, where ``codesigned`` holds the profile's baseline and a
+    shipped co-designed gait's study, the two legs compared (:mod:`sebic.report.codesign_robustness`)."""
     t = time.perf_counter()
     shipped = {p: r for p, (r, _) in studies.items() if r is not None}
     intro = (
@@ -346,4 +351,7 @@ def add_shipped_robustness(
         doc.blocks.insert(before + 1, robustness_verdict(profile, results, efforts, friction))
         scores = target_scores(results)
         doc.blocks.insert(before + 2, targets_markdown(profile, scores, results.controllers))
+        baseline, other = (codesigned or {}).get(profile, (None, None))
+        if other is not None:
+            add_codesign_robustness(doc, profile, (results, baseline), other)
     return {"robustness section": time.perf_counter() - t}

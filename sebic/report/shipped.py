@@ -35,6 +35,7 @@ STUDY_FILES = {
     "co-designed frontier": "frontier_{profile}_codesign.json",
     "bounded co-designed frontier": "frontier_{profile}_robust.json",
     "robustness": "robustness_{profile}.json",
+    "co-designed robustness": "robustness_{profile}_codesign.json",
     "basins": "basins_{profile}.json",
     "seeds": "seeds_{profile}.json",
 }
@@ -83,6 +84,19 @@ def load_frontier(profile: str, study: str = "frontier") -> GaitFrontier | None:
     if it belongs to another profile."""
     data = _read_for(study_file(study, profile), profile)
     return None if data is None else GaitFrontier.from_dict(data)
+
+
+def load_codesigned_robustness(profile: str) -> tuple[RobustnessResults, Gait] | None:
+    """The shipped robustness study of a co-designed gait of ``profile`` (``sebic robustness --gait``)
+    and that gait (the file the study records, in ``sebic/data``); None if not shipped."""
+    data = _read_for(study_file("co-designed robustness", profile), profile)
+    if data is None:
+        return None
+    results = RobustnessResults.from_dict(data)
+    path = data_file(results.gait or "")
+    if path is None:
+        raise ValueError(f"{study_file('co-designed robustness', profile)}: its gait {results.gait!r} is not shipped")
+    return results, Gait.load(path)
 
 
 def load_robustness(profile: str) -> RobustnessResults | None:
@@ -137,6 +151,7 @@ class ProfileArtefacts:
     frontier_codesign: GaitFrontier | None = None
     frontier_robust: GaitFrontier | None = None
     robustness: RobustnessResults | None = None
+    robustness_codesign: tuple[RobustnessResults, Gait] | None = None
     basins: BasinResults | None = None
     seeds: dict[str, Any] | None = None
     seed_variants: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -188,6 +203,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         frontier_codesign=load_frontier(name, "co-designed frontier"),
         frontier_robust=load_frontier(name, "bounded co-designed frontier"),
         robustness=load_robustness(name),
+        robustness_codesign=load_codesigned_robustness(name),
         basins=load_basins(name),
         seeds=load_seeds(name),
         seed_variants=load_seed_variants(name),

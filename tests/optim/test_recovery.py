@@ -97,3 +97,30 @@ def test_a_floored_codesign_under_the_bound_keeps_both(realisable: profiles.Prof
     assert g.metrics["effort"] < base.metrics["effort"]
     assert not violations(g.leg, g.impact_state, g.theta, opts.constraints, opts.max_peak_bw, opts.recovery)
     assert type(g).load(g.save(tmp_path / "gait.json")).options == opts  # the bound travels with the gait
+
+
+def test_the_shipped_bounded_codesigned_gait_recovers_where_the_fixed_design_falls(
+    realisable: profiles.Profile,
+) -> None:
+    """sebic/data/codesign_realisable_robust.json (``make baseline``): a fixed point of its own leg inside
+    the profile's limits, dampers at or above its floor, meeting its bound; and, re-run here, its LQR
+    recovers from the paper's forward 100 % BW, 0.1 s pulse, under which the fixed design's LQR falls
+    (docs/design.md)."""
+    from sebic.analysis.robustness import paper_cases
+    from sebic.analysis.robustness.studies import run_pushes
+    from sebic.optim import Gait
+
+    gait = Gait.load(files("sebic.data").joinpath("codesign_realisable_robust.json"))
+    assert gait.profile == "realisable" and gait.options.min_damping > 0 and gait.options.recovery is not None
+    r = gait.leg.stride(gait.impact_state, gait.theta)
+    assert r.ok and np.max(np.abs(r.impact_state - gait.impact_state)) <= 1e-6
+    assert not realisable.gait.constraints().violations(gait.leg, gait.impact_state, gait.theta)
+    assert min(gait.leg.passive.b_hip, gait.leg.passive.b_knee) >= gait.options.min_damping
+    assert gait.options.recovery.violation(gait.leg, gait.impact_state, gait.theta) is None
+    assert r.effort < realisable.baseline_gait().metrics["effort"]  # cheaper than the fixed design, too
+    push = paper_cases(gait.leg.body_weight, 1)[0]
+    assert push.key == "pulse_100bw_0.1s" and push.amplitude > 0
+    (ours,) = run_pushes(["lqr"], [push], gait=gait)
+    (fixed,) = run_pushes(["lqr"], [push], gait=realisable.baseline_gait())
+    assert ours.survived and ours.recovery is not None and ours.recovery <= 10
+    assert not fixed.survived

@@ -152,3 +152,23 @@ def test_speed_tracking_section_runs_the_shipped_speed_policy_beside_the_gain_sc
         seeds = seed_results(prof.name)
         assert len(seeds) >= 2 and all(run["speeds"] == [1.0, 1.8, 1.2] for run in seeds.values())
     assert "No speed-conditioned policy is shipped for: paper" in text
+
+
+def test_the_codesigned_leg_is_compared_push_by_push_with_the_fixed_design(tmp_path: Path) -> None:
+    """The shipped co-designed gait's study beside the profile's: one row per leg and controller, each
+    with as many cells as the header, the outcomes read from the studies."""
+    from sebic.report.codesign_robustness import add_codesign_robustness
+    from sebic.report.shipped import load_codesigned_robustness, load_robustness
+
+    gait = profiles.load("realisable").baseline_gait()
+    own, other = load_robustness("realisable"), load_codesigned_robustness("realisable")
+    doc = Document(tmp_path, "t")
+    add_codesign_robustness(doc, "realisable", (own, gait), other)
+    md = doc.markdown()
+    table = [ln for ln in md.splitlines() if ln.startswith("|")]
+    assert len(table) == 2 + 2 * 2 and len({ln.count("|") for ln in table}) == 1
+    lqr = next(ln for ln in table if ln.startswith("| co-designed | LQR |"))
+    case = other[0].case("LQR", "pulse_100bw_0.1s", 1)
+    assert f"| recovers in {case.recovery} |" in lqr
+    assert next(ln for ln in table if ln.startswith("| fixed design (baseline) | LQR |")).split(" | ")[5] == "falls"
+    assert "sebic/data/codesign_realisable_robust.json" in md

@@ -201,8 +201,9 @@ class PushLimit:
 class RobustnessResults:
     """The robustness study: the paper's ``cases`` (series kept; :meth:`table3_rows`), the pulse
     ``sweep`` (or None), the constant-push ``limits``, the ``protocol``, ``body_weight`` (N), whether
-    it was the ``quick`` variant, ``timings`` (s) and the ``profile`` of the gait it was run on (None:
-    older results)."""
+    it was the ``quick`` variant, ``timings`` (s), the ``profile`` of the gait it was run on (None:
+    older results) and the ``gait`` file's name when that gait was not the profile's baseline (for
+    example a co-designed leg's, ``sebic robustness --gait``)."""
 
     protocol: RobustnessProtocol
     body_weight: float
@@ -213,6 +214,7 @@ class RobustnessResults:
     quick: bool = False
     timings: dict[str, float] = field(default_factory=dict)
     profile: str | None = None
+    gait: str | None = None
 
     def table3_rows(self) -> list[Table3Row]:
         order = {k: i for i, k in enumerate(PAPER_PUSHES)}
@@ -234,6 +236,7 @@ class RobustnessResults:
             "quick": self.quick,
             "timings": dict(self.timings),
             "profile": self.profile,
+            "gait": self.gait,
             "table3": [r.to_dict() for r in self.table3_rows()],
             "paper_table3": PAPER_TABLE3,
             "cases": [c.to_dict() for c in self.cases],
@@ -259,6 +262,7 @@ class RobustnessResults:
             quick=bool(data["quick"]),
             timings={k: float(v) for k, v in data["timings"].items()},
             profile=data.get("profile"),
+            gait=data.get("gait"),
         )
 
     @classmethod
