@@ -149,9 +149,12 @@ def recovers(row: dict, fixed: Leg, bound: RecoveryBound = REPORT_BOUND) -> str:
     return "yes" if not bad.any() else f"no: {int(np.isinf(d).sum())} of 12 fall"
 
 
-def codesign_table(frontier: GaitFrontier, fixed: Gait) -> str:
+def codesign_table(frontier: GaitFrontier, fixed: Gait, fixed_verdict: str | None = None) -> str:
     """Markdown: the co-designed frontier's Pareto front with each row's springs and dampers and whether
-    it meets :data:`REPORT_BOUND` (:func:`recovers`), after a row of the fixed design (``fixed``'s leg)."""
+    it meets :data:`REPORT_BOUND` (:func:`recovers`), after a row of the fixed design (``fixed``'s leg;
+    ``fixed_verdict``: its :func:`recovers`, computed here if not given)."""
+    if fixed_verdict is None:
+        fixed_verdict = recovers({"impact_state": fixed.impact_state, "theta": fixed.theta}, fixed.leg)
     names = [n for n, _ in DESIGN_COLUMNS if any(n in r.get("passive", {}) for r in frontier.ok_rows())]
     units = dict(DESIGN_COLUMNS)
     head = " | ".join(f"{n} ({units[n]})" for n in names)
@@ -162,7 +165,7 @@ def codesign_table(frontier: GaitFrontier, fixed: Gait) -> str:
         "|---" * (7 + len(names)) + "|",
         "| fixed design | | | | | | "
         + " | ".join(f"{getattr(fixed.leg.passive, n):.3g}" for n in names)
-        + f" | {recovers({'impact_state': fixed.impact_state, 'theta': fixed.theta}, fixed.leg)} |",
+        + f" | {fixed_verdict} |",
     ]
     for r in frontier.pareto():
         design = r.get("passive", {})
@@ -247,6 +250,7 @@ def add_frontier_section(
     for profile, (frontier, gait, codesigns) in studies.items():
         if frontier is None:
             continue
+        verdict = recovers({"impact_state": gait.impact_state, "theta": gait.theta}, gait.leg) if codesigns else None
         low = frontier.lowest()
         peak, effort = default_point(gait)
         text = (
@@ -269,7 +273,7 @@ def add_frontier_section(
             text
             + "\n\nThe Pareto front (no other solved gait has both a lower peak and a lower E_t):\n\n"
             + front_table(frontier)
-            + "".join(_codesign_text(c, frontier) + "\n\n" + codesign_table(c, gait) for c in codesigns)
+            + "".join(_codesign_text(c, frontier) + "\n\n" + codesign_table(c, gait, verdict) for c in codesigns)
             + (_fragility_text(codesigns) if codesigns else "")
         )
         doc.figure(
