@@ -263,12 +263,13 @@ def family(
         typer.Option(
             "--peak-caps",
             help="Also continue, under each of these caps on the peak ground force (a list, body weights), "
-            "the baseline or the survey's optimum walked down to it; each speed keeps the least-E_t branch.",
+            "the shipped frontier's gait at that cap (or the baseline or the survey's optimum walked down to "
+            "it); each speed keeps the least-E_t branch.",
         ),
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="JSON to write.")] = Path("speed_family.json"),
     jobs: Annotated[
-        int, typer.Option("--jobs", help="Local processes: the walks up and down from the baseline run at once.")
+        int, typer.Option("--jobs", help="Local processes for the walks (up and down in speed, per branch).")
     ] = 2,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress lines.")] = False,
 ) -> None:
@@ -294,15 +295,30 @@ def family(
     options = dataclasses.replace(gait.options, max_iter=max_iter)
     if caps and options.method != "simulator":
         raise InputError(f"--peak-caps needs the simulator method, the profile's baseline uses {options.method!r}")
-    cap_starts = [gait]
-    if caps:  # the capped branches may also walk down from the survey's optimum, as the frontier does
+    cap_starts, front = [gait], None
+    if caps:  # the shipped frontier's rows at the caps, if it is at the baseline's speed
+        from sebic.report.shipped import load_frontier
+
+        with reading(f"the {prof.name} profile's shipped frontier"):
+            front = load_frontier(prof.name)
+        if front is not None and front.v_ref != gait.options.v_ref:
+            front = None
+        held = {r["max_peak_bw"] for r in front.ok_rows()} if front is not None else set()
+    if caps and not set(caps) <= held:  # the capped branches may also walk down from the survey's optimum
         from sebic.optim.baseline import default_start, optimise_gait
 
         found = optimise_gait(prof.leg, options, guess=default_start(prof.leg))
         if found.ok:
             cap_starts.append(dataclasses.replace(found, profile=prof.name))
     fam = speed_family(
-        gait, values, options=options, peak_caps=caps, cap_starts=cap_starts, progress=not quiet, n_jobs=n_jobs
+        gait,
+        values,
+        options=options,
+        peak_caps=caps,
+        cap_starts=cap_starts,
+        frontier=front,
+        progress=not quiet,
+        n_jobs=n_jobs,
     )
     with writing(out):
         out.parent.mkdir(parents=True, exist_ok=True)

@@ -1,4 +1,4 @@
-"""Learning: ``train``, ``evaluate``."""
+"""Learning: ``train``, ``merge-seeds``, ``evaluate``."""
 
 from __future__ import annotations
 
@@ -345,6 +345,35 @@ def _evaluate_and_print(
             atomic_write(out, json.dumps({e.name: e.to_dict() for e in runs}, indent=1) + "\n")
         typer.echo(f"wrote {out}")
     return all(goals.values()) if targets else runs[0].survived
+
+
+@app.command("merge-seeds")
+@command_contract
+def merge_seeds(
+    first: Annotated[Path, typer.Argument(help="A seed study (seeds.json of sebic train --seeds).")],
+    second: Annotated[Path, typer.Argument(help="Another seed study of the same configuration, other seeds.")],
+    out: Annotated[Path, typer.Option("--out", help="The merged seeds.json to write.")] = Path("seeds.json"),
+) -> None:
+    """One seed study from two runs of the same configuration on different seeds (seeds reproduce
+    bit for bit, so seeds 0-3 of one run and seed 4 of another are the study of seeds 0-4); the
+    statistics are recomputed over all the seeds.
+
+    Exit codes: 0 written, 2 a file that is not a seed study, studies of different configurations
+    or with a seed in common, or a bad --out (nothing written).
+    """
+    from sebic.analysis.seed_merge import merge_studies
+
+    check_file(out, "--out")
+    studies = []
+    for path, what in ((first, "FIRST"), (second, "SECOND")):
+        with reading(f"{what} {path}"):
+            studies.append(json.loads(readable_file(path, what).read_text()))
+    with reading():
+        merged = merge_studies(*studies)
+    with writing(out):
+        out.parent.mkdir(parents=True, exist_ok=True)
+        atomic_write(out, json.dumps(merged, indent=1) + "\n")
+    typer.echo(f"seeds {merged['seeds']} ({merged['profile']}) -> {out}")
 
 
 @app.command()

@@ -121,14 +121,14 @@ def _constraints(
     b = np.array([-lo - STANCE_MARGIN, hi - STANCE_MARGIN, fr - (FRICTION_MARGIN if continued else 0.0), pk])
 
     def eq(x: np.ndarray) -> np.ndarray:
-        f = problem.values(x)[0]
+        f = problem.value(x)
         return np.nan_to_num(np.append(f[:6], f[ROW["speed"]] - v_ref), nan=10.0)
 
     def eq_jac(x: np.ndarray) -> np.ndarray:
         return np.nan_to_num(problem.values(x)[1][:7])
 
     def ineq(x: np.ndarray) -> np.ndarray:
-        return np.nan_to_num(A @ problem.values(x)[0] + b, nan=-10.0)
+        return np.nan_to_num(A @ problem.value(x) + b, nan=-10.0)
 
     def ineq_jac(x: np.ndarray) -> np.ndarray:
         return np.nan_to_num(A @ problem.values(x)[1])
@@ -229,7 +229,7 @@ def optimise_constrained(
 
         def fun(x: np.ndarray) -> float:
             if objective == "effort":
-                return float(np.nan_to_num(problem.values(x)[0][ROW["effort"]], nan=1e6))
+                return float(np.nan_to_num(problem.value(x)[ROW["effort"]], nan=1e6))
             if objective == "violation":
                 return float(np.sum(np.minimum(ineq(x), 0.0) ** 2) + RESTORE_PULL * np.sum((x - x0) ** 2))
             return float(np.sum((x - x0) ** 2))

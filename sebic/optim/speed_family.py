@@ -28,8 +28,10 @@ from dataclasses import dataclass
 import numpy as np
 
 from sebic.model import validation as check
-from sebic.optim.baseline import BaselineOptions, Gait
+from sebic.optim.baseline import BaselineOptions, Gait, optimise_gait
 from sebic.optim.continuation import continue_gaits
+from sebic.optim.frontier import GaitFrontier
+from sebic.parallel import check_jobs, parallel_map
 
 #: Columns of :attr:`SpeedFamily.rows`, in order.
 COLUMNS = (
@@ -113,17 +115,22 @@ def speed_family(
     min_step: float = 0.025,
     peak_caps: Sequence[float] = (),
     cap_starts: Sequence[Gait] = (),
+    frontier: GaitFrontier | None = None,
     progress: bool = False,
     n_jobs: int = 1,
 ) -> SpeedFamily:
     """The optimal gait of ``start.leg`` at each of ``speeds`` (m/s), continued from ``start``.
 
     ``options`` (default: ``start.options``) set the method, limits and iterations; their ``v_ref``
-    is replaced per speed. ``peak_caps`` (BW) add capped branches (see the module docstring), each
-    walked down to its cap from the first of ``cap_starts`` (default: ``start``; ok gaits of the
-    same leg at ``start``'s speed) that reaches it. Rows come in the order of ``speeds``; a speed no
-    branch solves names each branch's reason. ``n_jobs``: local processes for the two directions of
-    each walk (:func:`~sebic.optim.continuation.continue_gaits`; the same result for any value).
+    is replaced per speed. The start is first re-solved at its own speed with the larger of its own
+    and ``options``' iteration budgets, so every walk leaves from an optimum (a warm step from one
+    keeps its active set and is a fraction of a cold solve). ``peak_caps`` (BW) add capped branches
+    (see the module docstring), each walked down to its cap from the first of ``cap_starts``
+    (default: ``start``; ok gaits of the same leg at ``start``'s speed) that reaches it; a
+    ``frontier`` of the same leg at that speed (:class:`~sebic.optim.frontier.GaitFrontier`, fixed
+    design) offers its own solved rows at a cap first, which saves walking down to it. Rows come in
+    the order of ``speeds``; a speed no branch solves names each branch's reason. ``n_jobs``: local
+    processes for the walks, two per branch (up and down in speed); the same result for any value.
     """
     if not isinstance(start, Gait) or not start.ok:
         raise ValueError("speed_family needs an ok Gait to start from")
@@ -131,40 +138,55 @@ def speed_family(
     if not values:
         raise ValueError("speed_family: no speeds given")
     caps = [check.positive("speed_family", "peak_caps", c) for c in peak_caps]
+    n_jobs, _ = check_jobs(n_jobs, owner="speed_family.n_jobs")
     options = options or start.options
-    t0 = time.perf_counter()
-
-    def walk(gait: Gait, opts: BaselineOptions, label: str) -> dict[float, Gait]:
-        def report(v: float, g: Gait) -> None:
-            if progress:
-                state = f"ok, E_t {g.metrics['effort']:.2f}" if g.ok else g.message
-                print(f"[speed family{label}] {v:.2f} m/s: {state}", flush=True)
-
-        v0 = float(gait.options.v_ref)
-        return continue_gaits(
-            gait, "v_ref", values, start_value=v0, options=opts, min_step=min_step, report=report, n_jobs=n_jobs
-        )
-
-    branches: list[tuple[float | None, dict[float, Gait]]] = [(None, walk(start, options, ""))]
     sources = list(cap_starts) or [start]
     if not all(isinstance(g, Gait) and g.ok and g.leg == start.leg for g in sources):
         raise ValueError("speed_family: cap_starts must be ok Gaits of the start's leg")
+    v0 = float(start.options.v_ref)
+    _check_frontier(frontier, start, v0)
+    t0 = time.perf_counter()
+    budget = dataclasses.replace(options, v_ref=v0, max_iter=max(options.max_iter, start.options.max_iter))
+    here = optimise_gait(start.leg, budget, guess=(start.impact_state, start.theta))
+    start = dataclasses.replace(here, profile=start.profile) if here.ok else start
+    if progress:
+        print(f"[speed family] {v0:.2f} m/s (the start): {'ok' if here.ok else here.message}", flush=True)
+
+    starts: list[tuple[float | None, Gait | str]] = [(None, start)]
     for cap in caps:
-        capped = dataclasses.replace(options, max_peak_bw=cap)
-        label = f", peak <= {cap:g} BW"
+        capped = dataclasses.replace(options, max_peak_bw=cap, v_ref=v0)
         reasons = []
-        for source in sources:
+        for source in _frontier_starts(frontier, start, cap, capped) + sources:
             top = source.metrics.get("peak_ground_bw", math.inf)
             down = continue_gaits(source, "max_peak_bw", [cap], start_value=top, options=capped, min_step=0.05)[cap]
             if down.ok:
-                branches.append((cap, walk(down, capped, label)))
+                starts.append((cap, down))
                 break
             reasons.append(down.message)
         else:
-            why = f"no gait under the cap at {start.options.v_ref} m/s: {'; '.join(reasons)}"
-            branches.append((cap, dict.fromkeys(values, dataclasses.replace(start, ok=False, message=why))))
+            why = f"no gait under the cap at {v0} m/s: {'; '.join(reasons)}"
+            starts.append((cap, why))
             if progress:
-                print(f"[speed family{label}] {why}", flush=True)
+                print(f"[speed family, peak <= {cap:g} BW] {why}", flush=True)
+    tasks = []
+    for cap, gait in starts:
+        if isinstance(gait, Gait):
+            opts = options if cap is None else dataclasses.replace(options, max_peak_bw=cap)
+            label = "" if cap is None else f", peak <= {cap:g} BW"
+            for side in (1, -1):
+                ahead = [v for v in values if (v > v0 if side > 0 else v < v0)]
+                tasks += [(gait, ahead, v0, opts, min_step, label, progress)] if ahead else []
+    walked = iter(parallel_map(_walk, tasks, n_jobs=min(n_jobs, max(len(tasks), 1))))
+    branches: list[tuple[float | None, dict[float, Gait]]] = []
+    for cap, gait in starts:
+        if isinstance(gait, str):
+            branches.append((cap, dict.fromkeys(values, dataclasses.replace(start, ok=False, message=gait))))
+            continue
+        gaits = dict.fromkeys([v for v in values if v == v0], gait)
+        for side in (1, -1):
+            if any((v > v0 if side > 0 else v < v0) for v in values):
+                gaits.update(next(walked))
+        branches.append((cap, gaits))
     rows = []
     for v in values:
         solved = [(gaits[v].metrics["effort"], i) for i, (_, gaits) in enumerate(branches) if gaits[v].ok]
@@ -177,3 +199,50 @@ def speed_family(
             )
             rows.append(_row(v, dataclasses.replace(start, ok=False, message=why)))
     return SpeedFamily(start.profile, tuple(rows), time.perf_counter() - t0)
+
+
+def _walk(
+    gait: Gait, ahead: list[float], v0: float, options: BaselineOptions, min_step: float, label: str, progress: bool
+) -> dict[float, Gait]:
+    """One branch's walk in speed to ``ahead`` (all on one side of ``v0``), in one process."""
+
+    def report(v: float, g: Gait) -> None:
+        if progress:
+            state = f"ok, E_t {g.metrics['effort']:.2f}" if g.ok else g.message
+            print(f"[speed family{label}] {v:.2f} m/s: {state}", flush=True)
+
+    return continue_gaits(gait, "v_ref", ahead, start_value=v0, options=options, min_step=min_step, report=report)
+
+
+def _check_frontier(frontier: GaitFrontier | None, start: Gait, v0: float) -> None:
+    if frontier is None:
+        return
+    if not isinstance(frontier, GaitFrontier):
+        raise ValueError(f"speed_family.frontier must be a GaitFrontier, got {type(frontier).__name__}")
+    if frontier.profile != start.profile or abs(frontier.v_ref - v0) > 1e-12:
+        raise ValueError(
+            f"speed_family.frontier is of profile {frontier.profile!r} at {frontier.v_ref} m/s; the start is of "
+            f"{start.profile!r} at {v0} m/s"
+        )
+    if frontier.setup.get("free_passive"):
+        raise ValueError("speed_family.frontier co-designs the passive elements: its rows are other legs")
+
+
+def _frontier_starts(frontier: GaitFrontier | None, start: Gait, cap: float, options: BaselineOptions) -> list[Gait]:
+    """The frontier's solved rows at exactly ``cap``, least ``E_t`` first, as gaits of the start's leg."""
+    if frontier is None:
+        return []
+    rows = sorted((r for r in frontier.ok_rows() if r["max_peak_bw"] == cap), key=lambda r: r["effort"])
+    return [
+        Gait(
+            True,
+            f"the frontier's row at {cap:g} BW",
+            start.leg,
+            options,
+            np.array(r["impact_state"], dtype=float),
+            np.array(r["theta"], dtype=float),
+            metrics={"peak_ground_bw": r["peak_ground_bw"], "effort": r["effort"]},
+            profile=start.profile,
+        )
+        for r in rows
+    ]

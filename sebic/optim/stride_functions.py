@@ -14,7 +14,7 @@ the row is ``mu_stick`` plus the slip's load above the floor (``StrideResult.sli
 It is continuous where the slip moves below the floor (the demand at the floor crossing then tends
 to ``mu_stick``) and gives a search that must remove the slip its gradient. (While the foot slides
 the demand is ``mu_slide`` exactly, whatever the gait does.) A stride that is not ok
-gives NaN rows. The last point's values are cached.
+gives NaN rows. The last point's values are cached (and the last point's ``f`` alone).
 
 Co-design: with ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields) the point
 is ``[s, theta, p] / scale`` (12 + m,), ``p`` those parameters inside
@@ -70,6 +70,8 @@ class StrideFunctions:
         self.hi = np.concatenate([np.full(6, np.inf), b.high, p_hi]) / self.scale
         self._key: bytes | None = None
         self._val: tuple[np.ndarray, np.ndarray] | None = None
+        self._key_f: bytes | None = None
+        self._val_f: np.ndarray | None = None
 
     def designs(self, Z: np.ndarray) -> list[PassiveParams] | None:
         """The passive design of each unscaled point of ``Z`` (n, 12 + m); None without co-design."""
@@ -100,10 +102,14 @@ class StrideFunctions:
         return F
 
     def value(self, x: np.ndarray) -> np.ndarray:
-        """``f`` (13,) at ``x`` (12 + m,) alone: one stride (a trial point that may be rejected)."""
-        if self._key == x.tobytes():
+        """``f`` (13,) at ``x`` (12 + m,) alone: one stride (a trial point that may be rejected), bit for
+        bit the first row of :meth:`values` (the strides of a batch do not interact)."""
+        key = x.tobytes()
+        if self._key == key:
             return self._val[0]
-        return self._rows(x[None, :])[0]
+        if self._key_f != key:
+            self._key_f, self._val_f = key, self._rows(x[None, :])[0]
+        return self._val_f
 
     def values(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """``(f (13,), df/dx (13, 12 + m))`` at ``x`` (12 + m,)."""

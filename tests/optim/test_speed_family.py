@@ -3,13 +3,17 @@
 from __future__ import annotations
 
 import dataclasses
+import importlib
 
 import numpy as np
 import pytest
 
 import sebic.optim.continuation as continuation
 from sebic.optim import load_baseline
+from sebic.optim.frontier import GaitFrontier
 from sebic.optim.speed_family import COLUMNS, SpeedFamily, speed_family
+
+speed_family_module = importlib.import_module("sebic.optim.speed_family")  # the package exports the function
 
 
 def test_rows_are_fixed_points_at_their_speeds() -> None:
@@ -41,6 +45,7 @@ def test_a_failing_speed_stops_that_direction(monkeypatch: pytest.MonkeyPatch) -
         return dataclasses.replace(gait, options=options)
 
     monkeypatch.setattr(continuation, "optimise_gait", fake)
+    monkeypatch.setattr(speed_family_module, "optimise_gait", fake)
     fam = speed_family(gait, [1.5, 1.6, 1.7, 1.8], min_step=0.02)
     oks = [r["ok"] for r in fam.rows]
     assert oks == [True, True, False, False]
@@ -105,6 +110,7 @@ def test_capped_branches_fill_the_speeds_the_uncapped_one_cannot(monkeypatch: py
         return dataclasses.replace(gait, options=options, metrics={**gait.metrics, "effort": effort})
 
     monkeypatch.setattr(continuation, "optimise_gait", fake)
+    monkeypatch.setattr(speed_family_module, "optimise_gait", fake)
     fam = speed_family(gait, [1.5, 1.6, 1.7, 1.8, 2.0], min_step=0.02, peak_caps=[12.0])
     assert [r["ok"] for r in fam.rows] == [True, True, True, True, False]
     assert [r["peak_cap"] for r in fam.rows[:4]] == [None, None, 12.0, 12.0]
@@ -113,3 +119,35 @@ def test_capped_branches_fill_the_speeds_the_uncapped_one_cannot(monkeypatch: py
     assert "peak <= 12 BW: continuation stopped at v_ref = 1.9" in fam.rows[4]["message"]
     with pytest.raises(ValueError, match="peak_caps must be positive"):
         speed_family(gait, [1.5], peak_caps=[0.0])
+
+
+def test_a_capped_branch_starts_from_the_frontiers_row_at_its_cap(monkeypatch: pytest.MonkeyPatch) -> None:
+    """The frontier's solved row at exactly the cap is the capped branch's first guess; without it the
+    branch walks down from the start; a frontier of another profile, speed or leg is refused."""
+    gait = load_baseline()
+    guesses: list[tuple[float | None, float, np.ndarray]] = []
+
+    def fake(leg: object, options: object, guess: object) -> object:
+        guesses.append((options.max_peak_bw, options.v_ref, np.array(guess[0])))
+        return dataclasses.replace(gait, options=options)
+
+    monkeypatch.setattr(continuation, "optimise_gait", fake)
+    monkeypatch.setattr(speed_family_module, "optimise_gait", fake)
+    marked = gait.impact_state + 1e-3
+    row = {"branch": 1, "max_peak_bw": 12.0, "ok": True, "effort": 30.0, "peak_ground_bw": 12.0}
+    row |= {"impact_state": marked.tolist(), "theta": gait.theta.tolist()}
+    other = {**row, "max_peak_bw": 11.0, "impact_state": (gait.impact_state - 1e-3).tolist()}
+    front = GaitFrontier("paper", 1.5, (other, row), 1.0, {"free_passive": []})
+    speed_family(gait, [1.5], peak_caps=[12.0], frontier=front)
+    capped = [g for cap, v, g in guesses if cap == 12.0]
+    np.testing.assert_array_equal(capped[0], marked)  # the row at 12 BW, not the 11 BW one nor the start
+    guesses.clear()
+    speed_family(gait, [1.5], peak_caps=[12.0])
+    np.testing.assert_array_equal([g for cap, v, g in guesses if cap == 12.0][0], gait.impact_state)
+    for bad, match in (
+        (dataclasses.replace(front, profile="realisable"), "of profile 'realisable' at 1.5 m/s"),
+        (dataclasses.replace(front, v_ref=1.4), "at 1.4 m/s; the start is of 'paper' at 1.5 m/s"),
+        (dataclasses.replace(front, setup={"free_passive": ["k_hip"]}), "co-designs the passive elements"),
+    ):
+        with pytest.raises(ValueError, match=match):
+            speed_family(gait, [1.5], peak_caps=[12.0], frontier=bad)

@@ -1,0 +1,60 @@
+"""One seed study from two: seeds of the same configuration trained in separate runs.
+
+``sebic train --seeds`` writes one aggregate (``seeds.json``) per run. Seeds train independently
+and reproduce bit for bit (a seed's run is the same whichever worker, or run, trains it), so seeds
+0-3 trained in one run and seed 4 in another are the study of seeds 0-4. :func:`merge_studies`
+checks that the two aggregates are of one configuration (profile, phases, config, the baseline's
+return, the survival protocol), that no seed repeats, and recomputes the statistics over all the
+seeds (:func:`~sebic.rl.seed_statistics.seed_statistics`, with the robustness shares when both
+studies carry every seed's record, else the survival rate alone).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping
+from typing import Any
+
+from sebic.analysis.seed_survival import shares_by_seed
+from sebic.rl.seed_statistics import seed_statistics
+
+#: Fields the two studies must share exactly.
+SAME = ("profile", "phases", "config", "survival_protocol")
+
+
+def merge_studies(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[str, Any]:
+    """The aggregate of ``first``'s and ``second``'s seeds (both ``seeds.json`` dicts); ``ValueError``
+    naming the field where they are not of one configuration, or the seeds both hold."""
+    for name, study in (("first", first), ("second", second)):
+        missing = [k for k in ("seeds", "summaries", "baseline_return", *SAME) if k not in study]
+        if missing:
+            raise ValueError(f"the {name} study is not a seed study with survival: missing {missing}")
+    for key in SAME:
+        if first[key] != second[key]:
+            raise ValueError(f"the studies differ in {key}: {first[key]!r} against {second[key]!r}")
+    b1, b2 = float(first["baseline_return"]), float(second["baseline_return"])
+    if not math.isclose(b1, b2, rel_tol=1e-12, abs_tol=1e-12):
+        raise ValueError(f"the studies differ in baseline_return: {b1!r} against {b2!r}")
+    both = sorted(set(first["seeds"]) & set(second["seeds"]))
+    if both:
+        raise ValueError(f"both studies hold seed(s) {both}")
+    summaries = sorted([*first["summaries"], *second["summaries"]], key=lambda s: int(s["seed"]))
+    seeds = [int(s["seed"]) for s in summaries]
+    if seeds != sorted(int(s) for s in [*first["seeds"], *second["seeds"]]):
+        raise ValueError("a study's summaries do not match its seeds")
+    survival = {**first.get("survival", {}), **second.get("survival", {})}
+    out = {k: v for k, v in first.items() if k not in ("robustness", "remeasured")}
+    out |= {"seeds": seeds, "summaries": summaries, "survival": {str(s): survival[str(s)] for s in seeds}}
+    records = {**first.get("robustness", {}), **second.get("robustness", {})}
+    if set(records) == {str(s) for s in seeds}:
+        out["robustness"] = {str(s): records[str(s)] for s in seeds}
+        extra = shares_by_seed({int(s): r for s, r in records.items()})
+    else:
+        extra = {"survival": {int(s): float(v) for s, v in survival.items()}}
+    stats = seed_statistics(summaries, extra=extra)
+    out["statistics"] = {k: None if v is None else v.to_dict() for k, v in stats.items()}
+    notes = [f"seeds {study['seeds']}: {study['remeasured']}" for study in (first, second) if "remeasured" in study]
+    if notes:
+        out["remeasured"] = "; ".join(notes)
+    out["merged"] = [list(first["seeds"]), list(second["seeds"])]
+    return out
