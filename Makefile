@@ -136,10 +136,10 @@ seeds-push: $(STAMP) ## Train on each seed of each profile's default study (make
 		cp runs/seeds-$$profile-push/seeds.json sebic/data/seeds_$${profile}_push.json || exit 1; \
 	done
 
-seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 4 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, and 5 realisable seeds with slips simulated instead of ending the episode; ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips}.json
+seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, and 5 realisable seeds with slips simulated instead of ending the episode; ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips}.json
 	$(VENV)/bin/sebic train --profile realisable --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
-	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-3 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
+	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-4 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-paper-cold/seeds.json sebic/data/seeds_paper_cold.json
 	$(VENV)/bin/sebic train --profile paper --config examples/train_partial_survival.toml --seeds 0-4 --survival full --out runs/seeds-paper-partial --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-paper-partial/seeds.json sebic/data/seeds_paper_partial.json

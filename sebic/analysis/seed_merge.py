@@ -16,10 +16,19 @@ from collections.abc import Mapping
 from typing import Any
 
 from sebic.analysis.seed_survival import shares_by_seed
+from sebic.rl.config import TrainingConfig
 from sebic.rl.seed_statistics import seed_statistics
 
-#: Fields the two studies must share exactly.
+#: Fields the two studies must share exactly (``config`` as the configuration it reads as today:
+#: a field added since a study was trained holds its default there).
 SAME = ("profile", "phases", "config", "survival_protocol")
+
+
+def _config(study: Mapping[str, Any]) -> dict[str, Any]:
+    try:
+        return TrainingConfig.from_dict({**study["config"], "seed": 0}).to_dict()
+    except (TypeError, ValueError) as exc:
+        raise ValueError(f"a study's config does not read as a TrainingConfig: {exc}") from None
 
 
 def merge_studies(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[str, Any]:
@@ -30,8 +39,10 @@ def merge_studies(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[s
         if missing:
             raise ValueError(f"the {name} study is not a seed study with survival: missing {missing}")
     for key in SAME:
-        if first[key] != second[key]:
-            raise ValueError(f"the studies differ in {key}: {first[key]!r} against {second[key]!r}")
+        a, b = (_config(first), _config(second)) if key == "config" else (first[key], second[key])
+        if a != b:
+            diff = [k for k in a if a[k] != b.get(k)] if key == "config" else []
+            raise ValueError(f"the studies differ in {key}: " + (f"fields {diff}" if diff else f"{a!r} against {b!r}"))
     b1, b2 = float(first["baseline_return"]), float(second["baseline_return"])
     if not math.isclose(b1, b2, rel_tol=1e-12, abs_tol=1e-12):
         raise ValueError(f"the studies differ in baseline_return: {b1!r} against {b2!r}")
@@ -44,6 +55,7 @@ def merge_studies(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[s
         raise ValueError("a study's summaries do not match its seeds")
     survival = {**first.get("survival", {}), **second.get("survival", {})}
     out = {k: v for k, v in first.items() if k not in ("robustness", "remeasured")}
+    out["config"] = {k: v for k, v in _config(first).items() if k != "seed"}
     out |= {"seeds": seeds, "summaries": summaries, "survival": {str(s): survival[str(s)] for s in seeds}}
     records = {**first.get("robustness", {}), **second.get("robustness", {})}
     if set(records) == {str(s) for s in seeds}:

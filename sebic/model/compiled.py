@@ -22,9 +22,10 @@ import shutil
 import subprocess
 import tempfile
 import warnings
+from collections.abc import Callable
 from functools import lru_cache
 from pathlib import Path
-from typing import NamedTuple
+from typing import NamedTuple, TypeVar
 
 import casadi as ca
 import numpy as np
@@ -33,7 +34,12 @@ from sebic.model.hybrid_step import build_step
 from sebic.model.trajectory import output_function
 
 BACKENDS = ("auto", "compiled", "vm")
+T = TypeVar("T")
 CFLAGS = ("-O3", "-fPIC", "-shared", "-fno-math-errno")
+#: For the stride's forward-mode derivative (:mod:`sebic.model.sensitivity`): its C source is 4.6 MB,
+#: which ``-O1`` compiles in about a minute (``-O3`` takes several) to code about 9x faster than
+#: CasADi's virtual machine, with the same numbers to the bit.
+DERIVATIVE_CFLAGS = ("-O1", "-fPIC", "-shared", "-fno-math-errno")
 
 
 class Simulator(NamedTuple):
@@ -134,13 +140,13 @@ def _is_valid(lib: Path) -> bool:
         return False
 
 
-def _build(source: str, compiler: str, lib: Path) -> None:
+def _build(source: str, compiler: str, lib: Path, flags: tuple[str, ...] = CFLAGS) -> None:
     """Compile ``source`` to ``lib`` atomically (temporary names in the cache, then ``os.replace``)."""
     lib.parent.mkdir(parents=True, exist_ok=True)
     build = Path(tempfile.mkdtemp(prefix=".build-", dir=lib.parent))
     try:
         (build / "src.c").write_text(source)
-        cmd = [compiler, *CFLAGS, "src.c", "-o", "out.so", "-lm"]
+        cmd = [compiler, *flags, "src.c", "-o", "out.so", "-lm"]
         proc = subprocess.run(cmd, capture_output=True, text=True, cwd=build)  # relative names: reproducible
         if proc.returncode != 0:
             raise RuntimeError(f"C compilation failed: {proc.stderr.strip()[:2000]}")
@@ -151,8 +157,9 @@ def _build(source: str, compiler: str, lib: Path) -> None:
         shutil.rmtree(build, ignore_errors=True)
 
 
-def load_compiled(functions: list[ca.Function], name: str) -> list[ca.Function]:
-    """``functions`` compiled to one cached library ``<name>_<hash>.so`` and loaded (``ca.external``).
+def load_compiled(functions: list[ca.Function], name: str, flags: tuple[str, ...] = CFLAGS) -> list[ca.Function]:
+    """``functions`` compiled (with ``flags``) to one cached library ``<name>_<hash>.so`` and loaded
+    (``ca.external``).
 
     Reuses a cached library whose digest matches; otherwise, or when it fails to load, (re)builds
     it. Raises ``RuntimeError`` (no compiler, compilation failed) or ``OSError`` (cache unusable).
@@ -161,14 +168,14 @@ def load_compiled(functions: list[ca.Function], name: str) -> list[ca.Function]:
     if compiler is None:
         raise RuntimeError("no C compiler found (set CC, or install cc/gcc)")
     source = _source(functions, name)
-    key = hashlib.sha256((source + " ".join(CFLAGS) + compiler + ca.__version__).encode()).hexdigest()[:20]
+    key = hashlib.sha256((source + " ".join(flags) + compiler + ca.__version__).encode()).hexdigest()[:20]
     lib = cache_dir() / f"{name}_{key}.so"
     if not _is_valid(lib):
-        _build(source, compiler, lib)
+        _build(source, compiler, lib, flags)
     try:
         return [ca.external(f.name(), str(lib)) for f in functions]
     except RuntimeError:  # it does not load (a bad file with a matching digest): build it again
-        _build(source, compiler, lib)
+        _build(source, compiler, lib, flags)
         return [ca.external(f.name(), str(lib)) for f in functions]
 
 
@@ -179,16 +186,28 @@ def _compiled_functions(chunk: int) -> Simulator:
 
 def chunk_functions(chunk: int, backend: str = "auto") -> Simulator:
     """The :class:`Simulator` of ``chunk`` steps on ``backend`` (see the module docstring)."""
+    return on_backend(f"sebic_chunk{chunk}", lambda: _compiled_functions(chunk), lambda: vm_functions(chunk), backend)
+
+
+#: Libraries that failed to build in this process, with the reason (``auto`` does not retry them).
+_FAILED: dict[str, str] = {}
+
+
+def on_backend(name: str, compiled: Callable[[], T], vm: Callable[[], T], backend: str) -> T:
+    """``vm()`` on ``"vm"``; ``compiled()`` on ``"compiled"`` (``RuntimeError`` if library ``name``
+    cannot be built or loaded); on ``"auto"`` ``compiled()`` where it can be, else ``vm()`` with a
+    warning (once per process and library)."""
     if backend not in BACKENDS:
         raise ValueError(f"backend must be one of {list(BACKENDS)}, got {backend!r}")
-    if backend == "vm":
-        return vm_functions(chunk)
+    if backend == "vm" or (backend == "auto" and name in _FAILED):
+        return vm()
     try:
-        return _compiled_functions(chunk)
+        return compiled()
     except (RuntimeError, OSError) as exc:
         if backend == "compiled":
             if isinstance(exc, RuntimeError):
                 raise
             raise RuntimeError(f"sebic: the compiled-code cache cannot be used ({exc}); set SEBIC_CACHE_DIR") from exc
-        warnings.warn(f"sebic: falling back to CasADi's virtual machine ({exc})", RuntimeWarning, stacklevel=2)
-        return vm_functions(chunk)
+        _FAILED[name] = str(exc)
+        warnings.warn(f"sebic: falling back to CasADi's virtual machine ({exc})", RuntimeWarning, stacklevel=3)
+        return vm()

@@ -1,10 +1,13 @@
 """Sensitivities of the stride map ``s_next = S(s, theta)``.
 
 Default ``method="ad"``: forward-mode automatic differentiation (CasADi) through the simulator's
-own hybrid steps, 12 directions (6 impact-state + 6 action) carried through every chunk, evaluated
-on CasADi's virtual machine (generating C for the derivative would take minutes to compile). It is
-the exact derivative of the numerical stride map with the discrete decisions held, including the
-moving event times (the located crossings are differentiated too).
+own hybrid steps, 12 directions (6 impact-state + 6 action) carried through every chunk. On the
+leg's ``backend`` (``auto``: compiled where a C compiler is found, else CasADi's virtual machine)
+the derivative of a chunk is C compiled once per machine into the simulator's disk cache
+(:data:`~sebic.model.compiled.DERIVATIVE_CFLAGS`: about a minute the first time) and then runs
+about 9x faster than on the virtual machine, with the same numbers to the bit. It is the exact
+derivative of the numerical stride map with the discrete decisions held, including the moving event
+times (the located crossings are differentiated too).
 
 ``method="fd"``: central differences over one batched call of ``2 * 12 + 1`` strides, for checks.
 The numerical stride map is smooth enough for them: event times are located to round-off and
@@ -23,7 +26,7 @@ import numpy as np
 from sebic.model import validation as check
 from sebic.model.actuation import ActuationParams
 from sebic.model.body import LegParams
-from sebic.model.compiled import vm_functions
+from sebic.model.compiled import DERIVATIVE_CFLAGS, load_compiled, on_backend, vm_functions
 from sebic.model.ground import GroundParams
 from sebic.model.layout import NP, NZ, P, Status, Z
 from sebic.model.passive import PASSIVE_VECTOR_SIZE
@@ -48,6 +51,8 @@ class StrideModel(Protocol):
     def actuation(self) -> ActuationParams: ...
     @property
     def settings(self) -> SimulationSettings: ...
+    @property
+    def backend(self) -> str: ...
     def full_states(self, impact_states: np.ndarray) -> np.ndarray: ...
     def param_vector(self, *, stride_mode: bool) -> np.ndarray: ...
     def contact_jacobian(self, q: np.ndarray) -> np.ndarray: ...
@@ -86,6 +91,26 @@ def _forward_chunk(chunk: int, n_dir: int) -> ca.Function:
     return ca.Function("stride_forward", [z, theta, params, dz, dth, dp], [zn, dzn])
 
 
+@lru_cache(maxsize=8)
+def _compiled_forward_chunk(chunk: int, n_dir: int) -> ca.Function:
+    return load_compiled([_forward_chunk(chunk, n_dir)], _library(chunk, n_dir), DERIVATIVE_CFLAGS)[0]
+
+
+def _library(chunk: int, n_dir: int) -> str:
+    return f"sebic_forward{chunk}_{n_dir}"
+
+
+def forward_chunk(chunk: int, n_dir: int, backend: str = "auto") -> ca.Function:
+    """The forward derivative of ``chunk`` steps in ``n_dir`` directions (:func:`_forward_chunk`'s
+    signature) on ``backend`` (:func:`sebic.model.compiled.on_backend`)."""
+    return on_backend(
+        _library(chunk, n_dir),
+        lambda: _compiled_forward_chunk(chunk, n_dir),
+        lambda: _forward_chunk(chunk, n_dir),
+        backend,
+    )
+
+
 def _metrics(r: StrideResult) -> np.ndarray:
     return np.array([getattr(r, n) for n in METRIC_NAMES])
 
@@ -93,7 +118,7 @@ def _metrics(r: StrideResult) -> np.ndarray:
 def _ad(leg: StrideModel, s: np.ndarray, th: np.ndarray, passive: bool = False) -> StrideJacobian:
     chunk = leg.settings.chunk
     n_dir = _N_DIR + (PASSIVE_VECTOR_SIZE if passive else 0)
-    fwd = _forward_chunk(chunk, n_dir)
+    fwd = forward_chunk(chunk, n_dir, leg.backend)
     x0 = leg.full_states(s[None, :])
     z0 = initial_z(
         x0,

@@ -42,6 +42,9 @@ def test_two_halves_merge_into_the_whole_study(name: str) -> None:
     assert merged["survival"] == whole["survival"]
     assert ("robustness" in merged) == ("robustness" in whole)
     assert merged["merged"] == [seeds[2:], seeds[:2]]
+    # a field added since a study was trained reads as its default: the same configuration
+    older = {**second, "config": {k: v for k, v in second["config"].items() if k != "updates_per_step"}}
+    assert merge_studies(first, older)["statistics"] == whole["statistics"]
 
 
 def test_studies_of_other_configurations_or_shared_seeds_are_refused(tmp_path) -> None:
@@ -52,8 +55,8 @@ def test_studies_of_other_configurations_or_shared_seeds_are_refused(tmp_path) -
     for key, value in (("profile", "realisable"), ("phases", [1, 2]), ("survival_protocol", "quick")):
         with pytest.raises(ValueError, match=f"the studies differ in {key}"):
             merge_studies(a, {**b, key: value})
-    with pytest.raises(ValueError, match="the studies differ in config"):
-        merge_studies(a, {**b, "config": {**b["config"], "batch_size": 512}})
+    with pytest.raises(ValueError, match=r"the studies differ in config: fields \['batch_size'\]"):
+        merge_studies(a, {**b, "config": {**b["config"], "batch_size": 512}})  # reads as another config
     with pytest.raises(ValueError, match="the studies differ in baseline_return"):
         merge_studies(a, {**b, "baseline_return": b["baseline_return"] + 1e-6})
     incomplete = r"the second study is not a seed study with survival: missing \['survival_protocol'\]"

@@ -22,8 +22,12 @@ def fresh(monkeypatch: pytest.MonkeyPatch):
     for var in CACHE_VARS:
         monkeypatch.delenv(var, raising=False)
     compiled_mod._compiled_functions.cache_clear()
+    failed = dict(compiled_mod._FAILED)
+    compiled_mod._FAILED.clear()
     yield monkeypatch
     compiled_mod._compiled_functions.cache_clear()
+    compiled_mod._FAILED.clear()
+    compiled_mod._FAILED.update(failed)
 
 
 def _tiny(tag: str) -> ca.Function:
