@@ -200,8 +200,10 @@ def optimise_constrained(
     Solution = tuple[FixedPointResult, Leg]  # a fixed point and the leg (design) it belongs to
 
     def done(ok: bool, message: str, gait: Solution | None, history: list[float], it: int) -> ConstrainedResult:
+        """The result; an ok ``gait`` has just met every constraint (:func:`meets`), a failed one is checked."""
         fp, at = gait if gait is not None else (None, None)
-        bad = violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw, recovery) if fp is not None else ()
+        checked = not ok and fp is not None
+        bad = violations(at, fp.impact_state, fp.theta, constraints, max_peak_bw, recovery) if checked else ()
         return ConstrainedResult(ok, message, fp, tuple(history), bad, it, time.perf_counter() - t_start, at)
 
     leg = with_passive(leg, free, passive_values(leg, free), bounds)  # the start's design inside the bounds

@@ -5,12 +5,13 @@
 neighbour, smaller steps towards a speed that fails, the remaining speeds on that side reported as
 failed, with the reason, when even those fail). With ``peak_caps``, more branches walk the same
 speeds: the start re-solved under each cap on the peak ground force (walked down to it, as the
-frontier does) and continued in speed under that cap. Lower-impact gaits leave more friction in
-hand, so on the realisable leg they reach speeds the least-effort branch cannot. Each speed's row is
-the least-``E_t`` ok gait over the branches, with its ``peak_cap`` (None: uncapped). Each row holds
-the gait's ``E_t``, stance fraction, friction demand and peak vertical force (of the contact force,
-and of the ground's own with the force-bearing stance), largest Floquet multiplier and the cost of
-transport.
+frontier does, or taken from a frontier's gait at that cap) and continued in speed under that cap.
+Every walk (a branch, up or down in speed) is one task of :mod:`sebic.parallel`. Lower-impact
+gaits leave more friction in hand, so on the realisable leg they reach speeds the least-effort
+branch cannot. Each speed's row is the least-``E_t`` ok gait over the branches, with its
+``peak_cap`` (None: uncapped). Each row holds the gait's ``E_t``, stance fraction, friction demand
+and peak vertical force (of the contact force, and of the ground's own with the force-bearing
+stance), largest Floquet multiplier and the cost of transport.
 
 Cost of transport: the actuators' net work per stride over body weight times distance,
 ``actuation_work / (BW * stride_length)`` (dimensionless; it can be below zero where the pulses

@@ -63,3 +63,14 @@ def test_passive_parameter_derivatives_match_central_differences(jac):
         minus = leg.with_(passive=replace(leg.passive, **{name: getattr(leg.passive, name) - h})).stride(S0, THETA)
         fd = (plus.impact_state - minus.impact_state) / (2 * h)
         np.testing.assert_allclose(full.C[:, i], fd, atol=1e-4 * max(1.0, np.abs(fd).max()))
+
+
+@pytest.mark.parametrize("passive", [False, True])
+def test_the_compiled_derivative_gives_the_virtual_machines_numbers_to_the_bit(jac, passive):
+    """The forward derivative compiled to C (the default backend) and on CasADi's VM: the same bits."""
+    compiled = Leg(backend="compiled").stride_jacobian(S0, THETA, passive=passive)
+    vm = Leg(backend="vm").stride_jacobian(S0, THETA, passive=passive)
+    names = ("A", "B", "metrics_ds", "metrics_dtheta") + (("C", "metrics_dpassive") if passive else ())
+    for name in names:
+        np.testing.assert_array_equal(getattr(compiled, name), getattr(vm, name), err_msg=name)
+    np.testing.assert_array_equal(compiled.A, jac.A)
