@@ -6,7 +6,9 @@ and reproduce bit for bit (a seed's run is the same whichever worker, or run, tr
 checks that the two aggregates are of one configuration (profile, phases, config, the baseline's
 return, the survival protocol), that no seed repeats, and recomputes the statistics over all the
 seeds (:func:`~sebic.rl.seed_statistics.seed_statistics`, with the robustness shares when both
-studies carry every seed's record, else the survival rate alone).
+studies carry every seed's record, else the survival rate alone). A study whose final policies
+were re-measured after training (``remeasured``) keeps its note, and ``remeasured_seeds`` names
+its seeds.
 """
 
 from __future__ import annotations
@@ -54,7 +56,7 @@ def merge_studies(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[s
     if seeds != sorted(int(s) for s in [*first["seeds"], *second["seeds"]]):
         raise ValueError("a study's summaries do not match its seeds")
     survival = {**first.get("survival", {}), **second.get("survival", {})}
-    out = {k: v for k, v in first.items() if k not in ("robustness", "remeasured")}
+    out = {k: v for k, v in first.items() if k not in ("robustness", "remeasured", "remeasured_seeds")}
     out["config"] = {k: v for k, v in _config(first).items() if k != "seed"}
     out |= {"seeds": seeds, "summaries": summaries, "survival": {str(s): survival[str(s)] for s in seeds}}
     records = {**first.get("robustness", {}), **second.get("robustness", {})}
@@ -65,8 +67,18 @@ def merge_studies(first: Mapping[str, Any], second: Mapping[str, Any]) -> dict[s
         extra = {"survival": {int(s): float(v) for s, v in survival.items()}}
     stats = seed_statistics(summaries, extra=extra)
     out["statistics"] = {k: None if v is None else v.to_dict() for k, v in stats.items()}
-    notes = [f"seeds {study['seeds']}: {study['remeasured']}" for study in (first, second) if "remeasured" in study]
-    if notes:
-        out["remeasured"] = "; ".join(notes)
+    remeasured = [(study, _remeasured_seeds(study)) for study in (first, second)]
+    remeasured = [(study, seeds) for study, seeds in remeasured if seeds]
+    if remeasured:
+        out["remeasured"] = "; ".join(f"seeds {seeds}: {study['remeasured']}" for study, seeds in remeasured)
+        out["remeasured_seeds"] = sorted(s for _, seeds in remeasured for s in seeds)
     out["merged"] = [list(first["seeds"]), list(second["seeds"])]
     return out
+
+
+def _remeasured_seeds(study: Mapping[str, Any]) -> list[int]:
+    """The seeds of ``study`` whose final policies were re-measured (all of them unless it names them)."""
+    if not study.get("remeasured"):
+        return []
+    own = [int(s) for s in study["seeds"]]
+    return [s for s in own if s in {int(t) for t in study.get("remeasured_seeds", own)}]

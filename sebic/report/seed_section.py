@@ -177,6 +177,13 @@ def _remeasured(aggregate: Mapping[str, Any]) -> str:
     """A note for a study trained before the ground friction demand counted the unloading foot's slip."""
     if not aggregate.get("remeasured"):
         return ""
+    seeds = aggregate.get("remeasured_seeds")
+    if seeds and sorted(seeds) != sorted(aggregate.get("seeds", [])):  # a merged study (sebic merge-seeds)
+        return (
+            f" (seeds {', '.join(str(s) for s in seeds)} trained while the friction termination missed the "
+            "unloading foot's slip, their final policies re-measured with the corrected demand, not retrained; "
+            "the other seeds trained after the correction)"
+        )
     return (
         " (trained while the friction termination missed the unloading foot's slip; its final policies "
         "re-measured with the corrected demand, not retrained)"

@@ -11,6 +11,7 @@ from typer.testing import CliRunner
 
 from sebic.analysis.seed_merge import merge_studies
 from sebic.cli import app
+from sebic.report.seed_section import _remeasured
 
 runner = CliRunner()
 
@@ -42,6 +43,9 @@ def test_two_halves_merge_into_the_whole_study(name: str) -> None:
     assert merged["survival"] == whole["survival"]
     assert ("robustness" in merged) == ("robustness" in whole)
     assert merged["merged"] == [seeds[2:], seeds[:2]]
+    if "remeasured" in whole:  # the merge names the same re-measured seeds as the whole
+        assert merged["remeasured_seeds"] == whole.get("remeasured_seeds", seeds)
+        assert _remeasured(merged) == _remeasured(whole)
     # a field added since a study was trained reads as its default: the same configuration
     older = {**second, "config": {k: v for k, v in second["config"].items() if k != "updates_per_step"}}
     assert merge_studies(first, older)["statistics"] == whole["statistics"]
@@ -62,6 +66,11 @@ def test_studies_of_other_configurations_or_shared_seeds_are_refused(tmp_path) -
     incomplete = r"the second study is not a seed study with survival: missing \['survival_protocol'\]"
     with pytest.raises(ValueError, match=incomplete):
         merge_studies(a, {k: v for k, v in b.items() if k != "survival_protocol"})
+    # a re-measured study merged with one trained after the correction: the report names its seeds
+    fresh = {k: v for k, v in b.items() if k != "remeasured"}
+    mixed = merge_studies(a, fresh)
+    assert mixed["remeasured_seeds"] == [0, 1] and "seeds 0, 1 trained while" in _remeasured(mixed)
+    assert "remeasured" not in merge_studies({k: v for k, v in a.items() if k != "remeasured"}, fresh)
     # the command: the merged file, or exit 2 naming the problem and nothing written
     (tmp_path / "a.json").write_text(json.dumps(a))
     (tmp_path / "b.json").write_text(json.dumps(b))
