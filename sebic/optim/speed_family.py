@@ -169,24 +169,25 @@ def speed_family(
             starts.append((cap, why))
             if progress:
                 print(f"[speed family, peak <= {cap:g} BW] {why}", flush=True)
-    tasks = []
-    for cap, gait in starts:
+    sides = [[v for v in values if v > v0], [v for v in values if v < v0]]
+    tasks, owners = [], []  # one walk per solved branch and side; owners: the branch index of each
+    for i, (cap, gait) in enumerate(starts):
         if isinstance(gait, Gait):
             opts = options if cap is None else dataclasses.replace(options, max_peak_bw=cap)
             label = "" if cap is None else f", peak <= {cap:g} BW"
-            for side in (1, -1):
-                ahead = [v for v in values if (v > v0 if side > 0 else v < v0)]
-                tasks += [(gait, ahead, v0, opts, min_step, label, progress)] if ahead else []
-    walked = iter(parallel_map(_walk, tasks, n_jobs=min(n_jobs, max(len(tasks), 1))))
+            for ahead in filter(None, sides):
+                tasks.append((gait, ahead, v0, opts, min_step, label, progress))
+                owners.append(i)
+    walked = parallel_map(_walk, tasks, n_jobs=min(n_jobs, max(len(tasks), 1)))
     branches: list[tuple[float | None, dict[float, Gait]]] = []
-    for cap, gait in starts:
+    for i, (cap, gait) in enumerate(starts):
         if isinstance(gait, str):
             branches.append((cap, dict.fromkeys(values, dataclasses.replace(start, ok=False, message=gait))))
             continue
         gaits = dict.fromkeys([v for v in values if v == v0], gait)
-        for side in (1, -1):
-            if any((v > v0 if side > 0 else v < v0) for v in values):
-                gaits.update(next(walked))
+        for owner, result in zip(owners, walked, strict=True):
+            if owner == i:
+                gaits.update(result)
         branches.append((cap, gaits))
     rows = []
     for v in values:
