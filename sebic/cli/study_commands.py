@@ -50,9 +50,9 @@ def robustness(
         str,
         typer.Option(
             "--controllers",
-            help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc, lookahead) "
-            "and the profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of "
-            "--policy comes after them (by default the shipped one, unless rl is named here).",
+            help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc, lookahead; oracle: the "
+            "lookahead told the push) and the profile's shipped policies (rl, rl-push: trained on with the push "
+            "stage); the RL policy of --policy comes after them (by default the shipped one, unless rl is named here).",
         ),
     ] = "open-loop,lqr",
     gait_file: Annotated[

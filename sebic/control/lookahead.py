@@ -26,19 +26,26 @@ from ``seed``, at construction: the same state always gets the same action, and 
 batch is decided by itself (batch invariance, :mod:`sebic.control.controllers`).
 
 The prediction is the undisturbed stride map: the controller does not know a push is acting, as
-no stride controller does. Cost: ``(2 + samples + uniform) * (1 + depth)`` strides per searched
-decision, in ``1 + depth`` batched :meth:`~sebic.model.Leg.strides` calls (with the defaults 324
-strides, about 0.7 s on one core idle: ``python -m bench lookahead``).
+no stride controller does. :class:`PushAwareLookahead` (registry name ``oracle``) is the same search
+told the push: an analysis bound, not a controller a robot could run. At every touchdown before
+the push ends it searches (near the gait too), predicting each candidate's strides under the push
+from the run's clock; after the push it is the lookahead, bit for bit. Where it returns to the
+gait and the lookahead does not, what limits the lookahead is what it knows, not the action bounds.
+
+Cost: ``(2 + samples + uniform) * (1 + depth)`` strides per searched decision, in ``1 + depth``
+batched :meth:`~sebic.model.Leg.strides` calls (with the defaults 324 strides, about 0.7 s on one
+core idle: ``python -m bench lookahead``).
 """
 
 from __future__ import annotations
 
 from dataclasses import dataclass, field
+from typing import ClassVar
 
 import numpy as np
 
 from sebic.control.controllers import _name, _states
-from sebic.model import Leg, scaled_distance
+from sebic.model import HipDisturbance, Leg, scaled_distance
 from sebic.model import validation as check
 from sebic.optim import Gait
 from sebic.optim.stride_feedback import StrideFeedback, action_scales, default_weights, lqr_solution
@@ -125,33 +132,73 @@ class StrideLookahead:
         S = _states("StrideLookahead", states)
         return np.array([self._decide(s) for s in S]).reshape(-1, 6)
 
-    def _decide(self, s: np.ndarray) -> np.ndarray:
+    def _decide(
+        self, s: np.ndarray, disturbance: HipDisturbance | None = None, t0: float = 0.0, search: bool = False
+    ) -> np.ndarray:
         self.decisions += 1
         lqr = self.lqr.action(s)
-        if float(scaled_distance(s[None], self.lqr.s_star[None])[0]) <= self.config.trigger:
+        if not search and float(scaled_distance(s[None], self.lqr.s_star[None])[0]) <= self.config.trigger:
             return lqr
         self.searched += 1
         cands = np.vstack([lqr, self.lqr.theta_star, self.lqr.bounds.clip(lqr + self._offsets), self._uniform])
-        cost = self.cost_to_go(s, cands)
+        cost = self.cost_to_go(s, cands, disturbance=disturbance, t0=t0)
         best = int(np.argmin(cost))
         if not np.isfinite(cost[best]):
             self.fallbacks += 1
             return lqr
         return cands[best]
 
-    def cost_to_go(self, s: np.ndarray, thetas: np.ndarray) -> np.ndarray:
+    def cost_to_go(
+        self, s: np.ndarray, thetas: np.ndarray, *, disturbance: HipDisturbance | None = None, t0: float = 0.0
+    ) -> np.ndarray:
         """``J`` (k,) of actions ``thetas`` (k, 6) from impact state ``s`` (6,) (module docstring);
-        ``inf`` where a predicted stride is not ok."""
+        ``inf`` where a predicted stride is not ok. With ``disturbance`` the strides are predicted
+        under it, the first from clock ``t0`` (s), each next from where its predecessor ended."""
         th = check.batch("StrideLookahead.cost_to_go: thetas", thetas, 6)
         x = np.repeat(check.vector("s", s, 6)[None], len(th), axis=0)
         ok = np.ones(len(th), dtype=bool)
+        clock = np.full(len(th), check.finite("StrideLookahead.cost_to_go", "t0", t0))
+        push = {} if disturbance is None else {"disturbance": disturbance}
         for k in range(1 + self.config.depth):
-            results = self.gait.leg.strides(x, th if k == 0 else self.lqr.action(x), check_bounds=False)
+            act = th if k == 0 else self.lqr.action(x)
+            results = self.gait.leg.strides(x, act, check_bounds=False, **push, **({"t0": clock} if push else {}))
             ok &= np.array([r.ok for r in results])
+            clock = clock + np.array([r.stride_time if r.ok else 0.0 for r in results])
             x = np.array([r.impact_state if r.ok else s for r in results])
         dx, dth = x - self.lqr.s_star, th - self.lqr.theta_star
         cost = np.einsum("ij,jk,ik->i", dx, self.P, dx) + np.einsum("ij,jk,ik->i", dth, self.R, dth)
         return np.where(ok, cost, np.inf)
+
+
+@dataclass(eq=False)
+class PushAwareLookahead(StrideLookahead):
+    """:class:`StrideLookahead` told the push (module docstring): an oracle bound for analysis.
+
+    A run that knows the disturbance and its clock (:func:`sebic.analysis.robustness.runs.simulate_runs`,
+    seeing :attr:`knows_push`) calls :meth:`actions_under`; :meth:`actions` alone is the lookahead's.
+    """
+
+    name: str = "oracle"
+    #: Runs hand this controller the push and the clock (:meth:`actions_under`).
+    knows_push: ClassVar[bool] = True
+
+    def actions_under(self, states: np.ndarray, clocks: np.ndarray, disturbance: HipDisturbance | None) -> np.ndarray:
+        """Actions (n, 6) for impact states (n, 6) at touchdown clocks (n,) (s) under ``disturbance``:
+        a row whose clock is before the push's end searches with the push in its predictions."""
+        S = _states("PushAwareLookahead", states)
+        t = np.broadcast_to(np.asarray(clocks, dtype=float), (len(S),))
+        if disturbance is not None and not isinstance(disturbance, HipDisturbance):
+            raise ValueError(f"PushAwareLookahead: disturbance must be a HipDisturbance, got {disturbance!r}")
+        out = []
+        for s, t0 in zip(S, t, strict=True):
+            acting = disturbance is not None and _acting_after(disturbance, float(t0))
+            out.append(self._decide(s, disturbance, float(t0), search=True) if acting else self._decide(s))
+        return np.array(out).reshape(-1, 6)
+
+
+def _acting_after(disturbance: HipDisturbance, t: float) -> bool:
+    """Whether ``disturbance`` pushes at any time from ``t`` (s) on."""
+    return disturbance.constant != 0.0 or any(p.onset + p.width > t and p.amplitude != 0.0 for p in disturbance.pulses)
 
 
 def lookahead_controller(gait: Gait) -> StrideLookahead:
@@ -159,4 +206,9 @@ def lookahead_controller(gait: Gait) -> StrideLookahead:
     return StrideLookahead(gait)
 
 
-__all__ = ["LookaheadConfig", "StrideLookahead", "lookahead_controller"]
+def oracle_controller(gait: Gait) -> PushAwareLookahead:
+    """The registry's ``oracle``: :class:`PushAwareLookahead` around ``gait`` with the default config."""
+    return PushAwareLookahead(gait)
+
+
+__all__ = ["LookaheadConfig", "PushAwareLookahead", "StrideLookahead", "lookahead_controller", "oracle_controller"]

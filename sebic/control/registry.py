@@ -9,6 +9,7 @@ spec           controller                                                       
 ``lqr``        :class:`~sebic.control.controllers.Feedback`: the gait's LQR         nothing
 ``mpc``        :class:`~sebic.control.mpc.StrideMPC`: constrained stride MPC        nothing
 ``lookahead``  :class:`~sebic.control.lookahead.StrideLookahead`: sampled search    nothing
+``oracle``     :class:`~sebic.control.lookahead.PushAwareLookahead`: told the push  nothing
 ``rl``         the shipped policy of the learning layer                             torch
 ``PATH.pt``    a saved policy (``sebic train`` writes one)                          torch
 =============  ==================================================================  ==============
@@ -47,6 +48,7 @@ _NAMED: dict[str, NamedFactory | str] = {
     "lqr": _lqr,
     "mpc": "sebic.control.mpc:mpc_controller",
     "lookahead": "sebic.control.lookahead:lookahead_controller",
+    "oracle": "sebic.control.lookahead:oracle_controller",
     "rl": "sebic.rl.policy:shipped_controller",
 }
 _SUFFIXES: dict[str, FileFactory | str] = {".pt": "sebic.rl.policy:controller_from_file"}

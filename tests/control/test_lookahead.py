@@ -1,7 +1,9 @@
 """Sampled lookahead: the LQR bit for bit near the gait, the Riccati cost-to-go against the Riccati
 equation, a search that never does worse than the LQR's action by its own measure, the fallback when
 nothing survives, determinism, batch invariance, pickling, the realisable forward push that fells
-the LQR and that it recovers from, and config errors."""
+the LQR and that it recovers from, and config errors; the same search told the push (the oracle):
+the lookahead without one, its pushed predictions rebuilt stride by stride, and the forward pulse
+it returns from where the lookahead falls."""
 
 from __future__ import annotations
 
@@ -12,8 +14,9 @@ import pytest
 
 from sebic import profiles
 from sebic.analysis.robustness import Push, RobustnessProtocol, run_pushes
-from sebic.control.lookahead import LookaheadConfig, StrideLookahead
+from sebic.control.lookahead import LookaheadConfig, PushAwareLookahead, StrideLookahead
 from sebic.control.registry import resolve
+from sebic.model import HipDisturbance, SquarePulse
 from sebic.optim import Gait
 from sebic.optim.stride_feedback import action_scales, default_weights
 
@@ -115,3 +118,54 @@ def test_bad_arguments_are_refused(gait: Gait) -> None:
         StrideLookahead(gait, {"samples": 3})  # type: ignore[arg-type]
     with pytest.raises(ValueError, match="StrideLookahead.actions: states"):
         StrideLookahead(gait, SMALL).actions(np.zeros((2, 5)))
+
+
+# ---- the push-aware lookahead (oracle) ----------------------------------------------------------
+
+
+def _pulse(amplitude: float, width: float, onset: float) -> HipDisturbance:
+    return HipDisturbance(pulses=(SquarePulse(amplitude, width, onset),))
+
+
+def test_the_oracle_without_a_push_or_after_it_is_the_lookahead_bit_for_bit(
+    gait: Gait, lookahead: StrideLookahead
+) -> None:
+    oracle = PushAwareLookahead(gait, SMALL)
+    S = gait.impact_state + np.array([[0, 0, 0, 0, -1.5, 0], [0, 0, 0, 0, 0.0, 0], [0, 0, 0, 0, 0, -3.0]])
+    expected = lookahead.actions(S)
+    np.testing.assert_array_equal(oracle.actions(S), expected)
+    np.testing.assert_array_equal(oracle.actions_under(S, np.zeros(3), None), expected)
+    over = _pulse(300.0, 0.1, 2.0)  # ended at 2.1 s, before these touchdowns
+    np.testing.assert_array_equal(oracle.actions_under(S, np.full(3, 2.1), over), expected)
+    assert oracle.knows_push and not getattr(lookahead, "knows_push", False)
+
+
+def test_under_the_push_its_cost_is_the_pushed_strides_from_the_clock(gait: Gait) -> None:
+    """The cost of two candidates under a 20 % BW pulse acting from before the touchdown, against the
+    cost rebuilt from single pushed strides (the candidate's from clock 1.9 s, then the LQR's from where it ended)."""
+    oracle = PushAwareLookahead(gait, SMALL)
+    push = _pulse(0.2 * gait.leg.body_weight, 0.4, 1.8)
+    s = np.asarray(gait.impact_state, dtype=float)
+    cands = np.vstack([oracle.lqr.action(s), oracle.lqr.theta_star])
+    told = oracle.cost_to_go(s, cands, disturbance=push, t0=1.9)
+    blind = oracle.cost_to_go(s, cands)
+    for theta, cost in zip(cands, told, strict=True):
+        r1 = gait.leg.stride(s, theta, disturbance=push, t0=1.9)
+        r2 = gait.leg.stride(
+            r1.impact_state, oracle.lqr.action(r1.impact_state), disturbance=push, t0=1.9 + r1.stride_time
+        )
+        assert r1.ok and r2.ok
+        dx, dth = r2.impact_state - oracle.lqr.s_star, theta - oracle.lqr.theta_star
+        assert cost == pytest.approx(dx @ oracle.P @ dx + dth @ oracle.R @ dth, rel=1e-9)
+    assert np.all(np.abs(told / blind - 1.0) > 1e-3)  # the push changes the prediction
+
+
+def test_told_the_push_it_returns_from_the_forward_pulse_that_fells_the_lookahead(gait: Gait) -> None:
+    """Realisable profile, Table 3's 60 % BW, 0.4 s pulse forward: the lookahead falls (the shipped study
+    too); the same search told the push (registry defaults) returns to its gait within the paper's 7 strides."""
+    push = Push.of_bw(0.6, gait.leg.body_weight, 0.4, key="pulse_60bw_0.4s")
+    protocol = RobustnessProtocol(n_strides=25)
+    la, oracle = run_pushes(["lookahead", "oracle"], [push], gait=gait, protocol=protocol)
+    assert not la.survived
+    assert oracle.survived and oracle.recovery is not None and oracle.recovery <= 7
+    assert abs(oracle.final_velocity - 1.5) < 0.01

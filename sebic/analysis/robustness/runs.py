@@ -112,8 +112,9 @@ def simulate_runs(
     disturbance: HipDisturbance | None = None,
 ) -> list[RunSeries]:
     """``n`` strides from each row of ``states`` (k, 6), all rows in one batched ``Leg.strides`` call
-    per stride, each row's clock (``t0``, s) starting at ``clocks`` (k,); a row stops after a stride
-    that is not ok. ``controller.actions`` is called once per stride on the rows still running."""
+        per stride, each row's clock (``t0``, s) starting at ``clocks`` (k,); a row stops after a stride
+        that is not ok. ``controller.actions`` is called once per stride on the rows still running (a
+    controller with ``knows_push``, an oracle, gets ``actions_under(states, clocks, disturbance)``)."""
     s = check.batch("simulate_runs: states", states, 6).copy()
     k = s.shape[0]
     clock = np.array(np.broadcast_to(np.asarray(clocks, dtype=float), (k,)))
@@ -137,7 +138,10 @@ def simulate_runs(
     for _ in range(n):
         if active.size == 0:
             break
-        th = np.asarray(controller.actions(s[active].copy()), dtype=float)
+        if getattr(controller, "knows_push", False):  # an oracle (PushAwareLookahead): told the push and the clock
+            th = np.asarray(controller.actions_under(s[active].copy(), clock[active].copy(), disturbance), dtype=float)
+        else:
+            th = np.asarray(controller.actions(s[active].copy()), dtype=float)
         if th.shape != (active.size, 6) or not np.all(np.isfinite(th)):
             raise ValueError(
                 f"controller {controller.name!r}: actions must return finite values of shape "
