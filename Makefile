@@ -113,7 +113,7 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json)
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
@@ -121,6 +121,11 @@ robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles
 	$(VENV)/bin/sebic robustness --profile realisable --gait sebic/data/codesign_realisable_robust.json \
 		--controllers open-loop,lqr --out runs/robustness-realisable-codesign --overwrite --quiet
 	cp runs/robustness-realisable-codesign/robustness.json sebic/data/robustness_realisable_codesign.json
+	for p in paper realisable; do \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers lookahead,oracle --policy none --cases-only \
+			--out runs/robustness-$$p-oracle --overwrite --quiet && \
+			cp runs/robustness-$$p-oracle/robustness.json sebic/data/robustness_$${p}_oracle.json || exit 1; \
+	done
 
 seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
 	for profile in paper realisable; do \

@@ -129,10 +129,13 @@ class Recorder:
     def __init__(self) -> None:
         self.calls: list[dict] = []
 
-    def __call__(self, controllers, quick=False, *, gait=None, n_jobs=2, scheduler=None, progress=True):
+    def __call__(
+        self, controllers, quick=False, *, gait=None, cases_only=False, n_jobs=2, scheduler=None, progress=True
+    ):
         self.calls.append(
             {
                 "quick": quick,
+                "cases_only": cases_only,
                 "n_jobs": n_jobs,
                 "scheduler": scheduler,
                 "names": [c.name for c in controllers],
@@ -163,6 +166,7 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
     assert [Path(p).name for p in asked] == ["policy.pt"]  # the paper profile's shipped policy
     assert rec.calls[-1] == {
         "quick": False,
+        "cases_only": False,
         "n_jobs": 3,
         "scheduler": "tcp://example:8786",
         "names": ["open-loop", "LQR", "RL"],
@@ -186,6 +190,11 @@ def test_the_shipped_policy_is_the_default_and_its_absence_a_note(
     )
     assert res.exit_code == 0, res.output
     assert rec.calls[-1]["names"] == ["LQR", "MPC"]
+    res = CliRunner().invoke(
+        app, ["robustness", "--out", str(tmp_path / "e"), "--policy", "none", "--controllers", "oracle", "--cases-only"]
+    )
+    assert res.exit_code == 0, res.output
+    assert rec.calls[-1]["names"] == ["oracle"] and rec.calls[-1]["cases_only"] is True
 
 
 @pytest.mark.parametrize(

@@ -46,6 +46,14 @@ def robustness(
             "none); 'none': the baselines only.",
         ),
     ] = None,
+    cases_only: Annotated[
+        bool,
+        typer.Option(
+            "--cases-only",
+            help="The paper's cases both ways alone: no pulse sweep, no constant-push limits (for controllers "
+            "that search at every decision under a push, e.g. oracle).",
+        ),
+    ] = False,
     controllers: Annotated[
         str,
         typer.Option(
@@ -98,6 +106,7 @@ def robustness(
             raise ValueError("the shipped policies were trained on the baseline's leg, not on the --gait's")
         chosen = list(profile_controllers(prof, names, gait))
     options = {"profile": prof.name, "quick": quick, "policy": policy, "controllers": ",".join(names)}
+    options["cases_only"] = cases_only
     options["gait"] = str(gait_file) if gait_file is not None else None
     folder = OutputFolder(out, "robustness", overwrite=overwrite, options=options)
     named_rl = "rl" in (n.lower() for n in names)
@@ -105,7 +114,9 @@ def robustness(
     if rl is not None:
         chosen.append(rl)
     with reading(kinds=(ValueError, OSError, TimeoutError)):  # a policy that falls, an unreachable scheduler
-        results = compute_robustness(chosen, quick, gait=gait, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet)
+        results = compute_robustness(
+            chosen, quick, gait=gait, cases_only=cases_only, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet
+        )
     if gait_file is not None:
         results = dataclasses.replace(results, gait=gait_file.name)
     with folder, writing(out):

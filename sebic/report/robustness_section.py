@@ -20,6 +20,7 @@ from sebic.model import Leg
 from sebic.optim import Gait
 from sebic.report.codesign_robustness import add_codesign_robustness
 from sebic.report.document import Document
+from sebic.report.oracle_section import add_oracle_robustness
 from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
 
 __all__ = [
@@ -316,11 +317,14 @@ def add_shipped_robustness(
     doc: Document,
     studies: Mapping[str, tuple[RobustnessResults | None, Leg]],
     codesigned: Mapping[str, tuple[Gait, tuple[RobustnessResults, Gait] | None]] | None = None,
+    oracle: Mapping[str, RobustnessResults | None] | None = None,
 ) -> dict[str, float]:
     """The robustness section from the shipped studies: ``studies`` maps each profile to its results
     (None: not shipped) and its leg. The protocol once, then per profile Table 3, the verdict, the
     figures, the sweep and the limits; then, where ``codesigned`` holds the profile's baseline and a
-    shipped co-designed gait's study, the two legs compared (:mod:`sebic.report.codesign_robustness`)."""
+    shipped co-designed gait's study, the two legs compared (:mod:`sebic.report.codesign_robustness`),
+    and where ``oracle`` holds a profile's push-aware study, what limits its lookahead
+    (:mod:`sebic.report.oracle_section`)."""
     t = time.perf_counter()
     shipped = {p: r for p, (r, _) in studies.items() if r is not None}
     intro = (
@@ -354,4 +358,7 @@ def add_shipped_robustness(
         baseline, other = (codesigned or {}).get(profile, (None, None))
         if other is not None:
             add_codesign_robustness(doc, profile, (results, baseline), other)
+        told = (oracle or {}).get(profile)
+        if told is not None:
+            add_oracle_robustness(doc, profile, told)
     return {"robustness section": time.perf_counter() - t}

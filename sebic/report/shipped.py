@@ -36,6 +36,7 @@ STUDY_FILES = {
     "bounded co-designed frontier": "frontier_{profile}_robust.json",
     "robustness": "robustness_{profile}.json",
     "co-designed robustness": "robustness_{profile}_codesign.json",
+    "push-aware robustness": "robustness_{profile}_oracle.json",
     "basins": "basins_{profile}.json",
     "seeds": "seeds_{profile}.json",
 }
@@ -115,6 +116,13 @@ def load_seeds(profile: str) -> dict[str, Any] | None:
     return _read_for(study_file("seeds", profile), profile)
 
 
+def load_oracle_robustness(profile: str) -> RobustnessResults | None:
+    """The shipped cases-only study of the lookahead and the oracle (the lookahead told the push) of
+    ``profile`` (``sebic robustness --controllers lookahead,oracle --cases-only``); None if not shipped."""
+    data = _read_for(study_file("push-aware robustness", profile), profile)
+    return None if data is None else RobustnessResults.from_dict(data)
+
+
 def _read_for(name: str, profile: str) -> dict[str, Any] | None:
     """``sebic/data/<name>`` as JSON (None if not shipped), refused if it records another profile."""
     data = _read(name)
@@ -152,6 +160,7 @@ class ProfileArtefacts:
     frontier_robust: GaitFrontier | None = None
     robustness: RobustnessResults | None = None
     robustness_codesign: tuple[RobustnessResults, Gait] | None = None
+    robustness_oracle: RobustnessResults | None = None
     basins: BasinResults | None = None
     seeds: dict[str, Any] | None = None
     seed_variants: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -204,6 +213,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         frontier_robust=load_frontier(name, "bounded co-designed frontier"),
         robustness=load_robustness(name),
         robustness_codesign=load_codesigned_robustness(name),
+        robustness_oracle=load_oracle_robustness(name),
         basins=load_basins(name),
         seeds=load_seeds(name),
         seed_variants=load_seed_variants(name),

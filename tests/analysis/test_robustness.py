@@ -464,6 +464,16 @@ def test_save_results_writes_its_files(tmp_path: Path) -> None:
     assert all(p.exists() for p in paths)
 
 
+def test_cases_only_study_holds_the_paper_cases_and_nothing_else(tmp_path: Path) -> None:
+    """Quick protocol, open loop: the paper's cases both ways as in the whole study, no sweep, no limits."""
+    whole = compute_robustness(["open-loop"], quick=True, progress=False)
+    cases = compute_robustness(["open-loop"], quick=True, cases_only=True, progress=False)
+    assert cases.sweep is None and cases.limits == () and set(cases.timings) == {"paper cases", "total"}
+    assert [c.to_dict() for c in cases.cases] == [c.to_dict() for c in whole.cases]
+    names = {p.name for p in save_results(cases, tmp_path)}
+    assert "pulse_sweep.csv" not in names and RobustnessResults.load(tmp_path / "robustness.json").sweep is None
+
+
 def test_dask_cluster_gives_the_joblib_results(gait: Gait, bw: float) -> None:
     from dask.distributed import Client, LocalCluster
 

@@ -172,3 +172,45 @@ def test_the_codesigned_leg_is_compared_push_by_push_with_the_fixed_design(tmp_p
     assert f"| recovers in {case.recovery} |" in lqr
     assert next(ln for ln in table if ln.startswith("| fixed design (baseline) | LQR |")).split(" | ")[5] == "falls"
     assert "sebic/data/codesign_realisable_robust.json" in md
+
+
+def test_what_limits_the_lookahead_is_read_per_target() -> None:
+    from sebic.analysis.robustness_targets import TargetScore
+    from sebic.report.oracle_section import limit_of
+
+    def score(blind: bool, told: bool) -> TargetScore:
+        return TargetScore("t", {"lookahead": "", "oracle": ""}, {"lookahead": blind, "oracle": told}, None)
+
+    got = [limit_of(score(b, t)) for b, t in ((True, True), (True, False), (False, True), (False, False))]
+    assert got == ["met", "met", "information", "not information"]
+
+
+def test_a_push_aware_study_without_the_oracle_is_refused() -> None:
+    import pytest
+
+    from sebic.report.oracle_section import oracle_markdown
+    from sebic.report.shipped import load_robustness
+
+    with pytest.raises(ValueError, match="push-aware study has no oracle"):
+        oracle_markdown("realisable", load_robustness("realisable"))  # lookahead, but no oracle
+
+
+def test_the_shipped_push_aware_study_separates_knowledge_from_bounds(tmp_path: Path) -> None:
+    """Realisable: the lookahead falls under the 60 % BW, 0.4 s forward pulse and the same search told the
+    push returns within 7 strides, so that row reads "what it knows"; every row's cells are the study's."""
+    from sebic.report.oracle_section import add_oracle_robustness, push_targets
+    from sebic.report.shipped import load_oracle_robustness
+
+    results = load_oracle_robustness("realisable")
+    assert not results.case("lookahead", "pulse_60bw_0.4s", 1).survived
+    told = results.case("oracle", "pulse_60bw_0.4s", 1)
+    assert told.survived and told.recovery is not None and told.recovery <= 7
+    doc = Document(tmp_path, "t")
+    add_oracle_robustness(doc, "realisable", results)
+    table = [ln for ln in doc.markdown().splitlines() if ln.startswith("|")]
+    assert len(table) == 2 + 3 and len({ln.count("|") for ln in table}) == 1
+    for line, score in zip(table[2:], push_targets(results), strict=True):
+        assert line.startswith(f"| {score.target} | {score.values['lookahead']}")
+        assert score.values["oracle"] in line
+    row = next(ln for ln in table if ln.startswith("| 60 % BW"))
+    assert row.endswith("| what it knows |")

@@ -333,6 +333,7 @@ def compute_robustness(
     quick: bool = False,
     *,
     gait: Gait | None = None,
+    cases_only: bool = False,
     n_jobs: int = 1,
     scheduler: str | None = None,
     progress: bool = False,
@@ -342,6 +343,8 @@ def compute_robustness(
     Default: :class:`RobustnessProtocol` (50 strides), the paper's cases both ways,
     :data:`DEFAULT_PULSE_GRID` (160 pulses per controller) and the constant-push limits both ways
     (tol 0.005 BW). ``quick``: :data:`QUICK_PROTOCOL`, :data:`QUICK_PULSE_GRID` and limits to 0.02 BW.
+    ``cases_only``: the paper's cases alone (no sweep, no limits), for controllers whose every
+    decision under a push is a search (the push-aware lookahead).
     Measured on one core (``n_jobs=1``, a 2-core machine shared with a training run) for open loop +
     LQR: about 20 s by default (paper cases 2.3 s, pulse sweep 15 s, limits 2 s) and about 4 s quick,
     plus about 3 s of imports (``sebic.rl`` pulls in torch) and simulator start-up.
@@ -354,12 +357,14 @@ def compute_robustness(
     t = time.perf_counter()
     cases = run_paper_cases(ctrls, **common)
     timings["paper cases"] = time.perf_counter() - t
-    t = time.perf_counter()
-    sweep = sweep_pulses(ctrls, grid, **common)
-    timings["pulse sweep"] = time.perf_counter() - t
-    t = time.perf_counter()
-    limits = constant_push_limits(ctrls, tol=0.02 if quick else 0.005, **common)
-    timings["constant-push limits"] = time.perf_counter() - t
+    sweep, limits = None, ()
+    if not cases_only:
+        t = time.perf_counter()
+        sweep = sweep_pulses(ctrls, grid, **common)
+        timings["pulse sweep"] = time.perf_counter() - t
+        t = time.perf_counter()
+        limits = constant_push_limits(ctrls, tol=0.02 if quick else 0.005, **common)
+        timings["constant-push limits"] = time.perf_counter() - t
     timings["total"] = sum(timings.values())
     return RobustnessResults(
         protocol,
