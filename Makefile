@@ -44,10 +44,11 @@ derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 report: $(STAMP) ## Build the report into report/ from the shipped artefacts (no study is run; see robustness, basins)
 	$(VENV)/bin/sebic report --out report
 
-baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles), speed families, frontiers (fixed, co-designed, bounded co-designed), co-designed gaits and passive sweep
+baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles; the realisable one also capped at 23.5 BW), speed families, frontiers (fixed, co-designed, bounded co-designed), co-designed gaits and passive sweep
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/baseline_realisable.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --start survey --out sebic/data/gait_realisable_survey.json --no-figures
+	$(VENV)/bin/sebic optimise --profile realisable --max-peak-bw 23.5 --out sebic/data/gait_realisable_capped.json --no-figures
 	$(VENV)/bin/sebic family --profile paper --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_paper.json --quiet
 	$(VENV)/bin/sebic family --profile realisable --speeds 0.5:2.5:0.1 --peak-caps 16,12 --out sebic/data/speed_family_realisable.json --quiet
 	$(VENV)/bin/sebic frontier --profile realisable --caps 7:24:0.5 --out sebic/data/frontier_realisable.json --quiet
@@ -113,7 +114,7 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 			--out runs/basins-$$p --overwrite --quiet && cp runs/basins-$$p/basins.json sebic/data/basins_$$p.json || exit 1; \
 	done
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min; the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json)
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
@@ -121,6 +122,9 @@ robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles
 	$(VENV)/bin/sebic robustness --profile realisable --gait sebic/data/codesign_realisable_robust.json \
 		--controllers open-loop,lqr --out runs/robustness-realisable-codesign --overwrite --quiet
 	cp runs/robustness-realisable-codesign/robustness.json sebic/data/robustness_realisable_codesign.json
+	$(VENV)/bin/sebic robustness --profile realisable --gait sebic/data/gait_realisable_capped.json \
+		--controllers open-loop,lqr,mpc,lookahead --policy none --out runs/robustness-realisable-capped --overwrite --quiet
+	cp runs/robustness-realisable-capped/robustness.json sebic/data/robustness_realisable_capped.json
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers lookahead,oracle --policy none --cases-only \
 			--out runs/robustness-$$p-oracle --overwrite --quiet && \

@@ -123,6 +123,8 @@ CASES: list[tuple[str, list[str], str]] = [
     ("optimise-min-damping", ["optimise", "--min-damping", "-1", "--codesign", "b_knee"], "--min-damping"),
     ("optimise-min-damping-no-damper", ["optimise", "--min-damping", "0.5", "--codesign", "k_hip"], "min_damping"),
     ("optimise-recovery", ["optimise", "--recovery", "0"], "--recovery"),
+    ("optimise-max-peak-bw", ["optimise", "--max-peak-bw", "0"], "--max-peak-bw"),
+    ("optimise-max-peak-bw-nan", ["optimise", "--max-peak-bw", "nan"], "--max-peak-bw"),
     ("optimise-out-dir", ["optimise", "--out", "{ws}/adir"], "adir"),
     ("optimise-out-under-file", ["optimise", "--out", "{ws}/file/g.json"], "file/g.json"),
     ("optimise-figures-other", ["optimise", "--out", "{ws}/g.json"], "g_figures"),

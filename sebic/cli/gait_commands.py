@@ -62,6 +62,14 @@ def optimise(
     min_damping: Annotated[float, typer.Option("--min-damping", help=MIN_DAMPING_HELP)] = 0.0,
     recovery: Annotated[float | None, typer.Option("--recovery", help=RECOVERY_HELP)] = None,
     max_iter: Annotated[int, typer.Option("--max-iter", help="Outer iterations (simulator method).")] = 40,
+    max_peak_bw: Annotated[
+        float | None,
+        typer.Option(
+            "--max-peak-bw",
+            help="Cap on the ground's own peak vertical force (BW, events included), on top of the profile's "
+            "limits (simulator method).",
+        ),
+    ] = None,
     start: Annotated[
         str,
         typer.Option(
@@ -111,6 +119,8 @@ def optimise(
         free = tuple(n.strip() for n in codesign.split(",") if n.strip())
         common = {"v_ref": vref, "method": method.value, "free_passive": free, "max_iter": max_iter}
         common.update(_stability_options(min_damping, recovery))
+        if max_peak_bw is not None:
+            common["max_peak_bw"] = positive_option("--max-peak-bw", max_peak_bw)
         if prof.gait.limited and method is not Method.simulator:
             raise InputError(
                 f"--method {method.value} cannot keep the {prof.name} profile's gait limits (stance, friction, "

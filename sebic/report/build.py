@@ -202,6 +202,7 @@ def build_report(
                 {n: (a.robustness, a.profile.leg) for n, a in arts().items()},
                 {n: (a.gait, a.robustness_codesign) for n, a in arts().items()},
                 {n: a.robustness_oracle for n, a in arts().items()},
+                {n: a.robustness_capped for n, a in arts().items()},
             ),
         ),
         ("basins", lambda: add_basin_section(doc, {n: a.basins for n, a in arts().items()})),

@@ -1,8 +1,10 @@
-"""The robustness of a co-designed leg beside the profile's own, in the report's robustness section.
+"""The robustness of another gait beside the profile's baseline, in the report's robustness section.
 
-Reads the shipped study of a co-designed gait (``sebic/data/robustness_PROFILE_codesign.json``,
-``sebic robustness --gait``) and the profile's study, and compares the controllers both ran, per push:
-the paper's pulses both ways, the largest constant push each way and the pulse sweep's survival.
+Reads a shipped study of another gait of the profile (``sebic robustness --gait``): a co-designed leg
+(``sebic/data/robustness_PROFILE_codesign.json``) or the same leg's gait under a lower cap on the peak
+ground force (``robustness_PROFILE_capped.json``), and the profile's study, and compares the
+controllers both ran, per push: the paper's pulses both ways, the largest constant push each way and
+the pulse sweep's survival.
 """
 
 from __future__ import annotations
@@ -82,4 +84,24 @@ def add_codesign_robustness(
     )
 
 
-__all__ = ["add_codesign_robustness", "comparison_table"]
+def add_capped_robustness(
+    doc: Document, profile: str, own: tuple[RobustnessResults, Gait], capped: tuple[RobustnessResults, Gait]
+) -> None:
+    """A subsection comparing a capped gait's study (the same leg) with the profile's, on the controllers both ran."""
+    (res, gait), (cp_res, cp_gait) = own, capped
+    names = tuple(n for n in cp_res.controllers if n in res.controllers)
+    cap = cp_gait.options.max_peak_bw
+    e0, e1 = gait.metrics["effort"], cp_gait.metrics["effort"]
+    doc.add(
+        f"#### A gait under a lower peak-force cap ({profile} profile)\n\n"
+        f"The same protocol on `sebic/data/{cp_res.gait}` (`sebic optimise --max-peak-bw {cap:g}`, then "
+        f"`sebic robustness --gait`): the {profile} profile's own leg and limits, its least-effort gait with the "
+        f"ground's peak force held to {cap:g} BW (E_t {e1:.3f} N s/m, {100 * (e1 / e0 - 1):+.2f} % against the "
+        f"baseline's {e0:.3f}). The baseline's action fails the stride under some pushes from the fixed point "
+        "itself, where no stride controller has yet seen the push; a gait whose action survives them gives the "
+        "feedback a stride to act.\n\n"
+        + comparison_table([("baseline", gait, res), (f"peak <= {cap:g} BW", cp_gait, cp_res)], names)
+    )
+
+
+__all__ = ["add_capped_robustness", "add_codesign_robustness", "comparison_table"]

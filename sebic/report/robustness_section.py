@@ -18,7 +18,7 @@ from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, RobustnessResu
 from sebic.analysis.robustness_targets import TargetScore, target_scores
 from sebic.model import Leg
 from sebic.optim import Gait
-from sebic.report.codesign_robustness import add_codesign_robustness
+from sebic.report.codesign_robustness import add_capped_robustness, add_codesign_robustness
 from sebic.report.document import Document
 from sebic.report.oracle_section import add_oracle_robustness
 from sebic.report.robustness_figures import case_traces, push_limits_figure, sweep_heatmaps
@@ -318,13 +318,15 @@ def add_shipped_robustness(
     studies: Mapping[str, tuple[RobustnessResults | None, Leg]],
     codesigned: Mapping[str, tuple[Gait, tuple[RobustnessResults, Gait] | None]] | None = None,
     oracle: Mapping[str, RobustnessResults | None] | None = None,
+    capped: Mapping[str, tuple[RobustnessResults, Gait] | None] | None = None,
 ) -> dict[str, float]:
     """The robustness section from the shipped studies: ``studies`` maps each profile to its results
     (None: not shipped) and its leg. The protocol once, then per profile Table 3, the verdict, the
     figures, the sweep and the limits; then, where ``codesigned`` holds the profile's baseline and a
     shipped co-designed gait's study, the two legs compared (:mod:`sebic.report.codesign_robustness`),
-    and where ``oracle`` holds a profile's push-aware study, what limits its lookahead
-    (:mod:`sebic.report.oracle_section`)."""
+    where ``oracle`` holds a profile's push-aware study, what limits its lookahead
+    (:mod:`sebic.report.oracle_section`), and where ``capped`` holds the study of a gait under a lower
+    peak-force cap, that gait beside the baseline with its targets."""
     t = time.perf_counter()
     shipped = {p: r for p, (r, _) in studies.items() if r is not None}
     intro = (
@@ -361,4 +363,9 @@ def add_shipped_robustness(
         told = (oracle or {}).get(profile)
         if told is not None:
             add_oracle_robustness(doc, profile, told)
+        lower = (capped or {}).get(profile)
+        if lower is not None and baseline is not None:
+            add_capped_robustness(doc, profile, (results, baseline), lower)
+            cap = lower[1].options.max_peak_bw
+            doc.add(targets_markdown(f"{profile}, peak <= {cap:g} BW", target_scores(lower[0]), lower[0].controllers))
     return {"robustness section": time.perf_counter() - t}

@@ -37,6 +37,7 @@ STUDY_FILES = {
     "robustness": "robustness_{profile}.json",
     "co-designed robustness": "robustness_{profile}_codesign.json",
     "push-aware robustness": "robustness_{profile}_oracle.json",
+    "capped robustness": "robustness_{profile}_capped.json",
     "basins": "basins_{profile}.json",
     "seeds": "seeds_{profile}.json",
 }
@@ -87,16 +88,17 @@ def load_frontier(profile: str, study: str = "frontier") -> GaitFrontier | None:
     return None if data is None else GaitFrontier.from_dict(data)
 
 
-def load_codesigned_robustness(profile: str) -> tuple[RobustnessResults, Gait] | None:
-    """The shipped robustness study of a co-designed gait of ``profile`` (``sebic robustness --gait``)
-    and that gait (the file the study records, in ``sebic/data``); None if not shipped."""
-    data = _read_for(study_file("co-designed robustness", profile), profile)
+def load_gait_robustness(profile: str, study: str = "co-designed robustness") -> tuple[RobustnessResults, Gait] | None:
+    """A shipped robustness study of another gait of ``profile`` than its baseline (``sebic robustness
+    --gait``; ``study``: ``co-designed robustness`` or ``capped robustness``) and that gait (the file the
+    study records, in ``sebic/data``); None if not shipped."""
+    data = _read_for(study_file(study, profile), profile)
     if data is None:
         return None
     results = RobustnessResults.from_dict(data)
     path = data_file(results.gait or "")
     if path is None:
-        raise ValueError(f"{study_file('co-designed robustness', profile)}: its gait {results.gait!r} is not shipped")
+        raise ValueError(f"{study_file(study, profile)}: its gait {results.gait!r} is not shipped")
     return results, Gait.load(path)
 
 
@@ -161,6 +163,7 @@ class ProfileArtefacts:
     robustness: RobustnessResults | None = None
     robustness_codesign: tuple[RobustnessResults, Gait] | None = None
     robustness_oracle: RobustnessResults | None = None
+    robustness_capped: tuple[RobustnessResults, Gait] | None = None
     basins: BasinResults | None = None
     seeds: dict[str, Any] | None = None
     seed_variants: dict[str, dict[str, Any]] = field(default_factory=dict)
@@ -212,7 +215,8 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         frontier_codesign=load_frontier(name, "co-designed frontier"),
         frontier_robust=load_frontier(name, "bounded co-designed frontier"),
         robustness=load_robustness(name),
-        robustness_codesign=load_codesigned_robustness(name),
+        robustness_codesign=load_gait_robustness(name),
+        robustness_capped=load_gait_robustness(name, "capped robustness"),
         robustness_oracle=load_oracle_robustness(name),
         basins=load_basins(name),
         seeds=load_seeds(name),

@@ -119,7 +119,9 @@ def test_gait_with_numpy_scalars_in_its_records_saves(shipped, tmp_path):
     assert again.polish["ok"] is True and again.polish["residual"] == 1e-12
 
 
-@pytest.mark.parametrize("name", ["baseline.json", "baseline_realisable.json", "gait_realisable_survey.json"])
+@pytest.mark.parametrize(
+    "name", ["baseline.json", "baseline_realisable.json", "gait_realisable_capped.json", "gait_realisable_survey.json"]
+)
 def test_every_shipped_gait_records_what_its_stride_measures(name):
     """The stored metrics of each shipped gait equal a fresh stride's; the realisable baseline meets
     the realisable limits. The survey gait does not: its foot slips out of sticking just under the
@@ -136,10 +138,39 @@ def test_every_shipped_gait_records_what_its_stride_measures(name):
     if gait.profile == "realisable":
         prof = profiles.load("realisable")
         broken = prof.gait.constraints().violations(gait.leg, gait.impact_state, gait.theta)
-        if name == "baseline_realisable.json":
+        if name in ("baseline_realisable.json", "gait_realisable_capped.json"):
             assert broken == ()
         else:
             assert broken == ("ground friction demand 0.8953 above 0.8",)
             r = gait.leg.stride(gait.impact_state, gait.theta)
             floor = gait.leg.settings.grf_floor * gait.leg.body_weight
             assert 0.9 * floor < r.slip_load < floor and r.stick_friction == pytest.approx(r.ground_friction)
+
+
+def test_the_capped_gait_is_what_its_command_finds(tmp_path):
+    """``sebic optimise --profile realisable --max-peak-bw 23.5`` (make baseline) from the profile's start:
+    the shipped capped gait, its ground-only peak at the cap, E_t above the uncapped baseline's."""
+    from importlib.resources import files
+
+    shipped = Gait.load(files("sebic.data").joinpath("gait_realisable_capped.json"))
+    out = tmp_path / "capped.json"
+    args = [
+        "optimise",
+        "--profile",
+        "realisable",
+        "--max-peak-bw",
+        "23.5",
+        "--out",
+        str(out),
+        "--no-figures",
+        "--quiet",
+    ]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    again = Gait.load(out)
+    assert again.options.max_peak_bw == 23.5 and again.profile == "realisable"
+    assert again.metrics["peak_ground_bw"] <= 23.5 + 1e-9
+    assert again.metrics["effort"] == pytest.approx(shipped.metrics["effort"], rel=1e-9)
+    np.testing.assert_allclose(again.impact_state, shipped.impact_state, rtol=0, atol=1e-9)
+    baseline = Gait.load(files("sebic.data").joinpath("baseline_realisable.json"))
+    assert again.metrics["effort"] > baseline.metrics["effort"]

@@ -158,10 +158,10 @@ def test_the_codesigned_leg_is_compared_push_by_push_with_the_fixed_design(tmp_p
     """The shipped co-designed gait's study beside the profile's: one row per leg and controller, each
     with as many cells as the header, the outcomes read from the studies."""
     from sebic.report.codesign_robustness import add_codesign_robustness
-    from sebic.report.shipped import load_codesigned_robustness, load_robustness
+    from sebic.report.shipped import load_gait_robustness, load_robustness
 
     gait = profiles.load("realisable").baseline_gait()
-    own, other = load_robustness("realisable"), load_codesigned_robustness("realisable")
+    own, other = load_robustness("realisable"), load_gait_robustness("realisable")
     doc = Document(tmp_path, "t")
     add_codesign_robustness(doc, "realisable", (own, gait), other)
     md = doc.markdown()
