@@ -214,3 +214,28 @@ def test_the_shipped_push_aware_study_separates_knowledge_from_bounds(tmp_path: 
         assert score.values["oracle"] in line
     row = next(ln for ln in table if ln.startswith("| 60 % BW"))
     assert row.endswith("| what it knows |")
+
+
+def test_the_capped_gait_is_compared_with_the_baseline_and_scored_on_the_targets(tmp_path: Path) -> None:
+    """The shipped study of the realisable gait capped at 23.5 BW beside the baseline's: the lookahead falls
+    under the forward 60 % BW pulse on the baseline and recovers on the capped gait, and on it it meets every
+    robustness target (the study's own scores)."""
+    from sebic.analysis.robustness_targets import target_scores
+    from sebic.report.codesign_robustness import add_capped_robustness
+    from sebic.report.shipped import load_gait_robustness, load_robustness
+
+    gait = profiles.load("realisable").baseline_gait()
+    own, capped = load_robustness("realisable"), load_gait_robustness("realisable", "capped robustness")
+    results, cp_gait = capped
+    assert cp_gait.options.max_peak_bw == 23.5 and results.gait == "gait_realisable_capped.json"
+    doc = Document(tmp_path, "t")
+    add_capped_robustness(doc, "realisable", (own, gait), capped)
+    md = doc.markdown()
+    table = [ln for ln in md.splitlines() if ln.startswith("|")]
+    assert len(table) == 2 + 2 * len(results.controllers) and len({ln.count("|") for ln in table}) == 1
+    rows = [ln.split(" | ") for ln in table[2:]]
+    cells = {r[0][2:]: r for r in rows if r[1] == "lookahead"}
+    assert cells["baseline"][6] == "falls"  # +x 60 % BW, 0.4 s
+    assert cells["peak <= 23.5 BW"][6] == f"recovers in {results.case('lookahead', 'pulse_60bw_0.4s', 1).recovery}"
+    assert "+0.07 %" in md and "sebic optimise --max-peak-bw 23.5" in md
+    assert all(score.met["lookahead"] for score in target_scores(results))
