@@ -295,13 +295,13 @@ def robustness_verdict(
     return text + (" Beside it: " + "; ".join(others) + "." if others else "")
 
 
-def targets_markdown(profile: str, scores: list[TargetScore], controllers: tuple[str, ...]) -> str:
+def targets_markdown(profile: str, scores: list[TargetScore], controllers: tuple[str, ...], gait: str = "") -> str:
     """The targets table of one study (:mod:`sebic.analysis.robustness_targets`): a row per target,
     each controller's measure (``+x / -x`` where the target has two directions; a check mark where it
-    is met) and the row's best controller."""
+    is met) and the row's best controller. ``gait``: which gait, when not the profile's baseline."""
     lines = [
-        f"**Targets, {profile} profile** (each controller's measure, `+x / -x` where a push has two "
-        "directions, ✓ where the target is met; *best*: the controller with the best measure, none where no "
+        f"**Targets, {profile} profile{', ' + gait if gait else ''}** (each controller's measure, `+x / -x` "
+        "where a push has two directions, ✓ where the target is met; *best*: the controller with the best measure, none where no "
         "controller has one; the paper's policy as its Table 3 reports it):",
         "",
         "| target | " + " | ".join(controllers) + " | best | paper's policy |",
@@ -367,5 +367,6 @@ def add_shipped_robustness(
         if lower is not None and baseline is not None:
             add_capped_robustness(doc, profile, (results, baseline), lower)
             cap = lower[1].options.max_peak_bw
-            doc.add(targets_markdown(f"{profile}, peak <= {cap:g} BW", target_scores(lower[0]), lower[0].controllers))
+            scores = target_scores(lower[0])
+            doc.add(targets_markdown(profile, scores, lower[0].controllers, f"the gait capped at {cap:g} BW"))
     return {"robustness section": time.perf_counter() - t}
