@@ -301,8 +301,8 @@ def targets_markdown(profile: str, scores: list[TargetScore], controllers: tuple
     is met) and the row's best controller. ``gait``: which gait, when not the profile's baseline."""
     lines = [
         f"**Targets, {profile} profile{', ' + gait if gait else ''}** (each controller's measure, `+x / -x` "
-        "where a push has two directions, ✓ where the target is met; *best*: the controller with the best measure, none where no "
-        "controller has one; the paper's policy as its Table 3 reports it):",
+        "where a push has two directions, ✓ where the target is met; *best*: the controller with the best measure, "
+        "none where no controller has one; the paper's policy as its Table 3 reports it):",
         "",
         "| target | " + " | ".join(controllers) + " | best | paper's policy |",
         "|---|" + "---|" * (len(controllers) + 2),
