@@ -28,6 +28,7 @@ __all__ = [
     "add_shipped_robustness",
     "compute_robustness",
     "controller_scores",
+    "every_target_sentence",
     "robustness_verdict",
     "table3_markdown",
     "targets_markdown",
@@ -313,6 +314,15 @@ def targets_markdown(profile: str, scores: list[TargetScore], controllers: tuple
     return "\n".join(lines)
 
 
+def every_target_sentence(scores: list[TargetScore], controllers: tuple[str, ...], gait: str) -> str:
+    """One sentence: which of ``controllers`` meet every target of ``scores`` on ``gait``, or that none does."""
+    winners = [n for n in controllers if all(t.met[n] for t in scores)]
+    if not winners:
+        return f"On {gait}, no controller meets every target."
+    verb = "meets" if len(winners) == 1 else "meet"
+    return f"On {gait}, {' and '.join(winners)} {verb} every one of the {len(scores)} targets."
+
+
 def add_shipped_robustness(
     doc: Document,
     studies: Mapping[str, tuple[RobustnessResults | None, Leg]],
@@ -357,6 +367,7 @@ def add_shipped_robustness(
         doc.blocks.insert(before + 1, robustness_verdict(profile, results, efforts, friction))
         scores = target_scores(results)
         doc.blocks.insert(before + 2, targets_markdown(profile, scores, results.controllers))
+        doc.blocks.insert(before + 3, every_target_sentence(scores, results.controllers, "the baseline"))
         baseline, other = (codesigned or {}).get(profile, (None, None))
         if other is not None:
             add_codesign_robustness(doc, profile, (results, baseline), other)
@@ -369,4 +380,5 @@ def add_shipped_robustness(
             cap = lower[1].options.max_peak_bw
             scores = target_scores(lower[0])
             doc.add(targets_markdown(profile, scores, lower[0].controllers, f"the gait capped at {cap:g} BW"))
+            doc.add(every_target_sentence(scores, lower[0].controllers, f"the gait capped at {cap:g} BW"))
     return {"robustness section": time.perf_counter() - t}

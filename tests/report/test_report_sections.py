@@ -222,6 +222,7 @@ def test_the_capped_gait_is_compared_with_the_baseline_and_scored_on_the_targets
     robustness target (the study's own scores)."""
     from sebic.analysis.robustness_targets import target_scores
     from sebic.report.codesign_robustness import add_capped_robustness
+    from sebic.report.robustness_section import every_target_sentence
     from sebic.report.shipped import load_gait_robustness, load_robustness
 
     gait = profiles.load("realisable").baseline_gait()
@@ -238,4 +239,10 @@ def test_the_capped_gait_is_compared_with_the_baseline_and_scored_on_the_targets
     assert cells["baseline"][6] == "falls"  # +x 60 % BW, 0.4 s
     assert cells["peak <= 23.5 BW"][6] == f"recovers in {results.case('lookahead', 'pulse_60bw_0.4s', 1).recovery}"
     assert "+0.07 %" in md and "sebic optimise --max-peak-bw 23.5" in md
-    assert all(score.met["lookahead"] for score in target_scores(results))
+    scores = target_scores(results)
+    assert all(score.met["lookahead"] for score in scores)
+    sentence = every_target_sentence(scores, results.controllers, "the capped gait")
+    assert sentence == "On the capped gait, lookahead meets every one of the 6 targets."
+    assert every_target_sentence(target_scores(own), own.controllers, "the baseline") == (
+        "On the baseline, no controller meets every target."
+    )
