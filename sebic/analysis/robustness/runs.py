@@ -112,8 +112,8 @@ def simulate_runs(
     disturbance: HipDisturbance | None = None,
 ) -> list[RunSeries]:
     """``n`` strides from each row of ``states`` (k, 6), all rows in one batched ``Leg.strides`` call
-        per stride, each row's clock (``t0``, s) starting at ``clocks`` (k,); a row stops after a stride
-        that is not ok. ``controller.actions`` is called once per stride on the rows still running (a
+    per stride, each row's clock (``t0``, s) starting at ``clocks`` (k,); a row stops after a stride
+    that is not ok. ``controller.actions`` is called once per stride on the rows still running (a
     controller with ``knows_push``, an oracle, gets ``actions_under(states, clocks, disturbance)``)."""
     s = check.batch("simulate_runs: states", states, 6).copy()
     k = s.shape[0]
