@@ -27,3 +27,20 @@ def test_basins_writes_its_results_and_figures(tmp_path: Path) -> None:
         assert line in res.stdout
     for png in ("basin_rays.png", "basin_shares.png"):
         assert (out / "figures" / png).read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_basins_gait_perturbs_that_gait_and_records_it(tmp_path: Path) -> None:
+    from sebic.optim import Gait
+
+    capped = Path("sebic/data/gait_realisable_capped.json")
+    out = tmp_path / "basins"
+    args = ["basins", "--profile", "realisable", "--gait", str(capped), "--controllers", "lqr"]
+    res = CliRunner().invoke(app, [*args, "--samples", "8", "--jobs", "1", "--out", str(out), "--quiet"])
+    assert res.exit_code == 0, res.output
+    results = BasinResults.load(out / "basins.json")
+    gait = Gait.load(capped)
+    assert results.gait == capped.name and results.profile == "realisable"
+    assert results.s_star == tuple(gait.impact_state)
+    assert json.loads((out / MANIFEST).read_text())["options"]["gait"] == str(capped)
+    baseline = BasinResults.load(Path("sebic/data/basins_realisable.json"))
+    assert baseline.gait is None and baseline.s_star != results.s_star

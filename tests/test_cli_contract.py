@@ -204,6 +204,10 @@ CASES: list[tuple[str, list[str], str]] = [
     ("basins-seed-negative", [*BAS, "--seed", "-1"], "--seed"),
     ("basins-jobs", [*BAS, "--jobs", "0"], "--jobs"),
     ("basins-profile-unknown", [*BAS, "--profile", "fastest"], "--profile"),
+    ("basins-gait-missing", [*BAS, "--gait", "{ws}/nope.json"], "nope.json"),
+    ("basins-gait-list", [*BAS, "--gait", "{ws}/list.json"], "list.json"),
+    ("basins-gait-profile", [*BAS, "--profile", "realisable", "--gait", "{ws}/paper_gait.json"], "paper"),
+    ("basins-gait-rl", [*BAS, "--gait", "{ws}/paper_gait.json", "--controllers", "lqr,rl"], "--controllers"),
     *_outs([*BAS, "--controllers", "open-loop"]),
     # train: --config, --warm-start, options, --out (the run directory: no manifest)
     *_files(["train", "--out", "{ws}/run"], "--config", names=BAD_FILES),

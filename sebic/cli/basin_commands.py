@@ -2,13 +2,22 @@
 
 from __future__ import annotations
 
+import dataclasses
 from pathlib import Path
 from typing import Annotated
 
 import typer
 
 from sebic.cli.app import app
-from sebic.cli.contract import InputError, check_jobs_option, command_contract, load_profile, reading, writing
+from sebic.cli.contract import (
+    InputError,
+    check_jobs_option,
+    command_contract,
+    load_profile,
+    reading,
+    study_gait,
+    writing,
+)
 from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, JobsOption, SchedulerOption
 from sebic.outputs import OutputFolder
 
@@ -45,6 +54,14 @@ def basins(
         int, typer.Option("--samples", help="Perturbed touchdowns, equal counts per radius (at least one each).")
     ] = 2000,
     seed: Annotated[int, typer.Option("--seed", help="Seed of the sampling (non-negative).")] = 0,
+    gait_file: Annotated[
+        Path | None,
+        typer.Option(
+            "--gait",
+            help="Gait JSON of the profile to perturb instead of its baseline, on the gait's own leg (e.g. "
+            "sebic optimise --max-peak-bw's); the shipped policies, made for the baseline's leg, are refused.",
+        ),
+    ] = None,
     jobs: JobsOption = 2,
     scheduler: SchedulerOption = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bars.")] = False,
@@ -68,11 +85,13 @@ def basins(
         raise InputError(f"--seed must be a non-negative integer, got {seed}")
     sampling = BasinSampling(samples=samples, seed=seed)
     prof = load_profile(profile)
-    with reading("--profile"):
-        gait = prof.baseline_gait()
+    gait = study_gait(prof, gait_file)
     options = {"profile": prof.name, "controllers": ",".join(specs), "samples": samples, "seed": seed}
+    options["gait"] = str(gait_file) if gait_file is not None else None
     folder = OutputFolder(out, "basins", overwrite=overwrite, options=options)
     with reading("--controllers"):
+        if gait_file is not None and {"rl", "rl-push"} & {s.lower() for s in specs}:
+            raise ValueError("the shipped policies were trained on the baseline's leg, not on the --gait's")
         ctrls = profile_controllers(prof, specs, gait)
     if not quiet:
         typer.echo(
@@ -85,6 +104,8 @@ def basins(
         results = compute_basins(
             prof, ctrls, sampling, gait=gait, n_jobs=n_jobs, scheduler=scheduler, progress=not quiet
         )
+    if gait_file is not None:
+        results = dataclasses.replace(results, gait=gait_file.name)
     with folder, writing(out):
         stage = folder.stage
         staged = [results.save(stage / "basins.json"), *write_figures(results, stage / "figures")]

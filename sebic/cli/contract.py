@@ -170,6 +170,21 @@ def load_profile(spec: str):  # -> sebic.profiles.Profile (imported when run: it
         return profiles.load(spec)
 
 
+def study_gait(prof, gait_file: Path | None):  # (sebic.profiles.Profile, ...) -> sebic.optim.Gait
+    """The gait a study runs around: the profile's baseline, or ``--gait``'s file (of that profile,
+    re-simulating to its fixed point); exit 2 otherwise."""
+    if gait_file is None:
+        with reading("--profile"):
+            return prof.baseline_gait()
+    from sebic.optim import Gait, validate_gait
+
+    with reading(f"--gait {gait_file}"):
+        gait = Gait.load(readable_file(gait_file, "--gait"))
+        prof.check(gait.profile, f"gait {gait_file}")
+        validate_gait(gait)
+    return gait
+
+
 def read_gait(path: Path, option: str):  # -> sebic.optim.Gait (imported when run: it loads CasADi)
     """An ok :class:`sebic.optim.Gait` with a fixed point and an LQR gain from ``path``; exit 2 otherwise."""
     from sebic.optim import Gait

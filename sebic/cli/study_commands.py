@@ -18,6 +18,7 @@ from sebic.cli.contract import (
     load_profile,
     readable_file,
     reading,
+    study_gait,
     writing,
 )
 from sebic.cli.options import OVERWRITE_HELP, PROFILE_HELP, JobsOption, SchedulerOption
@@ -89,16 +90,8 @@ def robustness(
 
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
     prof = load_profile(profile)
-    if gait_file is None:
-        with reading("--profile"):
-            gait = prof.baseline_gait()
-    else:
-        from sebic.optim import Gait, validate_gait
-
-        with reading(f"--gait {gait_file}"):
-            gait = Gait.load(readable_file(gait_file, "--gait"))
-            prof.check(gait.profile, f"gait {gait_file}")
-            validate_gait(gait)
+    gait = study_gait(prof, gait_file)
+    if gait_file is not None:
         policy = "none" if policy is None else policy
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     with reading("--controllers"):

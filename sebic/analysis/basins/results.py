@@ -107,8 +107,9 @@ class ControllerBasin:
 class BasinResults:
     """A basin study (``docs/basins.md``): the ``profile`` of the gait, its fixed point ``s_star``
     (6,), the ``sampling``, the return ``criterion``, the ray ``search``, ``drawn`` draws per shell
-    (admissible share: ``counts / drawn``), one :class:`ControllerBasin` per controller in order, and
-    ``wall_time`` (s; not part of equality: two runs of one seed compare equal)."""
+    (admissible share: ``counts / drawn``), one :class:`ControllerBasin` per controller in order,
+    ``wall_time`` (s; not part of equality: two runs of one seed compare equal) and the ``gait``
+    file's name when the gait was not the profile's baseline (``sebic basins --gait``; None: the baseline)."""
 
     profile: str
     s_star: tuple[float, ...]
@@ -118,6 +119,7 @@ class BasinResults:
     drawn: tuple[int, ...]
     controllers: tuple[ControllerBasin, ...]
     wall_time: float = field(default=math.nan, compare=False)
+    gait: str | None = None
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "s_star", tuple(float(x) for x in check.vector("BasinResults.s_star", self.s_star, 6)))
@@ -160,6 +162,7 @@ class BasinResults:
         return {
             "format": FORMAT,
             "profile": self.profile,
+            "gait": self.gait,
             "s_star": list(self.s_star),
             "sampling": self.sampling.to_dict(),
             "criterion": self.criterion.to_dict(),
@@ -190,6 +193,7 @@ class BasinResults:
             drawn=tuple(data["drawn"]),
             controllers=tuple(ControllerBasin.from_dict(c) for c in data["controllers"]),
             wall_time=none_to_nan(data.get("wall_time")),
+            gait=data.get("gait"),
         )
 
     def save(self, path: str | Path) -> Path:
