@@ -27,9 +27,49 @@ def share_table(results: BasinResults) -> str:
     return "\n".join(lines)
 
 
-def add_basin_section(doc: Document, studies: Mapping[str, BasinResults | None]) -> dict[str, float]:
+def comparison_table(studies: Mapping[str, BasinResults]) -> str:
+    """Markdown: every controller of ``studies`` (label -> results, at least one) on one table, with
+    its gait, its touchdowns and its share returned overall and per radius (per radius only when all
+    the studies share their radii)."""
+    if not studies:
+        raise ValueError("comparison_table needs at least one study")
+    radii = {r.sampling.radii for r in studies.values()}
+    shells = next(iter(radii)) if len(radii) == 1 else ()
+    lines = [
+        "| study | gait | controller | touchdowns | overall | " + " | ".join(f"r = {r:g}" for r in shells) + " |",
+        "|---|---|---|---|---|" + "---|" * len(shells),
+    ]
+    for label, results in studies.items():
+        gait = f"`{results.gait}`" if results.gait else "baseline"
+        for name in results.names:
+            by_r = results.shares_by_radius(name) if shells else []
+            lines.append(
+                f"| {label} | {gait} | {name} | {results.sampling.samples} | {100 * results.share(name):.1f} % | "
+                + " | ".join(f"{100 * v:.0f} %" for v in by_r)
+                + " |"
+            )
+    return "\n".join(lines)
+
+
+def widest_basin(studies: Mapping[str, BasinResults]) -> str:
+    """One sentence: the controller (and gait) of ``studies`` that returns from the largest share."""
+    rows = [(r.share(n), n, r) for r in studies.values() for n in r.names]
+    share, name, results = max(rows, key=lambda row: row[0])
+    gait = f"the gait `{results.gait}`" if results.gait else "the baseline"
+    return (
+        f"The widest basin here is the {name}'s on {gait}: it returns from {100 * share:.1f} % of "
+        f"{results.sampling.samples} perturbed touchdowns."
+    )
+
+
+def add_basin_section(
+    doc: Document,
+    studies: Mapping[str, BasinResults | None],
+    more: Mapping[str, Mapping[str, BasinResults]] | None = None,
+) -> dict[str, float]:
     """Append the basins section: per profile (``studies``; None: not shipped) the share-returned table,
-    the share-by-radius figure and the radii along the impact-state axes."""
+    the share-by-radius figure and the radii along the impact-state axes; then, where ``more``
+    (profile -> label -> results) holds studies beside the shipped set, all of them on one table."""
     t = time.perf_counter()
     first = next((r for r in studies.values() if r is not None), None)
     intro = (
@@ -62,4 +102,17 @@ def add_basin_section(doc: Document, studies: Mapping[str, BasinResults | None])
             f"basins_rays_{profile}",
             f"Basins, {profile} profile: the largest returning radius along each impact-state axis.",
         )
+        extra = dict((more or {}).get(profile, {}))
+        if extra:
+            together = {"shipped set": results, **extra}
+            doc.add(
+                f"#### {profile} profile: the lookahead and the capped gait\n\n"
+                "The sampled lookahead searches its stride map at every touchdown away from the gait, so its "
+                "study is costlier and uses fewer touchdowns (same seed and radii; a share of n touchdowns per "
+                "shell has a standard error up to 50/sqrt(n) %). The capped gait is the profile's gait with the "
+                "ground's peak force capped (`sebic optimise --max-peak-bw`).\n\n"
+                + comparison_table(together)
+                + "\n\n"
+                + widest_basin(together)
+            )
     return {"basins section": time.perf_counter() - t}

@@ -205,7 +205,12 @@ def build_report(
                 {n: a.robustness_capped for n, a in arts().items()},
             ),
         ),
-        ("basins", lambda: add_basin_section(doc, {n: a.basins for n, a in arts().items()})),
+        (
+            "basins",
+            lambda: add_basin_section(
+                doc, {n: a.basins for n, a in arts().items()}, {n: a.more_basins for n, a in arts().items()}
+            ),
+        ),
     ]
     timings: dict[str, float] = {}
     for name, step in steps:

@@ -39,8 +39,13 @@ STUDY_FILES = {
     "push-aware robustness": "robustness_{profile}_oracle.json",
     "capped robustness": "robustness_{profile}_capped.json",
     "basins": "basins_{profile}.json",
+    "lookahead basins": "basins_{profile}_lookahead.json",
+    "capped basins": "basins_{profile}_capped.json",
     "seeds": "seeds_{profile}.json",
 }
+#: Basin studies beside the shipped set (``make basins``): the lookahead's on the baseline, and the
+#: gait capped at the profile's ``--max-peak-bw``'s (every model-based controller).
+MORE_BASINS = ("lookahead basins", "capped basins")
 #: Seed studies of other configurations than the default (``make seeds-variants``), beside
 #: ``seeds_PROFILE.json``: label -> file name.
 SEED_VARIANTS = {
@@ -139,9 +144,16 @@ def load_seed_variants(profile: str) -> dict[str, dict[str, Any]]:
     return {label: data for label, data in studies.items() if data is not None}
 
 
-def load_basins(profile: str) -> BasinResults | None:
-    path = data_file(study_file("basins", profile))
-    return None if path is None else BasinResults.load(path, profiles.load(profile))
+def load_basins(profile: str, study: str = "basins") -> BasinResults | None:
+    """A shipped basin study of ``profile`` (``study``: ``basins``, ``lookahead basins`` or ``capped
+    basins``); None if not shipped. A study of another gait must name a gait shipped beside it."""
+    path = data_file(study_file(study, profile))
+    if path is None:
+        return None
+    results = BasinResults.load(path, profiles.load(profile))
+    if results.gait is not None and data_file(results.gait) is None:
+        raise ValueError(f"{path.name}: its gait {results.gait!r} is not shipped")
+    return results
 
 
 @dataclass
@@ -165,6 +177,7 @@ class ProfileArtefacts:
     robustness_oracle: RobustnessResults | None = None
     robustness_capped: tuple[RobustnessResults, Gait] | None = None
     basins: BasinResults | None = None
+    more_basins: dict[str, BasinResults] = field(default_factory=dict)
     seeds: dict[str, Any] | None = None
     seed_variants: dict[str, dict[str, Any]] = field(default_factory=dict)
 
@@ -219,6 +232,7 @@ def gather(name: str, policy: Any = None, eval_strides: int = EVAL_STRIDES) -> P
         robustness_capped=load_gait_robustness(name, "capped robustness"),
         robustness_oracle=load_oracle_robustness(name),
         basins=load_basins(name),
+        more_basins={label: r for label, r in ((k, load_basins(name, k)) for k in MORE_BASINS) if r is not None},
         seeds=load_seeds(name),
         seed_variants=load_seed_variants(name),
     )

@@ -246,3 +246,41 @@ def test_the_capped_gait_is_compared_with_the_baseline_and_scored_on_the_targets
     assert every_target_sentence(target_scores(own), own.controllers, "the baseline") == (
         "On the baseline, no controller meets every target."
     )
+
+
+def test_basin_comparison_puts_other_studies_beside_the_shipped_set(tmp_path: Path) -> None:
+    from sebic.analysis.basins import BasinSampling
+    from sebic.report.basin_section import comparison_table, widest_basin
+
+    shipped = load_basins("realisable")
+    lqr = shipped.controller("LQR")
+    keep = [i for i, k in enumerate(shipped.sampling.radius_index) if k < 2]  # one shell of 1 and one of 2
+    smaller = dataclasses.replace(
+        shipped,
+        sampling=BasinSampling(samples=len(keep), radii=shipped.sampling.radii[:2], seed=shipped.sampling.seed),
+        drawn=shipped.drawn[:2],
+        controllers=(
+            dataclasses.replace(
+                lqr,
+                name="lookahead",
+                outcomes=tuple(lqr.outcomes[i] for i in keep),
+                return_strides=tuple(lqr.return_strides[i] for i in keep),
+            ),
+        ),
+        gait="gait_realisable_capped.json",
+    )
+    table = comparison_table({"shipped set": shipped, "capped": smaller}).splitlines()
+    assert "r = 1" not in table[0]  # the radii differ: overall shares only
+    row = next(ln for ln in table if "| lookahead |" in ln)
+    assert row.split(" | ")[1:5] == [
+        "`gait_realisable_capped.json`",
+        "lookahead",
+        str(len(keep)),
+        f"{100 * smaller.share('lookahead'):.1f} %",
+    ]
+    assert len(table) == 2 + len(shipped.names) + 1
+    best = max(shipped.names, key=shipped.share)
+    assert widest_basin({"shipped set": shipped}).startswith(f"The widest basin here is the {best}'s on the baseline")
+    doc = Document(tmp_path, "t")
+    add_basin_section(doc, {"realisable": shipped}, {"realisable": {"capped": smaller}})
+    assert "#### realisable profile: the lookahead and the capped gait" in doc.markdown()
