@@ -140,13 +140,19 @@ class StrideLookahead:
         if not search and float(scaled_distance(s[None], self.lqr.s_star[None])[0]) <= self.config.trigger:
             return lqr
         self.searched += 1
-        cands = np.vstack([lqr, self.lqr.theta_star, self.lqr.bounds.clip(lqr + self._offsets), self._uniform])
+        cands = self.candidate_actions(s)
         cost = self.cost_to_go(s, cands, disturbance=disturbance, t0=t0)
         best = int(np.argmin(cost))
         if not np.isfinite(cost[best]):
             self.fallbacks += 1
             return lqr
         return cands[best]
+
+    def candidate_actions(self, s: np.ndarray) -> np.ndarray:
+        """The candidates (:attr:`candidates`, 6) searched at impact state ``s`` (6,): the LQR's action
+        first, then ``theta*``, the perturbations of the LQR's action and the uniform draws."""
+        lqr = self.lqr.action(check.vector("s", s, 6))
+        return np.vstack([lqr, self.lqr.theta_star, self.lqr.bounds.clip(lqr + self._offsets), self._uniform])
 
     def cost_to_go(
         self, s: np.ndarray, thetas: np.ndarray, *, disturbance: HipDisturbance | None = None, t0: float = 0.0

@@ -49,6 +49,7 @@ _NAMED: dict[str, NamedFactory | str] = {
     "mpc": "sebic.control.mpc:mpc_controller",
     "lookahead": "sebic.control.lookahead:lookahead_controller",
     "oracle": "sebic.control.lookahead:oracle_controller",
+    "planner": "sebic.control.recovery_planner:planner_controller",
     "rl": "sebic.rl.policy:shipped_controller",
 }
 _SUFFIXES: dict[str, FileFactory | str] = {".pt": "sebic.rl.policy:controller_from_file"}

@@ -16,8 +16,8 @@ from sebic.analysis.robustness import RobustnessResults
 from sebic.analysis.robustness_targets import CONSTANT_TARGET, RECOVERY_TARGETS, TargetScore, target_scores
 from sebic.report.document import Document
 
-#: The compared controllers, as the study names them.
-BLIND, TOLD = "lookahead", "oracle"
+#: The compared controllers, as the study names them; the planner is optional.
+BLIND, TOLD, PLANNER = "lookahead", "oracle", "planner"
 
 
 def push_targets(results: RobustnessResults) -> list[TargetScore]:
@@ -27,11 +27,17 @@ def push_targets(results: RobustnessResults) -> list[TargetScore]:
 
 
 def limit_of(score: TargetScore) -> str:
-    """What limits the lookahead on one target: ``met`` (it meets it), ``information`` (only the oracle
-    meets it) or ``not information`` (neither does: the bounds or the search)."""
+    """What limits the lookahead on one target: ``met`` (it meets it), ``information`` (the oracle
+    meets it), ``search`` (only the planner, which plans the whole recovery, meets it: the oracle's
+    sampled two-stride search limits it), ``bounds`` (the planner was run and misses too: as far as a
+    local plan shows, the bounds) or ``not information`` (no planner: the bounds or the search)."""
     if score.met[BLIND]:
         return "met"
-    return "information" if score.met[TOLD] else "not information"
+    if score.met[TOLD]:
+        return "information"
+    if PLANNER not in score.met:
+        return "not information"
+    return "search" if score.met[PLANNER] else "bounds"
 
 
 def oracle_markdown(profile: str, results: RobustnessResults) -> str:
@@ -47,23 +53,38 @@ def oracle_markdown(profile: str, results: RobustnessResults) -> str:
     label = {
         "met": "met by the lookahead",
         "information": "what it knows",
+        "search": "its search",
+        "bounds": "the bounds (a local plan misses too)",
         "not information": "the bounds or the search",
     }
+    shown = (BLIND, TOLD, PLANNER) if PLANNER in results.controllers else (BLIND, TOLD)
+    heads = ["lookahead", "oracle (told the push)", "planner (told the push, plans the recovery)"][: len(shown)]
     lines = [
-        "| target | lookahead | oracle (told the push) | what limits the lookahead |",
-        "|---|---|---|---|",
+        "| target | " + " | ".join(heads) + " | what limits the lookahead |",
+        "|---|" + "---|" * (len(shown) + 1),
     ]
     for s in scores:
-        cells = [f"{s.values[n]}{' ✓' if s.met[n] else ''}" for n in (BLIND, TOLD)]
-        lines.append(f"| {s.target} | {cells[0]} | {cells[1]} | {label[limit_of(s)]} |")
+        cells = [f"{s.values[n]}{' ✓' if s.met[n] else ''}" for n in shown]
+        lines.append(f"| {s.target} | " + " | ".join(cells) + f" | {label[limit_of(s)]} |")
     kinds = {
-        k: [s.target.split(":")[0] for s in scores if limit_of(s) == k] for k in ("information", "not information")
+        k: [s.target.split(":")[0] for s in scores if limit_of(s) == k]
+        for k in ("information", "search", "bounds", "not information")
     }
     verdict = []
     if kinds["information"]:
         verdict.append(
             f"told the push, the same search meets {', '.join(kinds['information'])}: there the lookahead is "
             "limited by what a stride controller knows, not by the action bounds"
+        )
+    if kinds["search"]:
+        verdict.append(
+            f"only the planner meets {', '.join(kinds['search'])}: an action sequence within the bounds "
+            "exists, and the oracle's sampled two-stride search does not find it"
+        )
+    if kinds["bounds"]:
+        verdict.append(
+            f"nothing meets {', '.join(kinds['bounds'])}, not even a plan of the whole recovery: as far as "
+            "a local plan from a few starts shows, the action bounds limit it (evidence, not a proof)"
         )
     if kinds["not information"]:
         verdict.append(
@@ -84,7 +105,17 @@ def add_oracle_robustness(doc: Document, profile: str, results: RobustnessResult
         "with the push and the run's clock in its predictions (at every touchdown before the push ends it "
         "searches; afterwards it is the lookahead). No robot controller knows the push; the oracle only "
         "separates what the lookahead lacks in knowledge from what the bounds deny. Measures as in the "
-        "targets table above.\n\n" + oracle_markdown(profile, results)
+        "targets table above."
+        + (
+            " The planner (`planner`, `sebic.control.recovery_planner`) is the oracle that, at the first "
+            "touchdown of a vanishing push, plans the actions of the whole recovery at once (back on the gait "
+            "by the 7th touchdown for three touchdowns, by beam search and bounded least squares under the push) "
+            "and then replays them; under the constant push it is the oracle."
+            if PLANNER in results.controllers
+            else ""
+        )
+        + "\n\n"
+        + oracle_markdown(profile, results)
     )
 
 

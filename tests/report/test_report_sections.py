@@ -184,6 +184,13 @@ def test_what_limits_the_lookahead_is_read_per_target() -> None:
     got = [limit_of(score(b, t)) for b, t in ((True, True), (True, False), (False, True), (False, False))]
     assert got == ["met", "met", "information", "not information"]
 
+    def planned(blind: bool, told: bool, plan: bool) -> TargetScore:
+        met = {"lookahead": blind, "oracle": told, "planner": plan}
+        return TargetScore("t", dict.fromkeys(met, ""), met, None)
+
+    cases = ((True, False, False), (False, True, False), (False, False, True), (False, False, False))
+    assert [limit_of(planned(*c)) for c in cases] == ["met", "information", "search", "bounds"]
+
 
 def test_a_push_aware_study_without_the_oracle_is_refused() -> None:
     import pytest
