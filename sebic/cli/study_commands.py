@@ -60,8 +60,9 @@ def robustness(
         typer.Option(
             "--controllers",
             help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc, lookahead; oracle: the "
-            "lookahead told the push; planner: the oracle planning each vanishing push's whole recovery) and the profile's shipped policies (rl, rl-push: trained on with the push "
-            "stage); the RL policy of --policy comes after them (by default the shipped one, unless rl is named here).",
+            "lookahead told the push; planner: the oracle planning each vanishing push's whole recovery) and the "
+            "profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of --policy "
+            "comes after them (by default the shipped one, unless rl is named here).",
         ),
     ] = "open-loop,lqr",
     gait_file: Annotated[
