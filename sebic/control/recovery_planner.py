@@ -65,7 +65,7 @@ class PlanConfig:
     weight: float = 1e-3
     max_evaluations: int = 40
     step: float = 1e-5
-    beam: int = 8
+    beam: int = 32
     starts: tuple[str, ...] = ("beam", "open-loop", "mpc")
 
     def __post_init__(self) -> None:
