@@ -6,6 +6,8 @@ from __future__ import annotations
 import time
 from collections.abc import Mapping
 
+import numpy as np
+
 from sebic.analysis.basins import BasinResults
 from sebic.report.basin_figures import ray_figure, share_figure
 from sebic.report.document import Document
@@ -51,6 +53,19 @@ def comparison_table(studies: Mapping[str, BasinResults]) -> str:
     return "\n".join(lines)
 
 
+def paired_shares(results: BasinResults, smaller: BasinResults) -> dict[str, float] | None:
+    """The share each controller of ``results`` returned from on ``smaller``'s touchdowns, the first of
+    each of its shells (:meth:`~sebic.analysis.basins.BasinSampling.indices_in`), when both studies are of
+    one gait with the same seed and radii; None when they are not paired."""
+    if results.s_star != smaller.s_star:
+        return None
+    try:
+        idx = smaller.sampling.indices_in(results.sampling)
+    except ValueError:
+        return None
+    return {name: float(np.mean(results.controller(name).returned[idx])) for name in results.names}
+
+
 def widest_basin(studies: Mapping[str, BasinResults]) -> str:
     """One sentence: the controller (and gait) of ``studies`` that returns from the largest share."""
     rows = [(r.share(n), n, r) for r in studies.values() for n in r.names]
@@ -59,6 +74,17 @@ def widest_basin(studies: Mapping[str, BasinResults]) -> str:
     return (
         f"The widest basin here is the {name}'s on {gait}: it returns from {100 * share:.1f} % of "
         f"{results.sampling.samples} perturbed touchdowns."
+    )
+
+
+def _paired_sentence(results: BasinResults, label: str, smaller: BasinResults) -> str:
+    paired = paired_shares(results, smaller)
+    if paired is None or smaller.sampling.samples == results.sampling.samples:
+        return ""
+    shares = ", ".join(f"{name} {100 * v:.1f} %" for name, v in paired.items())
+    return (
+        f" On the same {smaller.sampling.samples} touchdowns as the {label} study (the first of each shell), "
+        f"the shipped set's controllers return from: {shares}."
     )
 
 
@@ -114,5 +140,6 @@ def add_basin_section(
                 + comparison_table(together)
                 + "\n\n"
                 + widest_basin(together)
+                + "".join(_paired_sentence(results, label, r) for label, r in extra.items())
             )
     return {"basins section": time.perf_counter() - t}

@@ -89,6 +89,23 @@ def test_a_shell_does_not_depend_on_the_other_shells() -> None:
     assert np.array_equal(a, b[:20])
 
 
+def test_a_smaller_sampling_is_the_first_of_each_shell_of_a_larger_one() -> None:
+    """Same seed and radii, with redraws (radius 40 rejects draws): the smaller sampling's touchdowns are
+    the larger's at ``indices_in``, so two studies are paired on them."""
+    radii = (1.0, 40.0)
+    small, big = BasinSampling(samples=8, radii=radii, seed=2), BasinSampling(samples=30, radii=radii, seed=2)
+    a, drawn = small.draw(GAIT.leg, S_STAR)
+    b, _ = big.draw(GAIT.leg, S_STAR)
+    assert drawn[1] > small.counts[1]  # the far shell redrew
+    idx = small.indices_in(big)
+    assert idx.tolist() == [0, 1, 2, 3, 15, 16, 17, 18]
+    assert np.array_equal(a, b[idx])
+    with pytest.raises(ValueError, match="seed and radii"):
+        small.indices_in(BasinSampling(samples=30, radii=radii, seed=3))
+    with pytest.raises(ValueError, match="exceed"):
+        big.indices_in(small)
+
+
 def test_admissible_touchdowns_have_the_foot_coming_down_and_the_leg_standing() -> None:
     up = S_STAR.copy()
     up[5] = 5.0  # the hip rises faster than the leg can lengthen: the foot leaves the ground

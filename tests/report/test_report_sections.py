@@ -7,6 +7,8 @@ import math
 from pathlib import Path
 from types import SimpleNamespace
 
+import numpy as np
+
 from sebic import profiles
 from sebic.optim.frontier import COLUMNS, GaitFrontier
 from sebic.report.basin_section import add_basin_section
@@ -291,3 +293,34 @@ def test_basin_comparison_puts_other_studies_beside_the_shipped_set(tmp_path: Pa
     doc = Document(tmp_path, "t")
     add_basin_section(doc, {"realisable": shipped}, {"realisable": {"capped": smaller}})
     assert "#### realisable profile: the lookahead and the capped gait" in doc.markdown()
+
+
+def test_a_smaller_study_of_the_same_gait_is_paired_with_the_shipped_set() -> None:
+    """A study of the first 40 touchdowns of each shell (same seed, radii, gait): the shipped set's share on
+    them is the mean of its outcomes there, and the section says so; another gait is not paired."""
+    from sebic.analysis.basins import BasinSampling
+    from sebic.report.basin_section import _paired_sentence, paired_shares
+
+    shipped = load_basins("realisable")
+    sampling = BasinSampling(samples=40 * len(shipped.sampling.radii), radii=shipped.sampling.radii, seed=0)
+    idx = sampling.indices_in(shipped.sampling)
+    lqr = shipped.controller("LQR")
+    smaller = dataclasses.replace(
+        shipped,
+        sampling=sampling,
+        controllers=(
+            dataclasses.replace(
+                lqr,
+                name="lookahead",
+                outcomes=tuple(lqr.outcomes[i] for i in idx),
+                return_strides=tuple(lqr.return_strides[i] for i in idx),
+            ),
+        ),
+    )
+    paired = paired_shares(shipped, smaller)
+    assert paired is not None and set(paired) == set(shipped.names)
+    assert paired["LQR"] == smaller.share("lookahead")
+    assert paired["RL"] == sum(shipped.controller("RL").returned[i] for i in idx) / len(idx)
+    assert f"LQR {100 * paired['LQR']:.1f} %" in _paired_sentence(shipped, "lookahead", smaller)
+    moved = dataclasses.replace(smaller, s_star=tuple(np.asarray(smaller.s_star) + 1e-3))
+    assert paired_shares(shipped, moved) is None

@@ -67,6 +67,18 @@ class BasinSampling:
         """Each sample's shell (index into :attr:`radii`), (samples,) int: shell-major order."""
         return np.repeat(np.arange(len(self.radii)), self.counts)
 
+    def indices_in(self, larger: BasinSampling) -> np.ndarray:
+        """Where this sampling's samples lie among ``larger``'s, (samples,) int: the first ``counts[k]``
+        of each of its shells. Every shell draws from its own generator, in order, so with the same seed
+        and radii a sampling's samples are the first of each shell of any larger one, and two studies
+        are paired on them (``ValueError`` if the seeds or radii differ or a shell of ``larger`` is smaller)."""
+        if not isinstance(larger, BasinSampling) or (larger.seed, larger.radii) != (self.seed, self.radii):
+            raise ValueError("BasinSampling.indices_in: the samplings must share seed and radii")
+        if any(a > b for a, b in zip(self.counts, larger.counts, strict=True)):
+            raise ValueError(f"BasinSampling.indices_in: {self.counts} samples per shell exceed {larger.counts}")
+        starts = np.concatenate([[0], np.cumsum(larger.counts)[:-1]])
+        return np.concatenate([start + np.arange(n) for start, n in zip(starts, self.counts, strict=True)])
+
     def draw(self, leg: Leg, s_star: np.ndarray) -> tuple[np.ndarray, tuple[int, ...]]:
         """``(states (samples, 6), drawn per shell)``: the admissible samples around ``s_star`` (6,),
         shell-major, and how many draws each shell took (``ValueError`` past ``max_draws``)."""
