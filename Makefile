@@ -117,7 +117,7 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 		--out runs/basins-realisable-lookahead --overwrite --quiet
 	cp runs/basins-realisable-lookahead/basins.json sebic/data/basins_realisable_lookahead.json
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min; the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then the realisable bounded co-designed gait's open loop and LQR, 1 min; the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json; on the paper profile also the planner, the oracle planning each vanishing push's whole recovery, about 1 h more)
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
@@ -128,11 +128,12 @@ robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles
 	$(VENV)/bin/sebic robustness --profile realisable --gait sebic/data/gait_realisable_capped.json \
 		--controllers open-loop,lqr,mpc,lookahead --policy none --out runs/robustness-realisable-capped --overwrite --quiet
 	cp runs/robustness-realisable-capped/robustness.json sebic/data/robustness_realisable_capped.json
-	for p in paper realisable; do \
-		$(VENV)/bin/sebic robustness --profile $$p --controllers lookahead,oracle --policy none --cases-only \
-			--out runs/robustness-$$p-oracle --overwrite --quiet && \
-			cp runs/robustness-$$p-oracle/robustness.json sebic/data/robustness_$${p}_oracle.json || exit 1; \
-	done
+	$(VENV)/bin/sebic robustness --profile paper --controllers lookahead,oracle,planner --policy none --cases-only \
+		--out runs/robustness-paper-oracle --overwrite --quiet
+	cp runs/robustness-paper-oracle/robustness.json sebic/data/robustness_paper_oracle.json
+	$(VENV)/bin/sebic robustness --profile realisable --controllers lookahead,oracle --policy none --cases-only \
+		--out runs/robustness-realisable-oracle --overwrite --quiet
+	cp runs/robustness-realisable-oracle/robustness.json sebic/data/robustness_realisable_oracle.json
 
 seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<profile>); ship the summaries (sebic/data/seeds_<profile>.json)
 	for profile in paper realisable; do \

@@ -17,15 +17,16 @@ with the action bounds as hard bounds; after a stride that is not ``ok`` every r
 candidates (each stride extends the ``beam`` best sequences by every candidate, scored by the
 oracle's cost-to-go under the push), and the actions registry controllers (``open-loop``, ``mpc``,
 ...) take under the push; the start of least cost after the least squares wins. Then it replays the
-plan, matching each touchdown to the planned one (:data:`MATCH_TOL`). Outside a plan it is the
-oracle: under a constant push it searches at every touchdown with the push in its predictions;
-without a push, or after the plan, it is the lookahead, bit for bit.
+plan, matching each touchdown to the planned one (:data:`MATCH_TOL`). A push that still acts where
+a plan runs out (the robustness protocol's constant push, a pulse of 1e6 s) gets a new plan from
+that touchdown: receding plans, ``N`` strides each. Under a disturbance with a ``constant`` term it
+is the oracle; without a push, or after the push and its plan, it is the lookahead, bit for bit.
 
 It is a measuring device, like the oracle: a plan that recovers within a target proves the target
 reachable within the bounds by a stride controller that knows the push; one that misses is evidence,
 not proof, that the bounds limit it (the least squares is local, from a few starts). Cost: one plan
-per pushed run, about ``beam * candidates * 2 * N`` strides for the beam and ``(1 + 6N) * (N + tail)``
-per least-squares iteration (minutes on one core).
+per vanishing push (one per ``N`` strides under a lasting one), about ``beam * candidates * 2 * N``
+strides for the beam and ``(1 + 6N) * (N + tail)`` per least-squares iteration (minutes on one core).
 """
 
 from __future__ import annotations

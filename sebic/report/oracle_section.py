@@ -110,7 +110,7 @@ def add_oracle_robustness(doc: Document, profile: str, results: RobustnessResult
             " The planner (`planner`, `sebic.control.recovery_planner`) is the oracle that, at the first "
             "touchdown of a vanishing push, plans the actions of the whole recovery at once (back on the gait "
             "by the 7th touchdown for three touchdowns, by beam search and bounded least squares under the push) "
-            "and then replays them; under the constant push it is the oracle."
+            "and then replays them; under the constant push it plans again each time a plan runs out."
             if PLANNER in results.controllers
             else ""
         )

@@ -119,3 +119,29 @@ def test_the_protocol_replays_one_plan_per_pushed_run(gait: Gait) -> None:
 def test_bad_plan_configs_name_the_field(kwargs: dict, field: str) -> None:
     with pytest.raises(ValueError, match=field):
         PlanConfig(**kwargs)
+
+
+def test_the_shipped_paper_plan_recovers_when_its_actions_are_resimulated_stride_by_stride() -> None:
+    """Paper profile, Table 3's 60 % BW, 0.4 s pulse forward (`robustness_paper_oracle.json`): the oracle
+    runs away and the planner recovers within 7 strides. Its stored actions, re-simulated one stride at a
+    time under the push from the onset clock (no planner code), give its stored touchdowns, and touchdowns
+    from its recovery on lie within the protocol's 0.5 of the gait for three in a row."""
+    from sebic.analysis.robustness.protocol import PUSH_CLOCK
+    from sebic.model import scaled_distance
+    from sebic.report.shipped import load_oracle_robustness
+
+    results = load_oracle_robustness("paper")
+    assert results is not None and "planner" in results.controllers
+    assert not results.case("oracle", "pulse_60bw_0.4s", 1).survived
+    case = results.case("planner", "pulse_60bw_0.4s", 1)
+    assert case.survived and case.recovery is not None and case.recovery <= 7
+    gait = profiles.load("paper").baseline_gait()
+    run, push = case.series, case.push.disturbance()
+    x, t = run.impact_states[0], PUSH_CLOCK
+    for k in range(case.recovery + 3):
+        r = gait.leg.stride(x, run.thetas[k], disturbance=push, t0=t)
+        assert r.ok
+        x, t = r.impact_state, t + r.stride_time
+        np.testing.assert_allclose(x, run.impact_states[k + 1], rtol=0, atol=1e-9)
+    near = scaled_distance(run.impact_states[case.recovery : case.recovery + 3], gait.impact_state[None])
+    assert np.all(near <= 0.5)
