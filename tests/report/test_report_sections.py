@@ -257,27 +257,26 @@ def test_the_capped_gait_is_compared_with_the_baseline_and_scored_on_the_targets
     )
 
 
+def _lqr_as_lookahead(shipped, sampling, idx, **changes):  # (BasinResults, BasinSampling, indices) -> BasinResults
+    """A one-controller study on ``sampling``: the shipped LQR's outcomes at ``idx``, named lookahead."""
+    lqr = shipped.controller("LQR")
+    picked = dataclasses.replace(
+        lqr,
+        name="lookahead",
+        outcomes=tuple(lqr.outcomes[i] for i in idx),
+        return_strides=tuple(lqr.return_strides[i] for i in idx),
+    )
+    return dataclasses.replace(shipped, sampling=sampling, controllers=(picked,), **changes)
+
+
 def test_basin_comparison_puts_other_studies_beside_the_shipped_set(tmp_path: Path) -> None:
     from sebic.analysis.basins import BasinSampling
     from sebic.report.basin_section import comparison_table, widest_basin
 
     shipped = load_basins("realisable")
-    lqr = shipped.controller("LQR")
     keep = [i for i, k in enumerate(shipped.sampling.radius_index) if k < 2]  # one shell of 1 and one of 2
-    smaller = dataclasses.replace(
-        shipped,
-        sampling=BasinSampling(samples=len(keep), radii=shipped.sampling.radii[:2], seed=shipped.sampling.seed),
-        drawn=shipped.drawn[:2],
-        controllers=(
-            dataclasses.replace(
-                lqr,
-                name="lookahead",
-                outcomes=tuple(lqr.outcomes[i] for i in keep),
-                return_strides=tuple(lqr.return_strides[i] for i in keep),
-            ),
-        ),
-        gait="gait_realisable_capped.json",
-    )
+    sampling = BasinSampling(samples=len(keep), radii=shipped.sampling.radii[:2], seed=shipped.sampling.seed)
+    smaller = _lqr_as_lookahead(shipped, sampling, keep, drawn=shipped.drawn[:2], gait="gait_realisable_capped.json")
     table = comparison_table({"shipped set": shipped, "capped": smaller}).splitlines()
     assert "r = 1" not in table[0]  # the radii differ: overall shares only
     row = next(ln for ln in table if "| lookahead |" in ln)
@@ -304,19 +303,7 @@ def test_a_smaller_study_of_the_same_gait_is_paired_with_the_shipped_set() -> No
     shipped = load_basins("realisable")
     sampling = BasinSampling(samples=40 * len(shipped.sampling.radii), radii=shipped.sampling.radii, seed=0)
     idx = sampling.indices_in(shipped.sampling)
-    lqr = shipped.controller("LQR")
-    smaller = dataclasses.replace(
-        shipped,
-        sampling=sampling,
-        controllers=(
-            dataclasses.replace(
-                lqr,
-                name="lookahead",
-                outcomes=tuple(lqr.outcomes[i] for i in idx),
-                return_strides=tuple(lqr.return_strides[i] for i in idx),
-            ),
-        ),
-    )
+    smaller = _lqr_as_lookahead(shipped, sampling, idx)
     paired = paired_shares(shipped, smaller)
     assert paired is not None and set(paired) == set(shipped.names)
     assert paired["LQR"] == smaller.share("lookahead")
