@@ -15,6 +15,7 @@ from sebic.cli.contract import (
     command_contract,
     load_profile,
     reading,
+    refuse_shipped_policies,
     study_gait,
     writing,
 )
@@ -90,8 +91,7 @@ def basins(
     options["gait"] = str(gait_file) if gait_file is not None else None
     folder = OutputFolder(out, "basins", overwrite=overwrite, options=options)
     with reading("--controllers"):
-        if gait_file is not None and {"rl", "rl-push"} & {s.lower() for s in specs}:
-            raise ValueError("the shipped policies were trained on the baseline's leg, not on the --gait's")
+        refuse_shipped_policies(gait_file, specs)
         ctrls = profile_controllers(prof, specs, gait)
     if not quiet:
         typer.echo(

@@ -185,6 +185,13 @@ def study_gait(prof, gait_file: Path | None):  # (sebic.profiles.Profile, ...) -
     return gait
 
 
+def refuse_shipped_policies(gait_file: Path | None, specs: list[str]) -> None:
+    """``ValueError`` when ``--gait`` is given and ``specs`` name the shipped policies (``rl``, ``rl-push``):
+    they were trained on the baseline's leg."""
+    if gait_file is not None and {"rl", "rl-push"} & {s.strip().lower() for s in specs}:
+        raise ValueError("the shipped policies were trained on the baseline's leg, not on the --gait's")
+
+
 def read_gait(path: Path, option: str):  # -> sebic.optim.Gait (imported when run: it loads CasADi)
     """An ok :class:`sebic.optim.Gait` with a fixed point and an LQR gain from ``path``; exit 2 otherwise."""
     from sebic.optim import Gait

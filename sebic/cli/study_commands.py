@@ -18,6 +18,7 @@ from sebic.cli.contract import (
     load_profile,
     readable_file,
     reading,
+    refuse_shipped_policies,
     study_gait,
     writing,
 )
@@ -96,8 +97,7 @@ def robustness(
         policy = "none" if policy is None else policy
     names = [n.strip() for n in controllers.split(",") if n.strip()]
     with reading("--controllers"):
-        if gait_file is not None and {"rl", "rl-push"} & {n.lower() for n in names}:
-            raise ValueError("the shipped policies were trained on the baseline's leg, not on the --gait's")
+        refuse_shipped_policies(gait_file, names)
         chosen = list(profile_controllers(prof, names, gait))
     options = {"profile": prof.name, "quick": quick, "policy": policy, "controllers": ",".join(names)}
     options["cases_only"] = cases_only
