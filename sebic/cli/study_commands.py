@@ -61,7 +61,8 @@ def robustness(
         typer.Option(
             "--controllers",
             help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc, lookahead; oracle: the "
-            "lookahead told the push; planner: the oracle planning each vanishing push's whole recovery) and the "
+            "lookahead told the push; planner: the oracle planning each vanishing push's whole recovery; observer: the "
+            "lookahead estimating the push from its own last stride) and the "
             "profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of --policy "
             "comes after them (by default the shipped one, unless rl is named here).",
         ),

@@ -50,6 +50,7 @@ _NAMED: dict[str, NamedFactory | str] = {
     "lookahead": "sebic.control.lookahead:lookahead_controller",
     "oracle": "sebic.control.lookahead:oracle_controller",
     "planner": "sebic.control.recovery_planner:planner_controller",
+    "observer": "sebic.control.push_observer:observer_controller",
     "rl": "sebic.rl.policy:shipped_controller",
 }
 _SUFFIXES: dict[str, FileFactory | str] = {".pt": "sebic.rl.policy:controller_from_file"}

@@ -114,7 +114,9 @@ def simulate_runs(
     """``n`` strides from each row of ``states`` (k, 6), all rows in one batched ``Leg.strides`` call
     per stride, each row's clock (``t0``, s) starting at ``clocks`` (k,); a row stops after a stride
     that is not ok. ``controller.actions`` is called once per stride on the rows still running (a
-    controller with ``knows_push``, an oracle, gets ``actions_under(states, clocks, disturbance)``)."""
+    controller with ``knows_push``, an oracle, gets ``actions_under(states, clocks, disturbance)``; one
+    with ``observes_strides`` gets ``actions_observed(states, last_states, last_actions)``, each row's
+    last stride in this run, NaN before its first)."""
     s = check.batch("simulate_runs: states", states, 6).copy()
     k = s.shape[0]
     clock = np.array(np.broadcast_to(np.asarray(clocks, dtype=float), (k,)))
@@ -135,11 +137,17 @@ def simulate_runs(
         for i in range(k)
     ]
     active = np.arange(k)
+    last_s, last_th = np.full((k, 6), np.nan), np.full((k, 6), np.nan)  # each row's last stride, for observers
     for _ in range(n):
         if active.size == 0:
             break
         if getattr(controller, "knows_push", False):  # an oracle (PushAwareLookahead): told the push and the clock
             th = np.asarray(controller.actions_under(s[active].copy(), clock[active].copy(), disturbance), dtype=float)
+        elif getattr(controller, "observes_strides", False):  # a PushObserver: its own last stride, not the push
+            th = np.asarray(
+                controller.actions_observed(s[active].copy(), last_s[active].copy(), last_th[active].copy()),
+                dtype=float,
+            )
         else:
             th = np.asarray(controller.actions(s[active].copy()), dtype=float)
         if th.shape != (active.size, 6) or not np.all(np.isfinite(th)):
@@ -161,6 +169,7 @@ def simulate_runs(
             out["terms"].append(terms)
             out["R_t"].append(r_t)
             if r.ok:
+                last_s[row], last_th[row] = s[row], theta
                 s[row] = r.impact_state
                 clock[row] = clock[row] + r.stride_time
                 keep.append(row)

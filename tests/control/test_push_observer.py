@@ -1,0 +1,110 @@
+"""Push observer: the estimate of a constant hip push from one stride (none without one, the push
+itself under one, a short pulse left unexplained), the lookahead bit for bit while it sees no push,
+runs that hand it its own last stride (never the push) and the oracle's search under the estimate,
+and config errors."""
+
+from __future__ import annotations
+
+import pickle
+
+import numpy as np
+import pytest
+
+from sebic import profiles
+from sebic.analysis.robustness import RobustnessProtocol
+from sebic.analysis.robustness.runs import simulate_runs
+from sebic.control.lookahead import LookaheadConfig, PushAwareLookahead, StrideLookahead
+from sebic.control.push_observer import NO_ESTIMATE, PushObserver, estimate_push
+from sebic.control.registry import resolve
+from sebic.model import HipDisturbance, SquarePulse
+from sebic.optim import Gait
+
+SMALL = LookaheadConfig(samples=24, uniform=8)
+#: A start off the gait, so that the lookahead searches on its first stride.
+OFF = np.array([0.0, 0.0, 0.0, 0.0, -1.0, 0.0])
+
+
+@pytest.fixture(scope="module")
+def gait() -> Gait:
+    return profiles.load("realisable").baseline_gait()
+
+
+def _stride(gait: Gait, push: HipDisturbance | None) -> tuple[np.ndarray, np.ndarray, np.ndarray, float]:
+    s, theta = np.asarray(gait.impact_state, dtype=float), np.asarray(gait.theta, dtype=float)
+    r = gait.leg.stride(s, theta, disturbance=push)
+    assert r.ok
+    return s, theta, r.impact_state, r.stride_time
+
+
+def test_an_undisturbed_stride_gives_no_push_exactly(gait: Gait) -> None:
+    s, theta, reached, _ = _stride(gait, None)
+    assert estimate_push(gait.leg, s, theta, reached) == NO_ESTIMATE
+
+
+@pytest.mark.parametrize("share", [0.14, -0.14, 0.05])
+def test_under_a_constant_push_the_estimate_is_the_push_and_explains_the_stride(gait: Gait, share: float) -> None:
+    force = share * gait.leg.body_weight
+    s, theta, reached, _ = _stride(gait, HipDisturbance(constant=force))
+    est = estimate_push(gait.leg, s, theta, reached)
+    assert est.force == pytest.approx(force, rel=1e-4)
+    assert est.unexplained < 1e-3 and est.deviation > 1.0
+    observer = PushObserver(gait, SMALL)
+    assert observer.sees(est)
+
+
+def test_a_short_pulse_is_not_explained_by_a_lasting_push(gait: Gait) -> None:
+    """1 BW for 0.1 s from touchdown: most of the stride's deviation stays unexplained, so the observer
+    does not see a lasting push and acts as the lookahead."""
+    bw = gait.leg.body_weight
+    s, theta, reached, _ = _stride(gait, HipDisturbance(pulses=(SquarePulse(bw, 0.1, 0.0),)))
+    est = estimate_push(gait.leg, s, theta, reached)
+    assert est.unexplained > 0.5 and est.deviation > 10.0
+    observer, lookahead = PushObserver(gait, SMALL), StrideLookahead(gait, SMALL)
+    assert not observer.sees(est)
+    np.testing.assert_array_equal(
+        observer.actions_observed(reached[None], s[None], theta[None]), lookahead.actions(reached[None])
+    )
+
+
+def test_seeing_no_push_it_is_the_lookahead_bit_for_bit(gait: Gait) -> None:
+    """Undisturbed runs from the gait and from a start off it: the same actions as the lookahead's, no
+    estimate; with no last stride (``actions``) it is the lookahead too."""
+    observer, lookahead = PushObserver(gait, SMALL), StrideLookahead(gait, SMALL)
+    S = gait.impact_state + np.vstack([np.zeros(6), OFF])
+    protocol = RobustnessProtocol()
+    runs = [simulate_runs(gait.leg, c, S, np.zeros(2), 6, protocol) for c in (observer, lookahead)]
+    for seen, blind in zip(*runs, strict=True):
+        np.testing.assert_array_equal(seen.thetas, blind.thetas)
+    assert observer.estimates == [NO_ESTIMATE] * 12 and lookahead.searched > 0
+    np.testing.assert_array_equal(observer.actions(S), lookahead.actions(S))
+
+
+def test_runs_hand_it_its_last_stride_and_it_finds_a_constant_push(gait: Gait) -> None:
+    """Under a constant 10 % BW push, the first estimate (no stride yet) is none and every later one is
+    the push; each action is the oracle's search under the estimated push, and the observer gives the
+    run's actions again from the recorded strides alone."""
+    force = 0.1 * gait.leg.body_weight
+    push = HipDisturbance(constant=force)
+    observer = PushObserver(gait, SMALL)
+    run = simulate_runs(gait.leg, observer, gait.impact_state[None], np.zeros(1), 4, RobustnessProtocol(), push)[0]
+    assert run.failed_at is None
+    assert observer.estimates[0] == NO_ESTIMATE
+    np.testing.assert_allclose([e.force for e in observer.estimates[1:]], force, rtol=1e-4)
+    again, oracle = PushObserver(gait, SMALL), PushAwareLookahead(gait, SMALL)
+    for k in range(1, 4):
+        s, last = run.impact_states[k][None], (run.impact_states[k - 1][None], run.thetas[k - 1][None])
+        np.testing.assert_array_equal(again.actions_observed(s, *last)[0], run.thetas[k])
+        told = oracle.actions_under(s, np.zeros(1), HipDisturbance(constant=again.estimates[-1].force))
+        np.testing.assert_array_equal(told[0], run.thetas[k])
+
+
+def test_registry_pickling_and_bad_input(gait: Gait) -> None:
+    observer = resolve("observer", gait=gait)
+    assert isinstance(observer, PushObserver) and observer.observes_strides and observer.name == "observer"
+    assert pickle.loads(pickle.dumps(observer)).threshold == observer.threshold
+    with pytest.raises(ValueError, match="PushObserver.threshold must be non-negative"):
+        PushObserver(gait, SMALL, threshold=-0.1)
+    with pytest.raises(ValueError, match="PushObserver.fit must be non-negative"):
+        PushObserver(gait, SMALL, fit=-1.0)
+    with pytest.raises(ValueError, match="2 states but 1 last states"):
+        observer.actions_observed(np.zeros((2, 6)), np.zeros((1, 6)), np.zeros((2, 6)))
