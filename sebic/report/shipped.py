@@ -17,7 +17,7 @@ import numpy as np
 from sebic import profiles
 from sebic.analysis.basins import BasinResults
 from sebic.analysis.profile_controllers import profile_controllers
-from sebic.analysis.robustness import RobustnessResults
+from sebic.analysis.robustness import RobustnessResults, merge_studies
 from sebic.control import PolicyEvaluation, baseline_controllers, evaluate_controller, resolve
 from sebic.optim import Gait
 from sebic.optim.frontier import GaitFrontier
@@ -35,6 +35,7 @@ STUDY_FILES = {
     "co-designed frontier": "frontier_{profile}_codesign.json",
     "bounded co-designed frontier": "frontier_{profile}_robust.json",
     "robustness": "robustness_{profile}.json",
+    "observer robustness": "robustness_{profile}_observer.json",
     "co-designed robustness": "robustness_{profile}_codesign.json",
     "push-aware robustness": "robustness_{profile}_oracle.json",
     "capped robustness": "robustness_{profile}_capped.json",
@@ -108,13 +109,16 @@ def load_gait_robustness(profile: str, study: str = "co-designed robustness") ->
 
 
 def load_robustness(profile: str) -> RobustnessResults | None:
-    """The shipped robustness study of ``profile`` (``ValueError`` if it belongs to another profile)."""
+    """The shipped robustness study of ``profile``, joined by the push observer's where that is shipped
+    (``sebic robustness --controllers observer``, run apart; :func:`~sebic.analysis.robustness.merge.merge_studies`).
+    ``ValueError`` if a file belongs to another profile or the two studies differ in what they measured."""
     data = _read(study_file("robustness", profile))
     if data is None:
         return None
     results = RobustnessResults.from_dict(data)
     profiles.load(profile).check(results.profile, f"sebic/data/{study_file('robustness', profile)}")
-    return results
+    more = _read_for(study_file("observer robustness", profile), profile)
+    return results if more is None else merge_studies(results, RobustnessResults.from_dict(more))
 
 
 def load_seeds(profile: str) -> dict[str, Any] | None:

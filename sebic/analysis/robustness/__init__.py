@@ -10,9 +10,11 @@ gait, settling on any cycle, reward changes) is specified in the documentation's
 - :mod:`~sebic.analysis.robustness.metrics`: :class:`CaseResult` and how a run is measured;
 - :mod:`~sebic.analysis.robustness.results`: Table 3 rows, sweeps, limits, :class:`RobustnessResults`
   and their files;
-- :mod:`~sebic.analysis.robustness.studies`: the studies, in parallel through :mod:`sebic.parallel`.
+- :mod:`~sebic.analysis.robustness.studies`: the studies, in parallel through :mod:`sebic.parallel`;
+- :mod:`~sebic.analysis.robustness.merge`: studies of the same gait run apart, joined.
 """
 
+from sebic.analysis.robustness.merge import merge_studies
 from sebic.analysis.robustness.metrics import CaseResult
 from sebic.analysis.robustness.protocol import (
     DEFAULT_PULSE_GRID,
@@ -60,6 +62,7 @@ __all__ = [
     "Table3Row",
     "compute_robustness",
     "constant_push_limits",
+    "merge_studies",
     "paper_cases",
     "run_paper_cases",
     "run_pushes",
