@@ -10,6 +10,10 @@ stride's six pulse parameters.
 - :mod:`sebic.control.controllers`: the stride-controller protocol, :class:`OpenLoop` and the LQR
   :class:`Feedback`.
 - :mod:`sebic.control.mpc`: :class:`~sebic.control.mpc.StrideMPC`, a constrained stride MPC (``mpc``).
+- :mod:`sebic.control.lookahead`: the sampled lookahead (``lookahead``) and the same search told the
+  push (``oracle``); :mod:`sebic.control.recovery_planner`: the oracle planning a whole recovery
+  (``planner``); :mod:`sebic.control.push_observer`: the lookahead estimating a lasting push from its
+  own last stride (``observer``).
 - :mod:`sebic.control.registry`: controllers by name or file (``open-loop``, ``lqr``, ``mpc``, ``rl``, ``PATH.pt``).
 - :mod:`sebic.control.evaluation`: :func:`evaluate_controller`, a controller's gait and targets.
 

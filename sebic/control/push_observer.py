@@ -18,7 +18,8 @@ profiles, some estimates of the wrong sign).
 
 :class:`PushObserver` (registry name ``observer``) is the lookahead with that estimate. A push is
 seen when ``|F|`` exceeds ``threshold`` body weights and a constant push explains the stride
-(``unexplained <= fit``); it is then assumed to go on, and the controller searches, near the gait
+(``unexplained <= fit``, 0.1 by default: a push that acted over the whole stride; one that began or
+ended within it leaves 0.18-0.37 unexplained); it is then assumed to go on, and the controller searches, near the gait
 too, predicting each candidate's strides under a constant push ``F``, as the oracle does under a
 constant push. Otherwise it is the lookahead, bit for bit. (Measured on the paper profile's cases:
 assuming that every estimate persists loses the forward 100 % BW recovery, the leg settling at 2.5
@@ -114,7 +115,7 @@ class PushObserver(StrideLookahead):
     """
 
     threshold: float = 0.01
-    fit: float = 0.5
+    fit: float = 0.1
     name: str = "observer"
     #: Runs hand this controller each row's last stride (:meth:`actions_observed`).
     observes_strides: ClassVar[bool] = True

@@ -10,6 +10,8 @@ spec           controller                                                       
 ``mpc``        :class:`~sebic.control.mpc.StrideMPC`: constrained stride MPC        nothing
 ``lookahead``  :class:`~sebic.control.lookahead.StrideLookahead`: sampled search    nothing
 ``oracle``     :class:`~sebic.control.lookahead.PushAwareLookahead`: told the push  nothing
+``planner``    :class:`~sebic.control.recovery_planner.RecoveryPlanner`: plans it   nothing
+``observer``   :class:`~sebic.control.push_observer.PushObserver`: estimates it     nothing
 ``rl``         the shipped policy of the learning layer                             torch
 ``PATH.pt``    a saved policy (``sebic train`` writes one)                          torch
 =============  ==================================================================  ==============

@@ -26,7 +26,7 @@ from sebic.analysis.robustness import PAPER_PUSHES, PAPER_TABLE3, PulseSweep, Ro
 from sebic.model import scaled_distance
 
 #: Line colours per controller, in order of appearance.
-COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown")
+COLORS = ("tab:blue", "tab:orange", "tab:green", "tab:red", "tab:purple", "tab:brown", "tab:pink", "tab:olive")
 
 
 def _figure(**kwargs: Any) -> Figure:

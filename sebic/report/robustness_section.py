@@ -345,7 +345,9 @@ def add_shipped_robustness(
         "from the shipped studies (`sebic/data/robustness_PROFILE.json`, `make robustness` regenerates them: "
         "`sebic robustness --profile PROFILE --controllers open-loop,lqr,mpc,lookahead,rl[,rl-push]`; the lookahead "
         "is the LQR near the gait and a sampled search of the stride map far from it (docs/api/control.md); "
-        "RL is the profile's "
+        "the observer, where its study is shipped (`robustness_PROFILE_observer.json`, `sebic robustness "
+        "--controllers observer`, run apart and joined here), is the lookahead estimating a lasting push from its own "
+        "last stride, push-blind as a robot is; RL is the profile's "
         "shipped paper-faithful policy, RL+push the one trained on with the push stage, where shipped; nothing "
         "is run for the report). Pushes are horizontal forces at the hip, not contact forces."
     )
