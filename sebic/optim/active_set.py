@@ -20,7 +20,8 @@ A trial point costs one stride, a Jacobian one batched call of 13 (forward diffe
 only where a trial is accepted. The friction row has kinks (it is sampled at located instants and
 interpolated floor crossings), so the line search often needs many halvings; its merit lets an
 active row move to its feasible side. On the realisable profile a warm solve from the 1.5 m/s
-optimum to 1.4 m/s takes 1.3 s in all (the SQP's descent took 39 s) and lands on the SQP's own gait.
+optimum to 1.4 m/s simulates 232 strides (``python -m bench constrained``; the SQP's descent took 39 s)
+and lands on the SQP's own gait.
 """
 
 from __future__ import annotations
@@ -33,11 +34,14 @@ from sebic.optim.stride_functions import ROW, StrideFunctions
 
 #: A row within ACTIVE_TOL of its limit (or an unknown within 1e-9 relative of its bound) is active.
 ACTIVE_TOL = 1e-3
-#: Gauss-Newton steps per target speed, the residual (max abs) that ends them, line-search halvings
-#: (deep: at a kink of the friction row the first-order model holds only very near), and the
+#: Gauss-Newton steps per target speed (16: on the realisable profile the solve from the 1.5 m/s
+#: optimum straight to 1.4 m/s converges at its 12th step; a cap of 12 failed it at a residual of
+#: 1e-10 and walked on in halves, 556 strides instead of 232), the residual (max abs) that ends
+#: them, line-search halvings (deep: at a kink of the friction row the first-order model holds only
+#: very near), and the
 #: strides the whole continuation may simulate (a trial point is one, a Jacobian BATCH, or BATCH + m
 #: with m co-designed passive parameters).
-NEWTON_STEPS = 12
+NEWTON_STEPS = 16
 RESIDUAL_TOL = 1e-11
 HALVINGS = 10
 BATCH = 13
