@@ -5,13 +5,15 @@ and config errors."""
 
 from __future__ import annotations
 
+import json
 import pickle
+from importlib import resources
 
 import numpy as np
 import pytest
 
 from sebic import profiles
-from sebic.analysis.robustness import RobustnessProtocol
+from sebic.analysis.robustness import RobustnessProtocol, RobustnessResults
 from sebic.analysis.robustness.runs import simulate_runs
 from sebic.control.lookahead import LookaheadConfig, PushAwareLookahead, StrideLookahead
 from sebic.control.push_observer import NO_ESTIMATE, PushObserver, estimate_push
@@ -20,6 +22,8 @@ from sebic.model import HipDisturbance, SquarePulse
 from sebic.optim import Gait
 
 SMALL = LookaheadConfig(samples=24, uniform=8)
+#: Profiles whose observer study is shipped (``robustness_PROFILE_observer.json``).
+SHIPPED = ("realisable",)
 #: A start off the gait, so that the lookahead searches on its first stride.
 OFF = np.array([0.0, 0.0, 0.0, 0.0, -1.0, 0.0])
 
@@ -108,3 +112,28 @@ def test_registry_pickling_and_bad_input(gait: Gait) -> None:
         PushObserver(gait, SMALL, fit=-1.0)
     with pytest.raises(ValueError, match="2 states but 1 last states"):
         observer.actions_observed(np.zeros((2, 6)), np.zeros((1, 6)), np.zeros((2, 6)))
+
+
+# ---- the shipped studies --------------------------------------------------------------------------
+
+
+@pytest.mark.parametrize("profile", SHIPPED)
+def test_the_shipped_study_joins_the_profiles_and_its_forward_pulse_reruns(profile: str) -> None:
+    """``robustness_PROFILE_observer.json``: the report's study of the profile is the shipped one with the
+    observer's cases, sweep and limits joined; its forward 60 % BW, 0.4 s case, re-run through the
+    protocol by the registry's observer, gives the stored touchdowns and outcome."""
+    from sebic.analysis.robustness import Push, run_pushes
+    from sebic.report.shipped import load_robustness
+
+    alone = RobustnessResults.load(resources.files("sebic").joinpath("data", f"robustness_{profile}_observer.json"))
+    joined = load_robustness(profile)
+    assert alone.controllers == ("observer",) and joined.controllers[-1] == "observer"
+    mine = [c.to_dict() for c in joined.cases if c.controller == "observer"]
+    assert json.dumps(mine) == json.dumps([c.to_dict() for c in alone.cases])
+    assert len(joined.sweep.controllers) == len(joined.controllers) and len(alone.limits) == 2
+    gait = profiles.load(profile).baseline_gait()
+    stored = alone.case("observer", "pulse_60bw_0.4s", 1)
+    push = Push.of_bw(0.6, gait.leg.body_weight, 0.4, key="pulse_60bw_0.4s")
+    (again,) = run_pushes(["observer"], [push], gait=gait, protocol=RobustnessProtocol(), keep_series=True)
+    assert (again.survived, again.recovery, again.fail_status) == (stored.survived, stored.recovery, stored.fail_status)
+    np.testing.assert_allclose(again.series.impact_states, stored.series.impact_states, rtol=0, atol=1e-9)
