@@ -23,7 +23,7 @@ from sebic.optim import Gait
 
 SMALL = LookaheadConfig(samples=24, uniform=8)
 #: Profiles whose observer study is shipped (``robustness_PROFILE_observer.json``).
-SHIPPED = ("realisable",)
+SHIPPED = ("paper", "realisable")
 #: A start off the gait, so that the lookahead searches on its first stride.
 OFF = np.array([0.0, 0.0, 0.0, 0.0, -1.0, 0.0])
 
