@@ -1,13 +1,16 @@
 """Baseline-gait solve times of both methods on both profiles, and how far their gaits agree.
 
 Per profile (``paper``, ``realisable``) at its ``v_ref`` (1.5 m/s): the simulator method cold (from
-the profile's start) and warm (v_ref 1.5 -> 1.6 from the cold gait, a neighbouring gait), and the
-collocation method the same way; each in seconds and in units of one AD stride Jacobian measured in
-the same run (the polish's unit of work). Then the two methods' agreement (E_t, the polished fixed
-points), the simulator method's own reproducibility (re-run from its gait moved 1 % in scaled
-units), and the collocation model's fidelity: the shipped baseline's (s*, theta*) collocated as a
-boundary-value problem against the simulator's stride from the same point, at two meshes. Targets:
-<= 10 s cold, <= 1 s warm per gait.
+the profile's start) and warm (v_ref 1.5 -> 1.6 from the cold gait, a neighbouring gait); the
+collocation method on the smoothed contact (from its own default guess) and on the scheduled contact
+(the simulator's own law, from the simulator method's start) the same way; each in seconds and in
+units of one AD stride Jacobian measured in the same run (the polish's unit of work). Then the
+agreement of each collocation with the simulator method (E_t, the polished fixed points), also with
+the scheduled collocation started at the simulator method's optimum; the simulator method's own
+reproducibility (re-run from its gait moved 1 % in scaled units); and each contact model's
+fidelity: the shipped baseline's (s*, theta*) (the action moved 2 % inside its bounds) collocated as
+a boundary-value problem against the simulator's stride from the same point. Targets: <= 10 s
+cold, <= 1 s warm per gait.
 """
 
 from __future__ import annotations
@@ -20,7 +23,8 @@ from sebic import profiles
 from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import Gait, optimise_gait
 from sebic.optim.baseline import default_start
-from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit
+from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, _unit_bounds
+from sebic.optim.contact_schedule import contact_schedule
 from sebic.optim.fixed_point import variable_scales
 from sebic.optim.shooting import optimise_on_simulator
 
@@ -44,38 +48,68 @@ def _line(label: str, gait: Gait | str, seconds: float, jac: float, target: floa
     )
 
 
+CONTACT = {"collocation": "smoothed", "scheduled": "scheduled"}
+
+
 def _method(
     leg: object, spec: profiles.GaitSpec, method: str, guess: object
 ) -> tuple[Gait | str, Gait | str, float, float]:
+    """Cold and warm (1.5 -> 1.6 m/s) solves of ``method``: simulator, collocation (smoothed contact,
+    its own default guess) or scheduled (collocation on the simulator's contact law)."""
+    extra = {} if method == "simulator" else {"collocation": CollocationOptions(contact=CONTACT[method])}
+    base = "simulator" if method == "simulator" else "collocation"
     try:
-        options = spec.options(method=method)
+        options = spec.options(method=base, **extra)
     except ValueError as exc:
         return f"refused: {exc}", "refused", float("nan"), float("nan")
     cold, t_cold = _timed(lambda: optimise_gait(leg, options, guess=guess))
     if not cold.ok:
         return cold, "no cold gait to start from", t_cold, float("nan")
     warm, t_warm = _timed(
-        lambda: optimise_gait(leg, spec.options(method=method, v_ref=1.6), guess=(cold.impact_state, cold.theta))
+        lambda: optimise_gait(leg, spec.options(method=base, v_ref=1.6, **extra), guess=(cold.impact_state, cold.theta))
     )
     return cold, warm, t_cold, t_warm
 
 
-def _fidelity(profile: profiles.Profile, n_stance: int, n_flight: int) -> str:
+def _inside(leg: object, theta: np.ndarray) -> np.ndarray:
+    """``theta`` moved 2 % of the NLP's scaled bounds inside them: a boundary-value problem that fixes
+    an action at its bound has no interior for IPOPT."""
+    lo, hi = _unit_bounds(leg.actuation.bounds.low, leg.actuation.bounds.high)
+    u = np.clip(_to_unit(theta), lo + 0.02 * np.maximum(1, np.abs(lo)), hi - 0.02 * np.maximum(1, np.abs(hi)))
+    width = u[2:4] * 0.01
+    return np.concatenate([u[0:2] * 1000, 4 * np.log(2) / width**2, u[4:6] * 0.01])
+
+
+def _fidelity(profile: profiles.Profile, n_stance: int, n_flight: int, contact: str) -> str:
     leg, g = profile.leg, profile.baseline_gait()
-    s, th = g.impact_state, g.theta
+    s, th = g.impact_state, _inside(profile.leg, g.theta)
     stride = leg.stride(s, th, trajectory=True)
-    nlp = GaitNLP(leg, CollocationOptions(periodic=False, n_stance=n_stance, n_flight=n_flight, max_iter=300))
+    schedule = contact_schedule(stride) if contact == "scheduled" else None
+    options = CollocationOptions(periodic=False, n_stance=n_stance, n_flight=n_flight, max_iter=300)
+    nlp = GaitNLP(leg, options, schedule=schedule)
     nlp.opti.subject_to(nlp.s == s)
     nlp.opti.subject_to(nlp.u == _to_unit(th))
     nlp.guess_from_stride(stride, th)
     res = nlp.solve()
+    label = f"{contact} contact, mesh {n_stance}+{n_flight}"
     if not res.ok:
-        return f"mesh {n_stance}+{n_flight}: the boundary-value problem did not solve ({res.message})"
+        return f"{label}: the boundary-value problem did not solve ({res.message})"
     diff = res.x[-1][IMPACT_INDEX] - stride.impact_state
     return (
-        f"mesh {n_stance}+{n_flight}: max |collocated - simulated next impact state| {np.max(np.abs(diff)):.3f} "
-        f"(omega_hip {diff[2]:+.3f} rad/s, v_x {diff[4]:+.3f} m/s), stride time "
-        f"{1e3 * (res.stance_time + res.flight_time):.1f} vs {1e3 * stride.stride_time:.1f} ms"
+        f"{label}: max |collocated - simulated next impact state| {np.max(np.abs(diff)):.1e} "
+        f"(omega_hip {diff[2]:+.1e} rad/s, v_x {diff[4]:+.1e} m/s), stride time "
+        f"{1e3 * (res.stance_time + res.flight_time):.2f} vs {1e3 * stride.stride_time:.2f} ms"
+    )
+
+
+def _agreement(label: str, col: Gait | str, sim: Gait | str) -> None:
+    if not (isinstance(sim, Gait) and isinstance(col, Gait) and sim.ok and col.ok):
+        return
+    de = col.metrics["effort"] / sim.metrics["effort"] - 1
+    ds = np.max(np.abs(col.impact_state - sim.impact_state))
+    print(
+        f"  agreement, {label} vs simulator: E_t {100 * de:+.3f} % (target within 1 %), max |s_col - s_sim| "
+        f"{ds:.1e} (target 1e-6), max |lambda| {col.max_multiplier:.3f} vs {sim.max_multiplier:.3f}"
     )
 
 
@@ -105,23 +139,24 @@ def main() -> None:
         jac = (time.perf_counter() - t) / 3
         print(f"[{name}] AD stride Jacobian (reference unit): {jac * 1e3:.0f} ms")
         gaits = {}
-        for method in ("simulator", "collocation"):
-            guess = spec.start() if method == "simulator" else None
+        for method in ("simulator", "collocation", "scheduled"):
+            guess = None if method == "collocation" else spec.start()
             cold, warm, t_cold, t_warm = _method(leg, spec, method, guess)
             _line(f"{method} cold", cold, t_cold, jac, 10)
             _line(f"{method} warm 1.5->1.6", warm, t_warm, jac, 1)
             gaits[method] = cold
-        sim, col = gaits["simulator"], gaits["collocation"]
-        if isinstance(sim, Gait) and isinstance(col, Gait) and sim.ok and col.ok:
-            de = col.metrics["effort"] / sim.metrics["effort"] - 1
-            ds = np.max(np.abs(col.impact_state - sim.impact_state))
-            print(
-                f"  agreement: E_t collocation vs simulator {100 * de:+.1f} % (target within 1 %), "
-                f"max |s_col - s_sim| {ds:.3f} (target 1e-6), max |lambda| {col.max_multiplier:.3f} vs "
-                f"{sim.max_multiplier:.3f}"
-            )
+        sim = gaits["simulator"]
+        _agreement("collocation (smoothed, its own start)", gaits["collocation"], sim)
+        _agreement("scheduled collocation (the simulator's start)", gaits["scheduled"], sim)
+        if isinstance(sim, Gait) and sim.ok:  # started at the simulator method's optimum: the same optimum?
+            at = spec.options(method="collocation", collocation=CollocationOptions(contact="scheduled"))
+            t = time.perf_counter()
+            there = optimise_gait(leg, at, guess=(sim.impact_state, sim.theta))
+            t_there = time.perf_counter() - t
+            _line("scheduled from its gait", there, t_there, jac, 10)
+            _agreement("scheduled collocation (from the simulator's optimum)", there, sim)
         if p.baseline:
             if name == "paper":
                 print("  " + _reproducibility(p))
-            for mesh in ((30, 20), (60, 20)):
-                print("  collocation model fidelity at the shipped baseline, " + _fidelity(p, *mesh))
+            for mesh, contact in (((30, 20), "smoothed"), ((30, 20), "scheduled"), ((30, 40), "scheduled")):
+                print("  collocation model fidelity at the shipped baseline, " + _fidelity(p, *mesh, contact))

@@ -9,6 +9,9 @@ its stride feedback.
 - ``method="collocation"``: simulate one stride from the guess, collocate it and continue to a
   periodic optimal gait at ``v_ref`` (:mod:`sebic.optim.collocation`, IPOPT, exact Hessian), then
   polish that into a fixed point of the simulator, recording how far the collocated stride was.
+  With ``collocation.contact="scheduled"`` the stance is collocated on the simulator's own contact
+  law (:mod:`sebic.optim.scheduled_gait`), from the simulator method's cold start, and the stance
+  and ground-friction limits of ``constraints`` apply (checked again on the polished gait).
 
 Then the Floquet multipliers of the stride map at the gait and the discrete-LQR stride feedback gain.
 A failure at any step returns a :class:`Gait` with ``ok=False`` and the reason; it is never saved
@@ -19,6 +22,7 @@ from __future__ import annotations
 
 import dataclasses
 import json
+import math
 import time
 from dataclasses import dataclass, field
 from importlib.resources import files
@@ -32,12 +36,13 @@ from sebic.model.actuation import sigma_for_width
 from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
 from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, GaitNLP, solve_from_stride
-from sebic.optim.constrained import optimise_constrained
+from sebic.optim.constrained import optimise_constrained, violations
 from sebic.optim.design_variables import DAMPERS
 from sebic.optim.fixed_point import polish_fixed_point
 from sebic.optim.floquet import multipliers_of
 from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.recovery import RecoveryBound
+from sebic.optim.scheduled_gait import solve_scheduled
 from sebic.optim.shooting import optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback
 
@@ -98,6 +103,28 @@ class BaselineOptions:
     min_damping: float = 0.0
     recovery: RecoveryBound | None = None
 
+    def _check_collocated_limits(self) -> None:
+        """Collocation takes the stance and ground-friction limits on the scheduled contact model only."""
+        c = self.constraints
+        if self.collocation.contact != "scheduled" or self.max_peak_bw is not None or self.recovery is not None:
+            raise ValueError(
+                "BaselineOptions: gait constraints need method='simulator', or method='collocation' with "
+                "collocation.contact='scheduled' (stance fraction and ground friction only; no max_peak_bw or recovery)"
+            )
+        if c is not None and (c.min_stick_fraction > 0 or (math.isfinite(c.max_friction) and c.friction != "ground")):
+            raise ValueError(
+                "BaselineOptions: collocation limits the ground's own friction demand only "
+                "(constraints.friction='ground', min_stick_fraction 0)"
+            )
+
+    def collocation_options(self) -> CollocationOptions:
+        """The NLP's options: ``collocation`` at this ``v_ref`` and ``free_passive``, with the limits."""
+        c = self.constraints
+        limits = {} if c is None else {"stance_fraction": tuple(c.stance_fraction)}
+        if c is not None and math.isfinite(c.max_friction):
+            limits["friction"] = c.max_friction
+        return dataclasses.replace(self.collocation, v_ref=self.v_ref, free_passive=self.free_passive, **limits)
+
     @property
     def constrained(self) -> bool:
         """Whether the simulator method is the constrained SQP (any gait limit or stability bound)."""
@@ -117,7 +144,7 @@ class BaselineOptions:
         if self.recovery is not None and not isinstance(self.recovery, RecoveryBound):
             raise ValueError(f"BaselineOptions.recovery must be a RecoveryBound, got {self.recovery!r}")
         if self.constrained and self.method != "simulator":
-            raise ValueError("BaselineOptions: gait constraints need method='simulator'")
+            self._check_collocated_limits()
         check.non_negative("BaselineOptions", "min_damping", self.min_damping)
         if self.min_damping > 0 and not (self.constrained and set(DAMPERS) & set(self.free_passive)):
             raise ValueError(
@@ -391,7 +418,8 @@ def optimise_gait(
     """The baseline gait of ``leg`` at ``options.v_ref`` (see the module docstring)."""
     leg = leg or Leg()
     options = options or BaselineOptions()
-    default = default_start(leg) if options.method == "simulator" else KICK_GUESS
+    scheduled = options.method == "collocation" and options.collocation.contact == "scheduled"
+    default = default_start(leg) if options.method == "simulator" or scheduled else KICK_GUESS
     s0, th0 = guess if guess is not None else default
     s0 = check.vector("guess impact state", s0, 6)
     th0 = leg.actuation.bounds.clip(check.vector("guess theta", th0, 6))
@@ -405,24 +433,33 @@ def optimise_gait(
         first = leg.stride(s0, th0, trajectory=True)
         if not first.ok:
             return failed(f"the initial stride did not end ok ({first.status.label}); choose another guess")
-        nlp = GaitNLP(
-            leg, dataclasses.replace(options.collocation, v_ref=options.v_ref, free_passive=options.free_passive)
-        )
-        col = solve_from_stride(nlp, first, th0, progress=progress)
+        if scheduled:
+            run = solve_scheduled(leg, options.collocation_options(), first, th0, progress=progress)
+            col = dataclasses.replace(run.result, ok=run.ok, message=run.message, solve_time=run.solve_time)
+            sched_rec = {"rounds": run.rounds, "schedule": run.history[-1]["schedule"] if run.history else ""}
+        else:
+            col = solve_from_stride(GaitNLP(leg, options.collocation_options()), first, th0, progress=progress)
+            sched_rec = {}
         col_rec = {
             "ok": col.ok,
             "message": col.message,
             "iterations": col.iterations,
             "solve_time": col.solve_time,
             "objective": col.objective,
+            **sched_rec,
         }
         if not col.ok:
             return failed(f"collocation failed: {col.message}", collocation=col_rec)
-        sim = leg.stride(col.impact_state, col.theta)
+        theta = leg.actuation.bounds.clip(col.theta)
+        sim = leg.stride(col.impact_state, theta)
         col_rec["simulated_mismatch"] = float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9
         leg = leg.with_(passive=col.passive)
-        fp = polish_fixed_point(leg, col.impact_state, col.theta, v_ref=options.v_ref)
+        fp = polish_fixed_point(leg, col.impact_state, theta, v_ref=options.v_ref)
         pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
+        limits = options.constraints
+        broken = violations(leg, fp.impact_state, fp.theta, limits) if fp.ok and limits is not None else ()
+        if broken:
+            pol_rec.update(ok=False, message=f"the polished gait violates {'; '.join(broken)}")
     elif options.constrained:
         con = optimise_constrained(
             leg,

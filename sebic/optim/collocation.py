@@ -34,6 +34,7 @@ from __future__ import annotations
 
 import dataclasses
 import time
+from collections.abc import Sequence
 from dataclasses import dataclass, field
 
 import casadi as ca
@@ -44,19 +45,31 @@ from sebic.model import validation as check
 from sebic.model.actuation import contact_pulse, gaussian_force, generalised_force
 from sebic.model.dynamics import solve_inertia
 from sebic.model.generated import leg_equations as eqs
-from sebic.model.ground import GROUND, stick_force_smooth, vertical_force_smooth
+from sebic.model.ground import GROUND, smooth_max0, stick_force_smooth, vertical_force_smooth
 from sebic.model.leg import IMPACT_INDEX
 from sebic.model.passive import PASSIVE_VECTOR_SIZE, passive_torque
 from sebic.model.results import StrideResult
+from sebic.optim.contact_schedule import Segment, boundary_residual, path_residuals, segment_dynamics
 from sebic.optim.design_variables import PASSIVE_BOUNDS, PASSIVE_NAMES
 
 SCHEMES = ("radau", "legendre")
 OBJECTIVES = ("effort", "force_squared", "peak_force")
+#: Contact models of the stance: one smoothed phase, or the simulator's law segment by segment
+#: (:mod:`sebic.optim.contact_schedule`, solved by :func:`sebic.optim.scheduled_gait.solve_scheduled`).
+CONTACTS = ("smoothed", "scheduled")
 
 
 @dataclass(frozen=True)
 class CollocationOptions:
-    """Settings of the periodic-gait NLP. Times in s, forces in N, speeds in m/s."""
+    """Settings of the periodic-gait NLP. Times in s, forces in N, speeds in m/s.
+
+    ``contact`` (:data:`CONTACTS`): ``"smoothed"``, one stance phase under the smoothed law (module
+    docstring), or ``"scheduled"``, the simulator's own law segment by segment, for which
+    :func:`~sebic.optim.baseline.optimise_gait` runs :func:`~sebic.optim.scheduled_gait.solve_scheduled`
+    (a :class:`GaitNLP` takes the schedule itself). ``friction`` limits the demand of the contact
+    force (ground plus pulses) at every stance node, with a slack of 0.1 BW; on a schedule it limits the
+    ground's own demand where its vertical force is above the simulator's floor (``grf_floor``).
+    """
 
     v_ref: float = 1.5
     scheme: str = "radau"
@@ -77,9 +90,11 @@ class CollocationOptions:
     max_iter: int = 500
     tol: float = 1e-8
     print_level: int = 0
+    contact: str = "smoothed"
 
     def __post_init__(self) -> None:
         check.positive("CollocationOptions", "v_ref", self.v_ref)
+        check.choice("CollocationOptions", "contact", self.contact, CONTACTS)
         check.choice("CollocationOptions", "scheme", self.scheme, SCHEMES)
         check.choice("CollocationOptions", "objective", self.objective, OBJECTIVES)
         for name in ("degree", "n_stance", "n_flight", "max_iter"):
@@ -175,7 +190,9 @@ class GaitNLP:
     ``v_ref`` is an NLP parameter, so re-solving at another speed reuses the problem.
     """
 
-    def __init__(self, leg: Leg, options: CollocationOptions | None = None) -> None:
+    def __init__(
+        self, leg: Leg, options: CollocationOptions | None = None, schedule: Sequence[Segment] | None = None
+    ) -> None:
         self.leg = leg
         self.options = opt = options or CollocationOptions()
         #: The last periodic (proximal) solution of a continuation, before the final optimisation.
@@ -197,8 +214,10 @@ class GaitNLP:
         self.u = opti.variable(6)
         width = _WIDTH_SCALE * self.u[2:4]
         self.theta = ca.vertcat(_FORCE_SCALE * self.u[0:2], 4 * np.log(2) / width**2, _TIME_SCALE * self.u[4:6])
-        self._ts, self._tf = opti.variable(), opti.variable()
-        self.T_s = _TIME_SCALE * self._ts
+        self.schedule = schedule = tuple(schedule) if schedule is not None else None
+        self._ts = opti.variable(1 if schedule is None else len(schedule))
+        self._tf = opti.variable()
+        self.T_s = _TIME_SCALE * ca.sum1(self._ts)
         self.T_f = 10 * _TIME_SCALE * self._tf
         base = leg.passive.vector()
         self.free = {name: opti.variable() for name in opt.free_passive}
@@ -209,43 +228,71 @@ class GaitNLP:
         foot0 = eqs.foot_position(q0, lp)
         x0 = ca.vertcat(self.s[0], self.s[1], -foot0[0], -foot0[1], self.s[2:6])
 
+        if schedule is None:  # one smoothed stance; the friction anchor (a ninth state) starts at the touchdown
+            plan = [("stance", opt.n_stance, self.T_s, _phase_dynamics(leg, True), ca.vertcat(x0, 0), None, None)]
+        else:
+            counts = _segment_intervals(schedule, opt.n_stance)
+            nexts = [*schedule[1:], None]
+            plan = [
+                (f"stance{i}", n_i, _TIME_SCALE * self._ts[i], segment_dynamics(leg, seg), None, seg, nxt)
+                for i, (seg, n_i, nxt) in enumerate(zip(schedule, counts, nexts, strict=True))
+            ]
+        plan.append(("flight", opt.n_flight, self.T_f, _phase_dynamics(leg, False), None, None, None))
         self.phases = {}
         effort = 0
         force_sq = 0
-        x_start = ca.vertcat(x0, 0)  # the friction anchor starts at the touchdown point
-        for name, n, T in (("stance", opt.n_stance, self.T_s), ("flight", opt.n_flight, self.T_f)):
-            f = _phase_dynamics(leg, name == "stance")
-            nx = 9 if name == "stance" else 8
+        x_start, t_start = x0, 0
+        for name, n, T, f, first, segment, following in plan:
+            nx = f.size1_in(0)
             h = T / n
             X = [opti.variable(nx) for _ in range(n + 1)]
-            opti.subject_to(X[0] == x_start)
+            opti.subject_to(X[0] == (x_start if first is None else first))
+            anchor = eqs.foot_position(X[0][0:4], lp)[0] if segment is not None else None
             nodes = []
             for k in range(n):
                 Xc = [opti.variable(nx) for _ in range(opt.degree)]
                 x_end = D[0] * X[k]
                 for j in range(1, opt.degree + 1):
                     xp = C[0, j] * X[k] + sum(C[r, j] * Xc[r - 1] for r in range(1, opt.degree + 1))
-                    t_j = h * (k + tau_pts[j])
-                    xdot, ground, act = f(Xc[j - 1], t_j, self.theta, pp)
+                    t_j = t_start + h * (k + tau_pts[j])
+                    args = (Xc[j - 1], t_j, self.theta, pp) + (() if segment is None else (anchor,))
+                    xdot, ground, act = f(*args)
                     opti.subject_to(h * xdot == xp)
                     x_end = x_end + D[j] * Xc[j - 1]
-                    if name == "stance":
+                    if name != "flight":
                         effort = effort + B[j] * h * ca.sqrt(ca.sumsqr(act) + 1e-6)
                         force_sq = force_sq + B[j] * h * ca.sumsqr(act)
                     nodes.append((Xc[j - 1], ground, act))
                 opti.subject_to(X[k + 1] == x_end)
-            self.phases[name] = {"X": X, "nodes": nodes, "n": n, "f": f}
-            x_start = X[n][0:8]
+            self.phases[name] = {"X": X, "nodes": nodes, "n": n, "f": f, "T": T, "t0": t_start, "anchor": anchor}
+            if segment is not None:
+                for xc, ground, _ in nodes:
+                    for r in path_residuals(leg, segment, xc, ground, following):
+                        opti.subject_to(r >= 0)
+            x_start, t_start = X[n][0:8], t_start + T
+        if schedule is not None:
+            names = [f"stance{i}" for i in range(len(schedule))]
+            for i in range(len(schedule) - 1):
+                ph = self.phases[names[i]]
+                x_e = ph["X"][-1]
+                args = (x_e, ph["t0"] + ph["T"], self.theta, pp, ph["anchor"])
+                opti.subject_to(boundary_residual(leg, schedule[i], schedule[i + 1], x_e, ph["f"](*args)[1]) == 0)
+            opti.subject_to(opti.bounded(0, self._ts, opt.stance_time[1] / _TIME_SCALE))
+        self.stance_names = [n for n in self.phases if n != "flight"]
 
         # Node constraints.
         h_v = leg.surface.height
-        for xc, ground, act in self.phases["stance"]["nodes"]:
+        for xc, ground, act in (node for n_ in self.stance_names for node in self.phases[n_]["nodes"]):
             foot = eqs.foot_position(xc[0:4], lp)
             opti.subject_to(foot[1] <= 0)
             opti.subject_to(xc[3] >= h_v)
-            if opt.friction is not None:
+            if opt.friction is not None and schedule is None:
                 total = ground + contact_pulse(leg.actuation, act)
                 opti.subject_to(ca.fabs(total[0]) <= opt.friction * total[1] + 0.1 * bw * opt.friction)
+            elif opt.friction is not None:  # the ground's own demand, counted above the floor (as the simulator)
+                floor = leg.settings.grf_floor * bw
+                allowance = opt.friction * ground[1] + smooth_max0(floor - ground[1], 1e-3 * bw)
+                opti.subject_to(opti.bounded(-allowance, ground[0], allowance))
         flight_nodes = self.phases["flight"]["nodes"]
         for xc, _, _ in flight_nodes:
             opti.subject_to(eqs.foot_position(xc[0:4], lp)[1] >= 0)
@@ -254,7 +301,7 @@ class GaitNLP:
         opti.subject_to(eqs.foot_position(mid[0:4], lp)[1] >= opt.clearance)
 
         # Events, periodicity, speed.
-        x_lo = self.phases["stance"]["X"][-1]
+        x_lo = self.phases[self.stance_names[-1]]["X"][-1]
         foot_lo = eqs.foot_position(x_lo[0:4], lp)
         opti.subject_to(foot_lo[1] == 0)
         opti.subject_to(eqs.foot_velocity(x_lo[0:4], x_lo[4:8], lp)[1] >= 0)
@@ -315,6 +362,9 @@ class GaitNLP:
                 "linear_solver": "mumps",
                 "mu_strategy": "adaptive",
                 "nlp_scaling_method": "gradient-based",
+                # A scheduled stance's pulse near an event makes the KKT matrix numerically singular
+                # unless the constraint block is always regularised.
+                **({"perturb_always_cd": "yes"} if self.schedule is not None else {}),
             },
         )
 
@@ -335,9 +385,15 @@ class GaitNLP:
         opti = self.opti
         opti.set_initial(self.s, tr.x[0][IMPACT_INDEX])
         opti.set_initial(self.u, _to_unit(np.asarray(theta, dtype=float)))
-        opti.set_initial(self._ts, t_lo / _TIME_SCALE)
+        if self.schedule is None:
+            edges = np.array([0.0, t_lo])
+        else:
+            durations = np.array([seg.duration for seg in self.schedule])
+            edges = np.concatenate([[0.0], np.cumsum(durations) * t_lo / max(durations.sum(), 1e-12)])
+        opti.set_initial(self._ts, np.diff(edges) / _TIME_SCALE)
         opti.set_initial(self._tf, (stride.stride_time - t_lo) / (10 * _TIME_SCALE))
-        for name, (t0, t1) in (("stance", (0.0, t_lo)), ("flight", (t_lo, stride.stride_time))):
+        spans = [*zip(edges[:-1], edges[1:], strict=True), (t_lo, stride.stride_time)]
+        for name, (t0, t1) in zip(self.phases, spans, strict=True):
             ph = self.phases[name]
             n = ph["n"]
             grid = np.linspace(t0, t1, n + 1)
@@ -360,17 +416,20 @@ class GaitNLP:
         warm: dict | None = None,
         gap: np.ndarray | None = None,
         proximal: np.ndarray | None = None,
+        proximal_weight: float | None = None,
     ) -> CollocationResult:
         """Solve (from the current initial guess, or ``warm``, a previous result's ``warm``).
 
         Continuation aids: ``gap`` (6,) relaxes periodicity to ``s_next - s = gap`` (default 0);
         ``proximal`` (12,), the scaled ``[s, u]`` to stay near, replaces the objective by the
-        squared distance to it (default: the real objective).
+        squared distance to it (default: the real objective), or, with ``proximal_weight``, adds
+        that distance times the weight to it (a proximal-point step).
         """
         opti = self.opti
         opti.set_value(self.gap, np.zeros(6) if gap is None else gap)
-        opti.set_value(self.w_obj, 1.0 if proximal is None else 0.0)
-        opti.set_value(self.w_prox, 0.0 if proximal is None else 1.0)
+        keep = proximal is None or proximal_weight is not None
+        opti.set_value(self.w_obj, 1.0 if keep else 0.0)
+        opti.set_value(self.w_prox, 0.0 if proximal is None else (proximal_weight or 1.0))
         if proximal is not None:
             opti.set_value(self.prox_ref, proximal)
         if v_ref is not None:
@@ -399,15 +458,15 @@ class GaitNLP:
             )
         ts, xs, gs, acts = [], [], [], []
         t0 = 0.0
-        for name, T in (("stance", self.T_s), ("flight", self.T_f)):
-            ph = self.phases[name]
-            Tv = float(sol.value(T))
+        for i, ph in enumerate(self.phases.values()):
+            Tv = float(sol.value(ph["T"]))
+            anchor = () if ph["anchor"] is None else (float(sol.value(ph["anchor"])),)
             for k, X in enumerate(ph["X"]):
-                if name == "flight" and k == 0:
+                if i > 0 and k == 0:
                     continue
                 xv = np.asarray(sol.value(X)).ravel()
                 tk = t0 + Tv * k / ph["n"]
-                _, g, a = ph["f"](xv, tk, sol.value(self.theta), sol.value(self.pp))
+                _, g, a = ph["f"](xv, tk, sol.value(self.theta), sol.value(self.pp), *anchor)
                 ts.append(tk)
                 xs.append(xv[0:8])
                 gs.append(np.asarray(g).ravel())
@@ -447,6 +506,13 @@ def _to_unit(theta: np.ndarray) -> np.ndarray:
 def _unit_bounds(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     a, b = _to_unit(low), _to_unit(high)
     return np.minimum(a, b), np.maximum(a, b)  # a larger sigma is a narrower pulse
+
+
+def _segment_intervals(schedule: Sequence[Segment], total: int, least: int = 8) -> list[int]:
+    """Collocation intervals per stance segment: ``total`` shared by duration, at least ``least`` each."""
+    durations = np.array([seg.duration for seg in schedule], dtype=float)
+    share = durations / durations.sum() if durations.sum() > 0 else np.full(len(schedule), 1 / len(schedule))
+    return [max(least, round(total * w)) for w in share]
 
 
 def _interp(t: np.ndarray, x: np.ndarray, ti: float) -> np.ndarray:

@@ -1,0 +1,128 @@
+"""Periodic gaits by collocation on the simulator's own contact law: the schedule iteration.
+
+:class:`~sebic.optim.collocation.GaitNLP` with a ``schedule`` collocates the stance segment by segment
+with the exact force law of each (:mod:`sebic.optim.contact_schedule`), so its stride is the
+simulator's, to the mesh's accuracy, as long as the gait keeps that sequence of slides, sticks and
+unloaded spells. An optimum usually has another sequence than the stride it started from (a slide
+that shrinks away, a slip that appears). :func:`solve_scheduled` therefore alternates:
+
+1. the periodic gait at ``v_ref`` on the start's schedule (the continuation of
+   :func:`~sebic.optim.collocation.solve_from_stride`: collocate the start's stride, close its
+   periodicity gap and move its speed, then minimise);
+2. simulate the collocated gait and read its schedule; if it is the one collocated and the last
+   solve was a full minimisation, stop: the optimum keeps its schedule;
+3. otherwise collocate that simulated stride on its own schedule (the nearest periodic gait at
+   ``v_ref``) and minimise again; where a full minimisation fails (the schedule it needs is not
+   this one), take a proximal-point step instead (``E_t + weight |z - z_k|^2``, scaled units),
+   which moves towards lower ``E_t`` while keeping near enough for the next schedule to be read.
+
+It ends after ``rounds`` rounds with the last schedule-consistent gait and says so. The result is
+the collocated gait, not yet a fixed point of the simulator: :func:`sebic.optim.baseline.optimise_gait`
+polishes it (``method="collocation"``).
+"""
+
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from sebic.model import Leg
+from sebic.model.results import StrideResult
+from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, _to_unit, solve_from_stride
+from sebic.optim.contact_schedule import Segment, contact_schedule
+
+#: Proximal-point weight (per squared scaled unit) of a step where a full minimisation fails.
+PROXIMAL_WEIGHT = 1.0
+
+
+@dataclass(frozen=True)
+class ScheduledResult:
+    """The outcome: ``result`` (the last collocation, ``ok`` when it converged on a schedule the
+    simulator confirms), ``schedule`` (its segments), ``rounds`` (schedules tried), ``message`` and
+    ``history`` (per round: the schedule's kinds, ``E_t`` and whether it was a full minimisation)."""
+
+    ok: bool
+    message: str
+    result: CollocationResult
+    schedule: tuple[Segment, ...]
+    rounds: int
+    solve_time: float
+    history: list[dict] = field(default_factory=list)
+
+
+def _point(res: CollocationResult) -> np.ndarray:
+    return np.concatenate([res.impact_state, _to_unit(res.theta)])
+
+
+def _kinds(schedule: tuple[Segment, ...]) -> str:
+    return " > ".join(seg.kind + ("+" if seg.direction > 0 else "-" if seg.direction < 0 else "") for seg in schedule)
+
+
+def solve_scheduled(
+    leg: Leg,
+    options: CollocationOptions,
+    stride: StrideResult,
+    theta: np.ndarray,
+    *,
+    rounds: int = 12,
+    weight: float = PROXIMAL_WEIGHT,
+    progress: bool = False,
+) -> ScheduledResult:
+    """The least-``E_t`` periodic gait at ``options.v_ref`` from ``stride`` (simulated from ``theta``
+    (6,) with ``trajectory=True``; it need not be periodic), on schedules the simulator confirms
+    (module docstring)."""
+    if rounds < 1:
+        raise ValueError(f"solve_scheduled.rounds must be >= 1, got {rounds!r}")
+    if not weight > 0:
+        raise ValueError(f"solve_scheduled.weight must be > 0, got {weight!r}")
+    t0 = time.perf_counter()
+    v_ref = options.v_ref
+    schedule = contact_schedule(stride)
+    nlp = GaitNLP(leg, options, schedule=schedule)
+    res = solve_from_stride(nlp, stride, theta)
+    full = res.ok
+    if not res.ok:
+        if nlp.last_feasible is None:
+            return ScheduledResult(False, res.message, res, schedule, 1, time.perf_counter() - t0)
+        res = nlp.last_feasible
+    history: list[dict] = []
+    for k in range(1, rounds + 1):
+        history.append({"schedule": _kinds(schedule), "effort": res.objective, "full": full})
+        if progress:
+            state = "minimum" if full else "step"
+            print(f"  [schedule {k}] {_kinds(schedule)}: E_t {res.objective:.4f} ({state})", flush=True)
+        sim = leg.stride(res.impact_state, res.theta, trajectory=True, check_bounds=False)
+        if not sim.ok:
+            msg = f"the collocated gait's stride did not end ok ({sim.status.label})"
+            return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
+        try:
+            read = contact_schedule(sim)
+        except ValueError as exc:
+            return ScheduledResult(False, str(exc), res, schedule, k, time.perf_counter() - t0, history)
+        same = [s.key for s in read] == [s.key for s in schedule]
+        if same and full:
+            return ScheduledResult(True, "solved", res, schedule, k, time.perf_counter() - t0, history)
+        if not same:  # the nearest periodic gait on the simulator's schedule
+            schedule = read
+            nlp = GaitNLP(leg, options, schedule=schedule)
+            nlp.guess_from_stride(sim, res.theta)
+            moved = nlp.solve(v_ref=v_ref, proximal=_point(res))
+            if not moved.ok:
+                msg = f"no periodic gait on the schedule {_kinds(schedule)}: {moved.message}"
+                return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
+            res = moved
+        trial = nlp.solve(v_ref=v_ref, warm=res.warm)
+        full = trial.ok
+        if not trial.ok:
+            trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=weight)
+            if not trial.ok:
+                msg = f"no step on the schedule {_kinds(schedule)}: {trial.message}"
+                return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
+        res = trial
+    msg = f"no schedule the simulator confirms within {rounds} rounds"
+    return ScheduledResult(False, msg, res, schedule, rounds, time.perf_counter() - t0, history)
+
+
+__all__ = ["PROXIMAL_WEIGHT", "ScheduledResult", "solve_scheduled"]
