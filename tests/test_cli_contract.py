@@ -133,6 +133,13 @@ CASES: list[tuple[str, list[str], str]] = [
     ("optimise-profile-file-missing", ["optimise", "--profile", "{ws}/nope.toml"], "nope.toml"),
     ("optimise-profile-file-bad", ["optimise", "--profile", "{ws}/list.json"], "list.json"),
     ("optimise-profile-collocation", ["optimise", "--profile", "realisable", "--method", "collocation"], "method"),
+    ("optimise-contact-simulator", ["optimise", "--contact", "scheduled"], "--contact"),
+    ("optimise-contact-unknown", ["optimise", "--method", "collocation", "--contact", "rigid"], "--contact"),
+    (
+        "optimise-contact-peak",
+        ["optimise", "--method", "collocation", "--contact", "scheduled", "--max-peak-bw", "20"],
+        "--max-peak-bw",
+    ),
     ("family-speeds-reversed", ["family", "--speeds", "2:1:0.1"], "--speeds"),
     ("family-speeds-text", ["family", "--speeds", "fast"], "--speeds"),
     ("family-speeds-negative", ["family", "--speeds", "1.0,-1"], "--speeds"),

@@ -28,6 +28,7 @@ from sebic.cli.options import (
     RECOVERY_HELP,
     Actuation,
     BoundSet,
+    Contact,
     JobsOption,
     Method,
     SchedulerOption,
@@ -44,6 +45,15 @@ def optimise(
     ] = None,
     out: Annotated[Path, typer.Option("--out", help="Gait JSON to write (only on success).")] = Path("baseline.json"),
     method: Annotated[Method, typer.Option("--method", help="Optimiser.")] = Method.simulator,
+    contact: Annotated[
+        Contact,
+        typer.Option(
+            "--contact",
+            help="Collocation's stance: smoothed (one phase, smoothed friction) or scheduled (the simulator's "
+            "own contact law segment by segment, from the simulator method's start; keeps stance and "
+            "ground-friction limits).",
+        ),
+    ] = Contact.smoothed,
     actuation: Annotated[
         Actuation | None, typer.Option("--actuation", help="How the pulses act (default: the profile's).")
     ] = None,
@@ -96,6 +106,7 @@ def optimise(
 
     from sebic.model import ActionBounds
     from sebic.optim import BaselineOptions, optimise_gait
+    from sebic.optim.collocation import CollocationOptions
 
     prof = load_profile(profile)
     vref = prof.gait.v_ref if vref is None else positive_option("--vref", vref)
@@ -121,11 +132,19 @@ def optimise(
         common.update(_stability_options(min_damping, recovery))
         if max_peak_bw is not None:
             common["max_peak_bw"] = positive_option("--max-peak-bw", max_peak_bw)
-        if prof.gait.limited and method is not Method.simulator:
+        if contact is Contact.scheduled and method is not Method.collocation:
+            raise InputError("--contact scheduled applies to --method collocation only")
+        if method is Method.collocation:
+            common["collocation"] = CollocationOptions(contact=contact.value)
+        scheduled = method is Method.collocation and contact is Contact.scheduled
+        if prof.gait.limited and method is not Method.simulator and not scheduled:
             raise InputError(
                 f"--method {method.value} cannot keep the {prof.name} profile's gait limits (stance, friction, "
-                "peak force): only the simulator method does"
+                "peak force): the simulator method does, and --method collocation --contact scheduled keeps "
+                "the stance and ground-friction limits"
             )
+        if scheduled and (max_peak_bw is not None or recovery is not None):
+            raise InputError("--method collocation cannot keep --max-peak-bw or --recovery: the simulator method does")
         options = prof.gait.options(**common) if prof.gait.limited else BaselineOptions(**common)
     check_file(out, "--out")
     fig_dir = out.with_name(out.stem + "_figures")
@@ -133,6 +152,7 @@ def optimise(
         "profile": prof.name,
         "vref": vref,
         "method": method.value,
+        "contact": contact.value,
         "actuation": leg.actuation.model,
         "out": out.name,
     }

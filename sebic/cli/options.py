@@ -27,6 +27,13 @@ class Method(StrEnum):
     collocation = "collocation"
 
 
+class Contact(StrEnum):
+    """``sebic optimise --contact``: :data:`sebic.optim.collocation.CONTACTS`."""
+
+    smoothed = "smoothed"
+    scheduled = "scheduled"
+
+
 class Actuation(StrEnum):
     """``sebic optimise --actuation``: :data:`sebic.model.actuation.ACTUATION_MODELS`."""
 
