@@ -155,6 +155,16 @@ def main() -> None:
             t_there = time.perf_counter() - t
             _line("scheduled from its gait", there, t_there, jac, 10)
             _agreement("scheduled collocation (from the simulator's optimum)", there, sim)
+            col = gaits["scheduled"]
+            if isinstance(col, Gait) and col.ok:  # and the simulator method from the collocation's gait
+                back = optimise_gait(leg, spec.options(), guess=(col.impact_state, col.theta))
+                if back.ok:
+                    print(
+                        "  the simulator method from the scheduled collocation's gait: "
+                        f"E_t {back.metrics['effort']:.5f} "
+                        f"({back.polish.get('message', '')}), max |s - s_col| "
+                        f"{np.max(np.abs(back.impact_state - col.impact_state)):.1e}"
+                    )
         if p.baseline:
             if name == "paper":
                 print("  " + _reproducibility(p))

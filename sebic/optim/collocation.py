@@ -28,6 +28,11 @@ demand. Objectives: ``"effort"`` (the paper's ``E_t``), ``"force_squared"`` (int
 The collocated stride is close to, not exactly, a simulated one (smoothing, and the simulator's
 own slide at liftoff when the ground unloads); :mod:`sebic.optim.fixed_point` then polishes it on
 the simulator's stride map.
+
+With a ``schedule`` (:mod:`sebic.optim.contact_schedule`) the stance is instead one phase per
+segment of the simulator's own sequence of slides, sticks and unloaded spells, each with its exact
+law and free duration, joined at the events that end them, with the conditions that keep each in its
+mode at every node; no anchor state and no smoothing but the sticking law's ``sign(dx)`` (1e-5 m).
 """
 
 from __future__ import annotations
