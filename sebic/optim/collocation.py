@@ -542,6 +542,11 @@ def _collocation_coefficients(tau: list[float]) -> tuple[np.ndarray, np.ndarray,
     return C, D, B
 
 
+#: A start whose periodicity gap (impact-state units) and speed error (m/s) are both below this is
+#: already periodic at the target speed: :func:`solve_from_stride` skips its continuation.
+CLOSED_GAP = 1e-6
+
+
 def solve_from_stride(
     nlp: GaitNLP, stride: StrideResult, theta: np.ndarray, *, steps: int = 4, progress: bool = False
 ) -> CollocationResult:
@@ -550,7 +555,8 @@ def solve_from_stride(
     1. collocate the stride as it is: its own periodicity gap and speed, staying near its ``s`` and
        ``theta`` (a proximal objective), which converges like a boundary-value problem;
     2. close the gap and move the speed to ``options.v_ref`` in ``steps`` warm-started proximal
-       solves, each staying near the previous solution (a failed step is halved, up to five times);
+       solves, each staying near the previous solution (a failed step is halved, up to five times;
+       none when the stride is already periodic at that speed, :data:`CLOSED_GAP`);
     3. solve the real problem (the chosen objective) from there.
     """
     target = nlp.options.v_ref
@@ -563,6 +569,8 @@ def solve_from_stride(
         return dataclasses.replace(res, message=f"collocating the initial stride: {res.message}")
     total_iter, total_time = res.iterations, res.solve_time
     lam, step, halvings = 0.0, 1.0 / steps, 0
+    if np.max(np.abs(gap0)) < CLOSED_GAP and abs(v0 - target) < CLOSED_GAP:
+        lam = 1.0  # a fixed point at the target speed already: nothing to continue
     while lam < 1.0 - 1e-12:
         trial = min(1.0, lam + step)
         ref = np.concatenate([res.impact_state, _to_unit(res.theta)])
