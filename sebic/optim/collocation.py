@@ -192,7 +192,9 @@ def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
 class GaitNLP:
     """The NLP, built once for a leg and options; :meth:`solve` may be called many times (warm starts).
 
-    ``v_ref`` is an NLP parameter, so re-solving at another speed reuses the problem.
+    ``v_ref`` is an NLP parameter, so re-solving at another speed reuses the problem. ``schedule``:
+    the stance's segments (:func:`~sebic.optim.contact_schedule.contact_schedule`, each collocated with
+    ``n_stance`` shared by duration, at least 8 each), or None for the one smoothed stance phase.
     """
 
     def __init__(
