@@ -107,7 +107,7 @@ speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0
 	cp runs/speed-realisable-s0/policy.pt sebic/data/policy_realisable_speed.pt
 	cp runs/speed-realisable-s0/policy.json sebic/data/policy_realisable_speed.json
 
-basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/basins_*.json; then the realisable lookahead's on 400 touchdowns, about 1 h on 2 cores: basins_realisable_lookahead.json)
+basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/basins_*.json; then the realisable lookahead's on 400 touchdowns, about 1 h on 2 cores: basins_realisable_lookahead.json; then the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead on 400, about 1 h on one core: basins_realisable_capped.json)
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic basins --profile $$p --controllers open-loop,lqr,mpc,rl,rl-push \
 			--samples 2000 --seed 0 \
@@ -116,6 +116,10 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 	$(VENV)/bin/sebic basins --profile realisable --controllers lookahead --samples 400 --seed 0 \
 		--out runs/basins-realisable-lookahead --overwrite --quiet
 	cp runs/basins-realisable-lookahead/basins.json sebic/data/basins_realisable_lookahead.json
+	$(VENV)/bin/sebic basins --profile realisable --gait sebic/data/gait_realisable_capped.json \
+		--controllers open-loop,lqr,mpc,lookahead --samples 400 --seed 0 --jobs 1 \
+		--out runs/basins-realisable-capped --overwrite --quiet
+	cp runs/basins-realisable-capped/basins.json sebic/data/basins_realisable_capped.json
 
 robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then each profile's push observer run apart, robustness_*_observer.json, which the report joins to it, about 1 h each on one core; then the realisable bounded co-designed gait's open loop and LQR, 1 min; the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json; on the paper profile also the planner, the oracle planning each vanishing push's whole recovery, about 1 h more)
 	for p in paper realisable; do \

@@ -33,8 +33,10 @@ from sebic.model.results import StrideResult
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, _to_unit, solve_from_stride
 from sebic.optim.contact_schedule import Segment, contact_schedule
 
-#: Proximal-point weight (per squared scaled unit) of a step where a full minimisation fails.
-PROXIMAL_WEIGHT = 1.0
+#: Proximal-point weight (per squared scaled unit) of a step where a full minimisation fails. From
+#: the paper profile's default start 0.1 reaches the optimum in 4 schedule rounds (73 s); 1.0 takes 7
+#: (175 s); with 0.01 the first step does not converge.
+PROXIMAL_WEIGHT = 0.1
 
 
 @dataclass(frozen=True)

@@ -291,3 +291,28 @@ def test_the_shipped_lookahead_basin_is_paired_with_the_shipped_set_and_reproduc
     stored = results.controller("lookahead")
     assert list(outcomes) == [stored.outcomes[i] for i in picks]
     assert list(strides) == [stored.return_strides[i] for i in picks]
+
+
+def test_the_shipped_capped_basin_is_of_the_capped_gait_and_reproduces() -> None:
+    """`basins_realisable_capped.json`: open loop, LQR, MPC and the lookahead on 400 touchdowns around
+    the realisable gait capped at 23.5 BW (`gait_realisable_capped.json`, its own fixed point and gains);
+    re-run here, the lookahead's first and last touchdowns (radius 1 and 24) give the stored outcomes
+    and return strides."""
+    from sebic.optim import Gait
+
+    prof = profiles.load("realisable")
+    with resources.as_file(resources.files("sebic") / "data" / "basins_realisable_capped.json") as path:
+        results = BasinResults.load(path, prof)
+    with resources.as_file(resources.files("sebic") / "data" / "gait_realisable_capped.json") as path:
+        gait = Gait.load(path)
+    assert results.gait == "gait_realisable_capped.json" and results.s_star == tuple(gait.impact_state)
+    assert results.names == ("open-loop", "LQR", "MPC", "lookahead")
+    assert results.sampling == BasinSampling(samples=400)
+    states, _ = results.sampling.draw(gait.leg, gait.impact_state)
+    (lookahead,) = profile_controllers(prof, ["lookahead"], gait)
+    ref = reference_states(gait.leg, lookahead, gait.impact_state)
+    picks = [0, len(states) - 1]
+    outcomes, strides, _ = return_runs(gait.leg, lookahead, states[picks], ref, results.criterion)
+    stored = results.controller("lookahead")
+    assert list(outcomes) == [stored.outcomes[i] for i in picks]
+    assert list(strides) == [stored.return_strides[i] for i in picks]
