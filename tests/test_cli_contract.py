@@ -136,9 +136,9 @@ CASES: list[tuple[str, list[str], str]] = [
     ("optimise-contact-simulator", ["optimise", "--contact", "scheduled"], "--contact"),
     ("optimise-contact-unknown", ["optimise", "--method", "collocation", "--contact", "rigid"], "--contact"),
     (
-        "optimise-contact-peak",
-        ["optimise", "--method", "collocation", "--contact", "scheduled", "--max-peak-bw", "20"],
-        "--max-peak-bw",
+        "optimise-contact-recovery",
+        ["optimise", "--method", "collocation", "--contact", "scheduled", "--recovery", "2"],
+        "--recovery",
     ),
     ("family-speeds-reversed", ["family", "--speeds", "2:1:0.1"], "--speeds"),
     ("family-speeds-text", ["family", "--speeds", "fast"], "--speeds"),

@@ -50,8 +50,8 @@ def optimise(
         typer.Option(
             "--contact",
             help="Collocation's stance: smoothed (one phase, smoothed friction) or scheduled (the simulator's "
-            "own contact law segment by segment, from the simulator method's start; keeps stance and "
-            "ground-friction limits).",
+            "own contact law segment by segment, from the simulator method's start; keeps stance, "
+            "ground-friction and peak-force limits).",
         ),
     ] = Contact.smoothed,
     actuation: Annotated[
@@ -77,7 +77,7 @@ def optimise(
         typer.Option(
             "--max-peak-bw",
             help="Cap on the ground's own peak vertical force (BW, events included), on top of the profile's "
-            "limits (simulator method).",
+            "limits (simulator method; collocation --contact scheduled at its nodes).",
         ),
     ] = None,
     start: Annotated[
@@ -140,11 +140,10 @@ def optimise(
         if prof.gait.limited and method is not Method.simulator and not scheduled:
             raise InputError(
                 f"--method {method.value} cannot keep the {prof.name} profile's gait limits (stance, friction, "
-                "peak force): the simulator method does, and --method collocation --contact scheduled keeps "
-                "the stance and ground-friction limits"
+                "peak force): the simulator method does, and so does --method collocation --contact scheduled"
             )
-        if scheduled and (max_peak_bw is not None or recovery is not None):
-            raise InputError("--method collocation cannot keep --max-peak-bw or --recovery: the simulator method does")
+        if scheduled and recovery is not None:
+            raise InputError("--method collocation cannot keep --recovery: the simulator method does")
         options = prof.gait.options(**common) if prof.gait.limited else BaselineOptions(**common)
     check_file(out, "--out")
     fig_dir = out.with_name(out.stem + "_figures")

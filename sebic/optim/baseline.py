@@ -11,7 +11,8 @@ its stride feedback.
   polish that into a fixed point of the simulator, recording how far the collocated stride was.
   With ``collocation.contact="scheduled"`` the stance is collocated on the simulator's own contact
   law (:mod:`sebic.optim.scheduled_gait`), from the simulator method's cold start, and the stance
-  and ground-friction limits of ``constraints`` apply (checked again on the polished gait).
+  and ground-friction limits of ``constraints`` and ``max_peak_bw`` apply (at the collocation's
+  nodes, then checked again on the polished gait, events included).
 
 Then the Floquet multipliers of the stride map at the gait and the discrete-LQR stride feedback gain.
 A failure at any step returns a :class:`Gait` with ``ok=False`` and the reason; it is never saved
@@ -106,10 +107,10 @@ class BaselineOptions:
     def _check_collocated_limits(self) -> None:
         """Collocation takes the stance and ground-friction limits on the scheduled contact model only."""
         c = self.constraints
-        if self.collocation.contact != "scheduled" or self.max_peak_bw is not None or self.recovery is not None:
+        if self.collocation.contact != "scheduled" or self.recovery is not None:
             raise ValueError(
                 "BaselineOptions: gait constraints need method='simulator', or method='collocation' with "
-                "collocation.contact='scheduled' (stance fraction and ground friction only; no max_peak_bw or recovery)"
+                "collocation.contact='scheduled' (stance fraction, ground friction and max_peak_bw; no recovery)"
             )
         if c is not None and (c.min_stick_fraction > 0 or (math.isfinite(c.max_friction) and c.friction != "ground")):
             raise ValueError(
@@ -123,6 +124,8 @@ class BaselineOptions:
         limits = {} if c is None else {"stance_fraction": tuple(c.stance_fraction)}
         if c is not None and math.isfinite(c.max_friction):
             limits["friction"] = c.max_friction
+        if self.max_peak_bw is not None:
+            limits["max_ground_bw"] = self.max_peak_bw
         return dataclasses.replace(self.collocation, v_ref=self.v_ref, free_passive=self.free_passive, **limits)
 
     @property
@@ -456,8 +459,9 @@ def optimise_gait(
         leg = leg.with_(passive=col.passive)
         fp = polish_fixed_point(leg, col.impact_state, theta, v_ref=options.v_ref)
         pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
-        limits = options.constraints
-        broken = violations(leg, fp.impact_state, fp.theta, limits) if fp.ok and limits is not None else ()
+        limits = options.constraints or GaitConstraints()
+        checked = options.constraints is not None or options.max_peak_bw is not None
+        broken = violations(leg, fp.impact_state, fp.theta, limits, options.max_peak_bw) if fp.ok and checked else ()
         if broken:
             pol_rec.update(ok=False, message=f"the polished gait violates {'; '.join(broken)}")
     elif options.constrained:

@@ -74,6 +74,8 @@ class CollocationOptions:
     (a :class:`GaitNLP` takes the schedule itself). ``friction`` limits the demand of the contact
     force (ground plus pulses) at every stance node, with a slack of 0.1 BW; on a schedule it limits the
     ground's own demand where its vertical force is above the simulator's floor (``grf_floor``).
+    ``max_ground_bw`` caps the ground's vertical force at every stance node (body weights); between
+    nodes and at events the simulated peak can be higher (the realisable gait at a 9 BW cap: 9.017).
     """
 
     v_ref: float = 1.5
@@ -86,6 +88,7 @@ class CollocationOptions:
     max_force: float | None = None
     min_width: float | None = None
     friction: float | None = None
+    max_ground_bw: float | None = None
     free_passive: tuple[str, ...] = ()
     passive_bounds: tuple[tuple[str, float, float], ...] = ()
     clearance: float = 0.005
@@ -106,7 +109,7 @@ class CollocationOptions:
             value = getattr(self, name)
             if isinstance(value, bool) or not isinstance(value, int) or value < 1:
                 raise ValueError(f"CollocationOptions.{name} must be a positive integer, got {value!r}")
-        for name in ("max_force", "min_width", "friction"):
+        for name in ("max_force", "min_width", "friction", "max_ground_bw"):
             if getattr(self, name) is not None:
                 check.positive("CollocationOptions", name, getattr(self, name))
         for name in ("stance_fraction", "stance_time", "flight_time"):
@@ -296,7 +299,9 @@ class GaitNLP:
             if opt.friction is not None and schedule is None:
                 total = ground + contact_pulse(leg.actuation, act)
                 opti.subject_to(ca.fabs(total[0]) <= opt.friction * total[1] + 0.1 * bw * opt.friction)
-            elif opt.friction is not None:  # the ground's own demand, counted above the floor (as the simulator)
+            if opt.max_ground_bw is not None:
+                opti.subject_to(ground[1] <= opt.max_ground_bw * bw)
+            if opt.friction is not None and schedule is not None:  # the ground's own, above the floor
                 floor = leg.settings.grf_floor * bw
                 allowance = opt.friction * ground[1] + smooth_max0(floor - ground[1], 1e-3 * bw)
                 opti.subject_to(opti.bounded(-allowance, ground[0], allowance))

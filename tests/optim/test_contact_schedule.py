@@ -11,6 +11,7 @@ from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import BaselineOptions, Gait, GaitConstraints, optimise_gait
 from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, _unit_bounds
 from sebic.optim.contact_schedule import Segment, contact_schedule, segment_dynamics
+from sebic.optim.recovery import RecoveryBound
 
 SCHEDULED = CollocationOptions(contact="scheduled")
 
@@ -123,11 +124,13 @@ def test_collocation_takes_only_the_limits_it_can_apply() -> None:
     limits = GaitConstraints(stance_fraction=(0.3, 0.6), max_friction=0.8, friction="ground")
     with pytest.raises(ValueError, match="contact='scheduled'"):
         BaselineOptions(method="collocation", constraints=limits)
-    with pytest.raises(ValueError, match="no max_peak_bw"):
-        BaselineOptions(method="collocation", collocation=SCHEDULED, constraints=limits, max_peak_bw=20.0)
+    with pytest.raises(ValueError, match="no recovery"):
+        BaselineOptions(method="collocation", collocation=SCHEDULED, constraints=limits, recovery=RecoveryBound())
     with pytest.raises(ValueError, match="friction='ground'"):
         BaselineOptions(method="collocation", collocation=SCHEDULED, constraints=GaitConstraints(max_friction=0.8))
-    opts = BaselineOptions(method="collocation", collocation=SCHEDULED, constraints=limits).collocation_options()
+    capped = BaselineOptions(method="collocation", collocation=SCHEDULED, constraints=limits, max_peak_bw=20.0)
+    opts = capped.collocation_options()
     assert opts.stance_fraction == (0.3, 0.6) and opts.friction == 0.8 and opts.contact == "scheduled"
+    assert opts.max_ground_bw == 20.0
     with pytest.raises(ValueError, match="contact"):
         CollocationOptions(contact="rigid")
