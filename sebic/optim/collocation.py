@@ -555,7 +555,13 @@ CLOSED_GAP = 1e-6
 
 
 def solve_from_stride(
-    nlp: GaitNLP, stride: StrideResult, theta: np.ndarray, *, steps: int = 4, progress: bool = False
+    nlp: GaitNLP,
+    stride: StrideResult,
+    theta: np.ndarray,
+    *,
+    steps: int = 4,
+    final_iter: int | None = None,
+    progress: bool = False,
 ) -> CollocationResult:
     """Periodic gait by continuation from a simulated stride (which need not be periodic).
 
@@ -564,7 +570,8 @@ def solve_from_stride(
     2. close the gap and move the speed to ``options.v_ref`` in ``steps`` warm-started proximal
        solves, each staying near the previous solution (a failed step is halved, up to five times;
        none when the stride is already periodic at that speed, :data:`CLOSED_GAP`);
-    3. solve the real problem (the chosen objective) from there.
+    3. solve the real problem (the chosen objective) from there, in at most ``final_iter`` IPOPT
+       iterations (default ten times ``options.max_iter``).
     """
     target = nlp.options.v_ref
     gap0 = stride.impact_state - stride.trajectory.x[0][IMPACT_INDEX]
@@ -600,7 +607,7 @@ def solve_from_stride(
                     solve_time=total_time,
                 )
     nlp.last_feasible = res
-    nlp.set_max_iter(10 * nlp.options.max_iter)
+    nlp.set_max_iter(10 * nlp.options.max_iter if final_iter is None else final_iter)
     final = nlp.solve(v_ref=target, warm=res.warm)
     nlp.set_max_iter(nlp.options.max_iter)
     if progress:

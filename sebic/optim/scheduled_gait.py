@@ -14,7 +14,9 @@ that shrinks away, a slip that appears). :func:`solve_scheduled` therefore alter
 3. otherwise collocate that simulated stride on its own schedule (the nearest periodic gait at
    ``v_ref``) and minimise again; where a full minimisation fails (the schedule it needs is not
    this one), take a proximal-point step instead (``E_t + weight |z - z_k|^2``, scaled units),
-   which moves towards lower ``E_t`` while keeping near enough for the next schedule to be read.
+   which moves towards lower ``E_t`` while keeping near enough for the next schedule to be read;
+   a step that no longer moves (:data:`STATIONARY_STEP`) counts as a minimum, since a fixed point of
+   the proximal map is a stationary point of the problem.
 
 It ends after ``rounds`` rounds with the last schedule-consistent gait and says so. The result is
 the collocated gait, not yet a fixed point of the simulator: :func:`sebic.optim.baseline.optimise_gait`
@@ -33,6 +35,11 @@ from sebic.model.results import StrideResult
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, _to_unit, solve_from_stride
 from sebic.optim.contact_schedule import Segment, contact_schedule
 
+#: IPOPT iterations of a round's minimisation or step: one that converges takes 10-40 from a
+#: neighbouring gait, and where the schedule must change one that fails would take its whole budget.
+ROUND_ITER = 150
+#: A proximal step shorter than this (scaled units) ends the iteration: its start is stationary.
+STATIONARY_STEP = 1e-6
 #: Proximal-point weight (per squared scaled unit) of a step where a full minimisation fails. From
 #: the paper profile's default start 0.1 reaches the optimum in 4 schedule rounds (73 s); 1.0 takes 7
 #: (175 s); with 0.01 the first step does not converge.
@@ -83,7 +90,8 @@ def solve_scheduled(
     v_ref = options.v_ref
     schedule = contact_schedule(stride)
     nlp = GaitNLP(leg, options, schedule=schedule)
-    res = solve_from_stride(nlp, stride, theta)
+    res = solve_from_stride(nlp, stride, theta, final_iter=ROUND_ITER)
+    nlp.set_max_iter(ROUND_ITER)
     full = res.ok
     if not res.ok:
         if nlp.last_feasible is None:
@@ -109,6 +117,7 @@ def solve_scheduled(
         if not same:  # the nearest periodic gait on the simulator's schedule
             schedule = read
             nlp = GaitNLP(leg, options, schedule=schedule)
+            nlp.set_max_iter(ROUND_ITER)
             nlp.guess_from_stride(sim, res.theta)
             moved = nlp.solve(v_ref=v_ref, proximal=_point(res))
             if not moved.ok:
@@ -122,9 +131,11 @@ def solve_scheduled(
             if not trial.ok:
                 msg = f"no step on the schedule {_kinds(schedule)}: {trial.message}"
                 return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
+            # A point the proximal step does not move is a stationary point of E_t on this schedule.
+            full = float(np.max(np.abs(_point(trial) - _point(res)))) < STATIONARY_STEP
         res = trial
     msg = f"no schedule the simulator confirms within {rounds} rounds"
     return ScheduledResult(False, msg, res, schedule, rounds, time.perf_counter() - t0, history)
 
 
-__all__ = ["PROXIMAL_WEIGHT", "ScheduledResult", "solve_scheduled"]
+__all__ = ["PROXIMAL_WEIGHT", "ROUND_ITER", "STATIONARY_STEP", "ScheduledResult", "solve_scheduled"]
