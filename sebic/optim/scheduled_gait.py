@@ -41,8 +41,8 @@ ROUND_ITER = 150
 #: A proximal step shorter than this (scaled units) ends the iteration: its start is stationary.
 STATIONARY_STEP = 1e-6
 #: Proximal-point weight (per squared scaled unit) of a step where a full minimisation fails. From
-#: the paper profile's default start 0.1 reaches the optimum in 4 schedule rounds (73 s); 1.0 takes 7
-#: (175 s); with 0.01 the first step does not converge.
+#: the paper profile's default start 0.1 reaches the optimum in 4 schedule rounds, 1.0 in 7; with
+#: 0.01 the first step does not converge.
 PROXIMAL_WEIGHT = 0.1
 
 

@@ -120,6 +120,19 @@ def test_scheduled_collocation_finds_the_simulator_methods_optimum_under_the_rea
     assert 0.3 <= col.metrics["stance_fraction"] <= 0.6 and col.metrics["ground_friction"] <= 0.8 + 1e-6
 
 
+def test_from_the_sqps_own_optimum_the_schedule_iteration_ends_on_a_stationary_point() -> None:
+    """Started at the realisable SQP's optimum, IPOPT's full minimisation does not converge on the
+    schedule there (its last slide lasts one simulator step); the proximal steps reach a point they
+    no longer move, which ends the iteration with the cold run's E_t."""
+    prof = profiles.load("realisable")
+    sim = optimise_gait(prof.leg, prof.gait.options(), guess=prof.gait.start())
+    collocated = prof.gait.options(method="collocation", collocation=SCHEDULED)
+    col = optimise_gait(prof.leg, collocated, guess=(sim.impact_state, sim.theta))
+    assert col.ok, col.message
+    assert col.collocation["rounds"] >= 2
+    assert col.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=5e-4)
+
+
 def test_collocation_takes_only_the_limits_it_can_apply() -> None:
     limits = GaitConstraints(stance_fraction=(0.3, 0.6), max_friction=0.8, friction="ground")
     with pytest.raises(ValueError, match="contact='scheduled'"):
