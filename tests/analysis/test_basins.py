@@ -268,12 +268,23 @@ def test_the_shipped_basins_load_for_their_profile(name: str) -> None:
             assert share >= 0.9, c.name
 
 
+def _assert_lookahead_ends_reproduce(prof: profiles.Profile, gait, results: BasinResults) -> None:
+    """The registry's lookahead around ``gait``, re-run from the first and last touchdowns of
+    ``results`` (radius 1 and 24), gives their stored outcomes and return strides."""
+    states, _ = results.sampling.draw(gait.leg, gait.impact_state)
+    (lookahead,) = profile_controllers(prof, ["lookahead"], gait)
+    ref = reference_states(gait.leg, lookahead, gait.impact_state)
+    picks = [0, len(states) - 1]
+    outcomes, strides, _ = return_runs(gait.leg, lookahead, states[picks], ref, results.criterion)
+    stored = results.controller("lookahead")
+    assert list(outcomes) == [stored.outcomes[i] for i in picks]
+    assert list(strides) == [stored.return_strides[i] for i in picks]
+
+
 def test_the_shipped_lookahead_basin_is_paired_with_the_shipped_set_and_reproduces() -> None:
     """`basins_realisable_lookahead.json`: the registry's lookahead on 400 touchdowns of the realisable
     baseline, the first 50 of each shell of the shipped 2,000 (same seed and radii); re-run here, its
     first and last touchdowns (radius 1 and 24) give the stored outcomes and return strides."""
-    from sebic.analysis.basins.runs import return_runs
-
     prof = profiles.load("realisable")
     with resources.as_file(resources.files("sebic") / "data" / "basins_realisable_lookahead.json") as path:
         results = BasinResults.load(path, prof)
@@ -283,14 +294,7 @@ def test_the_shipped_lookahead_basin_is_paired_with_the_shipped_set_and_reproduc
     assert results.names == ("lookahead",) and results.gait is None and results.s_star == shipped.s_star
     assert results.sampling == BasinSampling(samples=400) and results.criterion == shipped.criterion
     results.sampling.indices_in(shipped.sampling)  # paired: raises if not
-    states, _ = results.sampling.draw(gait.leg, gait.impact_state)
-    (lookahead,) = profile_controllers(prof, ["lookahead"], gait)
-    ref = reference_states(gait.leg, lookahead, gait.impact_state)
-    picks = [0, len(states) - 1]
-    outcomes, strides, _ = return_runs(gait.leg, lookahead, states[picks], ref, results.criterion)
-    stored = results.controller("lookahead")
-    assert list(outcomes) == [stored.outcomes[i] for i in picks]
-    assert list(strides) == [stored.return_strides[i] for i in picks]
+    _assert_lookahead_ends_reproduce(prof, gait, results)
 
 
 def test_the_shipped_capped_basin_is_of_the_capped_gait_and_reproduces() -> None:
@@ -308,11 +312,4 @@ def test_the_shipped_capped_basin_is_of_the_capped_gait_and_reproduces() -> None
     assert results.gait == "gait_realisable_capped.json" and results.s_star == tuple(gait.impact_state)
     assert results.names == ("open-loop", "LQR", "MPC", "lookahead")
     assert results.sampling == BasinSampling(samples=400)
-    states, _ = results.sampling.draw(gait.leg, gait.impact_state)
-    (lookahead,) = profile_controllers(prof, ["lookahead"], gait)
-    ref = reference_states(gait.leg, lookahead, gait.impact_state)
-    picks = [0, len(states) - 1]
-    outcomes, strides, _ = return_runs(gait.leg, lookahead, states[picks], ref, results.criterion)
-    stored = results.controller("lookahead")
-    assert list(outcomes) == [stored.outcomes[i] for i in picks]
-    assert list(strides) == [stored.return_strides[i] for i in picks]
+    _assert_lookahead_ends_reproduce(prof, gait, results)
