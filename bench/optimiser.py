@@ -23,7 +23,7 @@ from sebic import profiles
 from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import Gait, optimise_gait
 from sebic.optim.baseline import default_start
-from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, _unit_bounds
+from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, interior_action
 from sebic.optim.contact_schedule import contact_schedule
 from sebic.optim.fixed_point import variable_scales
 from sebic.optim.shooting import optimise_on_simulator
@@ -71,18 +71,9 @@ def _method(
     return cold, warm, t_cold, t_warm
 
 
-def _inside(leg: object, theta: np.ndarray) -> np.ndarray:
-    """``theta`` moved 2 % of the NLP's scaled bounds inside them: a boundary-value problem that fixes
-    an action at its bound has no interior for IPOPT."""
-    lo, hi = _unit_bounds(leg.actuation.bounds.low, leg.actuation.bounds.high)
-    u = np.clip(_to_unit(theta), lo + 0.02 * np.maximum(1, np.abs(lo)), hi - 0.02 * np.maximum(1, np.abs(hi)))
-    width = u[2:4] * 0.01
-    return np.concatenate([u[0:2] * 1000, 4 * np.log(2) / width**2, u[4:6] * 0.01])
-
-
 def _fidelity(profile: profiles.Profile, n_stance: int, n_flight: int, contact: str) -> str:
     leg, g = profile.leg, profile.baseline_gait()
-    s, th = g.impact_state, _inside(profile.leg, g.theta)
+    s, th = g.impact_state, interior_action(profile.leg.actuation.bounds, g.theta)
     stride = leg.stride(s, th, trajectory=True)
     schedule = contact_schedule(stride) if contact == "scheduled" else None
     options = CollocationOptions(periodic=False, n_stance=n_stance, n_flight=n_flight, max_iter=300)

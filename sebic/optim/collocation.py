@@ -45,7 +45,7 @@ from dataclasses import dataclass, field
 import casadi as ca
 import numpy as np
 
-from sebic.model import Leg, PassiveParams
+from sebic.model import ActionBounds, Leg, PassiveParams
 from sebic.model import validation as check
 from sebic.model.actuation import contact_pulse, gaussian_force, generalised_force
 from sebic.model.dynamics import solve_inertia
@@ -513,6 +513,20 @@ def _to_unit(theta: np.ndarray) -> np.ndarray:
     """Physical action to the NLP's scaled variables ``[A / kN, FWHM / 10 ms, mu / 10 ms]``."""
     width = 2 * np.sqrt(np.log(2) / theta[2:4])
     return np.concatenate([theta[0:2] / _FORCE_SCALE, width / _WIDTH_SCALE, theta[4:6] / _TIME_SCALE])
+
+
+def _from_unit(u: np.ndarray) -> np.ndarray:
+    """The NLP's scaled action back to the physical one (the inverse of :func:`_to_unit`)."""
+    width = u[2:4] * _WIDTH_SCALE
+    return np.concatenate([u[0:2] * _FORCE_SCALE, 4 * np.log(2) / width**2, u[4:6] * _TIME_SCALE])
+
+
+def interior_action(bounds: ActionBounds, theta: np.ndarray, margin: float = 0.02) -> np.ndarray:
+    """``theta`` (6,) moved ``margin`` of the NLP's scaled bounds (at least ``margin`` units) inside
+    ``bounds``: a problem that fixes an action by an equality at its bound has no interior for IPOPT."""
+    lo, hi = _unit_bounds(bounds.low, bounds.high)
+    u = np.clip(_to_unit(theta), lo + margin * np.maximum(1, np.abs(lo)), hi - margin * np.maximum(1, np.abs(hi)))
+    return _from_unit(u)
 
 
 def _unit_bounds(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -9,7 +9,7 @@ from sebic import profiles
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import BaselineOptions, Gait, GaitConstraints, optimise_gait
-from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, _unit_bounds
+from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, interior_action
 from sebic.optim.contact_schedule import Segment, contact_schedule, segment_dynamics
 from sebic.optim.recovery import RecoveryBound
 
@@ -81,9 +81,8 @@ def _collocated_miss(gait: Gait, schedule_it: bool) -> float:
     """Max |collocated - simulated next impact state| of the stride from the gait's point (the action
     2 % inside its bounds: a boundary-value problem fixing an action at a bound has no interior)."""
     leg = gait.leg
-    lo, hi = _unit_bounds(leg.actuation.bounds.low, leg.actuation.bounds.high)
-    u = np.clip(_to_unit(gait.theta), lo + 0.02 * np.maximum(1, np.abs(lo)), hi - 0.02 * np.maximum(1, np.abs(hi)))
-    theta = np.concatenate([u[:2] * 1000, 4 * np.log(2) / (u[2:4] * 0.01) ** 2, u[4:] * 0.01])
+    theta = interior_action(leg.actuation.bounds, gait.theta)
+    u = _to_unit(theta)
     stride = leg.stride(gait.impact_state, theta, trajectory=True)
     schedule = contact_schedule(stride) if schedule_it else None
     nlp = GaitNLP(leg, CollocationOptions(periodic=False, n_stance=30, n_flight=40, max_iter=300), schedule=schedule)
