@@ -1,12 +1,15 @@
 """Baseline-gait solve times of both methods on both profiles, and how far their gaits agree.
 
 Per profile (``paper``, ``realisable``) at its ``v_ref`` (1.5 m/s): the simulator method cold (from
-the profile's start) and warm (v_ref 1.5 -> 1.6 from the cold gait, a neighbouring gait); the
+the profile's start) and warm (from the cold gait to a neighbouring speed, :data:`WARM`); the
 collocation method on the smoothed contact (from its own default guess) and on the scheduled contact
 (the simulator's own law, from the simulator method's start) the same way; each in seconds and in
 units of one AD stride Jacobian measured in the same run (the polish's unit of work). Then the
 agreement of each collocation with the simulator method (E_t, the polished fixed points), also with
-the scheduled collocation started at the simulator method's optimum; the simulator method's own
+the scheduled collocation started at the simulator method's optimum; both methods' gaits refined on
+their active faces (Newton on E_t, with the reduced Hessian's eigenvalues: a kink of the stride map
+shows as a negative one), for the paper profile also at half the ground step, where the default
+step's kink at the optimum is gone; the simulator method's own
 reproducibility (re-run from its gait moved 1 % in scaled units); and each contact model's
 fidelity: the shipped baseline's (s*, theta*) (the action moved 2 % inside its bounds) collocated as
 a boundary-value problem against the simulator's stride from the same point. Targets: <= 10 s
@@ -15,6 +18,7 @@ cold, <= 1 s warm per gait.
 
 from __future__ import annotations
 
+import dataclasses
 import time
 
 import numpy as np
@@ -24,6 +28,7 @@ from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import Gait, optimise_gait
 from sebic.optim.baseline import default_start
 from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, interior_action
+from sebic.optim.constrained import optimise_constrained, refine_optimum
 from sebic.optim.contact_schedule import contact_schedule
 from sebic.optim.fixed_point import variable_scales
 from sebic.optim.shooting import optimise_on_simulator
@@ -49,12 +54,16 @@ def _line(label: str, gait: Gait | str, seconds: float, jac: float, target: floa
 
 
 CONTACT = {"collocation": "smoothed", "scheduled": "scheduled"}
+#: The warm solve's speed (m/s), from the 1.5 m/s optimum. The realisable optimum's branch ends near
+#: 1.55 m/s (its friction demand leaves the limit; the shipped speed family's 1.6 m/s gait is on the
+#: 16 BW capped branch), so its neighbouring gait is the one at 1.4 m/s.
+WARM = {"paper": 1.6, "realisable": 1.4}
 
 
 def _method(
-    leg: object, spec: profiles.GaitSpec, method: str, guess: object
+    name: str, leg: object, spec: profiles.GaitSpec, method: str, guess: object
 ) -> tuple[Gait | str, Gait | str, float, float]:
-    """Cold and warm (1.5 -> 1.6 m/s) solves of ``method``: simulator, collocation (smoothed contact,
+    """Cold and warm (to :data:`WARM`) solves of ``method``: simulator, collocation (smoothed contact,
     its own default guess) or scheduled (collocation on the simulator's contact law)."""
     extra = {} if method == "simulator" else {"collocation": CollocationOptions(contact=CONTACT[method])}
     base = "simulator" if method == "simulator" else "collocation"
@@ -66,7 +75,9 @@ def _method(
     if not cold.ok:
         return cold, "no cold gait to start from", t_cold, float("nan")
     warm, t_warm = _timed(
-        lambda: optimise_gait(leg, spec.options(method=base, v_ref=1.6, **extra), guess=(cold.impact_state, cold.theta))
+        lambda: optimise_gait(
+            leg, spec.options(method=base, v_ref=WARM[name], **extra), guess=(cold.impact_state, cold.theta)
+        )
     )
     return cold, warm, t_cold, t_warm
 
@@ -104,6 +115,40 @@ def _agreement(label: str, col: Gait | str, sim: Gait | str) -> None:
     )
 
 
+def _refined(profile: profiles.Profile, sim: Gait, col: Gait, h_ground: float | None = None) -> str:
+    """Both methods' gaits refined on their active faces (Newton on E_t, :func:`refine_optimum`); at
+    another ground step (``h_ground``, s) each is first re-solved by the SQP on that leg."""
+    leg, opts = profile.leg, profile.gait.options()
+    if h_ground is not None:
+        leg = leg.with_(settings=dataclasses.replace(leg.settings, h_ground=h_ground))
+    ends, t = [], time.perf_counter()
+    for g in (sim, col):
+        s, th = g.impact_state, g.theta
+        if h_ground is not None:
+            con = optimise_constrained(
+                leg, s, th, v_ref=opts.v_ref, constraints=opts.constraints, max_peak_bw=opts.max_peak_bw, tol=1e-10
+            )
+            if con.gait is None:
+                return f"the SQP at h_ground {h_ground:g} s failed: {con.message}"
+            s, th = con.gait.impact_state, con.gait.theta
+        ends.append(
+            refine_optimum(leg, s, th, v_ref=opts.v_ref, constraints=opts.constraints, max_peak_bw=opts.max_peak_bw)
+        )
+    step = f"h_ground {leg.settings.h_ground:g} s"
+    verdicts = "; ".join(
+        f"{who}: E_t {r.effort:.7f}, {r.message}, reduced-Hessian eigenvalues "
+        f"{np.array2string(r.eigenvalues, precision=3)}"
+        for who, r in zip(("simulator", "collocation"), ends, strict=True)
+    )
+    if any(r.point is None for r in ends):
+        return f"refined on the face ({step}): {verdicts}"
+    ds = np.max(np.abs(ends[0].point[:6] - ends[1].point[:6]))
+    return (
+        f"refined on the face ({step}, {time.perf_counter() - t:.1f} s): max |s_sim - s_col| {ds:.1e} "
+        f"(target 1e-6); {verdicts}"
+    )
+
+
 def _reproducibility(profile: profiles.Profile) -> str:
     leg, g = profile.leg, profile.baseline_gait()
     scale = variable_scales(leg, g.theta)
@@ -132,9 +177,9 @@ def main() -> None:
         gaits = {}
         for method in ("simulator", "collocation", "scheduled"):
             guess = None if method == "collocation" else spec.start()
-            cold, warm, t_cold, t_warm = _method(leg, spec, method, guess)
+            cold, warm, t_cold, t_warm = _method(name, leg, spec, method, guess)
             _line(f"{method} cold", cold, t_cold, jac, 10)
-            _line(f"{method} warm 1.5->1.6", warm, t_warm, jac, 1)
+            _line(f"{method} warm 1.5->{WARM[name]}", warm, t_warm, jac, 1)
             gaits[method] = cold
         sim = gaits["simulator"]
         _agreement("collocation (smoothed, its own start)", gaits["collocation"], sim)
@@ -156,6 +201,11 @@ def main() -> None:
                         f"({back.polish.get('message', '')}), max |s - s_col| "
                         f"{np.max(np.abs(back.impact_state - col.impact_state)):.1e}"
                     )
+        col = gaits["scheduled"]
+        if isinstance(sim, Gait) and sim.ok and isinstance(col, Gait) and col.ok:
+            print("  " + _refined(p, sim, col))
+            if name == "paper":  # the default step's kink at the optimum, and without it
+                print("  " + _refined(p, sim, col, h_ground=1e-4))
         if p.baseline:
             if name == "paper":
                 print("  " + _reproducibility(p))

@@ -12,7 +12,9 @@ its stride feedback.
   With ``collocation.contact="scheduled"`` the stance is collocated on the simulator's own contact
   law (:mod:`sebic.optim.scheduled_gait`), from the simulator method's cold start, and the stance
   and ground-friction limits of ``constraints`` and ``max_peak_bw`` apply (at the collocation's
-  nodes, then checked again on the polished gait, events included).
+  nodes). Its optimum is the simulator's to the mesh's accuracy, so the polish there is the
+  constrained SQP (:mod:`sebic.optim.constrained`) started at it: it lands on the simulator's own
+  optimum, checked again on the polished gait, events included.
 
 Then the Floquet multipliers of the stride map at the gait and the discrete-LQR stride feedback gain.
 A failure at any step returns a :class:`Gait` with ``ok=False`` and the reason; it is never saved
@@ -36,10 +38,10 @@ from sebic.model import validation as check
 from sebic.model.actuation import sigma_for_width
 from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
-from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, GaitNLP, solve_from_stride
+from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
 from sebic.optim.constrained import optimise_constrained, violations
 from sebic.optim.design_variables import DAMPERS
-from sebic.optim.fixed_point import polish_fixed_point
+from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import multipliers_of
 from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.recovery import RecoveryBound
@@ -411,6 +413,39 @@ def default_start(leg: Leg) -> tuple[np.ndarray, np.ndarray]:
     return DEFAULT_GUESS
 
 
+def _polish_optimum(
+    leg: Leg, col: CollocationResult, theta: np.ndarray, options: BaselineOptions
+) -> tuple[FixedPointResult | None, Leg, dict]:
+    """The scheduled collocation's gait polished onto the simulator's own optimum: the constrained
+    SQP (:func:`~sebic.optim.constrained.optimise_constrained`, with ``options``' limits) started at
+    it. The record says how far the polish moved the impact state (``moved_state``, max abs) and
+    ``E_t`` (``moved_effort``, relative)."""
+    con = optimise_constrained(
+        leg,
+        col.impact_state,
+        theta,
+        v_ref=options.v_ref,
+        constraints=options.constraints,
+        max_peak_bw=options.max_peak_bw,
+        max_iter=options.max_iter,
+        free_passive=options.free_passive,
+        min_damping=options.min_damping,
+    )
+    rec = {
+        "method": "SQP on the simulator's fixed-point family from the collocated gait",
+        "ok": con.ok,
+        "message": con.message + (f" (violated: {'; '.join(con.violations)})" if con.violations else ""),
+        "iterations": con.iterations,
+        "solve_time": con.solve_time,
+        "effort_history": list(con.history),
+    }
+    if con.gait is None:
+        return None, leg, rec
+    rec["moved_state"] = float(np.max(np.abs(con.gait.impact_state - col.impact_state)))
+    rec["moved_effort"] = float(con.effort / col.objective - 1.0)
+    return con.gait, con.leg, rec
+
+
 def optimise_gait(
     leg: Leg | None = None,
     options: BaselineOptions | None = None,
@@ -457,8 +492,13 @@ def optimise_gait(
         sim = leg.stride(col.impact_state, theta)
         col_rec["simulated_mismatch"] = float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9
         leg = leg.with_(passive=col.passive)
-        fp = polish_fixed_point(leg, col.impact_state, theta, v_ref=options.v_ref)
-        pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
+        if scheduled:  # the same problem as the simulator's, to the mesh: polish onto the simulator's optimum
+            fp, leg, pol_rec = _polish_optimum(leg, col, theta, options)
+            if fp is None:
+                return failed(f"no gait of the simulator: {pol_rec['message']}", collocation=col_rec, polish=pol_rec)
+        else:
+            fp = polish_fixed_point(leg, col.impact_state, theta, v_ref=options.v_ref)
+            pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
         limits = options.constraints or GaitConstraints()
         checked = options.constraints is not None or options.max_peak_bw is not None
         broken = violations(leg, fp.impact_state, fp.theta, limits, options.max_peak_bw) if fp.ok and checked else ()

@@ -358,10 +358,16 @@ class GaitNLP:
         opti.set_value(self.prox_ref, np.zeros(12))
         prox = ca.sumsqr(ca.vertcat(self.s, self.u) - self.prox_ref)
         opti.minimize(self.w_obj * scale * objectives[opt.objective] + self.w_prox * prox)
+        self._max_iter: int | None = None
         self.set_max_iter(opt.max_iter)
 
     def set_max_iter(self, max_iter: int) -> None:
-        """(Re)configure IPOPT: exact Hessian, MUMPS, adaptive barrier, at most ``max_iter`` iterations."""
+        """(Re)configure IPOPT: exact Hessian, MUMPS, adaptive barrier, at most ``max_iter`` iterations.
+        A new limit rebuilds the solver (its expansion costs about as much as 150 iterations on a
+        scheduled stance); the same limit again does nothing."""
+        if max_iter == self._max_iter:
+            return
+        self._max_iter = max_iter
         opt = self.options
         self.opti.solver(
             "ipopt",
@@ -583,7 +589,8 @@ def solve_from_stride(
        ``theta`` (a proximal objective), which converges like a boundary-value problem;
     2. close the gap and move the speed to ``options.v_ref`` in ``steps`` warm-started proximal
        solves, each staying near the previous solution (a failed step is halved, up to five times;
-       none when the stride is already periodic at that speed, :data:`CLOSED_GAP`);
+       none when the stride is already periodic at that speed, :data:`CLOSED_GAP`, and one first
+       when it is periodic at another speed, a neighbouring gait);
     3. solve the real problem (the chosen objective) from there, in at most ``final_iter`` IPOPT
        iterations (default ten times ``options.max_iter``).
     """
@@ -597,8 +604,10 @@ def solve_from_stride(
         return dataclasses.replace(res, message=f"collocating the initial stride: {res.message}")
     total_iter, total_time = res.iterations, res.solve_time
     lam, step, halvings = 0.0, 1.0 / steps, 0
-    if np.max(np.abs(gap0)) < CLOSED_GAP and abs(v0 - target) < CLOSED_GAP:
-        lam = 1.0  # a fixed point at the target speed already: nothing to continue
+    if np.max(np.abs(gap0)) < CLOSED_GAP:  # a fixed point already: only the speed moves
+        if abs(v0 - target) < CLOSED_GAP:
+            lam = 1.0  # at the target speed: nothing to continue
+        step = 1.0  # a neighbouring gait: the whole way first, halved if it fails
     while lam < 1.0 - 1e-12:
         trial = min(1.0, lam + step)
         ref = np.concatenate([res.impact_state, _to_unit(res.theta)])

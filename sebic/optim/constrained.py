@@ -57,7 +57,7 @@ from threadpoolctl import threadpool_limits
 
 from sebic.model import Leg
 from sebic.model import validation as check
-from sebic.optim.active_set import solve_active_set
+from sebic.optim.active_set import FaceRefinement, refine_on_face, solve_active_set
 from sebic.optim.design_variables import (
     check_free_passive,
     codesign_bounds,
@@ -156,6 +156,30 @@ def violations(
         why = recovery.violation(leg, s, theta)
         out.extend([why] if why else [])
     return tuple(out)
+
+
+@threadpool_limits.wrap(limits=1, user_api="blas")
+def refine_optimum(
+    leg: Leg,
+    impact_state: np.ndarray,
+    theta: np.ndarray,
+    *,
+    v_ref: float = 1.5,
+    constraints: GaitConstraints | None = None,
+    max_peak_bw: float | None = None,
+) -> FaceRefinement:
+    """The gait ``(impact_state (6,), theta (6,))`` near a constrained optimum of this module's
+    problem, refined on its active face by Newton steps on ``E_t``
+    (:func:`~sebic.optim.active_set.refine_on_face`): its ``point`` is the refined ``[s, theta]``,
+    a fixed point at ``v_ref`` on the same rows and bounds, with its second-order verdict."""
+    s = check.vector("impact_state", impact_state, 6)
+    th = leg.actuation.bounds.clip(check.vector("theta", theta, 6))
+    scale = variable_scales(leg, th)
+    problem = StrideFunctions(leg, scale, central=True)
+    _, A, b = _constraints(
+        problem, check.positive("refine_optimum", "v_ref", v_ref), constraints or GaitConstraints(), max_peak_bw
+    )
+    return refine_on_face(problem, np.concatenate([s, th]) / scale, v_ref, A, b)
 
 
 @threadpool_limits.wrap(limits=1, user_api="blas")

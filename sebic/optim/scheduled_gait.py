@@ -14,7 +14,8 @@ that shrinks away, a slip that appears). :func:`solve_scheduled` therefore alter
 3. otherwise collocate that simulated stride on its own schedule (the nearest periodic gait at
    ``v_ref``) and minimise again; where a full minimisation fails (the schedule it needs is not
    this one), take a proximal-point step instead (``E_t + weight |z - z_k|^2``, scaled units),
-   which moves towards lower ``E_t`` while keeping near enough for the next schedule to be read;
+   which moves towards lower ``E_t`` while keeping near enough for the next schedule to be read
+   (and only such steps on that schedule afterwards: a failed minimisation costs its whole budget);
    a step that no longer moves (:data:`STATIONARY_STEP`) counts as a minimum, since a fixed point of
    the proximal map is a stationary point of the problem.
 
@@ -25,6 +26,7 @@ polishes it (``method="collocation"``).
 
 from __future__ import annotations
 
+import dataclasses
 import time
 from dataclasses import dataclass, field
 
@@ -65,6 +67,10 @@ def _point(res: CollocationResult) -> np.ndarray:
     return np.concatenate([res.impact_state, _to_unit(res.theta)])
 
 
+def _key(schedule: tuple[Segment, ...]) -> tuple:
+    return tuple(seg.key for seg in schedule)
+
+
 def _kinds(schedule: tuple[Segment, ...]) -> str:
     return " > ".join(seg.kind + ("+" if seg.direction > 0 else "-" if seg.direction < 0 else "") for seg in schedule)
 
@@ -88,15 +94,17 @@ def solve_scheduled(
         raise ValueError(f"solve_scheduled.weight must be > 0, got {weight!r}")
     t0 = time.perf_counter()
     v_ref = options.v_ref
+    options = dataclasses.replace(options, max_iter=ROUND_ITER)  # one limit throughout: no solver rebuilds
     schedule = contact_schedule(stride)
     nlp = GaitNLP(leg, options, schedule=schedule)
     res = solve_from_stride(nlp, stride, theta, final_iter=ROUND_ITER)
-    nlp.set_max_iter(ROUND_ITER)
     full = res.ok
+    stiff: set[tuple] = set()  # schedules whose full minimisation failed: only proximal steps there
     if not res.ok:
         if nlp.last_feasible is None:
             return ScheduledResult(False, res.message, res, schedule, 1, time.perf_counter() - t0)
         res = nlp.last_feasible
+        stiff.add(_key(schedule))
     history: list[dict] = []
     for k in range(1, rounds + 1):
         history.append({"schedule": _kinds(schedule), "effort": res.objective, "full": full})
@@ -111,22 +119,22 @@ def solve_scheduled(
             read = contact_schedule(sim)
         except ValueError as exc:
             return ScheduledResult(False, str(exc), res, schedule, k, time.perf_counter() - t0, history)
-        same = [s.key for s in read] == [s.key for s in schedule]
+        same = _key(read) == _key(schedule)
         if same and full:
             return ScheduledResult(True, "solved", res, schedule, k, time.perf_counter() - t0, history)
         if not same:  # the nearest periodic gait on the simulator's schedule
             schedule = read
             nlp = GaitNLP(leg, options, schedule=schedule)
-            nlp.set_max_iter(ROUND_ITER)
             nlp.guess_from_stride(sim, res.theta)
             moved = nlp.solve(v_ref=v_ref, proximal=_point(res))
             if not moved.ok:
                 msg = f"no periodic gait on the schedule {_kinds(schedule)}: {moved.message}"
                 return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
             res = moved
-        trial = nlp.solve(v_ref=v_ref, warm=res.warm)
-        full = trial.ok
-        if not trial.ok:
+        trial = None if _key(schedule) in stiff else nlp.solve(v_ref=v_ref, warm=res.warm)
+        full = trial is not None and trial.ok
+        if not full:
+            stiff.add(_key(schedule))
             trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=weight)
             if not trial.ok:
                 msg = f"no step on the schedule {_kinds(schedule)}: {trial.message}"

@@ -14,7 +14,9 @@ the row is ``mu_stick`` plus the slip's load above the floor (``StrideResult.sli
 It is continuous where the slip moves below the floor (the demand at the floor crossing then tends
 to ``mu_stick``) and gives a search that must remove the slip its gradient. (While the foot slides
 the demand is ``mu_slide`` exactly, whatever the gait does.) A stride that is not ok
-gives NaN rows. The last point's values are cached (and the last point's ``f`` alone).
+gives NaN rows. The last point's values are cached (and the last point's ``f`` alone). With
+``central=True`` the Jacobian is of second order (:data:`CENTRAL_STEP`, ``1 + 2 n`` strides), for the
+refinement of an optimum (:func:`sebic.optim.active_set.refine_on_face`).
 
 Co-design: with ``free_passive`` (names of :class:`~sebic.model.PassiveParams` fields) the point
 is ``[s, theta, p] / scale`` (12 + m,), ``p`` those parameters inside
@@ -45,6 +47,10 @@ ROWS: tuple[str, ...] = (
 ROW = {name: i for i, name in enumerate(ROWS)}
 #: Forward-difference step (scaled units).
 FD_STEP = 1e-6
+#: Step of the second-order differences (``central=True``, scaled units): their truncation error is
+#: of order CENTRAL_STEP^2, and the stride's rounding noise (near 1e-13 in E_t) is divided by a step
+#: ten times the forward one's.
+CENTRAL_STEP = 1e-5
 
 
 class StrideFunctions:
@@ -57,7 +63,9 @@ class StrideFunctions:
         scale: np.ndarray,
         free_passive: tuple[str, ...] = (),
         passive_bounds: Mapping[str, tuple[float, float]] = PASSIVE_BOUNDS,
+        central: bool = False,
     ) -> None:
+        self.central = bool(central)
         self.free_passive = check_free_passive("StrideFunctions", free_passive)
         self.passive_bounds = passive_bounds
         self.leg, self.scale = leg, np.asarray(scale, dtype=float)
@@ -115,8 +123,27 @@ class StrideFunctions:
         """``(f (13,), df/dx (13, 12 + m))`` at ``x`` (12 + m,)."""
         if self._key == x.tobytes():
             return self._val
+        if self.central:
+            J, F0 = self._second_order(x)
+            self._key, self._val = x.tobytes(), (F0, J)
+            return self._val
         sign = np.where(x + FD_STEP <= self.hi, 1.0, -1.0)
         F = self._rows(np.vstack([x, x + FD_STEP * np.diag(sign)]))
         J = ((F[1:] - F[0]) / (FD_STEP * sign)[:, None]).T
         self._key, self._val = x.tobytes(), (F[0], J)
         return self._val
+
+    def _second_order(self, x: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """``(df/dx, f)`` by second-order differences in one call of ``1 + 2 n`` strides: central
+        where both steps stay in the box, else the one-sided three-point formula away from the bound."""
+        n, h = x.size, CENTRAL_STEP
+        inside = (x + h <= self.hi) & (x - h >= self.lo)
+        side = np.where(inside, 0.0, np.where(x + h > self.hi, -1.0, 1.0))  # 0: central, else the direction
+        E = h * np.eye(n)
+        first = np.where(inside[:, None], x + E, x + side[:, None] * E)
+        second = np.where(inside[:, None], x - E, x + 2 * side[:, None] * E)
+        F = self._rows(np.vstack([x, first, second]))
+        F0, F1, F2 = F[0], F[1 : n + 1], F[n + 1 :]
+        central = (F1 - F2) / (2 * h)
+        one_sided = (-3 * F0 + 4 * F1 - F2) / (2 * h * np.where(side == 0, 1.0, side))[:, None]
+        return np.where(inside[:, None], central, one_sided).T, F0

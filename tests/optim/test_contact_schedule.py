@@ -105,15 +105,19 @@ def test_the_scheduled_stance_collocates_the_simulated_stride() -> None:
 
 
 def test_scheduled_collocation_finds_the_simulator_methods_optimum_under_the_realisable_limits() -> None:
-    """From the realisable profile's start, under its stance and ground-friction limits: the same E_t
-    as the simulator method's SQP (to 0.05 %), the schedule confirmed by the simulator, and a polished
-    gait that meets every limit."""
+    """From the realisable profile's start, under its stance and ground-friction limits: the collocated
+    optimum has the simulator method's E_t (to 0.05 %) on a schedule the simulator confirms; polished
+    onto the simulator's optimum (a short move), it is the simulator method's fixed point to 1e-6 and
+    meets every limit."""
     prof = profiles.load("realisable")
     sim = optimise_gait(prof.leg, prof.gait.options(), guess=prof.gait.start())
     collocated = prof.gait.options(method="collocation", collocation=SCHEDULED)
     col = optimise_gait(prof.leg, collocated, guess=prof.gait.start())
     assert sim.ok and col.ok, (sim.message, col.message)
-    assert col.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=5e-4)
+    assert col.collocation["objective"] == pytest.approx(sim.metrics["effort"], rel=5e-4)
+    assert 0 < col.polish["moved_state"] < 1e-2 and abs(col.polish["moved_effort"]) < 5e-4
+    assert np.max(np.abs(col.impact_state - sim.impact_state)) < 1e-6
+    assert col.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=1e-9)
     assert col.collocation["message"] == "solved" and col.collocation["rounds"] >= 1
     assert not prof.gait.constraints().violations(col.leg, col.impact_state, col.theta)
     assert 0.3 <= col.metrics["stance_fraction"] <= 0.6 and col.metrics["ground_friction"] <= 0.8 + 1e-6
