@@ -1,6 +1,7 @@
 """sebic.optim: the model-based baseline: periodic impulsive gaits by collocation, polished into
 fixed points of the simulator, their Floquet multipliers, and LQR stride feedback."""
 
+from sebic.optim.active_set import FaceRefinement
 from sebic.optim.baseline import (
     DEFAULT_GUESS,
     GAIT_RESIDUAL_TOL,
@@ -11,7 +12,7 @@ from sebic.optim.baseline import (
     validate_gait,
 )
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
-from sebic.optim.constrained import ConstrainedResult, optimise_constrained
+from sebic.optim.constrained import ConstrainedResult, optimise_constrained, refine_optimum
 from sebic.optim.continuation import continue_gaits
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import floquet_multipliers, max_multiplier, multipliers_of
@@ -26,6 +27,7 @@ __all__ = [
     "BaselineOptions",
     "CollocationOptions",
     "CollocationResult",
+    "FaceRefinement",
     "FixedPointResult",
     "GaitConstraints",
     "Gait",
@@ -37,6 +39,7 @@ __all__ = [
     "continue_gaits",
     "ConstrainedResult",
     "optimise_constrained",
+    "refine_optimum",
     "GaitFrontier",
     "gait_frontier",
     "SpeedFamily",

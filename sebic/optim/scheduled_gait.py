@@ -15,7 +15,8 @@ that shrinks away, a slip that appears). :func:`solve_scheduled` therefore alter
    ``v_ref``) and minimise again; where a full minimisation fails (the schedule it needs is not
    this one), take a proximal-point step instead (``E_t + weight |z - z_k|^2``, scaled units),
    which moves towards lower ``E_t`` while keeping near enough for the next schedule to be read
-   (and only such steps on that schedule afterwards: a failed minimisation costs its whole budget);
+   (and only such steps on that schedule afterwards: a failed minimisation costs its whole budget),
+   each longer than the last while they converge (:data:`WEIGHT_SHRINK`);
    a step that no longer moves (:data:`STATIONARY_STEP`) counts as a minimum, since a fixed point of
    the proximal map is a stationary point of the problem.
 
@@ -46,6 +47,12 @@ STATIONARY_STEP = 1e-6
 #: the paper profile's default start 0.1 reaches the optimum in 4 schedule rounds, 1.0 in 7; with
 #: 0.01 the first step does not converge.
 PROXIMAL_WEIGHT = 0.1
+#: From the second converged proximal step in a row on one schedule, each multiplies the weight by
+#: WEIGHT_SHRINK (a longer next step; down to MIN_WEIGHT); a failed one divides it once before giving
+#: up (from the paper's default start a third step at 0.03 fails; at 0.1 it converges). With a fixed
+#: weight the realisable optimum carried to 1.4 m/s took 12 steps to go 0.1 N s/m down its valley.
+WEIGHT_SHRINK = 0.3
+MIN_WEIGHT = 1e-3
 
 
 @dataclass(frozen=True)
@@ -106,6 +113,7 @@ def solve_scheduled(
         res = nlp.last_feasible
         stiff.add(_key(schedule))
     history: list[dict] = []
+    w, streak = weight, 0  # the proximal weight and the converged steps on this schedule in a row
     for k in range(1, rounds + 1):
         history.append({"schedule": _kinds(schedule), "effort": res.objective, "full": full})
         if progress:
@@ -123,7 +131,7 @@ def solve_scheduled(
         if same and full:
             return ScheduledResult(True, "solved", res, schedule, k, time.perf_counter() - t0, history)
         if not same:  # the nearest periodic gait on the simulator's schedule
-            schedule = read
+            schedule, w, streak = read, weight, 0
             nlp = GaitNLP(leg, options, schedule=schedule)
             nlp.guess_from_stride(sim, res.theta)
             moved = nlp.solve(v_ref=v_ref, proximal=_point(res))
@@ -135,15 +143,29 @@ def solve_scheduled(
         full = trial is not None and trial.ok
         if not full:
             stiff.add(_key(schedule))
-            trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=weight)
+            trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=w)
+            if not trial.ok:  # a shorter step, once
+                w, streak = w / WEIGHT_SHRINK, 0
+                trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=w)
             if not trial.ok:
                 msg = f"no step on the schedule {_kinds(schedule)}: {trial.message}"
                 return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
             # A point the proximal step does not move is a stationary point of E_t on this schedule.
             full = float(np.max(np.abs(_point(trial) - _point(res)))) < STATIONARY_STEP
+            streak += 1
+            if streak >= 2:  # steps that keep converging: the next one longer
+                w = max(w * WEIGHT_SHRINK, MIN_WEIGHT)
         res = trial
     msg = f"no schedule the simulator confirms within {rounds} rounds"
     return ScheduledResult(False, msg, res, schedule, rounds, time.perf_counter() - t0, history)
 
 
-__all__ = ["PROXIMAL_WEIGHT", "ROUND_ITER", "STATIONARY_STEP", "ScheduledResult", "solve_scheduled"]
+__all__ = [
+    "MIN_WEIGHT",
+    "PROXIMAL_WEIGHT",
+    "ROUND_ITER",
+    "STATIONARY_STEP",
+    "WEIGHT_SHRINK",
+    "ScheduledResult",
+    "solve_scheduled",
+]
