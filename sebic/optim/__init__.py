@@ -11,7 +11,8 @@ from sebic.optim.baseline import (
     optimise_gait,
     validate_gait,
 )
-from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, solve_from_stride
+from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP
+from sebic.optim.collocation_continuation import solve_from_stride
 from sebic.optim.constrained import ConstrainedResult, optimise_constrained, refine_optimum
 from sebic.optim.continuation import continue_gaits
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point

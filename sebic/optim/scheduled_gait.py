@@ -7,7 +7,7 @@ unloaded spells. An optimum usually has another sequence than the stride it star
 that shrinks away, a slip that appears). :func:`solve_scheduled` therefore alternates:
 
 1. the periodic gait at ``v_ref`` on the start's schedule (the continuation of
-   :func:`~sebic.optim.collocation.solve_from_stride`: collocate the start's stride, close its
+   :func:`~sebic.optim.collocation_continuation.solve_from_stride`: collocate the start's stride, close its
    periodicity gap and move its speed, then minimise);
 2. simulate the collocated gait and read its schedule; if it is the one collocated and the last
    solve was a full minimisation, stop: the optimum keeps its schedule;
@@ -35,7 +35,8 @@ import numpy as np
 
 from sebic.model import Leg
 from sebic.model.results import StrideResult
-from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, _to_unit, solve_from_stride
+from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, _to_unit
+from sebic.optim.collocation_continuation import solve_from_stride
 from sebic.optim.contact_schedule import Segment, contact_schedule
 
 #: IPOPT iterations of a round's minimisation or step: one that converges takes 10-40 from a
