@@ -51,7 +51,7 @@ def optimise(
             "--contact",
             help="Collocation's stance: smoothed (one phase, smoothed friction) or scheduled (the simulator's "
             "own contact law segment by segment, from the simulator method's start; keeps stance, "
-            "ground-friction and peak-force limits).",
+            "ground-friction and peak-force limits; polished onto the simulator's optimum by its SQP).",
         ),
     ] = Contact.smoothed,
     actuation: Annotated[
