@@ -192,6 +192,37 @@ def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
     return ca.Function("f_stance" if stance else "f_flight", [x, t, theta, pp], [ca.cse(xdot), ground, act])
 
 
+class _IterationLimit(ca.Callback):
+    """IPOPT's iteration callback (``nlpsol``'s ``iteration_callback``): asks it to stop once
+    ``count`` reaches ``limit``, so that one built solver serves several iteration limits."""
+
+    def __init__(self, opti: ca.Opti, limit: int) -> None:
+        ca.Callback.__init__(self)
+        self.shape = (opti.nx, opti.ng, opti.np)
+        self.sizes = {"x": opti.nx, "lam_x": opti.nx, "g": opti.ng, "lam_g": opti.ng, "f": 1, "lam_p": opti.np}
+        self.count, self.limit = 0, limit
+        self.construct("iteration_limit", {})
+
+    def get_n_in(self) -> int:
+        return ca.nlpsol_n_out()
+
+    def get_n_out(self) -> int:
+        return 1
+
+    def get_name_in(self, i: int) -> str:
+        return ca.nlpsol_out(i)
+
+    def get_name_out(self, i: int) -> str:
+        return "stop"
+
+    def get_sparsity_in(self, i: int) -> ca.Sparsity:
+        return ca.Sparsity.dense(self.sizes[ca.nlpsol_out(i)], 1)
+
+    def eval(self, arg: list) -> list:
+        self.count += 1
+        return [1 if self.count > self.limit else 0]
+
+
 class GaitNLP:
     """The NLP, built once for a leg and options; :meth:`solve` may be called many times (warm starts).
 
@@ -362,18 +393,27 @@ class GaitNLP:
         self.set_max_iter(opt.max_iter)
 
     def set_max_iter(self, max_iter: int) -> None:
-        """(Re)configure IPOPT: exact Hessian, MUMPS, adaptive barrier, at most ``max_iter`` iterations.
-        A new limit rebuilds the solver (its expansion costs about as much as 150 iterations on a
-        scheduled stance); the same limit again does nothing."""
-        if max_iter == self._max_iter:
-            return
-        self._max_iter = max_iter
+        """At most ``max_iter`` IPOPT iterations per solve from now on. The solver (exact Hessian,
+        MUMPS, adaptive barrier) is built once, with IPOPT's own limit at ten times the options' (its
+        expansion costs about as much as 150 iterations on a scheduled stance); a lower limit is an
+        iteration callback that stops IPOPT there, a higher one rebuilds it."""
+        max_iter = check.integer("GaitNLP.set_max_iter", "max_iter", max_iter, 1)
+        if self._max_iter is None or max_iter > self._max_iter:
+            self._build(max(max_iter, 10 * self.options.max_iter))
+        self._limit.limit = max_iter
+
+    def _build(self, cap: int) -> None:
+        """IPOPT on the problem as it stands (also after constraints added since), at most ``cap``
+        iterations, the iteration callback sized to it."""
+        limit = self._limit.limit if self._max_iter is not None else cap
+        self._max_iter = cap
+        self._limit = _IterationLimit(self.opti, limit)
         opt = self.options
         self.opti.solver(
             "ipopt",
-            {"print_time": False, "expand": True},
+            {"print_time": False, "expand": True, "iteration_callback": self._limit},
             {
-                "max_iter": max_iter,
+                "max_iter": cap,
                 "tol": opt.tol,
                 "print_level": opt.print_level,
                 "hessian_approximation": "exact",
@@ -455,13 +495,17 @@ class GaitNLP:
         if warm is not None:
             opti.set_initial(opti.x, warm["x"])
             opti.set_initial(opti.lam_g, warm["lam_g"])
+        if self._limit.shape != (opti.nx, opti.ng, opti.np):  # constraints added since the build
+            self._build(self._max_iter)
         t = time.perf_counter()
+        self._limit.count = 0
         try:
             sol = opti.solve()
             ok, message = True, "solved"
         except RuntimeError as exc:
             sol, ok = opti.debug, False
-            message = f"IPOPT failed: {opti.stats().get('return_status', str(exc).splitlines()[-1])}"
+            status = opti.stats().get("return_status", str(exc).splitlines()[-1])
+            message = f"IPOPT failed: {'Maximum_Iterations_Exceeded' if status == 'User_Requested_Stop' else status}"
         elapsed = time.perf_counter() - t
         stats = opti.stats()
         iterations = int(stats.get("iter_count", -1))

@@ -39,9 +39,13 @@ from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitN
 from sebic.optim.collocation_continuation import solve_from_stride
 from sebic.optim.contact_schedule import Segment, contact_schedule
 
-#: IPOPT iterations of a round's minimisation or step: one that converges takes 10-40 from a
-#: neighbouring gait, and where the schedule must change one that fails would take its whole budget.
+#: IPOPT iterations of the solves that move a gait onto a schedule (the start's continuation, the
+#: nearest periodic gait on a new schedule): from a simulated stride they take 10-150.
 ROUND_ITER = 150
+#: IPOPT iterations of a full minimisation and of a proximal step: ones that converge take 10-40, and
+#: one that fails costs its whole budget at 0.1-0.16 s an iteration (failing iterates are hard).
+FULL_ITER = 50
+STEP_ITER = 100
 #: A proximal step shorter than this (scaled units) ends the iteration: its start is stationary.
 STATIONARY_STEP = 1e-6
 #: Proximal-point weight (per squared scaled unit) of a step where a full minimisation fails. From
@@ -102,10 +106,15 @@ def solve_scheduled(
         raise ValueError(f"solve_scheduled.weight must be > 0, got {weight!r}")
     t0 = time.perf_counter()
     v_ref = options.v_ref
-    options = dataclasses.replace(options, max_iter=ROUND_ITER)  # one limit throughout: no solver rebuilds
+    options = dataclasses.replace(options, max_iter=ROUND_ITER)
     schedule = contact_schedule(stride)
     nlp = GaitNLP(leg, options, schedule=schedule)
-    res = solve_from_stride(nlp, stride, theta, final_iter=ROUND_ITER)
+    res = solve_from_stride(nlp, stride, theta, final_iter=FULL_ITER)
+
+    def solve(nlp: GaitNLP, limit: int, **kwargs: object) -> CollocationResult:
+        nlp.set_max_iter(limit)
+        return nlp.solve(v_ref=v_ref, **kwargs)
+
     full = res.ok
     stiff: set[tuple] = set()  # schedules whose full minimisation failed: only proximal steps there
     if not res.ok:
@@ -119,7 +128,7 @@ def solve_scheduled(
         history.append({"schedule": _kinds(schedule), "effort": res.objective, "full": full})
         if progress:
             state = "minimum" if full else "step"
-            print(f"  [schedule {k}] {_kinds(schedule)}: E_t {res.objective:.4f} ({state})", flush=True)
+            print(f"  [schedule {k}] {_kinds(schedule)}: E_t {res.objective:.7f} ({state})", flush=True)
         sim = leg.stride(res.impact_state, res.theta, trajectory=True, check_bounds=False)
         if not sim.ok:
             msg = f"the collocated gait's stride did not end ok ({sim.status.label})"
@@ -135,19 +144,19 @@ def solve_scheduled(
             schedule, w, streak = read, weight, 0
             nlp = GaitNLP(leg, options, schedule=schedule)
             nlp.guess_from_stride(sim, res.theta)
-            moved = nlp.solve(v_ref=v_ref, proximal=_point(res))
+            moved = solve(nlp, ROUND_ITER, proximal=_point(res))
             if not moved.ok:
                 msg = f"no periodic gait on the schedule {_kinds(schedule)}: {moved.message}"
                 return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
             res = moved
-        trial = None if _key(schedule) in stiff else nlp.solve(v_ref=v_ref, warm=res.warm)
+        trial = None if _key(schedule) in stiff else solve(nlp, FULL_ITER, warm=res.warm)
         full = trial is not None and trial.ok
         if not full:
             stiff.add(_key(schedule))
-            trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=w)
+            trial = solve(nlp, STEP_ITER, warm=res.warm, proximal=_point(res), proximal_weight=w)
             if not trial.ok:  # a shorter step, once
                 w, streak = w / WEIGHT_SHRINK, 0
-                trial = nlp.solve(v_ref=v_ref, warm=res.warm, proximal=_point(res), proximal_weight=w)
+                trial = solve(nlp, STEP_ITER, warm=res.warm, proximal=_point(res), proximal_weight=w)
             if not trial.ok:
                 msg = f"no step on the schedule {_kinds(schedule)}: {trial.message}"
                 return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
@@ -164,7 +173,9 @@ def solve_scheduled(
 __all__ = [
     "MIN_WEIGHT",
     "PROXIMAL_WEIGHT",
+    "FULL_ITER",
     "ROUND_ITER",
+    "STEP_ITER",
     "STATIONARY_STEP",
     "WEIGHT_SHRINK",
     "ScheduledResult",
