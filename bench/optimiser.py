@@ -180,6 +180,14 @@ def main() -> None:
             cold, warm, t_cold, t_warm = _method(name, leg, spec, method, guess)
             _line(f"{method} cold", cold, t_cold, jac, 10)
             _line(f"{method} warm 1.5->{WARM[name]}", warm, t_warm, jac, 1)
+            if method == "scheduled" and isinstance(cold, Gait) and cold.ok:
+                c, pol = cold.collocation, cold.polish
+                print(
+                    f"    collocated E_t {c['objective']:.4f} in {c['rounds']} schedule rounds "
+                    f"({c['solve_time']:.1f} s); "
+                    f"the SQP polish moved s by {pol['moved_state']:.1e} and E_t by {100 * pol['moved_effort']:+.3f} % "
+                    f"({pol['solve_time']:.1f} s)"
+                )
             gaits[method] = cold
         sim = gaits["simulator"]
         _agreement("collocation (smoothed, its own start)", gaits["collocation"], sim)
