@@ -243,7 +243,7 @@ def refine_on_face(
         return Z, lam, g - G.T @ lam
 
     Z, lam, gL = reduced(J)
-    scale = np.linalg.norm(J[ROW["effort"]][free])
+    scale = max(float(np.linalg.norm(J[ROW["effort"]][free])), 1e-12)  # E_t's gradient, the yardstick
     eig, steps, stalled = none, 0, ""
     for steps in range(REFINE_STEPS + 1):  # noqa: B007
         rg = Z.T @ gL

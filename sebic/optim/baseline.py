@@ -40,7 +40,7 @@ from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
 from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, CollocationResult, GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
-from sebic.optim.constrained import optimise_constrained, violations
+from sebic.optim.constrained import ConstrainedResult, optimise_constrained, violations
 from sebic.optim.design_variables import DAMPERS
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import multipliers_of
@@ -414,16 +414,14 @@ def default_start(leg: Leg) -> tuple[np.ndarray, np.ndarray]:
     return DEFAULT_GUESS
 
 
-def _polish_optimum(
-    leg: Leg, col: CollocationResult, theta: np.ndarray, options: BaselineOptions
-) -> tuple[FixedPointResult | None, Leg, dict]:
-    """The scheduled collocation's gait polished onto the simulator's own optimum: the constrained
-    SQP (:func:`~sebic.optim.constrained.optimise_constrained`, with ``options``' limits) started at
-    it. The record says how far the polish moved the impact state (``moved_state``, max abs) and
-    ``E_t`` (``moved_effort``, relative)."""
+def _sqp(
+    leg: Leg, s: np.ndarray, theta: np.ndarray, options: BaselineOptions, what: str
+) -> tuple[ConstrainedResult, dict]:
+    """The constrained SQP of :mod:`sebic.optim.constrained` from ``(s, theta)`` under ``options``'
+    limits, and its record (``what``: the method's description)."""
     con = optimise_constrained(
         leg,
-        col.impact_state,
+        s,
         theta,
         v_ref=options.v_ref,
         constraints=options.constraints,
@@ -431,15 +429,28 @@ def _polish_optimum(
         max_iter=options.max_iter,
         free_passive=options.free_passive,
         min_damping=options.min_damping,
+        recovery=options.recovery,
     )
     rec = {
-        "method": "SQP on the simulator's fixed-point family from the collocated gait",
+        "method": what,
         "ok": con.ok,
         "message": con.message + (f" (violated: {'; '.join(con.violations)})" if con.violations else ""),
         "iterations": con.iterations,
         "solve_time": con.solve_time,
         "effort_history": list(con.history),
     }
+    return con, rec
+
+
+def _polish_optimum(
+    leg: Leg, col: CollocationResult, theta: np.ndarray, options: BaselineOptions
+) -> tuple[FixedPointResult | None, Leg, dict]:
+    """The scheduled collocation's gait polished onto the simulator's own optimum: the constrained
+    SQP started at it. The record says how far the polish moved the impact state (``moved_state``,
+    max abs) and ``E_t`` (``moved_effort``, relative)."""
+    con, rec = _sqp(
+        leg, col.impact_state, theta, options, "SQP on the simulator's fixed-point family from the collocated gait"
+    )
     if con.gait is None:
         return None, leg, rec
     rec["moved_state"] = float(np.max(np.abs(con.gait.impact_state - col.impact_state)))
@@ -506,26 +517,7 @@ def optimise_gait(
         if broken:
             pol_rec.update(ok=False, message=f"the polished gait violates {'; '.join(broken)}")
     elif options.constrained:
-        con = optimise_constrained(
-            leg,
-            s0,
-            th0,
-            v_ref=options.v_ref,
-            constraints=options.constraints,
-            max_peak_bw=options.max_peak_bw,
-            max_iter=options.max_iter,
-            free_passive=options.free_passive,
-            min_damping=options.min_damping,
-            recovery=options.recovery,
-        )
-        pol_rec = {
-            "method": "SQP on the fixed-point family under the gait constraints",
-            "ok": con.ok,
-            "message": con.message + (f" (violated: {'; '.join(con.violations)})" if con.violations else ""),
-            "iterations": con.iterations,
-            "solve_time": con.solve_time,
-            "effort_history": list(con.history),
-        }
+        con, pol_rec = _sqp(leg, s0, th0, options, "SQP on the fixed-point family under the gait constraints")
         if con.gait is None:
             return failed(f"no gait of the simulator: {pol_rec['message']}", polish=pol_rec)
         fp, leg = con.gait, con.leg
