@@ -74,6 +74,11 @@ from sebic.optim.stride_functions import ROW, ROWS, StrideFunctions
 #: limits (1): the polish into an exact fixed point moves them a little.
 STANCE_MARGIN = 1e-4
 FRICTION_MARGIN = 1e-4
+#: SLSQP's stopping tolerance on the change of ``E_t`` (N s/m) within one trust box. The gradients are
+#: forward differences (:data:`~sebic.optim.stride_functions.FD_STEP`), so changes much below this
+#: are noise: at 1e-10 every box solve of the realisable 16 BW branch's warm step from 1.6 to 1.7 m/s
+#: ran to its 50 iterations (124-351 strides each).
+SLSQP_FTOL = 1e-8
 #: Weight of the distance to the start in the restoration's objective (scaled units).
 RESTORE_PULL = 1e-4
 
@@ -268,7 +273,7 @@ def optimise_constrained(
             return 2.0 * (x - x0)
 
         bounds = list(zip(lo, hi, strict=True))
-        opts = {"maxiter": 50, "ftol": 1e-10}
+        opts = {"maxiter": 50, "ftol": SLSQP_FTOL}
         active = cons[:1] if objective == "violation" else cons
         res = minimize(fun, x0, jac=jac, method="SLSQP", bounds=bounds, constraints=active, options=opts)
         return np.clip(res.x, lo, hi)

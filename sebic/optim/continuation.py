@@ -10,6 +10,12 @@ reported failed, with the reason. When ``start_value`` is itself requested it is
 both sides walk from that solution (a guess that is not quite optimal, such as a gait shipped by an
 older optimiser, would otherwise start the side below from another point than the side above).
 The speed family and the gait frontier are both such walks.
+Under gait limits (the constrained SQP, ``BaselineOptions.constrained``) each value after the
+second is started from the secant through the last two solved gaits (:func:`predict`): the SQP's
+warm solve carries its start's active set, and the secant's start lies on the new value's face to
+second order in the step. Without limits the walk starts from the last gait: the projected gradient
+stops within its iteration budget, and a secant through gaits it left unconverged sent the paper
+family's walk down in speed to a branch 1-4 % higher in ``E_t`` (0.5-1.0 m/s).
 The two sides are independent walks: with ``n_jobs=2`` they run at once (:mod:`sebic.parallel`),
 with the same result as one after the other.
 """
@@ -18,6 +24,8 @@ from __future__ import annotations
 
 import dataclasses
 from collections.abc import Callable, Sequence
+
+import numpy as np
 
 from sebic.model import validation as check
 from sebic.optim.baseline import BaselineOptions, Gait, optimise_gait
@@ -79,18 +87,20 @@ def _walk(
 ) -> dict[float, Gait]:
     """One side of :func:`continue_gaits`: ``ahead`` nearest first."""
 
-    def solve(value: float, guess: Gait) -> Gait:
+    def solve(value: float) -> Gait:
         opts = dataclasses.replace(options, **{field: value})
-        return optimise_gait(guess.leg, opts, guess=(guess.impact_state, guess.theta))  # co-design: its design
+        s, theta = predict(value, (v_last, last), previous if options.constrained else None)
+        return optimise_gait(last.leg, opts, guess=(s, theta))  # co-design: the last gait's design
 
     out: dict[float, Gait] = {}
     last, v_last, stopped = start, start_value, ""
+    previous: tuple[float, Gait] | None = None
     for v in ahead:
         target = v
         while not stopped:
-            g = solve(target, last)
+            g = solve(target)
             if g.ok:
-                last, v_last = g, target
+                previous, last, v_last = (v_last, last), g, target
                 if target == v:
                     break
                 target = v
@@ -102,3 +112,16 @@ def _walk(
         if report is not None:
             report(v, out[v])
     return out
+
+
+def predict(value: float, last: tuple[float, Gait], previous: tuple[float, Gait] | None) -> tuple[np.ndarray, np.ndarray]:
+    """The guess ``(s, theta)`` at ``value``: the secant through the last two solved gaits of the walk
+    (``(value, gait)`` pairs), extrapolated to ``value`` and ``theta`` clipped to its bounds; the last
+    gait itself while there is only one."""
+    v1, g1 = last
+    if previous is None or previous[0] == v1:
+        return g1.impact_state, g1.theta
+    v0, g0 = previous
+    k = (value - v1) / (v1 - v0)
+    theta = g1.theta + k * (g1.theta - g0.theta)
+    return g1.impact_state + k * (g1.impact_state - g0.impact_state), g1.leg.actuation.bounds.clip(theta)

@@ -151,3 +151,40 @@ def test_a_capped_branch_starts_from_the_frontiers_row_at_its_cap(monkeypatch: p
     ):
         with pytest.raises(ValueError, match=match):
             speed_family(gait, [1.5], peak_caps=[12.0], frontier=bad)
+
+
+def test_constrained_walks_start_each_speed_from_the_secant(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Under gait limits the third speed on starts from the line through the last two gaits (theta clipped
+    to its bounds); without limits every speed starts from the last gait."""
+    gait = load_baseline()
+    bounds = gait.leg.actuation.bounds
+    theta0 = bounds.clip(gait.theta)
+
+    def fake_gait(options: object) -> object:  # a gait linear in v_ref; A_x grows past its bound
+        v = options.v_ref
+        s = gait.impact_state + (v - 1.5) * np.arange(1.0, 7.0)
+        theta = theta0.copy()
+        theta[0] = bounds.high[0] - 0.5 * (1.7 - v) * (bounds.high[0] - bounds.low[0])
+        return dataclasses.replace(gait, options=options, impact_state=s, theta=bounds.clip(theta))
+
+    for constrained in (True, False):
+        guesses: dict[float, tuple[np.ndarray, np.ndarray]] = {}
+
+        def fake(leg: object, options: object, guess: tuple[np.ndarray, np.ndarray]) -> object:
+            guesses[options.v_ref] = guess
+            return fake_gait(options)
+
+        monkeypatch.setattr(continuation, "optimise_gait", fake)
+        opts = dataclasses.replace(gait.options, max_peak_bw=100.0 if constrained else None)
+        start = fake_gait(dataclasses.replace(opts, v_ref=1.5))
+        continuation.continue_gaits(start, "v_ref", [1.6, 1.7, 1.8], start_value=1.5, options=opts, min_step=0.01)
+        s17, th17 = guesses[1.7]
+        s18, th18 = guesses[1.8]
+        if constrained:
+            np.testing.assert_allclose(s17, fake_gait(dataclasses.replace(opts, v_ref=1.7)).impact_state, atol=1e-12)
+            np.testing.assert_allclose(s18, fake_gait(dataclasses.replace(opts, v_ref=1.8)).impact_state, atol=1e-12)
+            assert th18[0] == bounds.high[0]  # the line leaves the bound: clipped back onto it
+        else:
+            np.testing.assert_array_equal(s17, fake_gait(dataclasses.replace(opts, v_ref=1.6)).impact_state)
+            np.testing.assert_array_equal(s18, fake_gait(dataclasses.replace(opts, v_ref=1.7)).impact_state)
+        np.testing.assert_array_equal(guesses[1.6][0], start.impact_state)  # one gait only: itself
