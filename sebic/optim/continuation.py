@@ -114,7 +114,9 @@ def _walk(
     return out
 
 
-def predict(value: float, last: tuple[float, Gait], previous: tuple[float, Gait] | None) -> tuple[np.ndarray, np.ndarray]:
+def predict(
+    value: float, last: tuple[float, Gait], previous: tuple[float, Gait] | None
+) -> tuple[np.ndarray, np.ndarray]:
     """The guess ``(s, theta)`` at ``value``: the secant through the last two solved gaits of the walk
     (``(value, gait)`` pairs), extrapolated to ``value`` and ``theta`` clipped to its bounds; the last
     gait itself while there is only one."""

@@ -170,8 +170,8 @@ def test_constrained_walks_start_each_speed_from_the_secant(monkeypatch: pytest.
     for constrained in (True, False):
         guesses: dict[float, tuple[np.ndarray, np.ndarray]] = {}
 
-        def fake(leg: object, options: object, guess: tuple[np.ndarray, np.ndarray]) -> object:
-            guesses[options.v_ref] = guess
+        def fake(leg: object, options: object, guess: tuple[np.ndarray, np.ndarray], seen: dict = guesses) -> object:
+            seen[options.v_ref] = guess
             return fake_gait(options)
 
         monkeypatch.setattr(continuation, "optimise_gait", fake)
