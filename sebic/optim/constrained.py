@@ -25,7 +25,11 @@ floor tells the SQP which way removes it; a sliding foot's demand is ``mu_slide`
 checks the demand itself. A start that violates the constraints is first moved onto them: an SQP
 on the squared violation of the inequalities (plus a small pull towards the start) under the
 fixed-point and speed equalities alone, whose linearisation cannot be inconsistent as the
-inequalities' can be far from them, then the nearest point meeting every constraint from there.
+inequalities' can be far from them, then the nearest point meeting every constraint from there, in
+a trust box that doubles twice while it fails. It stops early when a larger box's least violation is
+no smaller than the last box's. (The realisable uncapped walk's failing step from 1.55 to 1.6 m/s,
+where no gait keeps the friction limit, ran all three boxes and failed in each; the second box's
+least violation was already above the first's.)
 
 Warm starts. Before any of that, the start's active set (its rows at their limits, its actions at
 their bounds) is carried to ``v_ref`` by continuation (:func:`sebic.optim.active_set.solve_active_set`).
@@ -294,17 +298,23 @@ def optimise_constrained(
         # move the start onto the constraints: the nearest feasible point, then polish
         fp = gait[0]
         x0 = np.concatenate([fp.impact_state if fp.ok else s, fp.theta if fp.ok else th, p0]) / scale
+        least, restored = math.inf, None
         for box in (trust, 2 * trust, 4 * trust):
             # least violation first, then the nearest point meeting every constraint from there
             near = solve(x0, "violation", box)
             cand = polish(solve(near, "distance", box))
             if meets(cand):
-                gait = cand
+                restored = cand
                 break
-        else:
+            violation = float(np.sum(np.minimum(cons[1]["fun"](near), 0.0) ** 2))
+            if violation >= least:  # a larger box found no less violated point: a larger still will not
+                break
+            least = violation
+        if restored is None:
             last = cand if cand[0].ok else (gait if fp.ok else None)
             why = "no gait meeting the constraints near the start"
             return done(False, why, last, [], 0)
+        gait = restored
     fp = gait[0]
     history = [fp.stride.effort]
     message, it, box = f"stopped after {max_iter} iterations", 0, trust

@@ -2,11 +2,13 @@
 
 from __future__ import annotations
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
 from sebic import profiles
-from sebic.optim import BaselineOptions
+from sebic.optim import BaselineOptions, constrained
 from sebic.optim.baseline import default_start
 from sebic.optim.constrained import optimise_constrained, violations
 from sebic.optim.fixed_point import polish_fixed_point
@@ -43,6 +45,27 @@ def test_an_infeasible_set_is_a_reported_failure(realisable: profiles.Profile) -
     assert not res.ok and "no gait meeting the constraints" in res.message
     assert res.violations and any("stance fraction" in v for v in res.violations)
     assert violations(leg, s0, th0, tight)  # the start violates it too
+
+
+def test_the_restoration_stops_when_a_larger_box_finds_no_less_violated_point(
+    realisable: profiles.Profile, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """SLSQP replaced by one that never moves: every box's least violation is the start's, so the
+    second box ends the restoration, as a reported failure; a decreasing violation would go on to the third."""
+    leg, spec = realisable.leg, realisable.gait
+    s0, th0 = spec.start()
+    tight = GaitConstraints(stance_fraction=(0.9, 1.0), max_friction=0.8)
+    boxes: list[float] = []
+
+    def still(fun, x0, jac, method, bounds, constraints, options):  # noqa: ANN001, ANN202
+        if len(constraints) == 1:  # the least-violation solve: equalities only
+            boxes.append(max(hi - lo for lo, hi in bounds if np.isfinite(hi - lo)) / 2)
+        return SimpleNamespace(x=np.asarray(x0, dtype=float))
+
+    monkeypatch.setattr(constrained, "minimize", still)
+    res = optimise_constrained(leg, s0, th0, v_ref=1.5, constraints=tight, max_iter=1)
+    assert not res.ok and "no gait meeting the constraints" in res.message
+    assert len(boxes) == 2 and boxes[1] == pytest.approx(2 * boxes[0])
 
 
 def test_options_refuse_constraints_where_they_cannot_apply() -> None:
