@@ -11,11 +11,12 @@ both sides walk from that solution (a guess that is not quite optimal, such as a
 older optimiser, would otherwise start the side below from another point than the side above).
 The speed family and the gait frontier are both such walks.
 Under gait limits (the constrained SQP, ``BaselineOptions.constrained``) each value after the
-second is started from the secant through the last two solved gaits (:func:`predict`): the SQP's
-warm solve carries its start's active set, and the secant's start lies on the new value's face to
-second order in the step. Without limits the walk starts from the last gait: the projected gradient
-stops within its iteration budget, and a secant through gaits it left unconverged sent the paper
-family's walk down in speed to a branch 1-4 % higher in ``E_t`` (0.5-1.0 m/s).
+first is started from the secant through the last two solved gaits, the start included
+(:func:`predict`): the SQP's warm solve carries its start's active set, and the secant's start is
+off the new value's gait by the square of the step, the last gait by the step. Without limits the
+walk starts from the last gait: the projected gradient stops within its iteration budget, and a
+secant through gaits it left unconverged sent the paper family's walk down in speed to a branch
+1-4 % higher in ``E_t`` (0.5-1.0 m/s).
 The two sides are independent walks: with ``n_jobs=2`` they run at once (:mod:`sebic.parallel`),
 with the same result as one after the other.
 """

@@ -154,8 +154,8 @@ def test_a_capped_branch_starts_from_the_frontiers_row_at_its_cap(monkeypatch: p
 
 
 def test_constrained_walks_start_each_speed_from_the_secant(monkeypatch: pytest.MonkeyPatch) -> None:
-    """Under gait limits the third speed on starts from the line through the last two gaits (theta clipped
-    to its bounds); without limits every speed starts from the last gait."""
+    """Under gait limits every speed after the first starts from the line through the last two gaits, the
+    start included (theta clipped to its bounds); without limits every speed starts from the last gait."""
     gait = load_baseline()
     bounds = gait.leg.actuation.bounds
     theta0 = bounds.clip(gait.theta)
