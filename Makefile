@@ -44,11 +44,12 @@ derive: $(STAMP) ## Regenerate sebic/model/generated from the symbolic model
 report: $(STAMP) ## Build the report into report/ from the shipped artefacts (no study is run; see robustness, basins)
 	$(VENV)/bin/sebic report --out report
 
-baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles; the realisable one also capped at 23.5 BW), speed families, frontiers (fixed, co-designed, bounded co-designed), co-designed gaits and passive sweep
+baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles; the realisable one also capped at 23.5 BW and on a ground of static friction 0.8), speed families, frontiers (fixed, co-designed, bounded co-designed), co-designed gaits and passive sweep
 	$(VENV)/bin/sebic optimise --out sebic/data/baseline.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --out sebic/data/baseline_realisable.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --start survey --out sebic/data/gait_realisable_survey.json --no-figures
 	$(VENV)/bin/sebic optimise --profile realisable --max-peak-bw 23.5 --out sebic/data/gait_realisable_capped.json --no-figures
+	$(VENV)/bin/sebic optimise --profile examples/realisable_mu08.toml --out sebic/data/gait_realisable_mu08.json --no-figures
 	$(VENV)/bin/sebic family --profile paper --speeds 0.5:2.5:0.1 --out sebic/data/speed_family_paper.json --quiet
 	$(VENV)/bin/sebic family --profile realisable --speeds 0.5:2.5:0.1 --peak-caps 16,12 --out sebic/data/speed_family_realisable.json --quiet
 	$(VENV)/bin/sebic frontier --profile realisable --caps 7:24:0.5 --out sebic/data/frontier_realisable.json --quiet
@@ -156,7 +157,7 @@ seeds-push: $(STAMP) ## Train on each seed of each profile's default study (make
 		cp runs/seeds-$$profile-push/seeds.json sebic/data/seeds_$${profile}_push.json || exit 1; \
 	done
 
-seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, and 5 realisable seeds with slips simulated instead of ending the episode; ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips}.json
+seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, 5 realisable seeds with slips simulated instead of ending the episode and 5 on a ground of static friction 0.8 (examples/realisable_mu08.toml); ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips,mu08}.json
 	$(VENV)/bin/sebic train --profile realisable --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
 	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-4 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
@@ -180,6 +181,9 @@ seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper se
 	$(VENV)/bin/sebic train --profile realisable --warm-start sebic/data/gait_realisable_survey.json --config examples/train_slips_simulated.toml \
 		--seeds 0-4 --survival full --out runs/seeds-realisable-slips --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-slips/seeds.json sebic/data/seeds_realisable_slips.json
+	$(VENV)/bin/sebic train --profile examples/realisable_mu08.toml --config examples/train_slips_simulated.toml \
+		--seeds 0-4 --survival full --out runs/seeds-realisable-mu08 --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-realisable-mu08/seeds.json sebic/data/seeds_realisable_mu08.json
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

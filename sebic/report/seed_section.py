@@ -106,6 +106,10 @@ VARIANT_NOTES: dict[str, str] = {
     "slips simulated": "the default training with episodes that do not end on a slip (`--config "
     "examples/train_slips_simulated.toml`: friction limit 1.0, above mu_stick = 0.9): a slip under load is "
     "simulated, the foot slides on mu_slide = 0.8, and it is reported, not punished",
+    "static friction 0.8": "the slips-simulated training on a ground of static friction 0.8 (profile "
+    "`realisable-mu08`, `examples/realisable_mu08.toml`: mu_stick = mu_slide = 0.8, the paper's claimed mu_s), "
+    "warm-started from its baseline (`gait_realisable_mu08.json`, the realisable baseline moved by under 1e-4) "
+    "instead of the survey gait: the ground cannot supply more than 0.8, so the friction limit holds by physics",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",

@@ -59,7 +59,12 @@ SEED_VARIANTS = {
     "encoded state": "seeds_{profile}_encoded.json",
     "push stage": "seeds_{profile}_push.json",
     "slips simulated": "seeds_{profile}_slips.json",
+    "static friction 0.8": "seeds_{profile}_mu08.json",
 }
+#: Seed studies trained on another profile than the one they sit beside: label -> that profile's name
+#: (a profile file, not shipped: ``examples/realisable_mu08.toml``, the realisable leg on a ground of
+#: static friction 0.8).
+VARIANT_PROFILES = {"static friction 0.8": "{profile}-mu08"}
 
 
 def data_file(name: str) -> Path | None:
@@ -143,8 +148,16 @@ def _read_for(name: str, profile: str) -> dict[str, Any] | None:
 
 
 def load_seed_variants(profile: str) -> dict[str, dict[str, Any]]:
-    """The shipped seed studies of ``profile``'s other configurations (:data:`SEED_VARIANTS`), by label."""
-    studies = {label: _read_for(pattern.format(profile=profile), profile) for label, pattern in SEED_VARIANTS.items()}
+    """The shipped seed studies of ``profile``'s other configurations (:data:`SEED_VARIANTS`), by label;
+    each must record ``profile``, or for a variant of :data:`VARIANT_PROFILES` that profile
+    (``ValueError`` otherwise)."""
+    studies = {}
+    for label, pattern in SEED_VARIANTS.items():
+        name, own = pattern.format(profile=profile), VARIANT_PROFILES.get(label, "{profile}").format(profile=profile)
+        data = _read_for(name, profile) if own == profile else _read(name)
+        if data is not None and data.get("profile") != own:
+            raise ValueError(f"sebic/data/{name} belongs to profile {data.get('profile')!r}, not to {own!r}")
+        studies[label] = data
     return {label: data for label, data in studies.items() if data is not None}
 
 

@@ -107,6 +107,22 @@ def test_the_shipped_seed_variants_load_by_label_and_refuse_another_profile(monk
         shipped.load_seed_variants("realisable")
 
 
+def test_a_seed_variant_of_another_profile_must_record_that_profile(monkeypatch):
+    """The static-friction study sits beside the realisable ones but is trained on its own profile
+    (examples/realisable_mu08.toml): one recorded as the realisable profile's is refused."""
+    from sebic.report import shipped
+
+    def read(recorded: str) -> object:
+        return lambda name: {"profile": recorded, "summaries": []} if name.endswith("_mu08.json") else None
+
+    monkeypatch.setattr(shipped, "_read", read("realisable-mu08"))
+    assert list(shipped.load_seed_variants("realisable")) == ["static friction 0.8"]
+    monkeypatch.setattr(shipped, "_read", read("realisable"))
+    refused = "seeds_realisable_mu08.json belongs to profile 'realisable', not to 'realisable-mu08'"
+    with pytest.raises(ValueError, match=refused):
+        shipped.load_seed_variants("realisable")
+
+
 def test_seed_0_of_the_partial_rule_study_is_the_shipped_paper_policy():
     """policy.pt was trained under the partial failed-stride R_s: that study's seed 0 ends on it."""
     from sebic.report import shipped

@@ -1,0 +1,77 @@
+"""The realisable leg on a ground of static friction 0.8 (``examples/realisable_mu08.toml``): the
+paper's claim that mu_s >= 0.8 suffices, as a profile whose friction limit holds by physics."""
+
+from __future__ import annotations
+
+from importlib.resources import files
+from pathlib import Path
+
+import numpy as np
+import pytest
+from typer.testing import CliRunner
+
+from sebic import profiles
+from sebic.cli import app
+from sebic.model import STATE_SCALE
+from sebic.optim import Gait
+
+PROFILE = Path(__file__).resolve().parents[1] / "examples" / "realisable_mu08.toml"
+
+
+@pytest.fixture(scope="module")
+def mu08() -> profiles.Profile:
+    return profiles.load(PROFILE)
+
+
+def test_the_profile_is_the_realisable_one_but_for_static_friction(mu08):
+    real = profiles.load("realisable")
+    assert mu08.name == "realisable-mu08"
+    assert mu08.leg.ground.mu_stick == 0.8 == mu08.leg.ground.mu_slide
+    assert real.leg.ground.mu_stick == 0.9
+    assert mu08.leg.with_(ground=real.leg.ground) == real.leg
+    assert mu08.gait == real.gait
+
+
+def test_its_gait_is_what_its_command_finds_and_the_realisable_baseline_moved_little(mu08, tmp_path):
+    """``sebic optimise --profile examples/realisable_mu08.toml`` from the profile's start gives the
+    shipped ``gait_realisable_mu08.json``; the realisable baseline, which never asks its loaded
+    stance for more than the sliding friction, is within 1e-4 of it (impact state) and 2e-4 N s/m
+    (E_t)."""
+    out = tmp_path / "mu08.json"
+    args = ["optimise", "--profile", str(PROFILE), "--out", str(out), "--no-figures", "--quiet"]
+    result = CliRunner().invoke(app, args)
+    assert result.exit_code == 0, result.output
+    again, shipped = Gait.load(out), mu08.baseline_gait()
+    assert again.profile == shipped.profile == "realisable-mu08"
+    assert again.metrics["effort"] == pytest.approx(shipped.metrics["effort"], rel=1e-9)
+    np.testing.assert_allclose(again.impact_state, shipped.impact_state, rtol=0, atol=1e-9)
+    assert mu08.gait.constraints().violations(shipped.leg, shipped.impact_state, shipped.theta) == ()
+    base = Gait.load(files("sebic.data").joinpath("baseline_realisable.json"))
+    assert np.max(np.abs(shipped.impact_state - base.impact_state)) < 1e-4
+    assert abs(shipped.metrics["effort"] - base.metrics["effort"]) < 2e-4
+
+
+def test_the_ground_never_demands_more_than_its_static_friction(mu08):
+    """From 40 touchdowns perturbed by up to half the state scale, under the baseline's LQR: on the
+    realisable ground (mu_stick 0.9) more than a third of the strides slip out of sticking under
+    load at a demand of 0.9; on this ground no stride's ground demand exceeds 0.8 (to rounding)."""
+    real = profiles.load("realisable")
+    gait = real.baseline_gait()
+    K = gait.controller()
+    rng = np.random.default_rng(0)
+    starts = gait.impact_state + 0.5 * STATE_SCALE * rng.uniform(-1, 1, (40, 6))
+    demand = {}
+    for name, prof in (("mu08", mu08), ("realisable", real)):
+        actions = np.array([prof.leg.actuation.bounds.clip(K.action(s)) for s in starts])
+        runs = prof.leg.strides(starts, actions)
+        assert all(r.ok for r in runs)
+        demand[name] = np.array([r.ground_friction for r in runs])
+    assert np.max(demand["mu08"]) <= 0.8 + 1e-6
+    assert np.sum(demand["realisable"] > 0.8 + 1e-6) > 40 / 3
+    assert np.max(demand["realisable"]) == pytest.approx(0.9, abs=1e-6)
+
+
+def test_its_artefacts_are_not_the_realisable_profiles(mu08):
+    real = profiles.load("realisable")
+    with pytest.raises(ValueError, match="belongs to profile 'realisable-mu08', not to 'realisable'"):
+        real.check(mu08.baseline_gait().profile, "gait_realisable_mu08.json")
