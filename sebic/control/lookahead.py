@@ -136,17 +136,19 @@ class StrideLookahead:
         self, s: np.ndarray, disturbance: HipDisturbance | None = None, t0: float = 0.0, search: bool = False
     ) -> np.ndarray:
         self.decisions += 1
-        lqr = self.lqr.action(s)
-        if not search and float(scaled_distance(s[None], self.lqr.s_star[None])[0]) <= self.config.trigger:
-            return lqr
+        if not search and self.near(s):
+            return self.lqr.action(s)
         self.searched += 1
         cands = self.candidate_actions(s)
-        cost = self.cost_to_go(s, cands, disturbance=disturbance, t0=t0)
-        best = int(np.argmin(cost))
-        if not np.isfinite(cost[best]):
+        best = least(self.cost_to_go(s, cands, disturbance=disturbance, t0=t0))
+        if best is None:
             self.fallbacks += 1
-            return lqr
+            return self.lqr.action(s)
         return cands[best]
+
+    def near(self, s: np.ndarray) -> bool:
+        """Whether impact state ``s`` (6,) lies within ``trigger`` of the gait (the LQR acts there)."""
+        return float(scaled_distance(s[None], self.lqr.s_star[None])[0]) <= self.config.trigger
 
     def candidate_actions(self, s: np.ndarray) -> np.ndarray:
         """The candidates (:attr:`candidates`, 6) searched at impact state ``s`` (6,): the LQR's action
@@ -202,6 +204,12 @@ class PushAwareLookahead(StrideLookahead):
         return np.array(out).reshape(-1, 6)
 
 
+def least(cost: np.ndarray) -> int | None:
+    """The index of the least of the candidates' costs (k,), None if none is finite (all fall)."""
+    best = int(np.argmin(cost))
+    return best if np.isfinite(cost[best]) else None
+
+
 def _acting_after(disturbance: HipDisturbance, t: float) -> bool:
     """Whether ``disturbance`` pushes at any time from ``t`` (s) on."""
     return disturbance.constant != 0.0 or any(p.onset + p.width > t and p.amplitude != 0.0 for p in disturbance.pulses)
@@ -217,4 +225,11 @@ def oracle_controller(gait: Gait) -> PushAwareLookahead:
     return PushAwareLookahead(gait)
 
 
-__all__ = ["LookaheadConfig", "PushAwareLookahead", "StrideLookahead", "lookahead_controller", "oracle_controller"]
+__all__ = [
+    "LookaheadConfig",
+    "PushAwareLookahead",
+    "StrideLookahead",
+    "least",
+    "lookahead_controller",
+    "oracle_controller",
+]

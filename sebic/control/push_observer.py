@@ -26,6 +26,17 @@ assuming that every estimate persists loses the forward 100 % BW recovery, the l
 m/s; hedging every candidate between ``F`` and no push loses the forward 60 % BW one, a runaway; the
 fit test keeps both.)
 
+A push seen for the first time may end within the next stride (a 0.4 s pulse seen over the first
+stride ends 0.1 s into the second). ``hedge`` (:data:`HEDGES`) decides how the first detection
+weighs that: ``"none"`` assumes the push goes on, as every later detection does; ``"safe"`` takes
+the candidate of least cost without the push among those whose predicted strides survive it;
+``"max"`` the least of the two costs' larger, ``"mean"`` of their mean. A detection is the first when
+the row's last action is the one the lookahead would have chosen there (the last decision assumed
+no push), so the observer stays stateless: each row is decided by itself. The default is
+``"none"``: on the paper profile ``"safe"`` loses the forward 60 % BW recovery and both constant
+pushes to the skyhook's runaways, while on the realisable profile it recovers from the backward
+60 % BW pulse in 7 strides where ``"none"`` takes 10 (docs/api/control.md has the measurements).
+
 It sees only what a stride controller measures, so unlike the oracle and the planner it is a
 controller a robot could run (given its model). Runs hand it each row's last stride
 (:func:`sebic.analysis.robustness.runs.simulate_runs`, seeing :attr:`PushObserver.observes_strides`);
@@ -42,7 +53,7 @@ from typing import ClassVar
 import numpy as np
 
 from sebic.control.controllers import _states
-from sebic.control.lookahead import StrideLookahead
+from sebic.control.lookahead import StrideLookahead, least
 from sebic.model import STATE_SCALE, HipDisturbance, Leg
 from sebic.model import validation as check
 from sebic.optim import Gait
@@ -55,6 +66,8 @@ FD_STEP = 0.01
 #: A prediction error below this (STATE_SCALE units) is rounding (the run's clock enters the stride's
 #: arithmetic): no push.
 DEVIATION_TOL = 1e-9
+#: How a push seen for the first time is weighed (module docstring).
+HEDGES = ("none", "safe", "max", "mean")
 
 
 @dataclass(frozen=True)
@@ -111,11 +124,14 @@ class PushObserver(StrideLookahead):
     """The lookahead with a push estimate from each row's last stride (module docstring).
 
     ``threshold`` (>= 0, body weights) and ``fit`` (>= 0, the largest unexplained share) decide when a
-    push is seen. :attr:`estimates` holds this object's :class:`PushEstimate` in decision order.
+    push is seen, ``hedge`` (:data:`HEDGES`) how its first detection is weighed. :attr:`estimates`
+    holds this object's :class:`PushEstimate` in decision order, :attr:`hedged` counts the hedged
+    decisions.
     """
 
     threshold: float = 0.01
     fit: float = 0.1
+    hedge: str = "none"
     name: str = "observer"
     #: Runs hand this controller each row's last stride (:meth:`actions_observed`).
     observes_strides: ClassVar[bool] = True
@@ -124,7 +140,9 @@ class PushObserver(StrideLookahead):
         super().__post_init__()
         self.threshold = check.non_negative("PushObserver", "threshold", self.threshold)
         self.fit = check.non_negative("PushObserver", "fit", self.fit)
+        check.choice("PushObserver", "hedge", self.hedge, HEDGES)
         self.estimates: list[PushEstimate] = []
+        self.hedged = 0
 
     def actions_observed(self, states: np.ndarray, last_states: np.ndarray, last_actions: np.ndarray) -> np.ndarray:
         """Actions (n, 6) for impact states (n, 6) reached from ``last_states`` (n, 6) under
@@ -138,12 +156,39 @@ class PushObserver(StrideLookahead):
             seen = np.all(np.isfinite(p)) and np.all(np.isfinite(a))
             est = estimate_push(self.gait.leg, p, a, s) if seen else NO_ESTIMATE
             self.estimates.append(est)
-            out.append(
-                self._decide(s, HipDisturbance(constant=est.force), 0.0, search=True)
-                if self.sees(est)
-                else self._decide(s)
-            )
+            if not self.sees(est):
+                out.append(self._decide(s))
+            elif self.hedge != "none" and np.array_equal(self.unassuming(p), a):
+                out.append(self._hedged(s, HipDisturbance(constant=est.force)))
+            else:
+                out.append(self._decide(s, HipDisturbance(constant=est.force), 0.0, search=True))
         return np.array(out).reshape(-1, 6)
+
+    def unassuming(self, s: np.ndarray) -> np.ndarray:
+        """The action (6,) the lookahead chooses at impact state ``s`` (6,), no push assumed (not counted
+        as a decision)."""
+        if self.near(s):
+            return self.lqr.action(s)
+        cands = self.candidate_actions(s)
+        best = least(self.cost_to_go(s, cands))
+        return self.lqr.action(s) if best is None else cands[best]
+
+    def _hedged(self, s: np.ndarray, push: HipDisturbance) -> np.ndarray:
+        """A first detection's decision under ``hedge``: the candidates' costs with and without ``push``."""
+        self.decisions += 1
+        self.searched += 1
+        self.hedged += 1
+        cands = self.candidate_actions(s)
+        pushed, free = self.cost_to_go(s, cands, disturbance=push), self.cost_to_go(s, cands)
+        if self.hedge == "safe":
+            cost = np.where(np.isfinite(pushed), free, np.inf)
+        else:
+            cost = np.maximum(pushed, free) if self.hedge == "max" else 0.5 * (pushed + free)
+        best = least(cost)
+        if best is None:
+            self.fallbacks += 1
+            return self.lqr.action(s)
+        return cands[best]
 
     def sees(self, estimate: PushEstimate) -> bool:
         """Whether ``estimate`` is a lasting push: beyond ``threshold`` and explained within ``fit``."""
@@ -155,4 +200,4 @@ def observer_controller(gait: Gait) -> PushObserver:
     return PushObserver(gait)
 
 
-__all__ = ["NO_ESTIMATE", "PushEstimate", "PushObserver", "estimate_push", "observer_controller"]
+__all__ = ["HEDGES", "NO_ESTIMATE", "PushEstimate", "PushObserver", "estimate_push", "observer_controller"]

@@ -102,6 +102,36 @@ def test_runs_hand_it_its_last_stride_and_it_finds_a_constant_push(gait: Gait) -
         np.testing.assert_array_equal(told[0], run.thetas[k])
 
 
+def _hedged_choice(observer: PushObserver, s: np.ndarray, force: float) -> np.ndarray:
+    """The candidate of least hedged cost at ``s`` (6,) under a constant push ``force`` (N), computed here."""
+    cands = observer.candidate_actions(s)
+    pushed = observer.cost_to_go(s, cands, disturbance=HipDisturbance(constant=force))
+    free = observer.cost_to_go(s, cands)
+    cost = {"safe": np.where(np.isfinite(pushed), free, np.inf), "max": np.maximum(pushed, free)}
+    return cands[int(np.argmin(cost.get(observer.hedge, 0.5 * (pushed + free))))]
+
+
+@pytest.mark.parametrize("hedge", ["safe", "max", "mean"])
+def test_a_first_detection_is_hedged_and_a_later_one_assumes_the_push(gait: Gait, hedge: str) -> None:
+    """Under a constant 10 % BW backward push, from the gait: the first touchdown that sees the push (its
+    last action the LQR's, as the lookahead chose it) decides on the candidates' costs with and
+    without the push, as ``hedge`` says. The next detection is hedged again only if that choice was
+    the lookahead's own (with ``"safe"``, whose choice is the lookahead's while that survives the
+    push); otherwise it is the oracle's search under the estimate, as with no hedge."""
+    push = HipDisturbance(constant=-0.1 * gait.leg.body_weight)
+    observer, plain = PushObserver(gait, SMALL, hedge=hedge), PushObserver(gait, SMALL)
+    run = simulate_runs(gait.leg, observer, gait.impact_state[None], np.zeros(1), 3, RobustnessProtocol(), push)[0]
+    assert run.failed_at is None
+    S, A, forces = run.impact_states, run.thetas, [e.force for e in observer.estimates]
+    np.testing.assert_array_equal(A[0], observer.unassuming(S[0]))
+    np.testing.assert_array_equal(A[1], _hedged_choice(observer, S[1], forces[1]))
+    again = np.array_equal(A[1], observer.unassuming(S[1]))
+    expected = _hedged_choice(observer, S[2], forces[2]) if again else plain.actions_observed(S[2], S[1], A[1])[0]
+    np.testing.assert_array_equal(A[2], expected)
+    assert observer.hedged == 1 + again
+    assert again == (hedge == "safe")  # the larger or the mean cost moves off the push-blind choice
+
+
 def test_registry_pickling_and_bad_input(gait: Gait) -> None:
     observer = resolve("observer", gait=gait)
     assert isinstance(observer, PushObserver) and observer.observes_strides and observer.name == "observer"
@@ -110,6 +140,8 @@ def test_registry_pickling_and_bad_input(gait: Gait) -> None:
         PushObserver(gait, SMALL, threshold=-0.1)
     with pytest.raises(ValueError, match="PushObserver.fit must be non-negative"):
         PushObserver(gait, SMALL, fit=-1.0)
+    with pytest.raises(ValueError, match="PushObserver.hedge"):
+        PushObserver(gait, SMALL, hedge="always")
     with pytest.raises(ValueError, match="2 states but 1 last states"):
         observer.actions_observed(np.zeros((2, 6)), np.zeros((1, 6)), np.zeros((2, 6)))
 
