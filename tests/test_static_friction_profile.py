@@ -75,3 +75,18 @@ def test_its_artefacts_are_not_the_realisable_profiles(mu08):
     real = profiles.load("realisable")
     with pytest.raises(ValueError, match="belongs to profile 'realisable-mu08', not to 'realisable'"):
         real.check(mu08.baseline_gait().profile, "gait_realisable_mu08.json")
+
+
+def test_the_shipped_seed_study_trained_on_this_ground_within_its_friction():
+    """``seeds_realisable_mu08.json`` (make seeds-variants): five seeds on this profile with slips simulated,
+    warm-started from its baseline; every final policy's ground friction demand is at most 0.8, with
+    no episode limit to keep it there."""
+    from sebic.report import shipped
+
+    study = shipped.load_seed_variants("realisable")["static friction 0.8"]
+    assert study["profile"] == "realisable-mu08" and study["config"]["env"]["max_friction"] == 1.0
+    finals = [s["final"] for s in study["summaries"]]
+    assert [s["seed"] for s in study["summaries"]] == [0, 1, 2, 3, 4]
+    assert all(f["ground_friction_demand"] <= 0.8 + 1e-6 and f["termination"] is None for f in finals)
+    met = [all(f["targets"].values()) for f in finals]
+    assert met == [abs(f["velocity_error"]) <= 0.05 for f in finals]  # the speed is the only target missed

@@ -110,6 +110,9 @@ VARIANT_NOTES: dict[str, str] = {
     "`realisable-mu08`, `examples/realisable_mu08.toml`: mu_stick = mu_slide = 0.8, the paper's claimed mu_s), "
     "warm-started from its baseline (`gait_realisable_mu08.json`, the realisable baseline moved by under 1e-4) "
     "instead of the survey gait: the ground cannot supply more than 0.8, so the friction limit holds by physics",
+    "static friction 0.8, fast learner": "the static-friction training with the fast learner's settings (16 "
+    "sub-envs, 4 gradient steps per batched step, batches of 512; `--config "
+    "examples/train_fast_slips_simulated.toml`); its column reads against the static-friction one",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",
