@@ -90,3 +90,16 @@ def test_the_shipped_seed_study_trained_on_this_ground_within_its_friction():
     assert all(f["ground_friction_demand"] <= 0.8 + 1e-6 and f["termination"] is None for f in finals)
     met = [all(f["targets"].values()) for f in finals]
     assert met == [abs(f["velocity_error"]) <= 0.05 for f in finals]  # the speed is the only target missed
+
+
+def test_the_fast_learners_study_is_the_fast_learner_on_this_ground():
+    """``seeds_realisable_mu08_fast.json``: the same profile and episode rule with the fast learner's
+    16 sub-envs, 4 gradient steps per batched step and batches of 512; friction within 0.8 on every seed."""
+    from sebic.report import shipped
+
+    variants = shipped.load_seed_variants("realisable")
+    fast, plain = variants["static friction 0.8, fast learner"], variants["static friction 0.8"]
+    config = fast["config"]
+    assert fast["profile"] == "realisable-mu08" and config["env"] == plain["config"]["env"]
+    assert (config["n_envs"], config["updates_per_step"], config["batch_size"]) == (16, 4, 512)
+    assert all(s["final"]["ground_friction_demand"] <= 0.8 + 1e-6 for s in fast["summaries"])
