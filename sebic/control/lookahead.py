@@ -140,7 +140,12 @@ class StrideLookahead:
             return self.lqr.action(s)
         self.searched += 1
         cands = self.candidate_actions(s)
-        best = least(self.cost_to_go(s, cands, disturbance=disturbance, t0=t0))
+        return self._pick(s, cands, self.cost_to_go(s, cands, disturbance=disturbance, t0=t0))
+
+    def _pick(self, s: np.ndarray, cands: np.ndarray, cost: np.ndarray) -> np.ndarray:
+        """The candidate (of ``cands``, k x 6) of least ``cost`` (k,); the LQR's action at ``s``, counted
+        in :attr:`fallbacks`, if every candidate falls."""
+        best = least(cost)
         if best is None:
             self.fallbacks += 1
             return self.lqr.action(s)

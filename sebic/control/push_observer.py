@@ -184,11 +184,7 @@ class PushObserver(StrideLookahead):
             cost = np.where(np.isfinite(pushed), free, np.inf)
         else:
             cost = np.maximum(pushed, free) if self.hedge == "max" else 0.5 * (pushed + free)
-        best = least(cost)
-        if best is None:
-            self.fallbacks += 1
-            return self.lqr.action(s)
-        return cands[best]
+        return self._pick(s, cands, cost)
 
     def sees(self, estimate: PushEstimate) -> bool:
         """Whether ``estimate`` is a lasting push: beyond ``threshold`` and explained within ``fit``."""
