@@ -254,6 +254,18 @@ def test_train_vref_range_trains_a_policy_that_observes_the_speed(speed_trained)
     assert stored["env"]["v_ref_range"] == [1.0, 1.6] and stored["env"]["observation"] == "impact_speed"
 
 
+def test_train_residual_ships_a_policy_that_carries_its_base(tmp_path):
+    config = serialisation.dump(tiny_config(caps=(20, 20, 20)), tmp_path / "tiny.toml")
+    args = ["train", "--profile", "realisable", "--config", str(config), "--vref-range", "1.0,1.6", "--residual", "0.3"]
+    result = runner.invoke(app, [*args, "--out", str(tmp_path / "run"), "--quiet", "--strides", "20"])
+    assert result.exit_code in (0, 1), result.output
+    policy = resolve(tmp_path / "run" / "policy.pt")
+    assert policy.residual is not None and policy.residual.scale == 0.3
+    assert policy.residual.schedule.range == (1.0, 1.6)
+    stored = json.loads((tmp_path / "run" / "config.json").read_text())["config"]
+    assert stored["env"]["residual"] == 0.3
+
+
 def test_evaluate_vref_schedule_tracks_beside_the_gain_schedule(speed_trained):
     root, _ = speed_trained
     out_json = root / "track.json"
@@ -276,6 +288,8 @@ def test_evaluate_vref_schedule_tracks_beside_the_gain_schedule(speed_trained):
         (["train", "--vref-range", "1.0,x"], "--vref-range must be comma-separated speeds"),
         (["train", "--profile", "realisable", "--vref-range", "0.8,2.6", "--strides", "5"], "outside what the speed"),
         (["train", "--vref-range", "1.0,-1"], "positive"),
+        (["train", "--residual", "2.5"], "EnvConfig.residual"),
+        (["train", "--residual", "-0.1"], "EnvConfig.residual"),
         (["evaluate", "--vref-schedule", "1.0,1.8"], "'paper' ships no rl-speed policy"),
         (["evaluate", "--vref-schedule", "1.0,inf"], "positive and finite"),
     ],

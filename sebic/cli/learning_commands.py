@@ -109,6 +109,14 @@ def train(
             "observed; warm-started from the profile's speed family (its gain schedule).",
         ),
     ] = None,
+    residual: Annotated[
+        float | None,
+        typer.Option(
+            "--residual",
+            help="R in (0, 2]: the action corrects the model-based controller's scaled action by at most R (the "
+            "gain schedule with --vref-range, else the warm-start gait's LQR) instead of replacing it.",
+        ),
+    ] = None,
     quiet: Annotated[bool, typer.Option("--quiet", help="No progress bar.")] = False,
 ) -> None:
     """Train the three-phase TD3 policy; writes OUT/policy.pt (+ .json), logs and checkpoints.
@@ -162,6 +170,8 @@ def train(
             cfg = dataclasses.replace(
                 cfg, env=dataclasses.replace(cfg.env, v_ref_range=parse_speeds(vref_range, "--vref-range", 2))
             )
+        if residual is not None:
+            cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, residual=residual))
     prof = load_profile(profile)
     cfg = cfg.for_profile(prof)
     if encoder is not None:

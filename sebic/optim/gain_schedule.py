@@ -21,7 +21,7 @@ from importlib.resources import files
 
 import numpy as np
 
-from sebic.model import Leg
+from sebic.model import ActionBounds, Leg
 from sebic.model import validation as check
 from sebic.optim.speed_family import SpeedFamily
 from sebic.optim.stride_feedback import StrideFeedback
@@ -127,3 +127,27 @@ class GainSchedule:
     def effort(self, v_ref: float) -> float:
         """The family's optimal E_t (N s/m) at the speed nearest ``v_ref``."""
         return self.efforts[self.index(v_ref)]
+
+    def to_dict(self) -> dict:
+        """JSON-ready: the speeds, efforts, profile and each feedback's ``s_star``, ``theta_star`` and
+        ``K`` (the bounds are the owner's to record; :meth:`from_dict` takes them back)."""
+        fbs = self.feedbacks
+        return {
+            "speeds": list(self.speeds),
+            "efforts": list(self.efforts),
+            "profile": self.profile,
+            "s_star": [f.s_star.tolist() for f in fbs],
+            "theta_star": [f.theta_star.tolist() for f in fbs],
+            "K": [f.K.tolist() for f in fbs],
+        }
+
+    @classmethod
+    def from_dict(cls, data: dict, bounds: ActionBounds) -> GainSchedule:
+        """The schedule :meth:`to_dict` wrote, its feedbacks clipped to ``bounds``; ``ValueError`` naming
+        the missing or malformed entry."""
+        try:
+            rows = zip(data["s_star"], data["theta_star"], data["K"], strict=True)
+            feedbacks = tuple(StrideFeedback(np.array(s), np.array(t), np.array(k), bounds) for s, t, k in rows)
+            return cls(tuple(data["speeds"]), feedbacks, tuple(data["efforts"]), data.get("profile"))
+        except (KeyError, TypeError) as exc:
+            raise ValueError(f"not a gain schedule record (missing or malformed {exc})") from None

@@ -25,6 +25,7 @@ from sebic.model import validation as check
 from sebic.optim import Gait, load_baseline
 from sebic.optim.gain_schedule import GainSchedule
 from sebic.rl.pushes import PushDistribution, describe
+from sebic.rl.residual import RESIDUAL_HIGH, ResidualAction
 
 #: Names of the observation's entries: the impact state's (:data:`sebic.model.IMPACT_NAMES`).
 OBSERVATION_NAMES: tuple[str, ...] = IMPACT_NAMES
@@ -88,6 +89,9 @@ class EnvConfig:
     - ``pushes``: an optional :class:`~sebic.rl.pushes.PushDistribution`: each reset draws the
       episode's push from it (the env's ``np_random``), added to ``disturbance``. ``None`` (the
       default, the paper's training) draws nothing.
+    - ``residual``: 0 (the default, the paper's): the action is the pulse parameters. ``r`` in
+      ``(0, 2]``: the action corrects the gain schedule's (the training gait's stride feedback
+      without ``v_ref_range``) by at most ``r`` in scaled units (:mod:`sebic.rl.residual`).
     """
 
     v_ref: float = 1.5
@@ -106,8 +110,13 @@ class EnvConfig:
     pushes: PushDistribution | None = None
     v_ref_range: tuple[float, float] | None = None
     speed_scale: float = 1.0
+    residual: float = 0.0
 
     def __post_init__(self) -> None:
+        r = check.real(
+            "EnvConfig", "residual", self.residual, low=0.0, high=RESIDUAL_HIGH, low_open=False, high_open=False
+        )
+        object.__setattr__(self, "residual", r)
         object.__setattr__(self, "v_ref", check.positive("EnvConfig", "v_ref", self.v_ref))
         object.__setattr__(self, "speed_scale", check.positive("EnvConfig", "speed_scale", self.speed_scale))
         if self.v_ref_range is not None:
@@ -207,6 +216,7 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
     ``pushes``            None                    a random push per episode (:class:`~sebic.rl.pushes.PushDistribution`)
     ``v_ref_range``       None                    (low, high): draw each episode's v_ref, observe it
     ``speed_scale``       1.0                     the speed error's unit in R_v (m/s; the paper's: 1)
+    ``residual``          0.0                     > 0: the action corrects the gain schedule's by at most this
     ====================  ======================  ==================================================
 
     ``schedule`` (a :class:`~sebic.optim.gain_schedule.GainSchedule`, needed with ``v_ref_range``)
@@ -222,7 +232,8 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
       the default episode is unchanged; so were the recovery term ``R_r`` (weight 0 unless set)
       and the optional random pushes (``pushes``, off by default), and ``failed_survival``
       (its default ``"zero"`` changed a failed stride's R_s within v0; ``"partial"`` restores it),
-      and the speed-conditioned episodes (``v_ref_range``, off by default; a 7-D observation).
+      and the speed-conditioned episodes (``v_ref_range``, off by default; a 7-D observation),
+      and residual actions (``residual``, off by default).
 
     **Observation** ``Box(-high, high, (6,), float32)``, the impact state at touchdown (``(7,)`` with
     ``v_ref_range``: the episode's reference speed follows):
@@ -339,6 +350,13 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
                     f"EnvConfig.v_ref_range ({low}, {high}) m/s is outside the schedule's speeds "
                     f"[{s_low}, {s_high}] m/s"
                 )
+        self.residual: ResidualAction | None = None
+        if self.config.residual > 0:
+            self.residual = (
+                ResidualAction(schedule, self.config.residual)
+                if self.config.v_ref_range is not None
+                else ResidualAction.around_gait(self.gait, self.config.residual)
+            )
         self._high = OBSERVATION_HIGH if self.config.observation_dim == 6 else np.append(OBSERVATION_HIGH, V_REF_HIGH)
         self._high = self._high.astype(np.float32)
         self.observation_space = spaces.Box(-self._high, self._high, dtype=np.float32)
@@ -506,7 +524,17 @@ class SebicEnv(gym.Env[np.ndarray, np.ndarray]):
             names = [ACTION_NAMES[i] for i in np.flatnonzero(bad)]
             raise ValueError(f"action has NaN in {names}: {a.tolist()}")
         clipped = bool(np.any(np.abs(a) > 1.0))
-        return StrideRequest(self._state.copy(), self.bounds.from_unit(a), self._progress.t, clipped, self._disturbance)
+        unit = a if self.residual is None else self.residual.compose(self._state, self._v_ref, a)[0]
+        theta = self.bounds.from_unit(unit)
+        return StrideRequest(self._state.copy(), theta, self._progress.t, clipped, self._disturbance)
+
+    def policy_action(self, unit: np.ndarray) -> np.ndarray:
+        """The agent's action (6,) that makes the scaled pulse parameters ``unit`` (6,) at the current
+        impact state: ``unit`` itself, or with ``residual`` the correction that does (clipped to
+        ``[-1, 1]``, :meth:`~sebic.rl.residual.ResidualAction.relative`)."""
+        if self.residual is None or self._state is None:
+            return np.asarray(unit, dtype=float)
+        return self.residual.relative(self._state, self._v_ref, unit)[0]
 
     def end_step(
         self, request: StrideRequest, result: StrideResult

@@ -28,6 +28,7 @@ from stable_baselines3.td3.policies import TD3Policy
 from sebic.model import STATE_SCALE, ActionBounds
 from sebic.model import validation as check
 from sebic.rl.encoder import CODE_DIM, StateEncoder
+from sebic.rl.residual import ResidualAction
 
 #: Input scale of :class:`ImpactStateFeatures`: five times the stride feedback's acceptable deviations
 #: (0.25 rad, 0.25 rad, 2.5 rad/s, 2.5 rad/s, 0.5 m/s, 0.5 m/s).
@@ -119,6 +120,10 @@ class PolicyController:
     training's nominal speed, else ``meta["v_ref_range"]``'s middle) sets it, :meth:`set_v_ref`
     changes it. ``__call__`` takes full observations, ``actions``
     impact states (the controller protocol) and appends ``v_ref``.
+
+    A residual policy (``residual``, :class:`~sebic.rl.residual.ResidualAction`; recorded in the
+    JSON's ``residual`` entry) corrects the gain schedule's action: ``__call__`` gives the network's
+    corrections, ``actions`` the pulse parameters they make.
     """
 
     def __init__(
@@ -129,6 +134,7 @@ class PolicyController:
         name: str = "RL",
         meta: dict[str, Any] | None = None,
         v_ref: float | None = None,
+        residual: ResidualAction | None = None,
     ) -> None:
         if not isinstance(policy, TD3Policy):
             raise ValueError(f"policy must be a TD3Policy, got {type(policy).__name__}")
@@ -145,6 +151,9 @@ class PolicyController:
         rng = self.meta.get("v_ref_range")
         default = self.meta.get("v_ref", 0.5 * sum(rng) if rng else 1.5)
         self.v_ref = float(v_ref if v_ref is not None else default)
+        if residual is not None and not isinstance(residual, ResidualAction):
+            raise ValueError(f"residual must be a ResidualAction, got {type(residual).__name__}")
+        self.residual = residual
 
     @property
     def speed_conditioned(self) -> bool:
@@ -166,9 +175,11 @@ class PolicyController:
     def actions(self, states: np.ndarray) -> np.ndarray:
         """Physical actions theta (n, 6) for impact states (n, 6)."""
         s = check.batch("states", states, 6)
-        if self.speed_conditioned:
-            s = np.column_stack([s, np.full(len(s), self.v_ref)])
-        return self.bounds.from_unit(self(s.astype(np.float32)).astype(float))
+        obs = np.column_stack([s, np.full(len(s), self.v_ref)]) if self.speed_conditioned else s
+        unit = self(obs.astype(np.float32)).astype(float)
+        if self.residual is not None:
+            unit = self.residual.compose(s, self.v_ref, unit)
+        return self.bounds.from_unit(unit)
 
     def save(self, path: str | Path) -> Path:
         """Write the policy to ``path`` (``.pt``) and its metadata to ``path`` with suffix ``.json``."""
@@ -176,6 +187,8 @@ class PolicyController:
         path.parent.mkdir(parents=True, exist_ok=True)
         self.policy.save(str(path))
         meta = {"bounds": {"low": self.bounds.low.tolist(), "high": self.bounds.high.tolist()}, **self.meta}
+        if self.residual is not None:
+            meta["residual"] = self.residual.to_dict()
         path.with_suffix(".json").write_text(json.dumps(meta, indent=2) + "\n")
         return path
 
@@ -193,8 +206,15 @@ class PolicyController:
             bounds = ActionBounds(tuple(meta["bounds"]["low"]), tuple(meta["bounds"]["high"]))
         except (KeyError, TypeError) as exc:
             raise ValueError(f"{meta_path} lacks valid 'bounds' (low, high): {exc}") from None
+        residual = None
+        if "residual" in meta:
+            try:
+                residual = ResidualAction.from_dict(meta["residual"], bounds)
+            except ValueError as exc:
+                raise ValueError(f"{meta_path}: 'residual': {exc}") from None
         policy = TD3Policy.load(str(path), device="cpu")
-        return cls(policy, bounds, name=name, meta={k: v for k, v in meta.items() if k != "bounds"})
+        rest = {k: v for k, v in meta.items() if k not in ("bounds", "residual")}
+        return cls(policy, bounds, name=name, meta=rest, residual=residual)
 
 
 def load_policy(path: str | Path | None = None) -> PolicyController:

@@ -102,7 +102,8 @@ def start_push_stage(
         model.bc_reference = frozen_actor(model.policy.actor)
     if config.push.bc_alpha is not None:
         model.bc_alpha = config.push.bc_alpha
-    record = own_cycle(PolicyController(model.policy, gait.leg.actuation.bounds), gait, config.env.v_ref)
+    controller = PolicyController(model.policy, gait.leg.actuation.bounds, residual=env.envs[0].residual)
+    record = own_cycle(controller, gait, config.env.v_ref)
     model.policy.set_training_mode(True)
     record["start"] = "phase 3's best policy" if best_state is not None else "the model as it stands"
     target = np.asarray(record["target"])

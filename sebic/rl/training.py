@@ -35,6 +35,7 @@ from stable_baselines3.common.callbacks import BaseCallback
 from stable_baselines3.common.logger import configure
 from stable_baselines3.common.noise import NormalActionNoise
 from stable_baselines3.common.utils import set_random_seed
+from torch import nn
 from tqdm.auto import tqdm
 
 from sebic.control.evaluation import evaluate_controller
@@ -49,6 +50,7 @@ from sebic.rl.policy import PolicyController, features_kwargs
 from sebic.rl.push_stage import policy_state, start_push_stage
 from sebic.rl.pushes import evaluate_under_pushes
 from sebic.rl.replay import ReweightableReplayBuffer
+from sebic.rl.residual import ResidualAction, ZeroResidual
 from sebic.rl.speed_schedule import evaluation_speeds, speed_schedule
 from sebic.rl.td3_bc import TD3BC, FeedbackReference, ScheduledReference
 from sebic.rl.vec_env import SebicVecEnv
@@ -90,9 +92,11 @@ class _PhaseCallback(BaseCallback):
         bar: tqdm | None,
         best_path: Path | None,
         schedule: GainSchedule | None = None,
+        residual: ResidualAction | None = None,
     ) -> None:
         super().__init__()
         self.schedule = schedule
+        self.residual = residual
         self.phase = phase
         self.training = config
         self.config = config.stage_config(phase)
@@ -161,11 +165,14 @@ class _PhaseCallback(BaseCallback):
                     return False
         return self.strides < self.config.max_strides
 
+    def _controller(self) -> PolicyController:
+        return PolicyController(self.model.policy, self.gait.leg.actuation.bounds, residual=self.residual)
+
     def evaluate(self) -> dict[str, Any]:
         """Run the deterministic policy from the fixed point; keep it if it is the phase's best so far."""
         if self.schedule is not None:
             return self._evaluate_speeds(self.schedule)
-        controller = PolicyController(self.model.policy, self.gait.leg.actuation.bounds)
+        controller = self._controller()
         run = {
             "gait": self.gait,
             "v_ref": self.training.env.v_ref,
@@ -203,7 +210,7 @@ class _PhaseCallback(BaseCallback):
         """A speed-conditioned policy's evaluation: one run at each of :func:`evaluation_speeds`, from
         the schedule's fixed point there; the score sums their returns. The row's own entries are the
         run at the middle speed's, ``speeds`` holds every run's summary."""
-        controller = PolicyController(self.model.policy, self.gait.leg.actuation.bounds)
+        controller = self._controller()
         weights = self.training.stage_weights(self.phase)
         summaries, score = {}, 0.0
         for v in evaluation_speeds(self.training.env.v_ref_range, schedule):
@@ -240,9 +247,12 @@ def make_model(config: TrainingConfig, env: SebicVecEnv) -> TD3BC:
     n_actions = env.action_space.shape[0]
     gait = env.envs[0].gait
     schedule = env.envs[0].schedule if config.env.v_ref_range is not None else None
-    reference: FeedbackReference | ScheduledReference | None = None
+    reference: nn.Module | None = None
     if config.warm_start is not None and config.bc_alpha is not None:
-        reference = FeedbackReference(gait.controller()) if schedule is None else ScheduledReference(schedule)
+        if env.envs[0].residual is not None:  # the schedule is the residual's zero
+            reference = ZeroResidual()
+        else:
+            reference = FeedbackReference(gait.controller()) if schedule is None else ScheduledReference(schedule)
     noise = None
     if config.action_noise > 0:
         noise = NormalActionNoise(np.zeros(n_actions), config.action_noise * np.ones(n_actions))
@@ -303,7 +313,8 @@ def _warm_start(
     teacher = env.envs[0].schedule if config.env.v_ref_range is not None else gait.controller()
     demos = collect_demonstrations(model, env, teacher, capped, seed=config.seed, progress=bar)
     clone = clone_actor(model, demos, ws, seed=config.seed)
-    held = _phase1_held(model, gait, config) if ws.skip_held_phase1 and phases[0] == 1 and len(phases) > 1 else None
+    skip = ws.skip_held_phase1 and phases[0] == 1 and len(phases) > 1
+    held = _phase1_held(model, gait, config, env.envs[0].residual) if skip else None
     if held is not None and held["held"]:  # the critics learn the reward of the phase that trains first
         env.set_weights(config.stage_weights(phases[1]))
         buffer = model.replay_buffer
@@ -470,7 +481,7 @@ def _train(
         bar.set_description(f"sebic train: phase {phase}")
         if run is not None:  # a restarted phase's logs replace the interrupted attempt's
             model.set_logger(configure(str(run.clear_logs(phase)), ["csv", "tensorboard"]))
-        callback = _PhaseCallback(phase, config, gait, bar if progress else None, best, schedule)
+        callback = _PhaseCallback(phase, config, gait, bar if progress else None, best, schedule, env.envs[0].residual)
         recovery = None
         if phase == PUSH_PHASE:
             saved = run.path / "phase3" / "best_policy.pt" if run is not None else None
@@ -521,11 +532,13 @@ def _train(
     return out
 
 
-def _phase1_held(model: TD3, gait: Gait, config: TrainingConfig) -> dict[str, Any]:
+def _phase1_held(
+    model: TD3, gait: Gait, config: TrainingConfig, residual: ResidualAction | None = None
+) -> dict[str, Any]:
     """The warm start's actor evaluated as phase 1's evaluations run it (``eval_strides`` from the gait's
     fixed point, phase 1's weights): ``evaluation`` (its summary) and ``held``, whether it scores phase
     1's maximum, R_s + R_f = 3, on every stride of a full-length run."""
-    controller = PolicyController(model.policy, gait.leg.actuation.bounds)
+    controller = PolicyController(model.policy, gait.leg.actuation.bounds, residual=residual)
     ev = evaluate_controller(
         controller,
         config.eval_strides,

@@ -131,13 +131,15 @@ class CriticReport:
 
 def scaled_actions(controller: StrideFeedback | GainSchedule, env: SebicVecEnv) -> np.ndarray:
     """The controller's actions at the sub-envs' current impact states, in scaled units (n, 6); a
-    :class:`~sebic.optim.gain_schedule.GainSchedule` acts at each sub-env's reference speed."""
+    :class:`~sebic.optim.gain_schedule.GainSchedule` acts at each sub-env's reference speed. With
+    residual actions (``EnvConfig.residual``) they are the corrections that make those actions."""
     bounds = env.leg.actuation.bounds
     if isinstance(controller, GainSchedule):
         thetas = [controller.action(e.impact_state, e.v_ref) for e in env.envs]
     else:
         thetas = [controller.action(e.impact_state) for e in env.envs]
-    return np.clip(bounds.to_unit(np.stack(thetas)), -1.0, 1.0)
+    unit = np.clip(bounds.to_unit(np.stack(thetas)), -1.0, 1.0)
+    return np.stack([e.policy_action(u) for e, u in zip(env.envs, unit, strict=True)])
 
 
 def collect_demonstrations(
