@@ -200,7 +200,12 @@ class _PhaseCallback(BaseCallback):
             self.best_return = score
             self.best_state = policy_state(self.model.policy)
             if self.best_path is not None:
-                controller.meta = {"phase": self.phase, "end": self.num_timesteps, "evaluation": summary}
+                controller.meta = {
+                    "phase": self.phase,
+                    "end": self.num_timesteps,
+                    "evaluation": summary,
+                    "profile": self.gait.profile or "paper",  # as the run's policy.pt records it
+                }
                 if self.training.env.v_ref_range is not None:
                     controller.meta["v_ref_range"] = list(self.training.env.v_ref_range)
                     controller.meta["v_ref"] = self.training.env.v_ref

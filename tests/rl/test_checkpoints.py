@@ -64,6 +64,8 @@ def test_run_directory_holds_logs_checkpoints_and_the_best_policy(tmp_path):
     assert policy.meta["training"]["config"] == json.loads(json.dumps(cfg.to_dict()))
     summary = json.loads((tmp_path / "training.json").read_text())
     assert 0 < summary["sim_share"] < 1 and summary["parameters"] == 207_880
+    for phase in (1, 2, 3):  # each phase's best names its profile, so `sebic evaluate --profile` takes it
+        assert PolicyController.load(tmp_path / f"phase{phase}" / "best_policy.pt").meta["profile"] == "paper"
 
 
 def test_a_run_directory_refuses_a_different_config(tmp_path):
