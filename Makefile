@@ -97,16 +97,20 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also exten
 	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
 	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
 
-speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0 m/s) on seeds 0-4; ship seed 0's (sebic/data/policy_realisable_speed.*) and each seed's tracking of 1.0 -> 1.8 -> 1.2 m/s (speed_tracking_realisable_seedN.json)
+speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0 m/s), a residual on the gain schedule (examples/train_speed_residual.toml), on seeds 0-4, two at once; ship seed 0's (sebic/data/policy_realisable_speed.*) and each seed's tracking of 1.0 -> 1.8 -> 1.2 m/s (speed_tracking_realisable_seedN.json); then the same without the residual (examples/train_speed_conditioned.toml), its tracking as speed_tracking_realisable_plain_seedN.json; about 2 h
+	rm -rf runs/speed-residual runs/speed-plain
+	$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_residual.toml --seeds 0-4 --survival none \
+		--out runs/speed-residual --quiet || test $$? -eq 1 || exit 1
+	$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_conditioned.toml --seeds 0-4 --survival none \
+		--out runs/speed-plain --quiet || test $$? -eq 1 || exit 1
 	for s in 0 1 2 3 4; do \
-		rm -rf runs/speed-realisable-s$$s; \
-		$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_conditioned.toml --seed $$s \
-			--out runs/speed-realisable-s$$s --quiet || test $$? -eq 1 || exit 1; \
-		$(VENV)/bin/sebic evaluate runs/speed-realisable-s$$s/policy.pt --profile realisable --vref-schedule 1.0,1.8,1.2 \
+		$(VENV)/bin/sebic evaluate runs/speed-residual/seed-$$s/policy.pt --profile realisable --vref-schedule 1.0,1.8,1.2 \
 			--out sebic/data/speed_tracking_realisable_seed$$s.json || test $$? -eq 1 || exit 1; \
+		$(VENV)/bin/sebic evaluate runs/speed-plain/seed-$$s/policy.pt --profile realisable --vref-schedule 1.0,1.8,1.2 \
+			--out sebic/data/speed_tracking_realisable_plain_seed$$s.json || test $$? -eq 1 || exit 1; \
 	done
-	cp runs/speed-realisable-s0/policy.pt sebic/data/policy_realisable_speed.pt
-	cp runs/speed-realisable-s0/policy.json sebic/data/policy_realisable_speed.json
+	cp runs/speed-residual/seed-0/policy.pt sebic/data/policy_realisable_speed.pt
+	cp runs/speed-residual/seed-0/policy.json sebic/data/policy_realisable_speed.json
 
 basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: open loop, LQR, MPC, RL, RL+push; sebic/data/basins_*.json; then the realisable lookahead's on 400 touchdowns, about 1 h on 2 cores: basins_realisable_lookahead.json; then the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead on 400, about 1 h on one core: basins_realisable_capped.json)
 	for p in paper realisable; do \

@@ -1,7 +1,8 @@
 """The speed-conditioned policy's extra costs, each as a ratio to its speed-free counterpart measured
 in the same run: TD3+BC updates per second with the gain-schedule anchor (13 gaits, 7-D observations)
-against the single stride-feedback anchor (6-D), and the speed tracking's strides per second against
-a bare loop of the same strides."""
+against the single stride-feedback anchor (6-D), the speed tracking's strides per second against
+a bare loop of the same strides, and the time a residual policy adds to each env step (the schedule's
+action and the composition) against one stride of the simulator."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ from sebic.control.speed_tracking import ScheduledFeedback, track_speeds
 from sebic.optim.gain_schedule import GainSchedule, load_speed_family
 from sebic.rl.config import TrainingConfig
 from sebic.rl.env import EnvConfig
+from sebic.rl.residual import ResidualAction
 from sebic.rl.training import make_model
 from sebic.rl.vec_env import SebicVecEnv
 
@@ -59,6 +61,27 @@ def tracking_rate(prof, schedule, rounds: int = 3) -> dict[str, float]:
     return {"track": best_track, "bare": best_bare}
 
 
+def residual_cost(prof, schedule, n: int = 200) -> dict[str, float]:
+    """Seconds per call of what the residual adds to an env step (the schedule's action at one impact
+    state and the composition, :meth:`ResidualAction.compose`) against one stride of the simulator
+    from the same state, best of three rounds."""
+    res = ResidualAction(schedule, 0.25)
+    s, v = schedule.fixed_point(1.4), 1.4
+    theta = schedule.action(s, v)
+    a = np.zeros(6)
+    best = {"compose": np.inf, "stride": np.inf}
+    for _ in range(3):
+        t = time.perf_counter()
+        for _ in range(n):
+            res.compose(s, v, a)
+        best["compose"] = min(best["compose"], (time.perf_counter() - t) / n)
+        t = time.perf_counter()
+        for _ in range(n // 10):
+            prof.leg.stride(s, theta)
+        best["stride"] = min(best["stride"], (time.perf_counter() - t) / (n // 10))
+    return best
+
+
 def main() -> None:
     prof = profiles.load("realisable")
     t = time.perf_counter()
@@ -74,4 +97,9 @@ def main() -> None:
     r = tracking_rate(prof, schedule)
     print(
         f"speed tracking {r['track']:.0f} strides/s vs bare strides {r['bare']:.0f}/s ({r['track'] / r['bare']:.2f}x)"
+    )
+    c = residual_cost(prof, schedule)
+    print(
+        f"residual composition {1e6 * c['compose']:.0f} us per step vs one stride {1e3 * c['stride']:.2f} ms "
+        f"({c['compose'] / c['stride']:.3f}x)"
     )

@@ -286,18 +286,22 @@ def _add_survival(aggregate: dict, out: Path, prof, protocol: str, n_jobs: int) 
 
 def _print_seeds(aggregate: dict, out: Path) -> bool:
     """One line per seed and the IQM [95 % CI] of each metric; True if every seed's policy met its targets."""
+
+    def num(value: float | None, spec: str, scale: float = 1.0) -> str:
+        return "-" if value is None else format(scale * value, spec)
+
     for s in aggregate["summaries"]:
         f = s["final"]
         typer.echo(
-            f"seed {s['seed']}: {f['strides']}/{f['requested']} strides, return/stride {f['mean_return']:.3f}, "
-            f"v error {100 * f['velocity_error']:+.2f} %, E_t {f['effort']:.3f} N s/m, "
-            f"ground friction {f['ground_friction_demand']:.3f}"
+            f"seed {s['seed']}: {f['strides']}/{f['requested']} strides, return/stride {num(f['mean_return'], '.3f')}, "
+            f"v error {num(f['velocity_error'], '+.2f', 100)} %, E_t {num(f['effort'], '.3f')} N s/m, "
+            f"ground friction {num(f['ground_friction_demand'], '.3f')}"
         )
     for name, e in aggregate["statistics"].items():
         if e is not None and e["iqm"] is not None:
             typer.echo(f"IQM {name} over {e['n']} seeds: {e['iqm']:.4g} [{e['low']:.4g}, {e['high']:.4g}]")
     typer.echo(f"wrote {out / 'seeds.json'}")
-    return all(all(s["final"]["targets"].values()) for s in aggregate["summaries"])
+    return all(all((s["final"]["targets"] or {"evaluated": False}).values()) for s in aggregate["summaries"])
 
 
 def _parse_phases(text: str) -> tuple[int, ...]:

@@ -70,15 +70,21 @@ def tracking_rows(runs: list[SpeedTracking]) -> list[str]:
     return rows
 
 
-#: Per-seed tracking results shipped beside the policy (``make speed-policy``: ``sebic evaluate --out``).
-SEED_FILES = "speed_tracking_{profile}_seed"
+#: Per-seed tracking results shipped beside the policy (``make speed-policy``: ``sebic evaluate --out``);
+#: ``kind`` is ``""`` for the shipped configuration's seeds, else one of :data:`SEED_KINDS`.
+SEED_FILES = "speed_tracking_{profile}_{kind}seed"
+#: The other configurations whose seeds are shipped (``make speed-policy``): file kind -> what it is.
+SEED_KINDS: dict[str, str] = {
+    "plain_": "the same training without the residual and with the paper's speed term (the networks choose the "
+    "pulses themselves; `examples/train_speed_conditioned.toml`)",
+}
 
 
-def seed_results(profile: str) -> dict[int, dict[str, Any]]:
-    """The shipped per-seed tracking files of ``profile`` (seed -> the policy's run, as ``sebic
-    evaluate --vref-schedule --out`` writes it), by seed."""
+def seed_results(profile: str, kind: str = "") -> dict[int, dict[str, Any]]:
+    """The shipped per-seed tracking files of ``profile`` and configuration ``kind`` (seed -> the
+    policy's run, as ``sebic evaluate --vref-schedule --out`` writes it), by seed."""
     out = {}
-    prefix = SEED_FILES.format(profile=profile)
+    prefix = SEED_FILES.format(profile=profile, kind=kind)
     for entry in files("sebic.data").iterdir():
         if entry.name.startswith(prefix) and entry.name.endswith(".json"):
             seed = int(entry.name[len(prefix) : -len(".json")])
@@ -134,7 +140,10 @@ def add_speed_tracking_section(doc: Document, profile_list: Mapping[str, profile
         "A speed-conditioned policy sees the reference speed v_ref beside the impact state; it is trained over a "
         "range of speeds, each episode's v_ref drawn uniformly (`sebic train --vref-range 0.8,2.0`), warm-started "
         "and anchored (TD3+BC) by the *gain-scheduled baseline*: the speed family's optimal gait nearest v_ref "
-        "with its LQR stride feedback. Both track 1.0 -> 1.8 -> 1.2 m/s, 20 strides each, from the family's gait "
+        "with its LQR stride feedback. The shipped one is a *residual* policy (`--residual 0.25`, "
+        "`examples/train_speed_residual.toml`): its action corrects the gain schedule's scaled action by at "
+        "most 0.25 instead of replacing it, and its speed term R_v has a unit of 0.25 m/s instead of the "
+        "paper's 1 m/s. Both track 1.0 -> 1.8 -> 1.2 m/s, 20 strides each, from the family's gait "
         "at 1.0 m/s (`sebic evaluate --profile PROFILE --vref-schedule 1.0,1.8,1.2`). *Strides to settle*: "
         "strides after the change until the stride's mean forward velocity is within 5 % of v_ref for the rest "
         "of the segment; *E_t settled*: its mean over those strides, against the family's optimum at that speed."
@@ -161,9 +170,17 @@ def add_speed_tracking_section(doc: Document, profile_list: Mapping[str, profile
         seeds = seed_results(prof.name)
         if seeds:
             doc.add(
-                f"Every trained seed of the same configuration (`sebic/data/{SEED_FILES.format(profile=prof.name)}"
-                "N.json`, `make speed-policy`), the same schedule:\n\n" + "\n".join(seed_rows(seeds))
+                "Every trained seed of the same configuration "
+                f"(`sebic/data/{SEED_FILES.format(profile=prof.name, kind='')}N.json`, `make speed-policy`), the "
+                "same schedule:\n\n" + "\n".join(seed_rows(seeds))
             )
+        for kind, what in SEED_KINDS.items():
+            other = seed_results(prof.name, kind)
+            if other:
+                doc.add(
+                    f"For comparison, {what} (`sebic/data/{SEED_FILES.format(profile=prof.name, kind=kind)}N.json`"
+                    "):\n\n" + "\n".join(seed_rows(other))
+                )
     others = [p.name for p in profile_list.values() if not p.speed_policy]
     if others:
         doc.add(f"No speed-conditioned policy is shipped for: {', '.join(others)}.")

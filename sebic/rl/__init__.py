@@ -11,6 +11,8 @@
   warm start of :mod:`sebic.rl.warm_start`, :class:`~sebic.rl.td3_bc.TD3BC`, and run directories
   (:mod:`sebic.rl.checkpoints`).
 - :mod:`sebic.rl.policy`: a trained policy as a stride controller, and the shipped one (:func:`load_policy`).
+- :mod:`sebic.rl.residual`: :class:`ResidualAction`, a policy that corrects the gain schedule's
+  action instead of replacing it (``EnvConfig.residual``).
 
 >>> from sebic.rl import SebicEnv
 >>> env = SebicEnv()
@@ -26,6 +28,7 @@ from sebic.rl.config import PhaseConfig, TrainingConfig, TrainingResult
 from sebic.rl.env import DEFAULT_RESET_NOISE, OBSERVATION_HIGH, OBSERVATION_NAMES, EnvConfig, SebicEnv
 from sebic.rl.policy import PolicyController, load_policy
 from sebic.rl.registration import ENV_ID, register_envs
+from sebic.rl.residual import ResidualAction
 from sebic.rl.training import train_phases
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig
@@ -44,6 +47,7 @@ __all__ = [
     "PhaseConfig",
     "PolicyController",
     "PolicyEvaluation",
+    "ResidualAction",
     "TrainingConfig",
     "TrainingResult",
     "WarmStartConfig",

@@ -94,7 +94,11 @@ def seed_summary(result: TrainingResult, seed: int, profile: str, target: float 
     ]
     if result.best_policy is not None:
         meta = json.loads(Path(result.best_policy).with_suffix(".json").read_text())
-        final = {**meta["evaluation"], "phase": meta["phase"], "end": meta["end"], "source": "policy.pt"}
+        evaluation = meta["evaluation"]
+        if "speeds" in evaluation:  # speed-conditioned: the run at the middle speed, as its evaluation rows hold
+            runs = list(evaluation["speeds"].values())
+            evaluation = runs[len(runs) // 2]
+        final = {**evaluation, "phase": meta["phase"], "end": meta["end"], "source": "policy.pt"}
     else:
         last = result.phases[-1].evaluations[-1]
         final = {**last, "source": "last evaluation"}

@@ -455,6 +455,7 @@ def _train(
     warm: dict[str, Any] | None = None
     model: TD3 | None = None
     resumed = run.resume(env) if run is not None else None
+    sim_before = env.sim_seconds  # restored with a resumed run's env: its earlier stages' share is not this call's
     if resumed is not None:
         model, results, warm = resumed
         bar.update(demo + sum(r.strides for r in results))
@@ -526,7 +527,8 @@ def _train(
             run.save_stage(f"phase{phase}", model, env, {"result": result.to_dict()})
             run.write_logs(results)
     bar.close()
-    out = TrainingResult(model, results, parameter_count(model), warm, time.perf_counter() - t_start, env.sim_seconds)
+    seconds, sim_seconds = time.perf_counter() - t_start, env.sim_seconds - sim_before
+    out = TrainingResult(model, results, parameter_count(model), warm, seconds, sim_seconds)
     out.limits = {
         "phase_max_strides": {str(p): config.stage_config(p).max_strides for p in phases},
         "demo_strides_requested": config.warm_start.demo_strides if config.warm_start is not None else 0,

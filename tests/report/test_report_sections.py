@@ -153,6 +153,9 @@ def test_speed_tracking_section_runs_the_shipped_speed_policy_beside_the_gain_sc
         assert rows[0].split("|")[3].strip() == "0"  # the schedule starts on its own 1.0 m/s gait
         seeds = seed_results(prof.name)
         assert len(seeds) >= 2 and all(run["speeds"] == [1.0, 1.8, 1.2] for run in seeds.values())
+        plain = seed_results(prof.name, "plain_")  # the configuration without the residual, beside it
+        assert sorted(plain) == sorted(seeds) and "For comparison, the same training without the residual" in text
+        assert text.count("| seed | 1 m/s: settle") == 2
     assert "No speed-conditioned policy is shipped for: paper" in text
 
 

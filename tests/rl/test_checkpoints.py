@@ -40,6 +40,12 @@ def test_resumed_run_equals_the_uninterrupted_one(tmp_path):
         assert th.equal(a, b)
     n = whole.model.replay_buffer.n_stored
     np.testing.assert_array_equal(whole.model.replay_buffer.rewards[:n], resumed.model.replay_buffer.rewards[:n])
+    # the simulation share counts this call's strides only, as its wall time does: phases 2-3 here, none again
+    assert 0 < resumed.sim_seconds < resumed.seconds
+    again = train_phases(cfg, out_dir=tmp_path / "resumed")
+    assert (
+        again.sim_seconds == 0.0 and json.loads((tmp_path / "resumed" / "training.json").read_text())["sim_share"] == 0
+    )
 
 
 def test_run_directory_holds_logs_checkpoints_and_the_best_policy(tmp_path):

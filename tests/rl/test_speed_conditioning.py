@@ -14,6 +14,7 @@ from sebic.optim.gain_schedule import GainSchedule, load_speed_family
 from sebic.rl.config import PhaseConfig, TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
 from sebic.rl.policy import PolicyController
+from sebic.rl.seeds import seed_summary
 from sebic.rl.td3_bc import ScheduledReference
 from sebic.rl.training import check_inputs, make_model, train_phases
 from sebic.rl.vec_env import SebicVecEnv
@@ -163,6 +164,9 @@ def test_a_speed_conditioned_run_is_reproducible_and_records_its_range(gait, tmp
     last = a.phases[-1].evaluations[-1]
     assert sorted(float(v) for v in last["speeds"]) == pytest.approx([1.0, 1.3, 1.6])
     assert last["speeds"]["1.3"]["v_ref"] == pytest.approx(1.3)
+    final = seed_summary(a, 0, "realisable")["final"]  # a seed study's row: the run at the middle speed
+    saved = PolicyController.load(tmp_path / "a" / "policy.pt").meta["evaluation"]["speeds"]["1.3"]
+    assert final["mean_velocity"] == saved["mean_velocity"] is not None and final["effort"] == saved["effort"]
 
 
 def test_a_range_the_family_does_not_cover_is_refused_before_anything_is_written(gait, tmp_path):
