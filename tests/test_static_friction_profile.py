@@ -103,3 +103,20 @@ def test_the_fast_learners_study_is_the_fast_learner_on_this_ground():
     assert fast["profile"] == "realisable-mu08" and config["env"] == plain["config"]["env"]
     assert (config["n_envs"], config["updates_per_step"], config["batch_size"]) == (16, 4, 512)
     assert all(s["final"]["ground_friction_demand"] <= 0.8 + 1e-6 for s in fast["summaries"])
+
+
+def test_the_residual_study_is_the_fast_learner_correcting_the_lqr_on_this_ground():
+    """``seeds_realisable_mu08_residual.json``: the fast learner's study on this ground with the action a
+    correction of at most 0.25 to the baseline's LQR (``EnvConfig.residual``); all else as the fast one."""
+    from sebic.report import shipped
+
+    variants = shipped.load_seed_variants("realisable")
+    res, fast = variants["static friction 0.8, residual on the LQR"], variants["static friction 0.8, fast learner"]
+    env, fast_env = dict(res["config"]["env"]), dict(fast["config"]["env"])
+    assert res["profile"] == "realisable-mu08" and env.pop("residual") == 0.25 and fast_env.pop("residual", 0.0) == 0
+    assert env == fast_env and {k: v for k, v in res["config"].items() if k != "env"} == {
+        k: v for k, v in fast["config"].items() if k != "env"
+    }
+    finals = [s["final"] for s in res["summaries"]]
+    assert [s["seed"] for s in res["summaries"]] == [0, 1, 2, 3, 4]
+    assert all(f["ground_friction_demand"] <= 0.8 + 1e-6 and f["termination"] is None for f in finals)

@@ -113,6 +113,10 @@ VARIANT_NOTES: dict[str, str] = {
     "static friction 0.8, fast learner": "the static-friction training with the fast learner's settings (16 "
     "sub-envs, 4 gradient steps per batched step, batches of 512; `--config "
     "examples/train_fast_slips_simulated.toml`); its column reads against the static-friction one",
+    "static friction 0.8, residual on the LQR": "the static-friction fast learner acting as a residual: its "
+    "action corrects the baseline's LQR stride feedback by at most 0.25 in scaled units instead of replacing "
+    "it (`--config examples/train_fast_residual.toml`, `sebic.rl.residual`); its column reads against the "
+    "fast learner's on the same ground",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",

@@ -61,11 +61,16 @@ SEED_VARIANTS = {
     "slips simulated": "seeds_{profile}_slips.json",
     "static friction 0.8": "seeds_{profile}_mu08.json",
     "static friction 0.8, fast learner": "seeds_{profile}_mu08_fast.json",
+    "static friction 0.8, residual on the LQR": "seeds_{profile}_mu08_residual.json",
 }
 #: Seed studies trained on another profile than the one they sit beside: label -> that profile's name
 #: (a profile file, not shipped: ``examples/realisable_mu08.toml``, the realisable leg on a ground of
 #: static friction 0.8).
-VARIANT_PROFILES = {"static friction 0.8": "{profile}-mu08", "static friction 0.8, fast learner": "{profile}-mu08"}
+VARIANT_PROFILES = {
+    "static friction 0.8": "{profile}-mu08",
+    "static friction 0.8, fast learner": "{profile}-mu08",
+    "static friction 0.8, residual on the LQR": "{profile}-mu08",
+}
 
 
 def data_file(name: str) -> Path | None:
