@@ -9,33 +9,18 @@ import numpy as np
 import pytest
 import torch as th
 
-from sebic import profiles
-from sebic.optim.gain_schedule import GainSchedule, load_speed_family
-from sebic.rl.config import PhaseConfig, TrainingConfig
+from sebic.optim.gain_schedule import GainSchedule
+from sebic.rl.config import TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
 from sebic.rl.policy import PolicyController
 from sebic.rl.residual import ResidualAction, ZeroResidual
 from sebic.rl.training import make_model, train_phases
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig, collect_demonstrations
+from tests.rl.conftest import SPEED_RANGE as RANGE
+from tests.rl.conftest import tiny_speed_config
 
-RANGE = (1.0, 1.6)
 QUIET = EnvConfig(reset_noise=(0.0,) * 6, v_ref_range=RANGE, residual=0.25)
-
-
-@pytest.fixture(scope="module")
-def prof():
-    return profiles.load("realisable")
-
-
-@pytest.fixture(scope="module")
-def gait(prof):
-    return prof.baseline_gait()
-
-
-@pytest.fixture(scope="module")
-def schedule(prof):
-    return GainSchedule.from_family(load_speed_family("realisable"), prof.leg, *RANGE)
 
 
 def _states(schedule: GainSchedule, v: float, n: int, seed: int = 0) -> np.ndarray:
@@ -128,16 +113,8 @@ def test_a_saved_residual_policy_acts_the_same_after_loading(gait, schedule, tmp
 
 
 def test_a_residual_run_records_its_base_and_reproduces(gait, schedule, tmp_path):
-    cfg = TrainingConfig(
-        phases=(PhaseConfig(max_strides=24, min_strides=0),) * 3,
-        warm_start=WarmStartConfig(demo_strides=24, clone_steps=250, critic_steps=10),
-        n_envs=2,
-        buffer_size=500,
-        eval_strides=3,
-        eval_every=1000,
-        batch_size=16,
-        env=EnvConfig(reset_mode="visited", v_ref_range=RANGE, max_friction=1.0, friction="ground", residual=0.25),
-    )
+    env = EnvConfig(reset_mode="visited", v_ref_range=RANGE, max_friction=1.0, friction="ground", residual=0.25)
+    cfg = tiny_speed_config(env=env)
     a = train_phases(cfg, gait=gait, out_dir=tmp_path / "a")
     b = train_phases(cfg, gait=gait)
     for p, q in zip(a.model.policy.parameters(), b.model.policy.parameters(), strict=True):

@@ -8,10 +8,8 @@ import numpy as np
 import pytest
 import torch as th
 
-from sebic import profiles
 from sebic.control.rewards import reward_terms
-from sebic.optim.gain_schedule import GainSchedule, load_speed_family
-from sebic.rl.config import PhaseConfig, TrainingConfig
+from sebic.rl.config import TrainingConfig
 from sebic.rl.env import EnvConfig, SebicEnv
 from sebic.rl.policy import PolicyController
 from sebic.rl.seeds import seed_summary
@@ -19,24 +17,10 @@ from sebic.rl.td3_bc import ScheduledReference
 from sebic.rl.training import check_inputs, make_model, train_phases
 from sebic.rl.vec_env import SebicVecEnv
 from sebic.rl.warm_start import WarmStartConfig, collect_demonstrations
+from tests.rl.conftest import SPEED_RANGE as RANGE
+from tests.rl.conftest import tiny_speed_config
 
-RANGE = (1.0, 1.6)
 QUIET = EnvConfig(reset_noise=(0.0,) * 6, v_ref_range=RANGE)
-
-
-@pytest.fixture(scope="module")
-def prof():
-    return profiles.load("realisable")
-
-
-@pytest.fixture(scope="module")
-def gait(prof):
-    return prof.baseline_gait()
-
-
-@pytest.fixture(scope="module")
-def schedule(prof):
-    return GainSchedule.from_family(load_speed_family("realisable"), prof.leg, *RANGE)
 
 
 def test_each_episode_draws_its_speed_observes_it_and_starts_at_its_gait(gait, schedule):
@@ -140,23 +124,9 @@ def test_the_policy_controller_appends_its_reference_speed(gait, schedule):
     assert not np.array_equal(ctrl.actions(s), (ctrl.set_v_ref(1.6), ctrl.actions(s))[1])
 
 
-def _tiny(**changes):
-    cfg = TrainingConfig(
-        phases=(PhaseConfig(max_strides=24, min_strides=0),) * 3,
-        warm_start=WarmStartConfig(demo_strides=24, clone_steps=250, critic_steps=10),
-        n_envs=2,
-        buffer_size=500,
-        eval_strides=3,
-        eval_every=1000,
-        batch_size=16,
-        env=EnvConfig(reset_mode="visited", v_ref_range=RANGE, max_friction=0.8, friction="ground"),
-    )
-    return dataclasses.replace(cfg, **changes)
-
-
 def test_a_speed_conditioned_run_is_reproducible_and_records_its_range(gait, tmp_path):
-    a = train_phases(_tiny(), gait=gait, out_dir=tmp_path / "a")
-    b = train_phases(_tiny(), gait=gait)
+    a = train_phases(tiny_speed_config(), gait=gait, out_dir=tmp_path / "a")
+    b = train_phases(tiny_speed_config(), gait=gait)
     for p, q in zip(a.model.policy.parameters(), b.model.policy.parameters(), strict=True):
         assert th.equal(p, q)
     meta = PolicyController.load(tmp_path / "a" / "policy.pt").meta
@@ -170,14 +140,14 @@ def test_a_speed_conditioned_run_is_reproducible_and_records_its_range(gait, tmp
 
 
 def test_a_range_the_family_does_not_cover_is_refused_before_anything_is_written(gait, tmp_path):
-    cfg = _tiny(env=EnvConfig(reset_mode="visited", v_ref_range=(0.8, 2.6)))
+    cfg = tiny_speed_config(env=EnvConfig(reset_mode="visited", v_ref_range=(0.8, 2.6)))
     with pytest.raises(ValueError, match="outside what the speed family covers"):
         train_phases(cfg, gait=gait, out_dir=tmp_path / "run")
     assert not (tmp_path / "run").exists()
     with pytest.raises(ValueError, match="cannot serve env.v_ref_range"):
-        check_inputs(_tiny(encoder=str(tmp_path / "x.pt")), None, gait)
+        check_inputs(tiny_speed_config(encoder=str(tmp_path / "x.pt")), None, gait)
     with pytest.raises(ValueError, match="no speed family file"):
-        check_inputs(_tiny(speed_family=str(tmp_path / "none.json")), None, gait)
+        check_inputs(tiny_speed_config(speed_family=str(tmp_path / "none.json")), None, gait)
 
 
 def test_the_speed_scale_is_the_unit_of_the_speed_error_in_r_v(gait, schedule):
@@ -198,7 +168,7 @@ def test_the_speed_scale_is_the_unit_of_the_speed_error_in_r_v(gait, schedule):
 
 def test_a_resumed_speed_conditioned_run_equals_the_uninterrupted_one(gait, tmp_path):
     env = EnvConfig(reset_mode="visited", v_ref_range=RANGE, max_strides=5)  # many episodes, many speeds
-    cfg = _tiny(env=env)
+    cfg = tiny_speed_config(env=env)
     whole = train_phases(cfg, gait=gait, out_dir=tmp_path / "whole")
     assert all(len(p.episodes) >= 4 for p in whole.phases)
     train_phases(cfg, phases=(1,), gait=gait, out_dir=tmp_path / "resumed")  # "interrupted" after phase 1
