@@ -161,7 +161,7 @@ seeds-push: $(STAMP) ## Train on each seed of each profile's default study (make
 		cp runs/seeds-$$profile-push/seeds.json sebic/data/seeds_$${profile}_push.json || exit 1; \
 	done
 
-seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, 5 realisable seeds with slips simulated instead of ending the episode and 5 each of it, of the fast learner and of the fast learner as a residual on the LQR (no robustness study) on a ground of static friction 0.8 (examples/realisable_mu08.toml); ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips,mu08,mu08_fast,mu08_residual}.json
+seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, 5 realisable seeds with slips simulated instead of ending the episode and 5 each of it, of the fast learner and of the fast learner as a residual on the LQR and of that residual with the short warm start (no robustness study) on a ground of static friction 0.8 (examples/realisable_mu08.toml), then 5 realisable seeds of the short-warm-start residual and 5 of it cold; ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips,mu08,mu08_fast,mu08_residual,mu08_residual_short,residual_short,residual_cold}.json
 	$(VENV)/bin/sebic train --profile realisable --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
 	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-4 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
@@ -194,6 +194,15 @@ seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper se
 	$(VENV)/bin/sebic train --profile examples/realisable_mu08.toml --config examples/train_fast_residual.toml \
 		--seeds 0-4 --survival none --out runs/seeds-realisable-mu08-residual --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-mu08-residual/seeds.json sebic/data/seeds_realisable_mu08_residual.json
+	$(VENV)/bin/sebic train --profile examples/realisable_mu08.toml --config examples/train_fast_residual_short.toml \
+		--seeds 0-4 --survival none --out runs/seeds-realisable-mu08-residual-short --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-realisable-mu08-residual-short/seeds.json sebic/data/seeds_realisable_mu08_residual_short.json
+	$(VENV)/bin/sebic train --profile realisable --config examples/train_fast_residual_short.toml \
+		--seeds 0-4 --survival none --out runs/seeds-realisable-residual-short --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-realisable-residual-short/seeds.json sebic/data/seeds_realisable_residual_short.json
+	$(VENV)/bin/sebic train --profile realisable --config examples/train_fast_residual_short.toml \
+		--warm-start none --seeds 0-4 --survival none --out runs/seeds-realisable-residual-cold --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-realisable-residual-cold/seeds.json sebic/data/seeds_realisable_residual_cold.json
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

@@ -120,3 +120,34 @@ def test_the_residual_study_is_the_fast_learner_correcting_the_lqr_on_this_groun
     finals = [s["final"] for s in res["summaries"]]
     assert [s["seed"] for s in res["summaries"]] == [0, 1, 2, 3, 4]
     assert all(f["ground_friction_demand"] <= 0.8 + 1e-6 and f["termination"] is None for f in finals)
+
+
+def test_the_short_warm_start_residual_keeps_every_target_from_its_1008_demonstrations():
+    """``seeds_realisable_mu08_residual_short.json``: the residual study with 1,000 demonstrations
+    (1,008, whole batches of the 16 sub-envs) and phase 1 skipped. On every seed phase 1 is skipped,
+    the clone's first evaluation already earns 95 % of the baseline's phase-3 return, so the measure is
+    the demonstrations (recomputed from the curve), and the final policy meets the three targets at a
+    ground friction demand of at most 0.8."""
+    from sebic.report import shipped
+    from sebic.rl.seed_statistics import strides_to_return
+
+    variants = shipped.load_seed_variants("realisable")
+    short, res = (
+        variants["static friction 0.8, residual, short warm start"],
+        variants["static friction 0.8, residual on the LQR"],
+    )
+    assert short["config"]["warm_start"] == {
+        **res["config"]["warm_start"],
+        "demo_strides": 1000,
+        "skip_held_phase1": True,
+    }
+    assert {k: v for k, v in short["config"].items() if k != "warm_start"} == {
+        k: v for k, v in res["config"].items() if k != "warm_start"
+    }
+    assert [s["seed"] for s in short["summaries"]] == [0, 1, 2, 3, 4]
+    for s in short["summaries"]:
+        f = s["final"]
+        assert s["phases"][0] == {"phase": 1, "strides": 0, "plateau": False}
+        assert f["strides_to_95"] == strides_to_return(s, 0.95 * short["baseline_return"]) == s["demo_strides"] == 1008
+        assert all(f["targets"].values()) and f["termination"] is None
+        assert f["ground_friction_demand"] <= 0.8 + 1e-6

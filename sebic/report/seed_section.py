@@ -117,6 +117,17 @@ VARIANT_NOTES: dict[str, str] = {
     "action corrects the baseline's LQR stride feedback by at most 0.25 in scaled units instead of replacing "
     "it (`--config examples/train_fast_residual.toml`, `sebic.rl.residual`); its column reads against the "
     "fast learner's on the same ground",
+    "static friction 0.8, residual, short warm start": "the residual on the LQR with the short warm start: "
+    "1,000 demonstrations (their targets are zero corrections) and phase 1 skipped when the clone holds its "
+    "maximum (`--config examples/train_fast_residual_short.toml`); its column reads against the residual's "
+    "with 20,000 demonstrations",
+    "residual, short warm start": "the short-warm-start residual on the realisable profile's own ground "
+    "(mu_stick = 0.9; `--profile realisable --config examples/train_fast_residual_short.toml`), warm-started "
+    "from its baseline: a slip under load is simulated, so the friction limit is the policy's to keep",
+    "residual, cold start": "the same residual trained from random weights (`--config "
+    "examples/train_fast_residual_short.toml --warm-start none`): the baseline's LQR is still its base, but "
+    "the actor starts random, with no demonstrations and no cloning; its column reads against the short "
+    "warm start's",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",

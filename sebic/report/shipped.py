@@ -62,6 +62,9 @@ SEED_VARIANTS = {
     "static friction 0.8": "seeds_{profile}_mu08.json",
     "static friction 0.8, fast learner": "seeds_{profile}_mu08_fast.json",
     "static friction 0.8, residual on the LQR": "seeds_{profile}_mu08_residual.json",
+    "static friction 0.8, residual, short warm start": "seeds_{profile}_mu08_residual_short.json",
+    "residual, short warm start": "seeds_{profile}_residual_short.json",
+    "residual, cold start": "seeds_{profile}_residual_cold.json",
 }
 #: Seed studies trained on another profile than the one they sit beside: label -> that profile's name
 #: (a profile file, not shipped: ``examples/realisable_mu08.toml``, the realisable leg on a ground of
@@ -70,6 +73,7 @@ VARIANT_PROFILES = {
     "static friction 0.8": "{profile}-mu08",
     "static friction 0.8, fast learner": "{profile}-mu08",
     "static friction 0.8, residual on the LQR": "{profile}-mu08",
+    "static friction 0.8, residual, short warm start": "{profile}-mu08",
 }
 
 
