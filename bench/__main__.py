@@ -6,6 +6,7 @@ import sys
 
 from bench import (
     constrained,
+    full_training,
     lookahead,
     mpc,
     optimiser,
@@ -25,6 +26,7 @@ BENCHMARKS = {
     "speed_family": speed_family.main,
     "passive": passive.main,
     "training": training.main,
+    "full_training": full_training.main,
     "mpc": mpc.main,
     "lookahead": lookahead.main,
     "speed_policy": speed_policy.main,
