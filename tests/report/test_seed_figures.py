@@ -159,3 +159,39 @@ def test_the_shipped_realisable_recipes_are_the_configurations_they_are_labelled
             "updates_per_step": 4,
             "batch_size": 512,
         }
+
+
+def test_the_realisable_residual_reaches_the_measure_at_once_and_only_its_warm_start_keeps_the_gait():
+    """``seeds_realisable_residual_{short,cold}.json``: the same residual recipe warm (1,008 demonstrations)
+    and from random weights. The LQR base earns 95 % of the baseline's return before any learning, so
+    the measure (recomputed from each curve) is the demonstrations warm and 0 cold, and the plain cold
+    start (``seeds_realisable_cold.json``, same baseline) needs more than the warm residual on every seed,
+    or never gets there. What the warm start buys is the end: more seeds meet the training targets, at
+    a lower E_t."""
+    from sebic.report import shipped
+    from sebic.rl.seed_statistics import strides_to_return
+
+    variants = shipped.load_seed_variants("realisable")
+    warm, cold = variants["residual, short warm start"], variants["residual, cold start"]
+    plain = variants["cold start"]
+    assert warm["config"]["env"]["residual"] == 0.25 and cold["config"]["warm_start"] is None
+    assert {k: v for k, v in warm["config"].items() if k != "warm_start"} == {
+        k: v for k, v in cold["config"].items() if k != "warm_start"
+    }
+    assert warm["baseline_return"] == cold["baseline_return"] == plain["baseline_return"]
+    target = 0.95 * warm["baseline_return"]
+    measure = {}
+    for name, study in (("warm", warm), ("cold", cold), ("plain", plain)):
+        measure[name] = [strides_to_return(s, target) for s in study["summaries"]]
+        assert [s["final"]["strides_to_95"] for s in study["summaries"]] == [
+            None if np.isinf(n) else n for n in measure[name]
+        ]
+    assert measure["warm"] == [s["demo_strides"] for s in warm["summaries"]] == [1008] * 5
+    assert measure["cold"] == [0.0] * 5
+    assert min(measure["plain"]) > max(measure["warm"])
+    met = {
+        n: sum(all(s["final"]["targets"].values()) for s in v["summaries"]) for n, v in (("warm", warm), ("cold", cold))
+    }
+    assert met["warm"] == 5 > met["cold"]
+    effort = {n: np.median([s["final"]["effort"] for s in v["summaries"]]) for n, v in (("warm", warm), ("cold", cold))}
+    assert effort["warm"] < effort["cold"]
