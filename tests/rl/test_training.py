@@ -357,3 +357,32 @@ def test_the_examples_that_separate_the_short_warm_start_change_one_thing_each(n
     default = TrainingConfig()
     assert example != default
     assert example == dataclasses.replace(default, warm_start=dataclasses.replace(default.warm_start, **changes))
+
+
+@pytest.mark.parametrize(
+    ("name", "base"),
+    [
+        ("train_fast_residual_short.toml", "train_fast_residual.toml"),
+        ("train_speed_residual_fast.toml", "train_speed_residual.toml"),
+    ],
+)
+def test_the_short_residual_examples_are_their_base_with_the_fast_learner_and_the_short_warm_start(name, base):
+    """Each is ``base`` with the fast learner's three settings (16 sub-envs, 4 gradient steps per batched
+    step, batches of 512) and the short warm start's two (1,000 demonstrations, a held phase 1 skipped)."""
+    from pathlib import Path
+
+    from sebic.model import serialisation
+
+    folder = Path(__file__).resolve().parents[2] / "examples"
+    example = serialisation.load(TrainingConfig, folder / name)
+    fast, short = (
+        serialisation.load(TrainingConfig, folder / f) for f in ("train_fast.toml", "train_short_warm_start.toml")
+    )
+    expected = dataclasses.replace(
+        serialisation.load(TrainingConfig, folder / base),
+        n_envs=fast.n_envs,
+        updates_per_step=fast.updates_per_step,
+        batch_size=fast.batch_size,
+        warm_start=short.warm_start,
+    )
+    assert example == expected and example.env.residual == 0.25
