@@ -65,9 +65,7 @@ def full_training(profile: str = "realisable", config: Path = RECIPE, seed: int 
     finally:
         for cls, train in originals.items():
             cls.train = train  # type: ignore[method-assign]
-    warm = result.warm_start or {}
-    warm_s = sum(float(warm.get(k, {}).get("seconds", 0.0)) for k in ("demonstrations", "clone", "critic"))
-    demos = int(warm.get("demonstrations", {}).get("strides", 0))
+    warm_s = result.warm_start_seconds
     evaluation = meta.get("evaluation", {})
     return {
         "wall": wall,
@@ -75,7 +73,7 @@ def full_training(profile: str = "realisable", config: Path = RECIPE, seed: int 
         "sim": result.sim_seconds,
         "learner": learner[0],
         "other": wall - warm_s - result.sim_seconds - learner[0],
-        "demo_strides": demos,
+        "demo_strides": result.demo_strides,
         "phase_strides": sum(p.strides for p in result.phases),
         "targets": evaluation.get("targets", {}),
         "velocity_error": evaluation.get("velocity_error"),

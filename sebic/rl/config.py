@@ -390,6 +390,17 @@ class TrainingResult:
         """Every phase's episode log, in order."""
         return [ep for p in self.phases for ep in p.episodes]
 
+    @property
+    def warm_start_seconds(self) -> float:
+        """Wall time (s) of the warm start's demonstrations, actor cloning and critic warm-up; 0 cold."""
+        warm = self.warm_start or {}
+        return sum(float(warm.get(part, {}).get("seconds", 0.0)) for part in ("demonstrations", "clone", "critic"))
+
+    @property
+    def demo_strides(self) -> int:
+        """The warm start's demonstration strides (0 for a cold start)."""
+        return int((self.warm_start or {}).get("demonstrations", {}).get("strides", 0))
+
     def summary(self) -> dict[str, Any]:
         """JSON-ready: per-phase strides, plateau, episodes, final evaluation; warm start; timings."""
         return {

@@ -102,8 +102,6 @@ def seed_summary(result: TrainingResult, seed: int, profile: str, target: float 
     else:
         last = result.phases[-1].evaluations[-1]
         final = {**last, "source": "last evaluation"}
-    warm = result.warm_start or {}
-    warm_seconds = sum(float(warm.get(part, {}).get("seconds", 0.0)) for part in ("demonstrations", "clone", "critic"))
     out = {
         "seed": seed,
         "profile": profile,
@@ -111,8 +109,8 @@ def seed_summary(result: TrainingResult, seed: int, profile: str, target: float 
         "curve": curve,
         "phases": [{"phase": p.phase, "strides": p.strides, "plateau": p.plateau} for p in result.phases],
         "parameters": result.parameters,
-        "demo_strides": int((result.warm_start or {}).get("demonstrations", {}).get("strides", 0)),
-        "seconds": sum(p.seconds for p in result.phases) + warm_seconds,
+        "demo_strides": result.demo_strides,
+        "seconds": sum(p.seconds for p in result.phases) + result.warm_start_seconds,
     }
     if target is not None:  # None (JSON null) when no evaluation reached it
         n = strides_to_return(out, target)
