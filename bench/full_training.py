@@ -1,14 +1,15 @@
-"""One full training, timed, and where its wall time goes.
+"""One full default training, timed, and where its wall time goes.
 
-Trains seed 0 of a recipe from start to finished policy (default: the realisable profile's fast residual
-with the short warm start, ``examples/train_fast_residual_short.toml``, warm-started from the profile's
-baseline) and splits its wall time into the warm start (demonstrations, actor cloning, critic warm-up),
-simulation (the env's batched strides and scoring in the phases), learner (SB3's ``TD3.train``, the
-gradient steps) and the rest (evaluations, inference, replay-buffer writes, checkpoints). Then the final
-policy's evaluation targets (100 strides from the baseline's fixed point, the ones ``sebic train``
-checks), and as the reference measured in the same run the default learner's cost per stride (4
-sub-envs, one gradient step per stride; :func:`bench.training.training_split`): the strides this run
-took, at that cost. Target: the full training <= 10 minutes on this 2-core machine, targets met.
+Trains seed 0 of a profile's default training from start to finished policy (default: the realisable
+profile's, ``sebic/data/train_realisable.toml``: the fast residual on the LQR with the short warm
+start, warm-started from the profile's baseline; ``sebic train --profile realisable``) and splits its
+wall time into the warm start (demonstrations, actor cloning, critic warm-up), simulation (the env's
+batched strides and scoring in the phases), learner (SB3's ``TD3.train``, the gradient steps) and the
+rest (evaluations, inference, replay-buffer writes, checkpoints). Then the final policy's evaluation
+targets (100 strides from the baseline's fixed point, the ones ``sebic train`` checks), and as the
+reference measured in the same run the plain learner's cost per stride (4 sub-envs, one gradient step
+per stride, the library's default; :func:`bench.training.training_split`): the strides this run took,
+at that cost. Target: the full default training <= 10 minutes on this 2-core machine, targets met.
 """
 
 from __future__ import annotations
@@ -24,20 +25,19 @@ from stable_baselines3 import TD3
 
 from bench.training import CANDIDATES, training_split
 from sebic import profiles
-from sebic.model import serialisation
 from sebic.rl.config import TrainingConfig
 from sebic.rl.td3_bc import TD3BC
 from sebic.rl.training import train_phases
 
-RECIPE = Path(__file__).resolve().parents[1] / "examples" / "train_fast_residual_short.toml"
 TARGET_MINUTES = 10.0
 
 
-def full_training(profile: str = "realisable", config: Path = RECIPE, seed: int = 0) -> dict:
-    """Wall time (s) of one full training and its split (s): ``warm_start``, ``sim``, ``learner``,
-    ``other``; ``strides`` (demonstrations and phases), ``targets`` of the final policy's evaluation."""
+def full_training(profile: str = "realisable", seed: int = 0) -> dict:
+    """Wall time (s) of ``profile``'s default training (:meth:`TrainingConfig.default_for`) and its split
+    (s): ``warm_start``, ``sim``, ``learner``, ``other``; ``strides`` (demonstrations and phases),
+    ``targets`` of the final policy's evaluation."""
     prof = profiles.load(profile)
-    cfg = dataclasses.replace(serialisation.load(TrainingConfig, config).for_profile(prof), seed=seed)
+    cfg = dataclasses.replace(TrainingConfig.default_for(prof), seed=seed)
     learner, depth = [0.0], [0]
     originals = {cls: cls.__dict__["train"] for cls in (TD3, TD3BC)}
 
@@ -88,7 +88,7 @@ def main() -> None:
     run = full_training()
     w = run["wall"]
     strides = run["demo_strides"] + run["phase_strides"]
-    print(f"== full training: {RECIPE.name}, realisable profile, seed 0 ==")
+    print(f"== full training: the realisable profile's default ({prof.training}), seed 0 ==")
     print(
         f"{w / 60:.1f} min (target <= {TARGET_MINUTES:g} min): warm start {100 * run['warm_start'] / w:.1f} %, "
         f"simulation {100 * run['sim'] / w:.1f} %, learner {100 * run['learner'] / w:.1f} %, "
@@ -97,7 +97,7 @@ def main() -> None:
     )
     at_default = strides / ref["strides_per_s"]
     print(
-        f"  the same strides at the default learner's cost ({ref['strides_per_s']:.0f} strides/s, 4 sub-envs, "
+        f"  the same strides at the plain learner's cost ({ref['strides_per_s']:.0f} strides/s, 4 sub-envs, "
         f"1 update per stride, measured in this run): {at_default / 60:.1f} min; this run {w / at_default:.2f}x of that"
     )
     met = all(run["targets"].values()) if run["targets"] else False

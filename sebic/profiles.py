@@ -121,7 +121,9 @@ class Profile:
     ``baseline`` gait, its ``policy``, its ``push_policy`` (trained on with the push stage), its
     ``speed_policy`` (one policy for many speeds, ``v_ref`` in its observation) and its state
     ``encoder`` (the 6-3-6 autoencoder of :mod:`sebic.rl.encoder`, trained on states around the gait
-    its policy trains on)."""
+    its policy trains on), and its default ``training`` (a :class:`~sebic.rl.TrainingConfig` file,
+    ``.toml``, that ``sebic train --profile NAME`` uses when given no ``--config``; empty: the library's
+    defaults)."""
 
     name: str
     description: str = ""
@@ -132,11 +134,12 @@ class Profile:
     push_policy: str = ""
     speed_policy: str = ""
     encoder: str = ""
+    training: str = ""
 
     def __post_init__(self) -> None:
         if not isinstance(self.name, str) or not self.name.strip() or self.name != self.name.strip():
             raise ValueError(f"Profile.name must be a non-empty name without surrounding spaces, got {self.name!r}")
-        for key in ("description", "baseline", "policy", "push_policy", "speed_policy", "encoder"):
+        for key in ("description", "baseline", "policy", "push_policy", "speed_policy", "encoder", "training"):
             if not isinstance(getattr(self, key), str):
                 raise ValueError(f"Profile.{key} must be a string, got {getattr(self, key)!r}")
         if not isinstance(self.leg, Leg):
@@ -172,6 +175,18 @@ class Profile:
                 f"profile {self.name!r} ships no state encoder (train one: sebic encoder --profile {self.name})"
             )
         return Path(str(resources.files("sebic").joinpath("data", self.encoder)))
+
+    def training_path(self) -> Path | None:
+        """The shipped file of this profile's default training config, or None (the library's defaults).
+        A name that is not a ``.toml`` file shipped in ``sebic/data`` raises ``ValueError`` naming it."""
+        if not self.training:
+            return None
+        path = Path(str(resources.files("sebic").joinpath("data", self.training)))
+        if not self.training.endswith(".toml") or not path.is_file():
+            raise ValueError(
+                f"profile {self.name!r}: training {self.training!r} is not a .toml file shipped in sebic/data"
+            )
+        return path
 
     def baseline_gait(self) -> Gait:
         """The shipped baseline gait of this profile (``ValueError`` if none is shipped)."""

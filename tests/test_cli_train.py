@@ -309,3 +309,27 @@ def test_evaluate_vref_schedule_refuses_a_policy_that_does_not_observe_the_speed
     args = ["evaluate", str(root / "run" / "policy.pt"), "--profile", "realisable", "--vref-schedule", "1.0,1.8"]
     result = runner.invoke(app, args)
     assert result.exit_code == 2 and "outside the policy's training range [1.0, 1.6]" in result.output
+
+
+def test_train_without_config_trains_the_profiles_default_and_with_one_that_file(tmp_path, monkeypatch):
+    """``sebic train --profile realisable`` hands the trainer the profile's default training
+    (``sebic/data/train_realisable.toml``); given ``--config``, that file over the library's defaults."""
+    from sebic import profiles
+    from sebic.rl import training
+    from sebic.rl.config import TrainingConfig
+
+    handed = []
+
+    def capture(cfg, **_):
+        handed.append(cfg)
+        raise ValueError("captured, not trained")
+
+    monkeypatch.setattr(training, "train_phases", capture)
+    real = profiles.load("realisable")
+    tiny = serialisation.dump(tiny_config(caps=(20, 20, 20)), tmp_path / "tiny.toml")
+    for extra in ([], ["--config", str(tiny)]):
+        result = runner.invoke(app, ["train", "--profile", "realisable", *extra, "--out", str(tmp_path / "run")])
+        assert result.exit_code == 2 and "captured, not trained" in result.output
+    assert handed[0] == TrainingConfig.default_for(real) and handed[0].env.residual == 0.25
+    assert handed[1] == tiny_config(caps=(20, 20, 20)).for_profile(real) and handed[1].env.residual == 0.0
+    assert not (tmp_path / "run" / "policy.pt").exists()

@@ -133,7 +133,7 @@ def test_the_short_warm_start_residual_keeps_every_target_from_its_1008_demonstr
 
     variants = shipped.load_seed_variants("realisable")
     short, res = (
-        variants["static friction 0.8, residual, short warm start"],
+        variants["static friction 0.8, the default"],
         variants["static friction 0.8, residual on the LQR"],
     )
     assert short["config"]["warm_start"] == {

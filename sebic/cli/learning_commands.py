@@ -83,7 +83,11 @@ def train(
     ] = "quick",
     config: Annotated[
         Path | None,
-        typer.Option("--config", help="TrainingConfig file (.toml or .json); the options above override it."),
+        typer.Option(
+            "--config",
+            help="TrainingConfig file (.toml or .json); the options above override it. Default: the profile's "
+            "training (realisable: sebic/data/train_realisable.toml; paper: the library's defaults).",
+        ),
     ] = None,
     encoder: Annotated[
         str | None,
@@ -145,9 +149,10 @@ def train(
         if survival not in ("quick", "full", "none"):
             raise InputError(f"--survival must be quick, full or none, got {survival!r}")
     n_jobs, scheduler = check_jobs_option(jobs, scheduler)
-    with reading(config):
+    prof = load_profile(profile)
+    with reading("--profile" if config is None else config):
         cfg = (
-            TrainingConfig()
+            TrainingConfig.default_for(prof)
             if config is None
             else serialisation.load(TrainingConfig, readable_file(config, "--config"))
         )
@@ -172,7 +177,6 @@ def train(
             )
         if residual is not None:
             cfg = dataclasses.replace(cfg, env=dataclasses.replace(cfg.env, residual=residual))
-    prof = load_profile(profile)
     cfg = cfg.for_profile(prof)
     if encoder is not None:
         with reading("--encoder"):

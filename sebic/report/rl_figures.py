@@ -220,13 +220,15 @@ def training_curves_figure(logs: Mapping[str, Mapping[str, Any]], window: int = 
     limits: list[list[float]] = [[], [], []]
     for i, (name, log) in enumerate(logs.items()):
         for r, (ax, (key, per_stride, _)) in enumerate(zip(axes, rows, strict=True)):
-            for k, p in enumerate(log["phases"]):
+            labelled = False  # the run's first phase with episodes carries its label (a skipped phase 1 has none)
+            for p in log["phases"]:
                 ends, vals = episode_series({"phases": [p]}, key, per_stride=per_stride)
                 if not len(ends):
                     continue
                 mean = moving_average(vals, window)  # restarted at every phase change
                 ax.plot(ends, vals, ".", ms=1.5, color=_colour(name, i), alpha=0.25)
-                ax.plot(ends, mean, color=_colour(name, i), lw=1.4, label=_label(name) if k == 0 else None)
+                ax.plot(ends, mean, color=_colour(name, i), lw=1.4, label=None if labelled else _label(name))
+                labelled = True
                 limits[r] += [float(np.percentile(vals, 1)), float(np.percentile(vals, 99)), *_finite_range(mean)]
     for k, (ax, (_, _, ylabel)) in enumerate(zip(axes, rows, strict=True)):
         if limits[k]:  # outlying episodes (a fall, a far-off start) would squash the curves: clip to 1-99 %

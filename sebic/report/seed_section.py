@@ -84,26 +84,35 @@ def seed_table(aggregate: Mapping[str, Any]) -> str:
 
 #: What each seed-study variant (:data:`sebic.report.shipped.SEED_VARIANTS`) changes, and its command.
 VARIANT_NOTES: dict[str, str] = {
-    "cold start": "TD3 from random weights (`--warm-start none`): no demonstrations, no cloning, 1,000 "
-    "random strides first, episodes around the profile's baseline",
-    "short warm start": "the default training from 1,000 demonstrations instead of 20,000, with phase 1 "
+    "plain TD3, survey gait": "the realisable profile's earlier default, which the variants from *cold start* "
+    "to *slips simulated* change (the plain training; on the paper profile it is the default): TD3 with the "
+    "library's settings (`--config examples/train_plain.toml`: 20,000 demonstration strides of the LQR, the "
+    "actor cloned, phases 1-3 on 4 sub-envs with one gradient step per stride, an episode ended by a stride "
+    "needing more than 0.8 of the ground's friction), warm-started from the survey gait (`--warm-start "
+    "sebic/data/gait_realisable_survey.json`, E_t 25.34) instead of the baseline",
+    "cold start": "the plain training from random weights (`--warm-start none`; on the realisable profile "
+    "with `--config examples/train_plain.toml`): no demonstrations, no cloning, 1,000 random strides first, "
+    "episodes around the profile's baseline",
+    "short warm start": "the plain training from 1,000 demonstrations instead of 20,000, with phase 1 "
     "skipped when the cloned actor already scores its maximum, R_s = 2 and R_f = 1 on every stride "
     "(`--config examples/train_short_warm_start.toml`, `WarmStartConfig.skip_held_phase1`)",
-    "phase 1 skipped": "the short warm start's first change alone: 20,000 demonstrations as by default, "
+    "phase 1 skipped": "the short warm start's first change alone: 20,000 demonstrations as in the plain "
+    "training, "
     "phase 1 skipped when the clone holds its maximum (`--config examples/train_skip_phase1.toml`)",
     "1,000 demonstrations": "the short warm start's other change alone: 1,000 demonstrations, phase 1 "
-    "trained as by default (`--config examples/train_few_demonstrations.toml`)",
-    "fast learner": "the default training with 16 sub-envs and 4 gradient steps per batched step (0.25 "
+    "trained as in the plain training (`--config examples/train_few_demonstrations.toml`)",
+    "fast learner": "the plain training with 16 sub-envs and 4 gradient steps per batched step (0.25 "
     "per stride instead of 1) on batches of 512 (`--config examples/train_fast.toml`): the same strides "
     "and phases with a quarter of the updates",
     "encoded state": "the fast learner's training with the networks fed the paper's 3-D encoded impact "
     "state (`--encoder shipped`: the profile's 6-3-6 autoencoder, `sebic/data/encoder_PROFILE.pt`) instead "
     "of the 6-D normalised one; its column reads against the fast learner's",
-    "push stage": "each seed of the default study above trained on by the push stage (phase 4: random hip "
-    "pushes, both directions, vanishing and constant, and the recovery reward R_r towards the policy's own "
-    "cycle; `sebic train --push`, `make seeds-push`); its robustness rows read against the default's, its "
-    "return per stride is under phase 4's weights (R_r included) and does not compare with the others'",
-    "slips simulated": "the default training with episodes that do not end on a slip (`--config "
+    "push stage": "each seed of the plain study (on the paper profile: of the default study above) trained on "
+    "by the push stage (phase 4: random hip pushes, both directions, vanishing and constant, and the recovery "
+    "reward R_r towards the policy's own cycle; `sebic train --push`, `make seeds-push`); its robustness rows "
+    "read against the plain study's, its return per stride is under phase 4's weights (R_r included) and does "
+    "not compare with the others'",
+    "slips simulated": "the plain training with episodes that do not end on a slip (`--config "
     "examples/train_slips_simulated.toml`: friction limit 1.0, above mu_stick = 0.9): a slip under load is "
     "simulated, the foot slides on mu_slide = 0.8, and it is reported, not punished",
     "static friction 0.8": "the slips-simulated training on a ground of static friction 0.8 (profile "
@@ -117,17 +126,14 @@ VARIANT_NOTES: dict[str, str] = {
     "action corrects the baseline's LQR stride feedback by at most 0.25 in scaled units instead of replacing "
     "it (`--config examples/train_fast_residual.toml`, `sebic.rl.residual`); its column reads against the "
     "fast learner's on the same ground",
-    "static friction 0.8, residual, short warm start": "the residual on the LQR with the short warm start: "
-    "1,000 demonstrations (their targets are zero corrections) and phase 1 skipped when the clone holds its "
-    "maximum (`--config examples/train_fast_residual_short.toml`); its column reads against the residual's "
+    "static friction 0.8, the default": "the realisable profile's default training (the residual on the LQR "
+    "with the short warm start: 1,000 demonstrations, their targets zero corrections, and phase 1 skipped when "
+    "the clone holds its maximum) on the static-friction ground (`--profile examples/realisable_mu08.toml`, "
+    "which names `sebic/data/train_realisable.toml` as its training); its column reads against the residual's "
     "with 20,000 demonstrations",
-    "residual, short warm start": "the short-warm-start residual on the realisable profile's own ground "
-    "(mu_stick = 0.9; `--profile realisable --config examples/train_fast_residual_short.toml`), warm-started "
-    "from its baseline: a slip under load is simulated, so the friction limit is the policy's to keep",
-    "residual, cold start": "the same residual trained from random weights (`--config "
-    "examples/train_fast_residual_short.toml --warm-start none`): the baseline's LQR is still its base, but "
-    "the actor starts random, with no demonstrations and no cloning; its column reads against the short "
-    "warm start's",
+    "the default, cold start": "the default trained from random weights (`--warm-start none`): the "
+    "baseline's LQR is still its base, but the actor starts random, with no demonstrations and no cloning; "
+    "its column reads against the default's",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",
@@ -245,10 +251,10 @@ def add_seed_section(
     t = time.perf_counter()
     doc.add(
         "## Training over seeds\n\n"
-        "Each profile's default training repeated on several seeds (the realisable profile's is its shipped "
-        "policy's recipe, here trained under the corrected friction demand, which ends an episode on a slip "
-        "the shipped policy's training missed; the paper profile's shipped `policy.pt` is seed 0 of its "
-        "*failed R_s partial* study) "
+        "Each profile's default training repeated on several seeds (the realisable profile's, "
+        "`sebic/data/train_realisable.toml`, is TD3 as a residual on the baseline's LQR with a short warm "
+        "start and the fast learner, and its seed 0 is the shipped `policy_realisable.pt`; the paper "
+        "profile's is plain TD3, and its shipped `policy.pt` is seed 0 of its *failed R_s partial* study) "
         "(`sebic train --seeds 0-4`, read from the shipped `sebic/data/seeds_PROFILE.json`; `make seeds` "
         "regenerates them; nothing is trained for the report). Per seed, the final policy is the run's "
         "`policy.pt` (phase 3's best evaluated policy), evaluated over 100 strides from the training gait's "
@@ -301,15 +307,13 @@ def add_seed_section(
                 f"**{profile} profile, other configurations** ({notes}). Each column names its seeds. The "
                 "training time is wall time on this 2-core machine while 3 to 6 trainings shared it, so it "
                 "compares configurations only roughly. The default is "
-                "the warm start above; the baseline return of *strides to 95 %* is each study's own "
+                "the study above; the baseline return of *strides to 95 %* is each study's own "
                 f"(the default's: {_fmt('mean_return', aggregate.get('baseline_return'))}"
                 + "".join(
                     f", {label}'s: {_fmt('mean_return', a.get('baseline_return'))}" for label, a in others.items()
                 )
                 + " per stride).\n\n"
-                + variant_table(
-                    {_seeds_label(label, a): a for label, a in {"default (warm start)": aggregate, **others}.items()}
-                )
+                + variant_table({_seeds_label(label, a): a for label, a in {"default": aggregate, **others}.items()})
             )
             for label, a in others.items():
                 _add_table3(doc, label, a)

@@ -50,6 +50,7 @@ MORE_BASINS = ("lookahead basins", "capped basins")
 #: Seed studies of other configurations than the default (``make seeds-variants``), beside
 #: ``seeds_PROFILE.json``: label -> file name.
 SEED_VARIANTS = {
+    "plain TD3, survey gait": "seeds_{profile}_plain.json",
     "cold start": "seeds_{profile}_cold.json",
     "failed R_s partial": "seeds_{profile}_partial.json",
     "short warm start": "seeds_{profile}_short.json",
@@ -62,9 +63,8 @@ SEED_VARIANTS = {
     "static friction 0.8": "seeds_{profile}_mu08.json",
     "static friction 0.8, fast learner": "seeds_{profile}_mu08_fast.json",
     "static friction 0.8, residual on the LQR": "seeds_{profile}_mu08_residual.json",
-    "static friction 0.8, residual, short warm start": "seeds_{profile}_mu08_residual_short.json",
-    "residual, short warm start": "seeds_{profile}_residual_short.json",
-    "residual, cold start": "seeds_{profile}_residual_cold.json",
+    "static friction 0.8, the default": "seeds_{profile}_mu08_residual_short.json",
+    "the default, cold start": "seeds_{profile}_residual_cold.json",
 }
 #: Seed studies trained on another profile than the one they sit beside: label -> that profile's name
 #: (a profile file, not shipped: ``examples/realisable_mu08.toml``, the realisable leg on a ground of
@@ -73,7 +73,7 @@ VARIANT_PROFILES = {
     "static friction 0.8": "{profile}-mu08",
     "static friction 0.8, fast learner": "{profile}-mu08",
     "static friction 0.8, residual on the LQR": "{profile}-mu08",
-    "static friction 0.8, residual, short warm start": "{profile}-mu08",
+    "static friction 0.8, the default": "{profile}-mu08",
 }
 
 

@@ -302,6 +302,14 @@ class TrainingConfig:
             env = dataclasses.replace(env, max_friction=spec.max_friction, friction=spec.friction)
         return dataclasses.replace(self, env=env)
 
+    @classmethod
+    def default_for(cls, profile: Profile) -> TrainingConfig:
+        """``profile``'s default training (``sebic train --profile NAME`` without ``--config``): its
+        shipped config file (:meth:`~sebic.profiles.Profile.training_path`) or, for a profile without
+        one, the library's defaults; either with the profile's gait (:meth:`for_profile`)."""
+        path = profile.training_path()
+        return (cls() if path is None else serialisation.load(cls, path)).for_profile(profile)
+
     def to_dict(self) -> dict[str, Any]:
         """Plain dict (JSON-ready; infinities stay floats)."""
         return serialisation.to_dict(self)

@@ -30,9 +30,9 @@ def _part(study: dict, seeds: list[int]) -> dict:
     return out
 
 
-@pytest.mark.parametrize("name", ["seeds_realisable.json", "seeds_paper_cold.json"])
+@pytest.mark.parametrize("name", ["seeds_realisable_plain.json", "seeds_paper_cold.json"])
 def test_two_halves_merge_into_the_whole_study(name: str) -> None:
-    """With every seed's robustness record (realisable) and with the survival rate alone (the older
+    """With every seed's robustness record (the realisable plain study) and with the survival rate alone (the older
     paper cold-start study), the merged statistics equal those train_seeds and with_survival wrote."""
     whole = _shipped(name)
     seeds = whole["seeds"]

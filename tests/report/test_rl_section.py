@@ -189,6 +189,9 @@ def test_training_figures_label_axes_and_mark_phases() -> None:
     assert legend == ["warm start", "cold start"]
     ev = rf.evaluations_figure(logs)
     assert [y for _, y in labels(ev)] == ["mean return per stride", "mean velocity [m/s]"]
+    # a run whose phase 1 was skipped (no episodes) is labelled at its first phase with episodes
+    skipped = rf.training_curves_figure({"skip": synthetic_log([], phase2=[10] * 4)}, window=2)
+    assert [t.get_text() for t in skipped.axes[0].get_legend().get_texts()] == ["skip"]
 
 
 @pytest.fixture(scope="module")

@@ -100,10 +100,14 @@ def test_the_shipped_seed_variants_load_by_label_and_refuse_another_profile(monk
     cold = shipped.load_seed_variants("realisable")["cold start"]
     assert cold["profile"] == "realisable" and [s["seed"] for s in cold["summaries"]] == [0, 1, 2, 3, 4]
     assert all(s["demo_strides"] == 0 for s in cold["summaries"])  # a cold start has no demonstrations
-    default = shipped.load_seeds("realisable")
-    assert all(s["demo_strides"] == 20_000 for s in default["summaries"])
+    default, plain = (
+        shipped.load_seeds("realisable"),
+        shipped.load_seed_variants("realisable")["plain TD3, survey gait"],
+    )
+    assert all(s["demo_strides"] == 1008 for s in default["summaries"])  # 1,000 on 16 sub-envs
+    assert all(s["demo_strides"] == 20_000 for s in plain["summaries"])
     monkeypatch.setattr(shipped, "_read", lambda name: {"profile": "paper", "summaries": []})
-    with pytest.raises(ValueError, match="seeds_realisable_cold.json belongs to profile 'paper'"):
+    with pytest.raises(ValueError, match="seeds_realisable_plain.json belongs to profile 'paper'"):
         shipped.load_seed_variants("realisable")
 
 
@@ -162,18 +166,22 @@ def test_the_shipped_realisable_recipes_are_the_configurations_they_are_labelled
 
 
 def test_the_realisable_residual_reaches_the_measure_at_once_and_only_its_warm_start_keeps_the_gait():
-    """``seeds_realisable_residual_{short,cold}.json``: the same residual recipe warm (1,008 demonstrations)
-    and from random weights. The LQR base earns 95 % of the baseline's return before any learning, so
-    the measure (recomputed from each curve) is the demonstrations warm and 0 cold, and the plain cold
-    start (``seeds_realisable_cold.json``, same baseline) needs more than the warm residual on every seed,
-    or never gets there. What the warm start buys is the end: more seeds meet the training targets, at
-    a lower E_t."""
+    """``seeds_realisable.json`` and ``seeds_realisable_residual_cold.json``: the realisable profile's
+    default training, a residual on the LQR, warm (1,008 demonstrations) and from random weights. The
+    LQR base earns 95 % of the baseline's return before any learning, so the measure (recomputed from
+    each curve) is the demonstrations warm and 0 cold, and the plain cold start
+    (``seeds_realisable_cold.json``, same baseline) needs more than the warm residual on every seed, or
+    never gets there. What the warm start buys is the end: more seeds meet the training targets, at a
+    lower E_t."""
+    from sebic import profiles
     from sebic.report import shipped
+    from sebic.rl.config import TrainingConfig
     from sebic.rl.seed_statistics import strides_to_return
 
     variants = shipped.load_seed_variants("realisable")
-    warm, cold = variants["residual, short warm start"], variants["residual, cold start"]
+    warm, cold = shipped.load_seeds("realisable"), variants["the default, cold start"]
     plain = variants["cold start"]
+    assert TrainingConfig.from_dict(warm["config"]) == TrainingConfig.default_for(profiles.load("realisable"))
     assert warm["config"]["env"]["residual"] == 0.25 and cold["config"]["warm_start"] is None
     assert {k: v for k, v in warm["config"].items() if k != "warm_start"} == {
         k: v for k, v in cold["config"].items() if k != "warm_start"

@@ -33,11 +33,12 @@ def test_shipped_policy_was_trained_with_the_default_config():
 
 
 def test_the_realisable_policy_meets_every_target_of_its_profile():
-    """sebic/data/policy_realisable.pt (``make policy``): the default config on the realisable profile
-    (so a stride needing more than 0.8 of the ground's friction ends the episode), warm-started from
-    the gait reached from the survey's start (E_t 25.34). From the profile's baseline (E_t 17.95) it
-    walks 100 strides: no termination, speed within 5 %, R_s = 2, ground friction demand <= 0.8 and
-    force-bearing stance 30-60 % on every stride, E_t within 5 % of the baseline's."""
+    """sebic/data/policy_realisable.pt (``make policy``): the realisable profile's default training
+    (``sebic/data/train_realisable.toml``: a residual on the baseline's LQR, 1,000 demonstrations),
+    warm-started from the profile's baseline. From that baseline (E_t 17.95) it walks 100 strides: no
+    termination, speed within 5 %, R_s = 2, ground friction demand <= 0.8 and force-bearing stance
+    30-60 % on every stride, E_t within 5 % of the baseline's; it acts as the baseline's LQR plus its
+    correction."""
     import numpy as np
 
     from sebic import profiles
@@ -48,7 +49,9 @@ def test_the_realisable_policy_meets_every_target_of_its_profile():
     policy = resolve(prof.policy_path(), gait=gait)
     assert policy.meta["profile"] == "realisable"
     config = TrainingConfig.from_dict(policy.meta["training"]["config"])
-    assert config == TrainingConfig().for_profile(prof) and config.env.max_friction == 0.8
+    assert config == TrainingConfig.default_for(prof) and config.env.residual == 0.25
+    fb = policy.residual.schedule.feedbacks
+    assert len(fb) == 1 and np.array_equal(fb[0].K, gait.lqr_gain) and np.array_equal(fb[0].theta_star, gait.theta)
     ev = evaluate_controller(policy, 100, gait=gait)
     goals = ev.targets(prof.gait, gait.metrics["effort"])
     assert len(goals) == 6 and all(goals.values()), (goals, ev.summary())

@@ -362,13 +362,14 @@ def test_the_examples_that_separate_the_short_warm_start_change_one_thing_each(n
 @pytest.mark.parametrize(
     ("name", "base"),
     [
-        ("train_fast_residual_short.toml", "train_fast_residual.toml"),
+        ("../sebic/data/train_realisable.toml", "train_fast_residual.toml"),
         ("train_speed_residual_fast.toml", "train_speed_residual.toml"),
     ],
 )
-def test_the_short_residual_examples_are_their_base_with_the_fast_learner_and_the_short_warm_start(name, base):
+def test_the_short_residual_configs_are_their_base_with_the_fast_learner_and_the_short_warm_start(name, base):
     """Each is ``base`` with the fast learner's three settings (16 sub-envs, 4 gradient steps per batched
-    step, batches of 512) and the short warm start's two (1,000 demonstrations, a held phase 1 skipped)."""
+    step, batches of 512) and the short warm start's two (1,000 demonstrations, a held phase 1 skipped);
+    the first is the realisable profile's default training."""
     from pathlib import Path
 
     from sebic.model import serialisation
@@ -386,3 +387,29 @@ def test_the_short_residual_examples_are_their_base_with_the_fast_learner_and_th
         warm_start=short.warm_start,
     )
     assert example == expected and example.env.residual == 0.25
+
+
+def test_each_profile_trains_its_own_default_config_and_a_bad_training_file_is_named(tmp_path):
+    """The paper profile's default is the library's; the realisable one's is its shipped file, with the
+    profile's gait; the plain example is the library's defaults; a profile naming a file that is not
+    shipped, or not TOML, is refused with the profile and the name."""
+    from pathlib import Path
+
+    from sebic import profiles
+    from sebic.model import serialisation
+
+    paper, real = profiles.load("paper"), profiles.load("realisable")
+    assert paper.training_path() is None and TrainingConfig.default_for(paper) == TrainingConfig()
+    path = real.training_path()
+    assert path is not None and path.name == "train_realisable.toml"
+    default = TrainingConfig.default_for(real)
+    assert default == serialisation.load(TrainingConfig, path).for_profile(real) != TrainingConfig().for_profile(real)
+    assert (default.env.residual, default.warm_start.demo_strides, default.n_envs) == (0.25, 1000, 16)
+    assert default.env.v_ref == real.gait.v_ref
+    plain = Path(__file__).resolve().parents[2] / "examples" / "train_plain.toml"
+    assert serialisation.load(TrainingConfig, plain) == TrainingConfig()
+    for name in ("train_missing.toml", "baseline.json"):
+        with pytest.raises(ValueError, match=f"profile 'realisable': training '{name}' is not a .toml file shipped"):
+            dataclasses.replace(real, training=name).training_path()
+    with pytest.raises(ValueError, match="Profile.training must be a string"):
+        dataclasses.replace(real, training=3)
