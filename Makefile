@@ -64,7 +64,7 @@ baseline: $(STAMP) ## Regenerate the shipped baselines (both profiles; the reali
 		--codesign k_hip,k_knee,b_hip,b_knee,rest_hip,rest_knee --min-damping 0.5 --recovery 0.5
 	$(VENV)/bin/sebic passive --out runs/passive --quiet && cp runs/passive/designs.json sebic/data/passive_designs.json
 
-encoders: $(STAMP) ## Retrain the shipped state encoders (sebic/data/encoder_<profile>.pt; the realisable one around the gait its policies train on)
+encoders: $(STAMP) ## Retrain the shipped state encoders (sebic/data/encoder_<profile>.pt; the realisable one around the survey gait, which the plain recipe's policies train on)
 	$(VENV)/bin/sebic encoder --profile paper --out sebic/data/encoder_paper.pt
 	$(VENV)/bin/sebic encoder --profile realisable --gait sebic/data/gait_realisable_survey.json \
 		--out sebic/data/encoder_realisable.pt

@@ -120,8 +120,8 @@ class Profile:
     and the package resources (file names in ``sebic/data``; empty: none shipped yet) of its
     ``baseline`` gait, its ``policy``, its ``push_policy`` (trained on with the push stage), its
     ``speed_policy`` (one policy for many speeds, ``v_ref`` in its observation) and its state
-    ``encoder`` (the 6-3-6 autoencoder of :mod:`sebic.rl.encoder`, trained on states around the gait
-    its policy trains on), and its default ``training`` (a :class:`~sebic.rl.TrainingConfig` file,
+    ``encoder`` (the 6-3-6 autoencoder of :mod:`sebic.rl.encoder`, trained on states around one of
+    its gaits), and its default ``training`` (a :class:`~sebic.rl.TrainingConfig` file,
     ``.toml``, that ``sebic train --profile NAME`` uses when given no ``--config``; empty: the library's
     defaults)."""
 
