@@ -167,7 +167,7 @@ seeds-push: $(STAMP) ## Train on each seed of the paper profile's default study 
 		cp runs/seeds-$${study%-plain}-push/seeds.json sebic/data/seeds_$${study%-plain}_push.json || exit 1; \
 	done
 
-seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, 5 realisable seeds with slips simulated instead of ending the episode and 5 each of it, of the fast learner and of the fast learner as a residual on the LQR and of that residual with the short warm start (no robustness study) on a ground of static friction 0.8 (examples/realisable_mu08.toml), then 5 realisable seeds of the default (the short-warm-start residual) cold; the realisable variants but the last two change the plain recipe (examples/train_plain.toml); ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips,mu08,mu08_fast,mu08_residual,mu08_residual_short,residual_cold}.json
+seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, 5 realisable seeds with slips simulated instead of ending the episode and 5 each of it, of the fast learner and of the fast learner as a residual on the LQR and of that residual with the short warm start (no robustness study) on a ground of static friction 0.8 (examples/realisable_mu08.toml), then 5 realisable seeds of the default (the short-warm-start residual) cold and 5 of it fed the encoded state; the realisable variants but the last three change the plain recipe (examples/train_plain.toml); ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips,mu08,mu08_fast,mu08_residual,mu08_residual_short,residual_cold,encoded_residual}.json
 	$(VENV)/bin/sebic train --profile realisable --config examples/train_plain.toml --warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-cold/seeds.json sebic/data/seeds_realisable_cold.json
 	$(VENV)/bin/sebic train --profile paper --warm-start none --seeds 0-4 --survival full --out runs/seeds-paper-cold --quiet || test $$? -eq 1 || exit 1
@@ -206,6 +206,9 @@ seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper se
 	$(VENV)/bin/sebic train --profile realisable \
 		--warm-start none --seeds 0-4 --survival full --out runs/seeds-realisable-residual-cold --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-residual-cold/seeds.json sebic/data/seeds_realisable_residual_cold.json
+	$(VENV)/bin/sebic train --profile realisable --encoder shipped \
+		--seeds 0-4 --survival full --out runs/seeds-realisable-encoded-residual --quiet || test $$? -eq 1 || exit 1
+	cp runs/seeds-realisable-encoded-residual/seeds.json sebic/data/seeds_realisable_encoded_residual.json
 
 bench: $(STAMP) ## Run the benchmarks (bench/__main__.py)
 	$(PY) -m bench

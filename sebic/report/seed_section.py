@@ -134,6 +134,9 @@ VARIANT_NOTES: dict[str, str] = {
     "the default, cold start": "the default trained from random weights (`--warm-start none`): the "
     "baseline's LQR is still its base, but the actor starts random, with no demonstrations and no cloning; "
     "its column reads against the default's",
+    "the default, encoded state": "the default with the networks fed the paper's 3-D encoded impact state "
+    "(`--encoder shipped`, the realisable encoder grown around the survey gait); the LQR base still acts on "
+    "the measured 6-D state; its column reads against the default's",
     "failed R_s partial": "the default training with a failed stride scored on its partial "
     "R_s = 2 / (int f_v dt + 1) (`--config examples/train_partial_survival.toml`), the rule the shipped "
     "paper-profile policy was trained under; the default gives a failed stride R_s = 0",

@@ -65,6 +65,7 @@ SEED_VARIANTS = {
     "static friction 0.8, residual on the LQR": "seeds_{profile}_mu08_residual.json",
     "static friction 0.8, the default": "seeds_{profile}_mu08_residual_short.json",
     "the default, cold start": "seeds_{profile}_residual_cold.json",
+    "the default, encoded state": "seeds_{profile}_encoded_residual.json",
 }
 #: Seed studies trained on another profile than the one they sit beside: label -> that profile's name
 #: (a profile file, not shipped: ``examples/realisable_mu08.toml``, the realisable leg on a ground of

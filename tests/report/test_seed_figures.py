@@ -203,3 +203,22 @@ def test_the_realisable_residual_reaches_the_measure_at_once_and_only_its_warm_s
     assert met["warm"] == 5 > met["cold"]
     effort = {n: np.median([s["final"]["effort"] for s in v["summaries"]]) for n, v in (("warm", warm), ("cold", cold))}
     assert effort["warm"] < effort["cold"]
+
+
+def test_the_encoded_default_is_the_default_fed_the_shipped_encoder_and_keeps_the_training_targets():
+    """``seeds_realisable_encoded_residual.json``: the default's config but for the encoder (the shipped
+    realisable one). As a residual the 3-D code costs nothing measurable: every seed meets the three
+    training targets, within 2 % of v_ref, and its E_t is within 1 % of the 6-D default's median."""
+    from sebic.report import shipped
+
+    default = shipped.load_seeds("realisable")
+    encoded = shipped.load_seed_variants("realisable")["the default, encoded state"]
+    assert encoded["config"]["encoder"].endswith("encoder_realisable.pt") and default["config"]["encoder"] is None
+    assert {k: v for k, v in encoded["config"].items() if k != "encoder"} == {
+        k: v for k, v in default["config"].items() if k != "encoder"
+    }
+    finals = [s["final"] for s in encoded["summaries"]]
+    assert [s["seed"] for s in encoded["summaries"]] == [0, 1, 2, 3, 4]
+    assert all(all(f["targets"].values()) and abs(f["velocity_error"]) < 0.02 for f in finals)
+    median = np.median([s["final"]["effort"] for s in default["summaries"]])
+    assert all(abs(f["effort"] / median - 1) < 0.01 for f in finals)
