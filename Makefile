@@ -69,7 +69,7 @@ encoders: $(STAMP) ## Retrain the shipped state encoders (sebic/data/encoder_<pr
 	$(VENV)/bin/sebic encoder --profile realisable --gait sebic/data/gait_realisable_survey.json \
 		--out sebic/data/encoder_realisable.pt
 
-policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also extended by the push stage: the realisable one the earlier plain recipe's run) and their training logs (sebic/data/policy*, training_*.json)
+policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also extended by the push stage) and their training logs (sebic/data/policy*, training_*.json)
 	# The paper profile's policy.pt and its warm/cold logs were trained with a failed stride's partial R_s
 	# (examples/train_partial_survival.toml); its push-trained policy extends a default run (R_s = 0).
 	rm -rf runs/policy runs/policy-cold runs/policy-default
@@ -85,17 +85,13 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also exten
 	cp runs/policy-push/policy.json sebic/data/policy_push.json
 	cp runs/policy-push/training.json sebic/data/training_push.json
 	# The realisable profile's default training (sebic/data/train_realisable.toml): a residual on the LQR.
-	rm -rf runs/policy-realisable runs/policy-realisable-plain
+	rm -rf runs/policy-realisable
 	$(VENV)/bin/sebic train --profile realisable --out runs/policy-realisable --quiet || test $$? -eq 1
 	cp runs/policy-realisable/policy.pt sebic/data/policy_realisable.pt
 	cp runs/policy-realisable/policy.json sebic/data/policy_realisable.json
 	cp runs/policy-realisable/training.json sebic/data/training_realisable.json
-	# Its push-trained policy extends the earlier default, plain TD3 from the survey gait (examples/train_plain.toml).
-	$(VENV)/bin/sebic train --profile realisable --config examples/train_plain.toml --warm-start sebic/data/gait_realisable_survey.json \
-		--out runs/policy-realisable-plain --quiet || test $$? -eq 1
-	rm -rf runs/policy-realisable-push && cp -r runs/policy-realisable-plain runs/policy-realisable-push
-	$(VENV)/bin/sebic train --profile realisable --config examples/train_plain.toml --warm-start sebic/data/gait_realisable_survey.json --push \
-		--out runs/policy-realisable-push --quiet || test $$? -eq 1
+	rm -rf runs/policy-realisable-push && cp -r runs/policy-realisable runs/policy-realisable-push
+	$(VENV)/bin/sebic train --profile realisable --push --out runs/policy-realisable-push --quiet || test $$? -eq 1
 	cp runs/policy-realisable-push/policy.pt sebic/data/policy_realisable_push.pt
 	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
 	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
@@ -159,12 +155,12 @@ seeds: $(STAMP) ## Train 5 seeds of each profile's default config (runs/seeds-<p
 		--seeds 0-4 --survival full --out runs/seeds-realisable-plain --quiet || test $$? -eq 1 || exit 1
 	cp runs/seeds-realisable-plain/seeds.json sebic/data/seeds_realisable_plain.json
 
-seeds-push: $(STAMP) ## Train on each seed of the paper profile's default study and of the realisable plain one (make seeds: runs/seeds-paper, runs/seeds-realisable-plain) with the push stage; ship sebic/data/seeds_<profile>_push.json
-	for study in paper realisable-plain; do \
-		test -f runs/seeds-$$study/seeds.json || { echo "runs/seeds-$$study/seeds.json missing: run make seeds first"; exit 1; }; \
-		rm -rf runs/seeds-$${study%-plain}-push && cp -r runs/seeds-$$study runs/seeds-$${study%-plain}-push; \
-		$(VENV)/bin/sebic train --profile $${study%-plain} --seeds 0-4 --push --survival full $$(test $$study = realisable-plain && echo --config examples/train_plain.toml --warm-start sebic/data/gait_realisable_survey.json) --out runs/seeds-$${study%-plain}-push --quiet || test $$? -eq 1 || exit 1; \
-		cp runs/seeds-$${study%-plain}-push/seeds.json sebic/data/seeds_$${study%-plain}_push.json || exit 1; \
+seeds-push: $(STAMP) ## Train on each seed of each profile's default study (make seeds: runs/seeds-<profile>) with the push stage; ship sebic/data/seeds_<profile>_push.json
+	for profile in paper realisable; do \
+		test -f runs/seeds-$$profile/seeds.json || { echo "runs/seeds-$$profile/seeds.json missing: run make seeds first"; exit 1; }; \
+		rm -rf runs/seeds-$$profile-push && cp -r runs/seeds-$$profile runs/seeds-$$profile-push; \
+		$(VENV)/bin/sebic train --profile $$profile --seeds 0-4 --push --survival full --out runs/seeds-$$profile-push --quiet || test $$? -eq 1 || exit 1; \
+		cp runs/seeds-$$profile-push/seeds.json sebic/data/seeds_$${profile}_push.json || exit 1; \
 	done
 
 seeds-variants: $(STAMP) ## Train the cold start (5 realisable seeds, 5 paper seeds), 5 paper seeds of the partial failed-stride R_s and 5 realisable seeds each of the short warm start, its two changes alone, the fast learner and the encoded state, 5 realisable seeds with slips simulated instead of ending the episode and 5 each of it, of the fast learner and of the fast learner as a residual on the LQR and of that residual with the short warm start (no robustness study) on a ground of static friction 0.8 (examples/realisable_mu08.toml), then 5 realisable seeds of the default (the short-warm-start residual) cold and 5 of it fed the encoded state; the realisable variants but the last three change the plain recipe (examples/train_plain.toml); ship sebic/data/seeds_<profile>_{cold,partial,short,skip,demos,fast,encoded,slips,mu08,mu08_fast,mu08_residual,mu08_residual_short,residual_cold,encoded_residual}.json

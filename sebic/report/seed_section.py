@@ -85,11 +85,12 @@ def seed_table(aggregate: Mapping[str, Any]) -> str:
 #: What each seed-study variant (:data:`sebic.report.shipped.SEED_VARIANTS`) changes, and its command.
 VARIANT_NOTES: dict[str, str] = {
     "plain TD3, survey gait": "the realisable profile's earlier default, which the variants from *cold start* "
-    "to *slips simulated* change (the plain training; on the paper profile it is the default): TD3 with the "
-    "library's settings (`--config examples/train_plain.toml`: 20,000 demonstration strides of the LQR, the "
-    "actor cloned, phases 1-3 on 4 sub-envs with one gradient step per stride, an episode ended by a stride "
-    "needing more than 0.8 of the ground's friction), warm-started from the survey gait (`--warm-start "
-    "sebic/data/gait_realisable_survey.json`, E_t 25.34) instead of the baseline",
+    "to *slips simulated* but *push stage* change (the plain training; on the paper profile it is the "
+    "default): TD3 with the library's settings (`--config examples/train_plain.toml`: 20,000 "
+    "demonstration strides of the LQR, the actor cloned, phases 1-3 on 4 sub-envs with one gradient step "
+    "per stride, an episode ended by a stride needing more than 0.8 of the ground's friction), "
+    "warm-started from the survey gait (`--warm-start sebic/data/gait_realisable_survey.json`, E_t 25.34) "
+    "instead of the baseline",
     "cold start": "the plain training from random weights (`--warm-start none`; on the realisable profile "
     "with `--config examples/train_plain.toml`): no demonstrations, no cloning, 1,000 random strides first, "
     "episodes around the profile's baseline",
@@ -107,11 +108,10 @@ VARIANT_NOTES: dict[str, str] = {
     "encoded state": "the fast learner's training with the networks fed the paper's 3-D encoded impact "
     "state (`--encoder shipped`: the profile's 6-3-6 autoencoder, `sebic/data/encoder_PROFILE.pt`) instead "
     "of the 6-D normalised one; its column reads against the fast learner's",
-    "push stage": "each seed of the plain study (on the paper profile: of the default study above) trained on "
-    "by the push stage (phase 4: random hip pushes, both directions, vanishing and constant, and the recovery "
-    "reward R_r towards the policy's own cycle; `sebic train --push`, `make seeds-push`); its robustness rows "
-    "read against the plain study's, its return per stride is under phase 4's weights (R_r included) and does "
-    "not compare with the others'",
+    "push stage": "each seed of the default study above trained on by the push stage (phase 4: random hip "
+    "pushes, both directions, vanishing and constant, and the recovery reward R_r towards the policy's own "
+    "cycle; `sebic train --push`, `make seeds-push`); its robustness rows read against the default's, its "
+    "return per stride is under phase 4's weights (R_r included) and does not compare with the others'",
     "slips simulated": "the plain training with episodes that do not end on a slip (`--config "
     "examples/train_slips_simulated.toml`: friction limit 1.0, above mu_stick = 0.9): a slip under load is "
     "simulated, the foot slides on mu_slide = 0.8, and it is reported, not punished",

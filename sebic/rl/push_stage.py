@@ -4,7 +4,7 @@ The push stage rewards a *return* after a push (the recovery term R_r of
 :mod:`sebic.control.rewards`). Returning means coming back to the cycle the policy walks when
 nothing pushes it, which is not the baseline's fixed point ``s*``: a trained policy settles on
 its own cycle, some way from the gait it was warm-started from (for the shipped realisable policy
-0.38 state-scale units from the profile's baseline, further from the survey gait it started at).
+0.40 state-scale units from the profile's baseline).
 Pulling towards ``s*`` would teach the policy to leave its own gait.
 
 So the stage starts from phase 3's best evaluated policy (the one ``policy.pt`` of a run without

@@ -49,10 +49,12 @@ def test_each_measure_is_the_studys_own(profile: str) -> None:
 
 
 def test_the_lookahead_wins_the_forward_pulse_on_both_profiles() -> None:
-    for profile in ("paper", "realisable"):
+    """It recovers soonest from the 100 % BW pulse; on the realisable profile the push-trained
+    residual meets that target too (8 / 5 strides against 7 / 5)."""
+    for profile, meeting in (("paper", ["lookahead"]), ("realisable", ["lookahead", "RL+push"])):
         first = target_scores(_shipped(profile)[0])[0]
         assert first.best == "lookahead" and first.met["lookahead"]
-        assert [n for n, ok in first.met.items() if ok] == ["lookahead"]
+        assert [n for n, ok in first.met.items() if ok] == meeting
 
 
 def test_a_tie_goes_to_the_first_controller_and_failures_are_named() -> None:
