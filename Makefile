@@ -96,17 +96,19 @@ policy: $(STAMP) ## Retrain the shipped policies (both profiles, each also exten
 	cp runs/policy-realisable-push/policy.json sebic/data/policy_realisable_push.json
 	cp runs/policy-realisable-push/training.json sebic/data/training_realisable_push.json
 
-speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0 m/s), a residual on the gain schedule (examples/train_speed_residual.toml), on seeds 0-4, two at once; ship seed 0's (sebic/data/policy_realisable_speed.*) and each seed's tracking of 1.0 -> 1.8 -> 1.2 m/s (speed_tracking_realisable_seedN.json); then the same without the residual (examples/train_speed_conditioned.toml), its tracking as speed_tracking_realisable_plain_seedN.json; about 2 h
-	rm -rf runs/speed-residual runs/speed-plain
-	$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_residual.toml --seeds 0-4 --survival none \
+speed-policy: $(STAMP) ## Train the realisable speed-conditioned policy (0.8-2.0 m/s), a residual of 0.1 on the gain schedule (examples/train_speed_residual_small.toml), on seeds 0-4, two at once; ship seed 0's (sebic/data/policy_realisable_speed.*) and each seed's tracking of 1.0 -> 1.8 -> 1.2 m/s (speed_tracking_realisable_seedN.json); then the residual of 0.25 with the library's learner (examples/train_speed_residual.toml; speed_tracking_realisable_residual025_seedN.json) and the same without the residual (examples/train_speed_conditioned.toml; speed_tracking_realisable_plain_seedN.json); about 2.5 h
+	rm -rf runs/speed-residual runs/speed-residual025 runs/speed-plain
+	$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_residual_small.toml --seeds 0-4 --survival none \
 		--out runs/speed-residual --quiet || test $$? -eq 1 || exit 1
+	$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_residual.toml --seeds 0-4 --survival none \
+		--out runs/speed-residual025 --quiet || test $$? -eq 1 || exit 1
 	$(VENV)/bin/sebic train --profile realisable --config examples/train_speed_conditioned.toml --seeds 0-4 --survival none \
 		--out runs/speed-plain --quiet || test $$? -eq 1 || exit 1
 	for s in 0 1 2 3 4; do \
-		$(VENV)/bin/sebic evaluate runs/speed-residual/seed-$$s/policy.pt --profile realisable --vref-schedule 1.0,1.8,1.2 \
-			--out sebic/data/speed_tracking_realisable_seed$$s.json || test $$? -eq 1 || exit 1; \
-		$(VENV)/bin/sebic evaluate runs/speed-plain/seed-$$s/policy.pt --profile realisable --vref-schedule 1.0,1.8,1.2 \
-			--out sebic/data/speed_tracking_realisable_plain_seed$$s.json || test $$? -eq 1 || exit 1; \
+		for run in residual: residual025:residual025_ plain:plain_; do \
+			$(VENV)/bin/sebic evaluate runs/speed-$${run%%:*}/seed-$$s/policy.pt --profile realisable --vref-schedule 1.0,1.8,1.2 \
+				--out sebic/data/speed_tracking_realisable_$${run#*:}seed$$s.json || test $$? -eq 1 || exit 1; \
+		done; \
 	done
 	cp runs/speed-residual/seed-0/policy.pt sebic/data/policy_realisable_speed.pt
 	cp runs/speed-residual/seed-0/policy.json sebic/data/policy_realisable_speed.json

@@ -75,6 +75,8 @@ def tracking_rows(runs: list[SpeedTracking]) -> list[str]:
 SEED_FILES = "speed_tracking_{profile}_{kind}seed"
 #: The other configurations whose seeds are shipped (``make speed-policy``): file kind -> what it is.
 SEED_KINDS: dict[str, str] = {
+    "residual025_": "the residual of 0.25 with the library's learner and 20,000 demonstrations, shipped before "
+    "(`examples/train_speed_residual.toml`)",
     "plain_": "the same training without the residual and with the paper's speed term (the networks choose the "
     "pulses themselves; `examples/train_speed_conditioned.toml`)",
 }
@@ -140,11 +142,12 @@ def add_speed_tracking_section(doc: Document, profile_list: Mapping[str, profile
         "A speed-conditioned policy sees the reference speed v_ref beside the impact state; it is trained over a "
         "range of speeds, each episode's v_ref drawn uniformly (`sebic train --vref-range 0.8,2.0`), warm-started "
         "and anchored (TD3+BC) by the *gain-scheduled baseline*: the speed family's optimal gait nearest v_ref "
-        "with its LQR stride feedback. The shipped one is a *residual* policy (`--residual 0.25`, "
-        "`examples/train_speed_residual.toml`): its action corrects the gain schedule's scaled action by at "
-        "most 0.25 instead of replacing it, and its speed term R_v has a unit of 0.25 m/s instead of the "
-        "paper's 1 m/s. Both track 1.0 -> 1.8 -> 1.2 m/s, 20 strides each, from the family's gait "
-        "at 1.0 m/s (`sebic evaluate --profile PROFILE --vref-schedule 1.0,1.8,1.2`). *Strides to settle*: "
+        "with its LQR stride feedback. The shipped one is a *residual* policy (`--residual 0.1`, "
+        "`examples/train_speed_residual_small.toml`, the realisable default's learner and warm start): its "
+        "action corrects the gain schedule's scaled action by at most 0.1 instead of replacing it, and its "
+        "speed term R_v has a unit of 0.25 m/s instead of the paper's 1 m/s. Both track 1.0 -> 1.8 -> 1.2 m/s, "
+        "20 strides each, from the family's gait at 1.0 m/s "
+        "(`sebic evaluate --profile PROFILE --vref-schedule 1.0,1.8,1.2`). *Strides to settle*: "
         "strides after the change until the stride's mean forward velocity is within 5 % of v_ref for the rest "
         "of the segment; *E_t settled*: its mean over those strides, against the family's optimum at that speed."
     )

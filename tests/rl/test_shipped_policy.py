@@ -73,7 +73,7 @@ def test_the_shipped_speed_policy_reproduces_its_shipped_tracking_and_was_traine
     prof = profiles.load("realisable")
     policy = profile_controllers(prof, ["rl-speed"], prof.baseline_gait())[0]
     assert policy.speed_conditioned and policy.meta["profile"] == "realisable" and policy.v_ref == 1.5
-    assert policy.residual is not None and policy.residual.scale == 0.25  # a residual on the gain schedule
+    assert policy.residual is not None and policy.residual.scale == 0.1  # a residual on the gain schedule
     schedule = GainSchedule.from_family(load_speed_family("realisable"), prof.leg, *policy.meta["v_ref_range"])
     run = track_speeds(policy, (1.0, 1.8, 1.2), schedule=schedule, leg=prof.leg)
     shipped = json.loads(files("sebic.data").joinpath("speed_tracking_realisable_seed0.json").read_text())["runs"][0]
@@ -81,6 +81,6 @@ def test_the_shipped_speed_policy_reproduces_its_shipped_tracking_and_was_traine
     # compiled stride code differ in the last bits (4e-7 m/s after 60 strides on this one)
     np.testing.assert_allclose(run.velocity, shipped["velocity"], rtol=0, atol=1e-5)
     assert [s["settle"] for s in run.segments()] == [s["settle"] for s in shipped["segments"]]
-    example = serialisation.load(TrainingConfig, "examples/train_speed_residual.toml").for_profile(prof)
+    example = serialisation.load(TrainingConfig, "examples/train_speed_residual_small.toml").for_profile(prof)
     stored = TrainingConfig.from_dict(policy.meta["training"]["config"])
     assert stored == example  # `make speed-policy` regenerates it from the example (seed 0)

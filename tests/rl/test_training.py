@@ -389,6 +389,22 @@ def test_the_short_residual_configs_are_their_base_with_the_fast_learner_and_the
     assert example == expected and example.env.residual == 0.25
 
 
+def test_the_shipped_speed_config_is_the_fast_speed_residual_with_a_smaller_residual():
+    """The shipped speed policy's training differs from ``train_speed_residual_fast.toml`` in the residual
+    alone (0.1 instead of 0.25): the comparison in docs/speed.md is of that one change."""
+    from pathlib import Path
+
+    from sebic.model import serialisation
+
+    folder = Path(__file__).resolve().parents[2] / "examples"
+    small, fast = (
+        serialisation.load(TrainingConfig, folder / f)
+        for f in ("train_speed_residual_small.toml", "train_speed_residual_fast.toml")
+    )
+    assert small.env.residual == 0.1 and small.env.v_ref_range == (0.8, 2.0)
+    assert small == dataclasses.replace(fast, env=dataclasses.replace(fast.env, residual=0.1))
+
+
 def test_each_profile_trains_its_own_default_config_and_a_bad_training_file_is_named(tmp_path):
     """The paper profile's default is the library's; the realisable one's is its shipped file, with the
     profile's gait; the plain example is the library's defaults; a profile naming a file that is not
