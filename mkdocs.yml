@@ -21,6 +21,7 @@ nav:
   - Robustness protocol: robustness.md
   - Basins of attraction: basins.md
   - One policy for many speeds: speed.md
+  - Shipped results: results.md
   - Command line: cli.md
   - API reference:
       - sebic.model: api/model.md
