@@ -75,10 +75,11 @@ def tracking_rows(runs: list[SpeedTracking]) -> list[str]:
 SEED_FILES = "speed_tracking_{profile}_{kind}seed"
 #: The other configurations whose seeds are shipped (``make speed-policy``): file kind -> what it is.
 SEED_KINDS: dict[str, str] = {
-    "residual025_": "the residual of 0.25 with the library's learner and 20,000 demonstrations, shipped before "
-    "(`examples/train_speed_residual.toml`)",
-    "plain_": "the same training without the residual and with the paper's speed term (the networks choose the "
-    "pulses themselves; `examples/train_speed_conditioned.toml`)",
+    "residual025_": "the residual of 0.25 shipped before, with the library's learner and 20,000 demonstrations "
+    "(`examples/train_speed_residual.toml`; tracking in",
+    "plain_": "the speed-conditioned training with the library's learner, without the residual and with the "
+    "paper's speed term: the networks choose the pulses themselves (`examples/train_speed_conditioned.toml`; "
+    "tracking in",
 }
 
 
@@ -181,7 +182,7 @@ def add_speed_tracking_section(doc: Document, profile_list: Mapping[str, profile
             other = seed_results(prof.name, kind)
             if other:
                 doc.add(
-                    f"For comparison, {what} (`sebic/data/{SEED_FILES.format(profile=prof.name, kind=kind)}N.json`"
+                    f"For comparison, {what} `sebic/data/{SEED_FILES.format(profile=prof.name, kind=kind)}N.json`"
                     "):\n\n" + "\n".join(seed_rows(other))
                 )
     others = [p.name for p in profile_list.values() if not p.speed_policy]

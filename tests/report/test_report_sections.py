@@ -154,7 +154,8 @@ def test_speed_tracking_section_runs_the_shipped_speed_policy_beside_the_gain_sc
         seeds = seed_results(prof.name)
         assert len(seeds) >= 2 and all(run["speeds"] == [1.0, 1.8, 1.2] for run in seeds.values())
         plain = seed_results(prof.name, "plain_")  # the configuration without the residual, beside it
-        assert sorted(plain) == sorted(seeds) and "For comparison, the same training without the residual" in text
+        assert sorted(plain) == sorted(seeds)
+        assert "For comparison, the speed-conditioned training with the library's learner, without the residual" in text
         wide = seed_results(prof.name, "residual025_")  # the residual of 0.25, shipped before
         assert sorted(wide) == sorted(seeds) and "For comparison, the residual of 0.25" in text
         assert text.count("| seed | 1 m/s: settle") == 3
