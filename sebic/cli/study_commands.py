@@ -62,7 +62,7 @@ def robustness(
             "--controllers",
             help="Controllers to test, comma-separated: registry names (open-loop, lqr, mpc, lookahead; oracle: the "
             "lookahead told the push; planner: the oracle planning each vanishing push's whole recovery; observer: the "
-            "lookahead estimating the push from its own last stride) and the "
+            "lookahead estimating the push from its own last stride; guarded: the observer with a speed guard) and the "
             "profile's shipped policies (rl, rl-push: trained on with the push stage); the RL policy of --policy "
             "comes after them (by default the shipped one, unless rl is named here).",
         ),

@@ -13,7 +13,16 @@ leg's stride map and applies the one of least LQR cost-to-go:
 
 ``s_m`` the impact state after the candidate's stride and ``depth`` more strides of the LQR, ``P``
 the LQR's Riccati solution (:func:`sebic.optim.stride_feedback.lqr_solution`) for Bryson's
-weights ``Q``, ``R`` (:func:`~sebic.optim.stride_feedback.default_weights`), the LQR's own. A
+weights ``Q``, ``R`` (:func:`~sebic.optim.stride_feedback.default_weights`), the LQR's own. An
+optional *speed guard* (``speed_weight`` > 0, off by default) adds, for each predicted stride ``k``
+of mean forward velocity ``v_k``,
+
+    speed_weight * (max(|v_k - v_ref| - speed_margin, 0) / 0.1 m/s)^2
+
+(``v_ref`` the gait's target speed, 0.1 m/s the velocity's state scale): the quadratic model of
+``P`` is a local one, and far from the gait a candidate can look cheap while it speeds the leg up
+(on the paper profile, where a horizontal pulse on a sliding foot is a thruster, the lookahead
+runs away to 6-9 m/s after 19 of the 160 sweep pulses). A
 candidate any of whose predicted strides is not ``ok`` is discarded; when none is left the LQR
 action is applied and counted in :attr:`StrideLookahead.fallbacks`. Within ``trigger`` the
 controller *is* the LQR, bit for bit.
@@ -45,10 +54,13 @@ from typing import ClassVar
 import numpy as np
 
 from sebic.control.controllers import _name, _states
-from sebic.model import HipDisturbance, Leg, scaled_distance
+from sebic.model import STATE_SCALE, HipDisturbance, Leg, scaled_distance
 from sebic.model import validation as check
 from sebic.optim import Gait
 from sebic.optim.stride_feedback import StrideFeedback, action_scales, default_weights, lqr_solution
+
+#: The speed guard's unit (m/s): the forward velocity's state scale (:data:`sebic.model.STATE_SCALE`).
+SPEED_UNIT = float(STATE_SCALE[4])
 
 
 @dataclass(frozen=True)
@@ -56,7 +68,8 @@ class LookaheadConfig:
     """Parameters of :class:`StrideLookahead` (module docstring): ``samples`` (>= 0) Gaussian and
     ``uniform`` (>= 0) uniform candidates, ``spread`` (> 0, action scales), ``trigger`` (>= 0, scaled
     distance from ``s*`` above which it searches; 0.5 is the robustness study's recovery tolerance),
-    ``depth`` (>= 0) LQR strides predicted after the candidate's, ``seed`` of the candidates."""
+    ``depth`` (>= 0) LQR strides predicted after the candidate's, ``seed`` of the candidates,
+    ``speed_weight`` (>= 0; 0: no speed guard) and ``speed_margin`` (>= 0, m/s) of the speed guard."""
 
     samples: int = 128
     uniform: int = 32
@@ -64,6 +77,8 @@ class LookaheadConfig:
     trigger: float = 0.5
     depth: int = 1
     seed: int = 0
+    speed_weight: float = 0.0
+    speed_margin: float = 0.5
 
     def __post_init__(self) -> None:
         owner = "LookaheadConfig"
@@ -73,6 +88,8 @@ class LookaheadConfig:
         check.integer(owner, "seed", self.seed, 0)
         object.__setattr__(self, "spread", check.positive(owner, "spread", self.spread))
         object.__setattr__(self, "trigger", check.non_negative(owner, "trigger", self.trigger))
+        object.__setattr__(self, "speed_weight", check.non_negative(owner, "speed_weight", self.speed_weight))
+        object.__setattr__(self, "speed_margin", check.non_negative(owner, "speed_margin", self.speed_margin))
 
 
 @dataclass(eq=False)
@@ -172,14 +189,21 @@ class StrideLookahead:
         ok = np.ones(len(th), dtype=bool)
         clock = np.full(len(th), check.finite("StrideLookahead.cost_to_go", "t0", t0))
         push = {} if disturbance is None else {"disturbance": disturbance}
-        for k in range(1 + self.config.depth):
+        cfg, v_ref = self.config, float(self.gait.options.v_ref)
+        guard = np.zeros(len(th))
+        for k in range(1 + cfg.depth):
             act = th if k == 0 else self.lqr.action(x)
             results = self.gait.leg.strides(x, act, check_bounds=False, **push, **({"t0": clock} if push else {}))
             ok &= np.array([r.ok for r in results])
             clock = clock + np.array([r.stride_time if r.ok else 0.0 for r in results])
             x = np.array([r.impact_state if r.ok else s for r in results])
+            if cfg.speed_weight > 0:
+                v = np.array([r.mean_velocity if r.ok else v_ref for r in results])
+                guard += (np.maximum(np.abs(v - v_ref) - cfg.speed_margin, 0.0) / SPEED_UNIT) ** 2
         dx, dth = x - self.lqr.s_star, th - self.lqr.theta_star
         cost = np.einsum("ij,jk,ik->i", dx, self.P, dx) + np.einsum("ij,jk,ik->i", dth, self.R, dth)
+        if cfg.speed_weight > 0:
+            cost = cost + cfg.speed_weight * guard
         return np.where(ok, cost, np.inf)
 
 
@@ -231,6 +255,7 @@ def oracle_controller(gait: Gait) -> PushAwareLookahead:
 
 
 __all__ = [
+    "SPEED_UNIT",
     "LookaheadConfig",
     "PushAwareLookahead",
     "StrideLookahead",

@@ -53,7 +53,7 @@ from typing import ClassVar
 import numpy as np
 
 from sebic.control.controllers import _states
-from sebic.control.lookahead import StrideLookahead, least
+from sebic.control.lookahead import LookaheadConfig, StrideLookahead, least
 from sebic.model import STATE_SCALE, HipDisturbance, Leg
 from sebic.model import validation as check
 from sebic.optim import Gait
@@ -196,4 +196,23 @@ def observer_controller(gait: Gait) -> PushObserver:
     return PushObserver(gait)
 
 
-__all__ = ["HEDGES", "NO_ESTIMATE", "PushEstimate", "PushObserver", "estimate_push", "observer_controller"]
+#: The guarded observer's speed guard (:class:`~sebic.control.lookahead.LookaheadConfig`): weight 1 on
+#: the speed error beyond 0.5 m/s of each predicted stride, in units of 0.1 m/s.
+GUARD = {"speed_weight": 1.0, "speed_margin": 0.5}
+
+
+def guarded_controller(gait: Gait) -> PushObserver:
+    """The registry's ``guarded``: :class:`PushObserver` around ``gait`` with the speed guard :data:`GUARD`."""
+    return PushObserver(gait, LookaheadConfig(**GUARD), name="guarded")
+
+
+__all__ = [
+    "GUARD",
+    "HEDGES",
+    "NO_ESTIMATE",
+    "PushEstimate",
+    "PushObserver",
+    "estimate_push",
+    "guarded_controller",
+    "observer_controller",
+]

@@ -12,6 +12,7 @@ spec           controller                                                       
 ``oracle``     :class:`~sebic.control.lookahead.PushAwareLookahead`: told the push  nothing
 ``planner``    :class:`~sebic.control.recovery_planner.RecoveryPlanner`: plans it   nothing
 ``observer``   :class:`~sebic.control.push_observer.PushObserver`: estimates it     nothing
+``guarded``    the observer with a speed guard in its search's cost                nothing
 ``rl``         the shipped policy of the learning layer                             torch
 ``PATH.pt``    a saved policy (``sebic train`` writes one)                          torch
 =============  ==================================================================  ==============
@@ -53,6 +54,7 @@ _NAMED: dict[str, NamedFactory | str] = {
     "oracle": "sebic.control.lookahead:oracle_controller",
     "planner": "sebic.control.recovery_planner:planner_controller",
     "observer": "sebic.control.push_observer:observer_controller",
+    "guarded": "sebic.control.push_observer:guarded_controller",
     "rl": "sebic.rl.policy:shipped_controller",
 }
 _SUFFIXES: dict[str, FileFactory | str] = {".pt": "sebic.rl.policy:controller_from_file"}

@@ -347,7 +347,9 @@ def add_shipped_robustness(
         "is the LQR near the gait and a sampled search of the stride map far from it (docs/api/control.md); "
         "the observer, where its study is shipped (`robustness_PROFILE_observer.json`, `sebic robustness "
         "--controllers observer`, run apart and joined here), is the lookahead estimating a lasting push from its own "
-        "last stride, push-blind as a robot is; RL is the profile's "
+        "last stride, push-blind as a robot is; *guarded*, where shipped (`robustness_PROFILE_guarded.json`), is "
+        "the observer with a speed guard in its search's cost (each predicted stride's speed error beyond 0.5 m/s, "
+        "squared in units of 0.1 m/s); RL is the profile's "
         "shipped paper-faithful policy, RL+push the one trained on with the push stage, where shipped; nothing "
         "is run for the report). Pushes are horizontal forces at the hip, not contact forces."
     )

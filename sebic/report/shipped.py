@@ -36,6 +36,7 @@ STUDY_FILES = {
     "bounded co-designed frontier": "frontier_{profile}_robust.json",
     "robustness": "robustness_{profile}.json",
     "observer robustness": "robustness_{profile}_observer.json",
+    "guarded robustness": "robustness_{profile}_guarded.json",
     "co-designed robustness": "robustness_{profile}_codesign.json",
     "push-aware robustness": "robustness_{profile}_oracle.json",
     "capped robustness": "robustness_{profile}_capped.json",
@@ -124,17 +125,25 @@ def load_gait_robustness(profile: str, study: str = "co-designed robustness") ->
     return results, Gait.load(path)
 
 
+#: Studies of one controller each, run apart and joined to the profile's robustness study where shipped.
+JOINED_STUDIES = ("observer robustness", "guarded robustness")
+
+
 def load_robustness(profile: str) -> RobustnessResults | None:
-    """The shipped robustness study of ``profile``, joined by the push observer's where that is shipped
-    (``sebic robustness --controllers observer``, run apart; :func:`~sebic.analysis.robustness.merge.merge_studies`).
-    ``ValueError`` if a file belongs to another profile or the two studies differ in what they measured."""
+    """The shipped robustness study of ``profile``, joined by each of :data:`JOINED_STUDIES` that is
+    shipped (the push observer's, ``sebic robustness --controllers observer``, and the guarded
+    observer's, each run apart; :func:`~sebic.analysis.robustness.merge.merge_studies`).
+    ``ValueError`` if a file belongs to another profile or the studies differ in what they measured."""
     data = _read(study_file("robustness", profile))
     if data is None:
         return None
     results = RobustnessResults.from_dict(data)
     profiles.load(profile).check(results.profile, f"sebic/data/{study_file('robustness', profile)}")
-    more = _read_for(study_file("observer robustness", profile), profile)
-    return results if more is None else merge_studies(results, RobustnessResults.from_dict(more))
+    for study in JOINED_STUDIES:
+        more = _read_for(study_file(study, profile), profile)
+        if more is not None:
+            results = merge_studies(results, RobustnessResults.from_dict(more))
+    return results
 
 
 def load_seeds(profile: str) -> dict[str, Any] | None:

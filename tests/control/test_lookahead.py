@@ -7,6 +7,7 @@ it returns from where the lookahead falls."""
 
 from __future__ import annotations
 
+import dataclasses
 import pickle
 
 import numpy as np
@@ -106,11 +107,44 @@ def test_it_survives_and_recovers_from_the_forward_push_that_fells_the_lqr(gait:
         ("spread", 0.0, "LookaheadConfig.spread must be positive"),
         ("trigger", -0.1, "LookaheadConfig.trigger must be non-negative"),
         ("depth", 1.5, "LookaheadConfig.depth must be an integer >= 0"),
+        ("speed_weight", -1.0, "LookaheadConfig.speed_weight must be non-negative"),
+        ("speed_margin", -0.1, "LookaheadConfig.speed_margin must be non-negative"),
     ],
 )
 def test_bad_config_names_the_field(field: str, value: object, message: str) -> None:
     with pytest.raises(ValueError, match=message):
         LookaheadConfig(**{field: value})
+
+
+def test_the_speed_guard_adds_each_predicted_strides_speed_excess(gait: Gait) -> None:
+    """The guard's share of the cost, rebuilt here stride by stride: ``weight * sum_k (max(|v_k - v_ref| -
+    margin, 0) / 0.1 m/s)^2`` over the candidate's stride and the LQR's stride after it; with weight 0
+    the cost is the plain lookahead's, bit for bit."""
+    plain = StrideLookahead(gait, SMALL)
+    guarded = StrideLookahead(gait, dataclasses.replace(SMALL, speed_weight=2.0, speed_margin=0.1))
+    s = gait.impact_state + np.array([0, 0, 0, 0, 0.6, 0])
+    cands = plain.candidate_actions(s)
+    base = plain.cost_to_go(s, cands)
+    np.testing.assert_array_equal(
+        StrideLookahead(gait, dataclasses.replace(SMALL, speed_margin=0.1)).cost_to_go(s, cands), base
+    )
+    cost = guarded.cost_to_go(s, cands)
+    v_ref, expected = gait.options.v_ref, np.full(len(cands), np.nan)
+    for i, theta in enumerate(cands):
+        x, total = s, 0.0
+        for k in range(2):
+            r = gait.leg.stride(x, theta if k == 0 else plain.lqr.action(x), check_bounds=False)
+            if not r.ok:
+                break
+            total += (max(abs(r.mean_velocity - v_ref) - 0.1, 0.0) / 0.1) ** 2
+            x = r.impact_state
+        else:
+            expected[i] = 2.0 * total
+    finite = np.isfinite(base)
+    np.testing.assert_array_equal(finite, np.isfinite(expected))
+    np.testing.assert_array_equal(finite, np.isfinite(cost))
+    assert finite.sum() >= len(cands) // 2 and np.all(expected[finite] > 0)
+    np.testing.assert_allclose(cost[finite] - base[finite], expected[finite], rtol=1e-6)
 
 
 def test_bad_arguments_are_refused(gait: Gait) -> None:

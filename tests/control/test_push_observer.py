@@ -16,7 +16,7 @@ from sebic import profiles
 from sebic.analysis.robustness import RobustnessProtocol, RobustnessResults
 from sebic.analysis.robustness.runs import simulate_runs
 from sebic.control.lookahead import LookaheadConfig, PushAwareLookahead, StrideLookahead
-from sebic.control.push_observer import NO_ESTIMATE, PushObserver, estimate_push
+from sebic.control.push_observer import GUARD, NO_ESTIMATE, PushObserver, estimate_push
 from sebic.control.registry import resolve
 from sebic.model import HipDisturbance, SquarePulse
 from sebic.optim import Gait
@@ -144,6 +144,9 @@ def test_registry_pickling_and_bad_input(gait: Gait) -> None:
         PushObserver(gait, SMALL, hedge="always")
     with pytest.raises(ValueError, match="2 states but 1 last states"):
         observer.actions_observed(np.zeros((2, 6)), np.zeros((1, 6)), np.zeros((2, 6)))
+    guarded = resolve("guarded", gait=gait)  # the same observer with the speed guard
+    assert isinstance(guarded, PushObserver) and guarded.name == "guarded" and guarded.observes_strides
+    assert guarded.config == LookaheadConfig(**GUARD) and GUARD == {"speed_weight": 1.0, "speed_margin": 0.5}
 
 
 # ---- the shipped studies --------------------------------------------------------------------------
@@ -159,7 +162,7 @@ def test_the_shipped_study_joins_the_profiles_and_its_forward_pulse_reruns(profi
 
     alone = RobustnessResults.load(resources.files("sebic").joinpath("data", f"robustness_{profile}_observer.json"))
     joined = load_robustness(profile)
-    assert alone.controllers == ("observer",) and joined.controllers[-1] == "observer"
+    assert alone.controllers == ("observer",) and "observer" in joined.controllers
     mine = [c.to_dict() for c in joined.cases if c.controller == "observer"]
     assert json.dumps(mine) == json.dumps([c.to_dict() for c in alone.cases])
     assert len(joined.sweep.controllers) == len(joined.controllers) and len(alone.limits) == 2
@@ -169,3 +172,38 @@ def test_the_shipped_study_joins_the_profiles_and_its_forward_pulse_reruns(profi
     (again,) = run_pushes(["observer"], [push], gait=gait, protocol=RobustnessProtocol(), keep_series=True)
     assert (again.survived, again.recovery, again.fail_status) == (stored.survived, stored.recovery, stored.fail_status)
     np.testing.assert_allclose(again.series.impact_states, stored.series.impact_states, rtol=0, atol=1e-9)
+
+
+def test_the_guarded_study_joins_the_paper_profiles_and_a_runaway_of_the_observer_reruns_recovered() -> None:
+    """``robustness_paper_guarded.json``: joined to the paper profile's study after the observer's; a sweep
+    pulse (100 % BW for 0.2 s at the touchdown) after which the observer runs away is, re-run through the
+    protocol by the registry's guarded observer, the stored outcome with the stored touchdowns: recovered."""
+    from sebic.analysis.robustness import Push, run_pushes
+    from sebic.report.shipped import load_robustness
+
+    alone = RobustnessResults.load(resources.files("sebic").joinpath("data", "robustness_paper_guarded.json"))
+    joined = load_robustness("paper")
+    assert alone.controllers == ("guarded",) and joined.controllers[-2:] == ("observer", "guarded")
+    mine = [c.to_dict() for c in joined.cases if c.controller == "guarded"]
+    assert json.dumps(mine) == json.dumps([c.to_dict() for c in alone.cases])
+    gait = profiles.load("paper").baseline_gait()
+    push = Push.of_bw(1.0, gait.leg.body_weight, 0.2)
+
+    def stored(study: RobustnessResults, name: str):
+        (case,) = [
+            c
+            for c in study.sweep.cases
+            if c.controller == name
+            and c.push.onset == 0.0
+            and c.push.width == 0.2
+            and c.push.amplitude == push.amplitude
+        ]
+        return case
+
+    observer = stored(joined, "observer")
+    assert not observer.survived and observer.fail_status == "runaway"
+    guarded = stored(alone, "guarded")
+    assert guarded.survived and guarded.recovery is not None
+    (again,) = run_pushes(["guarded"], [push], gait=gait, protocol=RobustnessProtocol(), keep_series=True)
+    assert (again.survived, again.recovery, again.fail_status) == (True, guarded.recovery, "ok")
+    assert abs(again.final_velocity - 1.5) < 0.05 * 1.5
