@@ -67,7 +67,7 @@ def test_baseline_controllers_and_resolution(gait: Gait) -> None:
     assert [c.name for c in resolve_controllers("open-loop", gait=gait)] == ["open-loop"]
     mixed = resolve_controllers([OpenLoop(gait.theta, name="mine"), "lqr"], gait=gait)
     assert [c.name for c in mixed] == ["mine", "LQR"]
-    known = "open-loop, lqr, mpc, lookahead, oracle, planner, observer, rl"
+    known = "open-loop, lqr, mpc, lookahead, oracle, planner, observer, guarded, rl"
     with pytest.raises(ValueError, match=f"unknown controller 'PPO'; known: {known}"):
         resolve_controllers(["open-loop", "PPO"], gait=gait)
     with pytest.raises(ValueError, match="unique.*open-loop"):
