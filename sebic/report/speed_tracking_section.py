@@ -76,10 +76,9 @@ SEED_FILES = "speed_tracking_{profile}_{kind}seed"
 #: The other configurations whose seeds are shipped (``make speed-policy``): file kind -> what it is.
 SEED_KINDS: dict[str, str] = {
     "residual025_": "the residual of 0.25 shipped before, with the library's learner and 20,000 demonstrations "
-    "(`examples/train_speed_residual.toml`; tracking in",
+    "(`examples/train_speed_residual.toml`)",
     "plain_": "the speed-conditioned training with the library's learner, without the residual and with the "
-    "paper's speed term: the networks choose the pulses themselves (`examples/train_speed_conditioned.toml`; "
-    "tracking in",
+    "paper's speed term: the networks choose the pulses themselves (`examples/train_speed_conditioned.toml`)",
 }
 
 
@@ -182,8 +181,9 @@ def add_speed_tracking_section(doc: Document, profile_list: Mapping[str, profile
             other = seed_results(prof.name, kind)
             if other:
                 doc.add(
-                    f"For comparison, {what} `sebic/data/{SEED_FILES.format(profile=prof.name, kind=kind)}N.json`"
-                    "):\n\n" + "\n".join(seed_rows(other))
+                    f"For comparison, {what}; tracking in "
+                    f"`sebic/data/{SEED_FILES.format(profile=prof.name, kind=kind)}N.json`:\n\n"
+                    + "\n".join(seed_rows(other))
                 )
     others = [p.name for p in profile_list.values() if not p.speed_policy]
     if others:
