@@ -127,7 +127,7 @@ basins: $(STAMP) ## Regenerate the shipped basins of attraction (both profiles: 
 		--out runs/basins-realisable-capped --overwrite --quiet
 	cp runs/basins-realisable-capped/basins.json sebic/data/basins_realisable_capped.json
 
-robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then each profile's push observer run apart, robustness_*_observer.json, which the report joins to it, about 1 h each on one core; the paper profile's guarded observer (the observer with a speed guard), robustness_paper_guarded.json, joined the same way; then the realisable bounded co-designed gait's open loop and LQR, 1 min; the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json; on the paper profile also the planner, the oracle planning each vanishing push's whole recovery, about 1 h more)
+robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles: open loop, LQR, MPC, lookahead, RL, RL+push; sebic/data/robustness_*.json; about 1 h each on 2 cores, most of it the lookahead's searches; then each profile's push observer run apart, robustness_*_observer.json, which the report joins to it, about 1 h each on one core; each profile's guarded observer (the observer with a speed guard), robustness_*_guarded.json, joined the same way, about 15 min each; then the realisable bounded co-designed gait's open loop and LQR, 1 min; the realisable gait capped at 23.5 BW's open loop, LQR, MPC and lookahead; then each profile's lookahead beside the oracle, the lookahead told the push, on the paper's cases: robustness_*_oracle.json; on the paper profile also the planner, the oracle planning each vanishing push's whole recovery, about 1 h more)
 	for p in paper realisable; do \
 		$(VENV)/bin/sebic robustness --profile $$p --controllers open-loop,lqr,mpc,lookahead,rl,rl-push \
 			--out runs/robustness-$$p --overwrite --quiet && cp runs/robustness-$$p/robustness.json sebic/data/robustness_$$p.json || exit 1; \
@@ -135,9 +135,11 @@ robustness: $(STAMP) ## Regenerate the shipped robustness studies (both profiles
 			--out runs/robustness-$$p-observer --overwrite --quiet \
 			&& cp runs/robustness-$$p-observer/robustness.json sebic/data/robustness_$${p}_observer.json || exit 1; \
 	done
-	$(VENV)/bin/sebic robustness --profile paper --controllers guarded --policy none --jobs 2 \
-		--out runs/robustness-paper-guarded --overwrite --quiet
-	cp runs/robustness-paper-guarded/robustness.json sebic/data/robustness_paper_guarded.json
+	for p in paper realisable; do \
+		$(VENV)/bin/sebic robustness --profile $$p --controllers guarded --policy none --jobs 2 \
+			--out runs/robustness-$$p-guarded --overwrite --quiet \
+			&& cp runs/robustness-$$p-guarded/robustness.json sebic/data/robustness_$${p}_guarded.json || exit 1; \
+	done
 	$(VENV)/bin/sebic robustness --profile realisable --gait sebic/data/codesign_realisable_robust.json \
 		--controllers open-loop,lqr --out runs/robustness-realisable-codesign --overwrite --quiet
 	cp runs/robustness-realisable-codesign/robustness.json sebic/data/robustness_realisable_codesign.json

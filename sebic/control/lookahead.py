@@ -22,7 +22,15 @@ of mean forward velocity ``v_k``,
 (``v_ref`` the gait's target speed, 0.1 m/s the velocity's state scale): the quadratic model of
 ``P`` is a local one, and far from the gait a candidate can look cheap while it speeds the leg up
 (on the paper profile, where a horizontal pulse on a sliding foot is a thruster, the lookahead
-runs away to 6-9 m/s after 19 of the 160 sweep pulses). A
+runs away to 6-9 m/s after 19 of the 160 sweep pulses). With ``overspeed_weight`` set (None by
+default) a search that predicts no push weighs speed above v_ref alone, and more,
+
+    overspeed_weight * (max(v_k - v_ref - speed_margin, 0) / 0.1 m/s)^2
+
+instead, against a leg that settles on a cycle too fast (on the paper profile a skating one at
+2.3-2.7 m/s), while a search under an assumed push (the observer's, the oracle's) keeps the
+two-sided term: its predictions carry the push's own speed-up, which no action undoes, and a
+strong weight there trades the recovery for a slower speed-up (measured in docs/api/control.md). A
 candidate any of whose predicted strides is not ``ok`` is discarded; when none is left the LQR
 action is applied and counted in :attr:`StrideLookahead.fallbacks`. Within ``trigger`` the
 controller *is* the LQR, bit for bit.
@@ -69,7 +77,8 @@ class LookaheadConfig:
     ``uniform`` (>= 0) uniform candidates, ``spread`` (> 0, action scales), ``trigger`` (>= 0, scaled
     distance from ``s*`` above which it searches; 0.5 is the robustness study's recovery tolerance),
     ``depth`` (>= 0) LQR strides predicted after the candidate's, ``seed`` of the candidates,
-    ``speed_weight`` (>= 0; 0: no speed guard) and ``speed_margin`` (>= 0, m/s) of the speed guard."""
+    ``speed_weight`` (>= 0; 0: no speed guard), ``speed_margin`` (>= 0, m/s) and ``overspeed_weight``
+    (None, or >= 0: the one-sided weight of searches that predict no push) of the speed guard."""
 
     samples: int = 128
     uniform: int = 32
@@ -79,6 +88,7 @@ class LookaheadConfig:
     seed: int = 0
     speed_weight: float = 0.0
     speed_margin: float = 0.5
+    overspeed_weight: float | None = None
 
     def __post_init__(self) -> None:
         owner = "LookaheadConfig"
@@ -90,6 +100,9 @@ class LookaheadConfig:
         object.__setattr__(self, "trigger", check.non_negative(owner, "trigger", self.trigger))
         object.__setattr__(self, "speed_weight", check.non_negative(owner, "speed_weight", self.speed_weight))
         object.__setattr__(self, "speed_margin", check.non_negative(owner, "speed_margin", self.speed_margin))
+        if self.overspeed_weight is not None:
+            over = check.non_negative(owner, "overspeed_weight", self.overspeed_weight)
+            object.__setattr__(self, "overspeed_weight", over)
 
 
 @dataclass(eq=False)
@@ -190,6 +203,8 @@ class StrideLookahead:
         clock = np.full(len(th), check.finite("StrideLookahead.cost_to_go", "t0", t0))
         push = {} if disturbance is None else {"disturbance": disturbance}
         cfg, v_ref = self.config, float(self.gait.options.v_ref)
+        one_sided = disturbance is None and cfg.overspeed_weight is not None
+        weight = cfg.overspeed_weight if one_sided else cfg.speed_weight
         guard = np.zeros(len(th))
         for k in range(1 + cfg.depth):
             act = th if k == 0 else self.lqr.action(x)
@@ -197,13 +212,14 @@ class StrideLookahead:
             ok &= np.array([r.ok for r in results])
             clock = clock + np.array([r.stride_time if r.ok else 0.0 for r in results])
             x = np.array([r.impact_state if r.ok else s for r in results])
-            if cfg.speed_weight > 0:
+            if weight > 0:
                 v = np.array([r.mean_velocity if r.ok else v_ref for r in results])
-                guard += (np.maximum(np.abs(v - v_ref) - cfg.speed_margin, 0.0) / SPEED_UNIT) ** 2
+                excess = v - v_ref if one_sided else np.abs(v - v_ref)
+                guard += (np.maximum(excess - cfg.speed_margin, 0.0) / SPEED_UNIT) ** 2
         dx, dth = x - self.lqr.s_star, th - self.lqr.theta_star
         cost = np.einsum("ij,jk,ik->i", dx, self.P, dx) + np.einsum("ij,jk,ik->i", dth, self.R, dth)
-        if cfg.speed_weight > 0:
-            cost = cost + cfg.speed_weight * guard
+        if weight > 0:
+            cost = cost + weight * guard
         return np.where(ok, cost, np.inf)
 
 

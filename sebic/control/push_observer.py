@@ -37,6 +37,15 @@ no push), so the observer stays stateless: each row is decided by itself. The de
 pushes to the skyhook's runaways, while on the realisable profile it recovers from the backward
 60 % BW pulse in 7 strides where ``"none"`` takes 10 (docs/api/control.md has the measurements).
 
+A push that began or ended within the last stride leaves its estimate unexplained, and the
+controller then assumes none. ``partial`` decides otherwise: with ``"safe"`` (:data:`PARTIALS`), where
+``|F|`` exceeds ``threshold`` but not the fit and the state lies beyond ``trigger``, it takes the
+candidate of least cost without the push among those whose predicted strides survive ``F`` as if it
+went on (all of them when none does). The default, ``"ignore"``, assumes no push: on the paper
+profile the guarded observer (below) with it fails to lift off after the 1.5 BW pulse for 0.8 s at a
+touchdown, the decision 0.17 s before that pulse ended having assumed none (0.9 BW estimated, 0.27
+unexplained); with ``"safe"`` it returns to its gait in 10 strides.
+
 It sees only what a stride controller measures, so unlike the oracle and the planner it is a
 controller a robot could run (given its model). Runs hand it each row's last stride
 (:func:`sebic.analysis.robustness.runs.simulate_runs`, seeing :attr:`PushObserver.observes_strides`);
@@ -68,6 +77,9 @@ FD_STEP = 0.01
 DEVIATION_TOL = 1e-9
 #: How a push seen for the first time is weighed (module docstring).
 HEDGES = ("none", "safe", "max", "mean")
+#: How an estimate the constant push does not explain (a push that began or ended within the stride)
+#: is weighed (module docstring).
+PARTIALS = ("ignore", "safe")
 
 
 @dataclass(frozen=True)
@@ -124,14 +136,15 @@ class PushObserver(StrideLookahead):
     """The lookahead with a push estimate from each row's last stride (module docstring).
 
     ``threshold`` (>= 0, body weights) and ``fit`` (>= 0, the largest unexplained share) decide when a
-    push is seen, ``hedge`` (:data:`HEDGES`) how its first detection is weighed. :attr:`estimates`
-    holds this object's :class:`PushEstimate` in decision order, :attr:`hedged` counts the hedged
-    decisions.
+    push is seen, ``hedge`` (:data:`HEDGES`) how its first detection is weighed and ``partial``
+    (:data:`PARTIALS`) an unexplained one. :attr:`estimates` holds this object's :class:`PushEstimate`
+    in decision order, :attr:`hedged` counts the hedged decisions (both kinds).
     """
 
     threshold: float = 0.01
     fit: float = 0.1
     hedge: str = "none"
+    partial: str = "ignore"
     name: str = "observer"
     #: Runs hand this controller each row's last stride (:meth:`actions_observed`).
     observes_strides: ClassVar[bool] = True
@@ -141,6 +154,7 @@ class PushObserver(StrideLookahead):
         self.threshold = check.non_negative("PushObserver", "threshold", self.threshold)
         self.fit = check.non_negative("PushObserver", "fit", self.fit)
         check.choice("PushObserver", "hedge", self.hedge, HEDGES)
+        check.choice("PushObserver", "partial", self.partial, PARTIALS)
         self.estimates: list[PushEstimate] = []
         self.hedged = 0
 
@@ -156,12 +170,14 @@ class PushObserver(StrideLookahead):
             seen = np.all(np.isfinite(p)) and np.all(np.isfinite(a))
             est = estimate_push(self.gait.leg, p, a, s) if seen else NO_ESTIMATE
             self.estimates.append(est)
+            push = HipDisturbance(constant=est.force)
             if not self.sees(est):
-                out.append(self._decide(s))
+                partial = self.partial == "safe" and self.unexplained(est) and not self.near(s)
+                out.append(self._hedged(s, push, "safe", partial=True) if partial else self._decide(s))
             elif self.hedge != "none" and np.array_equal(self.unassuming(p), a):
-                out.append(self._hedged(s, HipDisturbance(constant=est.force)))
+                out.append(self._hedged(s, push, self.hedge))
             else:
-                out.append(self._decide(s, HipDisturbance(constant=est.force), 0.0, search=True))
+                out.append(self._decide(s, push, 0.0, search=True))
         return np.array(out).reshape(-1, 6)
 
     def unassuming(self, s: np.ndarray) -> np.ndarray:
@@ -173,22 +189,32 @@ class PushObserver(StrideLookahead):
         best = least(self.cost_to_go(s, cands))
         return self.lqr.action(s) if best is None else cands[best]
 
-    def _hedged(self, s: np.ndarray, push: HipDisturbance) -> np.ndarray:
-        """A first detection's decision under ``hedge``: the candidates' costs with and without ``push``."""
+    def _hedged(self, s: np.ndarray, push: HipDisturbance, hedge: str, partial: bool = False) -> np.ndarray:
+        """A hedged decision (``hedge`` of :data:`HEDGES`) from the candidates' costs with and without
+        ``push``; a ``partial`` one (``"safe"``) takes every candidate's cost without it where none
+        survives ``push``."""
         self.decisions += 1
         self.searched += 1
         self.hedged += 1
         cands = self.candidate_actions(s)
         pushed, free = self.cost_to_go(s, cands, disturbance=push), self.cost_to_go(s, cands)
-        if self.hedge == "safe":
-            cost = np.where(np.isfinite(pushed), free, np.inf)
+        if hedge == "safe":
+            cost = free if partial and not np.any(np.isfinite(pushed)) else np.where(np.isfinite(pushed), free, np.inf)
         else:
-            cost = np.maximum(pushed, free) if self.hedge == "max" else 0.5 * (pushed + free)
+            cost = np.maximum(pushed, free) if hedge == "max" else 0.5 * (pushed + free)
         return self._pick(s, cands, cost)
 
     def sees(self, estimate: PushEstimate) -> bool:
         """Whether ``estimate`` is a lasting push: beyond ``threshold`` and explained within ``fit``."""
-        return abs(estimate.force) > self.threshold * self.gait.leg.body_weight and estimate.unexplained <= self.fit
+        return self._beyond(estimate) and estimate.unexplained <= self.fit
+
+    def unexplained(self, estimate: PushEstimate) -> bool:
+        """Whether ``estimate`` is a push that began or ended within its stride: beyond ``threshold``,
+        not explained within ``fit``."""
+        return self._beyond(estimate) and estimate.unexplained > self.fit
+
+    def _beyond(self, estimate: PushEstimate) -> bool:
+        return abs(estimate.force) > self.threshold * self.gait.leg.body_weight
 
 
 def observer_controller(gait: Gait) -> PushObserver:
@@ -197,19 +223,22 @@ def observer_controller(gait: Gait) -> PushObserver:
 
 
 #: The guarded observer's speed guard (:class:`~sebic.control.lookahead.LookaheadConfig`): weight 1 on
-#: the speed error beyond 0.5 m/s of each predicted stride, in units of 0.1 m/s.
-GUARD = {"speed_weight": 1.0, "speed_margin": 0.5}
+#: the speed error beyond 0.5 m/s of each predicted stride, in units of 0.1 m/s, where a push is seen;
+#: where none is, weight 10 on the speed above v_ref + 0.5 m/s alone.
+GUARD = {"speed_weight": 1.0, "speed_margin": 0.5, "overspeed_weight": 10.0}
 
 
 def guarded_controller(gait: Gait) -> PushObserver:
-    """The registry's ``guarded``: :class:`PushObserver` around ``gait`` with the speed guard :data:`GUARD`."""
-    return PushObserver(gait, LookaheadConfig(**GUARD), name="guarded")
+    """The registry's ``guarded``: :class:`PushObserver` around ``gait`` with the speed guard :data:`GUARD`
+    and the safe hedge on a push that began or ended within the last stride (``partial="safe"``)."""
+    return PushObserver(gait, LookaheadConfig(**GUARD), partial="safe", name="guarded")
 
 
 __all__ = [
     "GUARD",
     "HEDGES",
     "NO_ESTIMATE",
+    "PARTIALS",
     "PushEstimate",
     "PushObserver",
     "estimate_push",

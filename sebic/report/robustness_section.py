@@ -349,7 +349,8 @@ def add_shipped_robustness(
         "--controllers observer`, run apart and joined here), is the lookahead estimating a lasting push from its own "
         "last stride, push-blind as a robot is; *guarded*, where shipped (`robustness_PROFILE_guarded.json`), is "
         "the observer with a speed guard in its search's cost (each predicted stride's speed error beyond 0.5 m/s, "
-        "squared in units of 0.1 m/s); RL is the profile's "
+        "squared in units of 0.1 m/s; where no push is seen, ten times the speed above v_ref + 0.5 m/s alone) that "
+        "also hedges a push seen ending within a stride; RL is the profile's "
         "shipped paper-faithful policy, RL+push the one trained on with the push stage, where shipped; nothing "
         "is run for the report). Pushes are horizontal forces at the hip, not contact forces."
     )

@@ -109,6 +109,7 @@ def test_it_survives_and_recovers_from_the_forward_push_that_fells_the_lqr(gait:
         ("depth", 1.5, "LookaheadConfig.depth must be an integer >= 0"),
         ("speed_weight", -1.0, "LookaheadConfig.speed_weight must be non-negative"),
         ("speed_margin", -0.1, "LookaheadConfig.speed_margin must be non-negative"),
+        ("overspeed_weight", -1.0, "LookaheadConfig.overspeed_weight must be non-negative"),
     ],
 )
 def test_bad_config_names_the_field(field: str, value: object, message: str) -> None:
@@ -117,34 +118,48 @@ def test_bad_config_names_the_field(field: str, value: object, message: str) -> 
 
 
 def test_the_speed_guard_adds_each_predicted_strides_speed_excess(gait: Gait) -> None:
-    """The guard's share of the cost, rebuilt here stride by stride: ``weight * sum_k (max(|v_k - v_ref| -
-    margin, 0) / 0.1 m/s)^2`` over the candidate's stride and the LQR's stride after it; with weight 0
-    the cost is the plain lookahead's, bit for bit."""
+    """The guard's share of the cost, rebuilt here stride by stride over the candidate's stride and the
+    LQR's stride after it: ``weight * sum_k (max(|v_k - v_ref| - margin, 0) / 0.1 m/s)^2``; with
+    ``overspeed_weight`` set, a search that predicts no push weighs ``max(v_k - v_ref - margin, 0)``
+    alone, by that weight, and one under a push keeps the two-sided term. With weight 0 the cost is
+    the plain lookahead's, bit for bit."""
     plain = StrideLookahead(gait, SMALL)
-    guarded = StrideLookahead(gait, dataclasses.replace(SMALL, speed_weight=2.0, speed_margin=0.1))
+    two_sided = StrideLookahead(gait, dataclasses.replace(SMALL, speed_weight=2.0, speed_margin=0.1))
+    over = StrideLookahead(gait, dataclasses.replace(two_sided.config, overspeed_weight=3.0))
     s = gait.impact_state + np.array([0, 0, 0, 0, 0.6, 0])
     cands = plain.candidate_actions(s)
     base = plain.cost_to_go(s, cands)
     np.testing.assert_array_equal(
         StrideLookahead(gait, dataclasses.replace(SMALL, speed_margin=0.1)).cost_to_go(s, cands), base
     )
-    cost = guarded.cost_to_go(s, cands)
-    v_ref, expected = gait.options.v_ref, np.full(len(cands), np.nan)
+    v_ref = gait.options.v_ref
+    both, above = np.full(len(cands), np.nan), np.full(len(cands), np.nan)
     for i, theta in enumerate(cands):
-        x, total = s, 0.0
+        x, total, high = s, 0.0, 0.0
         for k in range(2):
             r = gait.leg.stride(x, theta if k == 0 else plain.lqr.action(x), check_bounds=False)
             if not r.ok:
                 break
             total += (max(abs(r.mean_velocity - v_ref) - 0.1, 0.0) / 0.1) ** 2
+            high += (max(r.mean_velocity - v_ref - 0.1, 0.0) / 0.1) ** 2
             x = r.impact_state
         else:
-            expected[i] = 2.0 * total
+            both[i], above[i] = 2.0 * total, 3.0 * high
     finite = np.isfinite(base)
-    np.testing.assert_array_equal(finite, np.isfinite(expected))
-    np.testing.assert_array_equal(finite, np.isfinite(cost))
-    assert finite.sum() >= len(cands) // 2 and np.all(expected[finite] > 0)
-    np.testing.assert_allclose(cost[finite] - base[finite], expected[finite], rtol=1e-6)
+    for guarded, expected in ((two_sided, both), (over, above)):
+        cost = guarded.cost_to_go(s, cands)
+        np.testing.assert_array_equal(finite, np.isfinite(expected))
+        np.testing.assert_array_equal(finite, np.isfinite(cost))
+        np.testing.assert_allclose(cost[finite] - base[finite], expected[finite], rtol=1e-6)
+    assert finite.sum() >= len(cands) // 2 and np.all(both[finite] > 0)
+    assert np.any(above[finite] > 0) and np.any(above[finite] != 1.5 * both[finite])
+    push = HipDisturbance(constant=0.05 * gait.leg.body_weight)  # under a push: the two-sided term
+    np.testing.assert_array_equal(
+        over.cost_to_go(s, cands, disturbance=push), two_sided.cost_to_go(s, cands, disturbance=push)
+    )
+    assert not np.array_equal(
+        two_sided.cost_to_go(s, cands, disturbance=push), plain.cost_to_go(s, cands, disturbance=push)
+    )
 
 
 def test_bad_arguments_are_refused(gait: Gait) -> None:

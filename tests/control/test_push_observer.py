@@ -70,6 +70,31 @@ def test_a_short_pulse_is_not_explained_by_a_lasting_push(gait: Gait) -> None:
     )
 
 
+def test_a_push_that_ended_within_the_stride_is_hedged_safe_with_partial(gait: Gait) -> None:
+    """The same stride with ``partial="safe"``: the estimate, beyond the threshold but unexplained, is
+    weighed as the safe hedge computed here (the least push-free cost among candidates that survive
+    the estimate as a lasting push), one hedged decision; a constant push, explained, is not."""
+    bw = gait.leg.body_weight
+    s, theta, reached, _ = _stride(gait, HipDisturbance(pulses=(SquarePulse(bw, 0.1, 0.0),)))
+    observer = PushObserver(gait, SMALL, partial="safe")
+    est = estimate_push(gait.leg, s, theta, reached)
+    assert observer.unexplained(est) and not observer.sees(est) and not observer.near(reached)
+    cands = observer.candidate_actions(reached)
+    pushed = observer.cost_to_go(reached, cands, disturbance=HipDisturbance(constant=est.force))
+    free = observer.cost_to_go(reached, cands)
+    assert np.any(np.isfinite(pushed)) and not np.array_equal(np.isfinite(pushed), np.isfinite(free))
+    expected = cands[int(np.argmin(np.where(np.isfinite(pushed), free, np.inf)))]
+    np.testing.assert_array_equal(observer.actions_observed(reached[None], s[None], theta[None])[0], expected)
+    assert observer.hedged == 1
+    s, theta, reached, _ = _stride(gait, HipDisturbance(constant=0.1 * bw))
+    again = PushObserver(gait, SMALL)
+    np.testing.assert_array_equal(
+        observer.actions_observed(reached[None], s[None], theta[None]),
+        again.actions_observed(reached[None], s[None], theta[None]),
+    )
+    assert observer.hedged == 1
+
+
 def test_seeing_no_push_it_is_the_lookahead_bit_for_bit(gait: Gait) -> None:
     """Undisturbed runs from the gait and from a start off it: the same actions as the lookahead's, no
     estimate; with no last stride (``actions``) it is the lookahead too."""
@@ -142,11 +167,18 @@ def test_registry_pickling_and_bad_input(gait: Gait) -> None:
         PushObserver(gait, SMALL, fit=-1.0)
     with pytest.raises(ValueError, match="PushObserver.hedge"):
         PushObserver(gait, SMALL, hedge="always")
+    with pytest.raises(ValueError, match="PushObserver.partial"):
+        PushObserver(gait, SMALL, partial="none")
     with pytest.raises(ValueError, match="2 states but 1 last states"):
         observer.actions_observed(np.zeros((2, 6)), np.zeros((1, 6)), np.zeros((2, 6)))
     guarded = resolve("guarded", gait=gait)  # the same observer with the speed guard
     assert isinstance(guarded, PushObserver) and guarded.name == "guarded" and guarded.observes_strides
-    assert guarded.config == LookaheadConfig(**GUARD) and GUARD == {"speed_weight": 1.0, "speed_margin": 0.5}
+    assert guarded.partial == "safe" and observer.partial == "ignore"
+    assert guarded.config == LookaheadConfig(**GUARD) and GUARD == {
+        "speed_weight": 1.0,
+        "speed_margin": 0.5,
+        "overspeed_weight": 10.0,
+    }
 
 
 # ---- the shipped studies --------------------------------------------------------------------------
@@ -174,10 +206,11 @@ def test_the_shipped_study_joins_the_profiles_and_its_forward_pulse_reruns(profi
     np.testing.assert_allclose(again.series.impact_states, stored.series.impact_states, rtol=0, atol=1e-9)
 
 
-def test_the_guarded_study_joins_the_paper_profiles_and_a_runaway_of_the_observer_reruns_recovered() -> None:
-    """``robustness_paper_guarded.json``: joined to the paper profile's study after the observer's; a sweep
-    pulse (100 % BW for 0.2 s at the touchdown) after which the observer runs away is, re-run through the
-    protocol by the registry's guarded observer, the stored outcome with the stored touchdowns: recovered."""
+def test_the_guarded_study_joins_the_paper_profiles_and_a_fall_of_the_observer_reruns_recovered() -> None:
+    """``robustness_paper_guarded.json``: joined to the paper profile's study after the observer's; it
+    returns from every sweep pulse, among them 1 BW for 0.2 s at the touchdown, where the observer runs
+    away, and 1.5 BW for 0.8 s, where the observer fails to lift off: that one, re-run through the
+    protocol by the registry's guarded observer, is the stored outcome: recovered, at v_ref."""
     from sebic.analysis.robustness import Push, run_pushes
     from sebic.report.shipped import load_robustness
 
@@ -186,24 +219,25 @@ def test_the_guarded_study_joins_the_paper_profiles_and_a_runaway_of_the_observe
     assert alone.controllers == ("guarded",) and joined.controllers[-2:] == ("observer", "guarded")
     mine = [c.to_dict() for c in joined.cases if c.controller == "guarded"]
     assert json.dumps(mine) == json.dumps([c.to_dict() for c in alone.cases])
+    assert all(c.survived and c.recovery is not None for c in alone.sweep.cases) and len(alone.sweep.cases) == 160
     gait = profiles.load("paper").baseline_gait()
-    push = Push.of_bw(1.0, gait.leg.body_weight, 0.2)
+    bw = gait.leg.body_weight
 
-    def stored(study: RobustnessResults, name: str):
+    def stored(study: RobustnessResults, name: str, push: Push):
         (case,) = [
             c
             for c in study.sweep.cases
             if c.controller == name
             and c.push.onset == 0.0
-            and c.push.width == 0.2
+            and c.push.width == push.width
             and c.push.amplitude == push.amplitude
         ]
         return case
 
-    observer = stored(joined, "observer")
-    assert not observer.survived and observer.fail_status == "runaway"
-    guarded = stored(alone, "guarded")
-    assert guarded.survived and guarded.recovery is not None
-    (again,) = run_pushes(["guarded"], [push], gait=gait, protocol=RobustnessProtocol(), keep_series=True)
+    runaway, fall = Push.of_bw(1.0, bw, 0.2), Push.of_bw(1.5, bw, 0.8)
+    assert stored(joined, "observer", runaway).fail_status == "runaway"
+    assert stored(joined, "observer", fall).fail_status == "no_liftoff"
+    guarded = stored(alone, "guarded", fall)
+    (again,) = run_pushes(["guarded"], [fall], gait=gait, protocol=RobustnessProtocol(), keep_series=True)
     assert (again.survived, again.recovery, again.fail_status) == (True, guarded.recovery, "ok")
     assert abs(again.final_velocity - 1.5) < 0.05 * 1.5
