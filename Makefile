@@ -20,20 +20,20 @@ $(STAMP): pyproject.toml constraints.txt
 install: $(STAMP) ## Create the venv and install sebic[dev] from constraints.txt
 
 test: $(STAMP) ## Lint and format check, check generated code is current, run pytest (extra args: PYTEST_ARGS=...)
-	$(VENV)/bin/ruff check sebic tests bench
-	$(VENV)/bin/ruff format --check sebic tests bench
+	$(VENV)/bin/ruff check sebic tests bench notebooks
+	$(VENV)/bin/ruff format --check sebic tests bench notebooks
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict --quiet --site-dir $$(mktemp -d)
 	$(VENV)/bin/lint-imports
 	$(VENV)/bin/sebic derive --check
 	$(PY) -m pytest -q -n 2 $(PYTEST_ARGS)
 
 lint: $(STAMP) ## ruff check and ruff format --check
-	$(VENV)/bin/ruff check sebic tests bench
-	$(VENV)/bin/ruff format --check sebic tests bench
+	$(VENV)/bin/ruff check sebic tests bench notebooks
+	$(VENV)/bin/ruff format --check sebic tests bench notebooks
 
 format: $(STAMP) ## Format the code (ruff format) and apply ruff's safe fixes
-	$(VENV)/bin/ruff format sebic tests bench
-	$(VENV)/bin/ruff check --fix sebic tests bench
+	$(VENV)/bin/ruff format sebic tests bench notebooks
+	$(VENV)/bin/ruff check --fix sebic tests bench notebooks
 
 docs: $(STAMP) ## Build the documentation (docs/, mkdocs.yml) into site/, warnings as errors
 	NO_MKDOCS_2_WARNING=1 $(VENV)/bin/mkdocs build --strict

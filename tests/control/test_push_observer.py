@@ -241,3 +241,23 @@ def test_the_guarded_study_joins_the_paper_profiles_and_a_fall_of_the_observer_r
     (again,) = run_pushes(["guarded"], [fall], gait=gait, protocol=RobustnessProtocol(), keep_series=True)
     assert (again.survived, again.recovery, again.fail_status) == (True, guarded.recovery, "ok")
     assert abs(again.final_velocity - 1.5) < 0.05 * 1.5
+
+
+def test_the_realisable_guarded_study_joins_and_its_backward_pulse_reruns_faster_than_the_observer() -> None:
+    """``robustness_realisable_guarded.json``: joined to the realisable profile's study after the
+    observer's; after the backward 60 % BW, 0.4 s pulse the guarded observer, re-run through the
+    protocol, is its stored outcome, back on its gait in fewer strides than the observer (whose
+    estimate assumed the pulse went on into the stride where it ended)."""
+    from sebic.analysis.robustness import Push, run_pushes
+    from sebic.report.shipped import load_robustness
+
+    alone = RobustnessResults.load(resources.files("sebic").joinpath("data", "robustness_realisable_guarded.json"))
+    joined = load_robustness("realisable")
+    assert alone.profile == "realisable" and joined.controllers[-2:] == ("observer", "guarded")
+    observer = joined.case("observer", "pulse_60bw_0.4s", -1)
+    guarded = alone.case("guarded", "pulse_60bw_0.4s", -1)
+    assert guarded.recovery is not None and observer.recovery is not None and guarded.recovery < observer.recovery
+    gait = profiles.load("realisable").baseline_gait()
+    push = Push.of_bw(-0.6, gait.leg.body_weight, 0.4, key="pulse_60bw_0.4s")
+    (again,) = run_pushes(["guarded"], [push], gait=gait, protocol=RobustnessProtocol())
+    assert (again.survived, again.recovery, again.fail_status) == (True, guarded.recovery, "ok")
