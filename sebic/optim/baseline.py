@@ -46,7 +46,7 @@ from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import multipliers_of
 from sebic.optim.gait_search import GaitConstraints
 from sebic.optim.recovery import RecoveryBound
-from sebic.optim.scheduled_gait import solve_scheduled
+from sebic.optim.scheduled_gait import ScheduledResult, solve_scheduled
 from sebic.optim.shooting import optimise_on_simulator
 from sebic.optim.stride_feedback import StrideFeedback
 
@@ -442,15 +442,20 @@ def _sqp(
     return con, rec
 
 
-def _polish_optimum(
-    leg: Leg, col: CollocationResult, theta: np.ndarray, options: BaselineOptions
+def polish_optimum(
+    leg: Leg,
+    col: CollocationResult,
+    theta: np.ndarray,
+    options: BaselineOptions,
+    start: tuple[np.ndarray, np.ndarray] | None = None,
 ) -> tuple[FixedPointResult | None, Leg, dict]:
-    """The scheduled collocation's gait polished onto the simulator's own optimum: the constrained
-    SQP started at it. The record says how far the polish moved the impact state (``moved_state``,
-    max abs) and ``E_t`` (``moved_effort``, relative)."""
-    con, rec = _sqp(
-        leg, col.impact_state, theta, options, "SQP on the simulator's fixed-point family from the collocated gait"
-    )
+    """The scheduled collocation's gait ``col`` (``theta`` (6,) its action within the bounds)
+    polished onto the simulator's own optimum: the constrained SQP started at it, or at ``start``
+    (``(s (6,), theta (6,))``, a predictor). The record says how far the polish moved the impact
+    state from the collocated one (``moved_state``, max abs) and ``E_t`` (``moved_effort``, relative)."""
+    s0, th0 = (col.impact_state, theta) if start is None else start
+    what = "from the collocated gait" if start is None else "from the predictor"
+    con, rec = _sqp(leg, s0, th0, options, f"SQP on the simulator's fixed-point family {what}")
     if con.gait is None:
         return None, leg, rec
     rec["moved_state"] = float(np.max(np.abs(con.gait.impact_state - col.impact_state)))
@@ -466,6 +471,19 @@ def optimise_gait(
     progress: bool = False,
 ) -> Gait:
     """The baseline gait of ``leg`` at ``options.v_ref`` (see the module docstring)."""
+    return optimise_gait_with_run(leg, options, guess=guess, progress=progress)[0]
+
+
+def optimise_gait_with_run(
+    leg: Leg | None = None,
+    options: BaselineOptions | None = None,
+    *,
+    guess: tuple[np.ndarray, np.ndarray] | None = None,
+    progress: bool = False,
+) -> tuple[Gait, ScheduledResult | None]:
+    """:func:`optimise_gait` and, for the scheduled collocation, its schedule iteration's run (the
+    collocated optimum and its NLP, which warm re-solves reuse: :mod:`sebic.optim.collocated_branch`;
+    None for the other methods)."""
     leg = leg or Leg()
     options = options or BaselineOptions()
     scheduled = options.method == "collocation" and options.collocation.contact == "scheduled"
@@ -476,9 +494,10 @@ def optimise_gait(
     t_start = time.perf_counter()
 
     def failed(message: str, **records: dict) -> Gait:
-        return Gait(ok=False, message=message, leg=leg, options=options, **records)
+        return Gait(ok=False, message=message, leg=leg, options=options, **records), run
 
     col_rec: dict = {}
+    run: ScheduledResult | None = None
     if options.method == "collocation":
         first = leg.stride(s0, th0, trajectory=True)
         if not first.ok:
@@ -505,17 +524,12 @@ def optimise_gait(
         col_rec["simulated_mismatch"] = float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9
         leg = leg.with_(passive=col.passive)
         if scheduled:  # the same problem as the simulator's, to the mesh: polish onto the simulator's optimum
-            fp, leg, pol_rec = _polish_optimum(leg, col, theta, options)
+            fp, leg, pol_rec = polish_optimum(leg, col, theta, options)
             if fp is None:
                 return failed(f"no gait of the simulator: {pol_rec['message']}", collocation=col_rec, polish=pol_rec)
         else:
             fp = polish_fixed_point(leg, col.impact_state, theta, v_ref=options.v_ref)
             pol_rec = {"method": "polish", "ok": fp.ok, "message": fp.message, "iterations": fp.iterations}
-        limits = options.constraints or GaitConstraints()
-        checked = options.constraints is not None or options.max_peak_bw is not None
-        broken = violations(leg, fp.impact_state, fp.theta, limits, options.max_peak_bw) if fp.ok and checked else ()
-        if broken:
-            pol_rec.update(ok=False, message=f"the polished gait violates {'; '.join(broken)}")
     elif options.constrained:
         con, pol_rec = _sqp(leg, s0, th0, options, "SQP on the fixed-point family under the gait constraints")
         if con.gait is None:
@@ -538,14 +552,33 @@ def optimise_gait(
         }
         if progress:
             print(f"[optimise] E_t {' -> '.join(f'{e:.2f}' for e in res.history)} ({res.message})", flush=True)
+    return finish_gait(leg, options, fp, col_rec, pol_rec, t_start), run
+
+
+def finish_gait(
+    leg: Leg, options: BaselineOptions, fp: FixedPointResult, col_rec: dict, pol_rec: dict, t_start: float
+) -> Gait:
+    """The :class:`Gait` of the polished fixed point ``fp`` of ``leg``: its collocated gait checked
+    against ``options``' limits again (events included), its Floquet multipliers and LQR gain, and
+    the records (``col_rec`` empty for the simulator method; ``t_start`` the solve's
+    ``time.perf_counter()``). A failed ``Gait`` says why."""
+
+    def failed(message: str) -> Gait:
+        return Gait(ok=False, message=message, leg=leg, options=options, collocation=col_rec, polish=pol_rec)
+
+    if col_rec and fp.ok and (options.constraints is not None or options.max_peak_bw is not None):
+        limits = options.constraints or GaitConstraints()
+        broken = violations(leg, fp.impact_state, fp.theta, limits, options.max_peak_bw)
+        if broken:
+            pol_rec.update(ok=False, message=f"the polished gait violates {'; '.join(broken)}")
     pol_rec.update({"residual": fp.residual, "speed_error": fp.speed_error})
     if not fp.ok or not pol_rec["ok"]:
-        return failed(f"no gait of the simulator: {pol_rec['message']}", collocation=col_rec, polish=pol_rec)
+        return failed(f"no gait of the simulator: {pol_rec['message']}")
     mult = multipliers_of(fp.jacobian.A)
     try:
         K = StrideFeedback.from_lqr(leg, fp.impact_state, fp.theta, jacobian=fp.jacobian).K
     except ValueError as exc:
-        return failed(f"LQR failed: {exc}", collocation=col_rec, polish=pol_rec)
+        return failed(f"LQR failed: {exc}")
     pol_rec["total_time"] = time.perf_counter() - t_start
     return Gait(
         ok=True,

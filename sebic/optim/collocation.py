@@ -62,6 +62,20 @@ OBJECTIVES = ("effort", "force_squared", "peak_force")
 #: Contact models of the stance: one smoothed phase, or the simulator's law segment by segment
 #: (:mod:`sebic.optim.contact_schedule`, solved by :func:`sebic.optim.scheduled_gait.solve_scheduled`).
 CONTACTS = ("smoothed", "scheduled")
+#: IPOPT iterations of a warm-started re-solve (:meth:`GaitNLP.resolve`): one at a neighbouring
+#: speed takes 4-10.
+WARM_ITER = 30
+#: IPOPT's options for it: the start's multipliers, a monotone barrier from a small one, and the start
+#: pushed off its bounds by almost nothing. On the paper profile's branch from the 1.5 m/s optimum
+#: the adaptive barrier took 19-26 iterations to 1.6 and 1.7 m/s and did not get back to 1.5 m/s
+#: within 30; this takes 9-13.
+WARM_IPOPT = {
+    "warm_start_init_point": "yes",
+    "mu_strategy": "monotone",
+    "mu_init": 1e-6,
+    **{f"warm_start_{k}": 1e-8 for k in ("bound_push", "mult_bound_push", "slack_bound_push", "slack_bound_frac")},
+    "warm_start_bound_frac": 1e-8,
+}
 
 
 @dataclass(frozen=True)
@@ -408,23 +422,25 @@ class GaitNLP:
         limit = self._limit.limit if self._max_iter is not None else cap
         self._max_iter = cap
         self._limit = _IterationLimit(self.opti, limit)
-        opt = self.options
+        self._warm_solver = None
         self.opti.solver(
-            "ipopt",
-            {"print_time": False, "expand": True, "iteration_callback": self._limit},
-            {
-                "max_iter": cap,
-                "tol": opt.tol,
-                "print_level": opt.print_level,
-                "hessian_approximation": "exact",
-                "linear_solver": "mumps",
-                "mu_strategy": "adaptive",
-                "nlp_scaling_method": "gradient-based",
-                # A scheduled stance's pulse near an event makes the KKT matrix numerically singular
-                # unless the constraint block is always regularised.
-                **({"perturb_always_cd": "yes"} if self.schedule is not None else {}),
-            },
+            "ipopt", {"print_time": False, "expand": True, "iteration_callback": self._limit}, self._ipopt(cap)
         )
+
+    def _ipopt(self, cap: int) -> dict:
+        """IPOPT's options: exact Hessian, MUMPS, adaptive barrier, at most ``cap`` iterations."""
+        return {
+            "max_iter": cap,
+            "tol": self.options.tol,
+            "print_level": self.options.print_level,
+            "hessian_approximation": "exact",
+            "linear_solver": "mumps",
+            "mu_strategy": "adaptive",
+            "nlp_scaling_method": "gradient-based",
+            # A scheduled stance's pulse near an event makes the KKT matrix numerically singular
+            # unless the constraint block is always regularised.
+            **({"perturb_always_cd": "yes"} if self.schedule is not None else {}),
+        }
 
     # ---- initial guesses -------------------------------------------------------------------------
 
@@ -484,17 +500,7 @@ class GaitNLP:
         that distance times the weight to it (a proximal-point step).
         """
         opti = self.opti
-        opti.set_value(self.gap, np.zeros(6) if gap is None else gap)
-        keep = proximal is None or proximal_weight is not None
-        opti.set_value(self.w_obj, 1.0 if keep else 0.0)
-        opti.set_value(self.w_prox, 0.0 if proximal is None else (proximal_weight or 1.0))
-        if proximal is not None:
-            opti.set_value(self.prox_ref, proximal)
-        if v_ref is not None:
-            opti.set_value(self.v_ref, check.positive("solve", "v_ref", v_ref))
-        if warm is not None:
-            opti.set_initial(opti.x, warm["x"])
-            opti.set_initial(opti.lam_g, warm["lam_g"])
+        self._set(v_ref, warm, gap, proximal, proximal_weight)
         if self._limit.shape != (opti.nx, opti.ng, opti.np):  # constraints added since the build
             self._build(self._max_iter)
         t = time.perf_counter()
@@ -507,44 +513,113 @@ class GaitNLP:
             status = opti.stats().get("return_status", str(exc).splitlines()[-1])
             message = f"IPOPT failed: {'Maximum_Iterations_Exceeded' if status == 'User_Requested_Stop' else status}"
         elapsed = time.perf_counter() - t
-        stats = opti.stats()
-        iterations = int(stats.get("iter_count", -1))
-        passive = (
-            dataclasses.replace(self.leg.passive, **{n_: float(sol.value(v)) for n_, v in self.free.items()})
-            if ok
-            else self.leg.passive
-        )
+        iterations = int(opti.stats().get("iter_count", -1))
         if not ok:
-            return CollocationResult(
-                False, message, iterations, elapsed, None, None, float("nan"), float("nan"), float("nan"), passive
-            )
+            return self._failed(message, iterations, elapsed)
+        warm_start = {"x": sol.value(opti.x), "lam_g": sol.value(opti.lam_g)}
+        return self._result(sol.value, iterations, elapsed, warm_start)
+
+    def resolve(self, v_ref: float, warm: dict, max_iter: int = WARM_ITER) -> CollocationResult:
+        """The real problem at ``v_ref`` by IPOPT started at ``warm`` (a previous result's ``warm``)
+        with its primal and dual values (``warm_start_init_point``), at most ``max_iter`` iterations.
+
+        For a neighbouring optimum on the same schedule (options :data:`WARM_IPOPT`): :meth:`solve`
+        restarts IPOPT's multipliers and barrier, so from the 1.5 m/s optimum of the paper profile
+        it takes 20 iterations to 1.6 m/s and fails at 1.55 and 1.4 m/s, where this takes 7-13.
+        Its solver shares the cold one's derivative functions, so building it costs about 0.2 s (on
+        the first call after a :meth:`solve`, which builds those). No gap, no proximal term; the
+        iteration limit is its own, not :meth:`set_max_iter`'s.
+        """
+        if not isinstance(warm, dict) or not {"x", "lam_g"} <= set(warm):
+            raise ValueError("GaitNLP.resolve.warm must be a previous result's warm (x and lam_g)")
+        max_iter = check.integer("GaitNLP.resolve", "max_iter", max_iter, 1)
+        opti = self.opti
+        if self._limit.shape != (opti.nx, opti.ng, opti.np):
+            raise RuntimeError("GaitNLP.resolve: constraints were added since the last solve; solve first")
+        self._set(check.positive("resolve", "v_ref", v_ref), warm, None, None, None)
+        if self._warm_solver is None or self._warm_solver[0] != max_iter:
+            try:
+                cold = opti.advanced.casadi_solver  # built by a solve
+                shared = {k: cold.get_function(f"nlp_{k}") for k in ("hess_l", "jac_g", "grad_f")}
+            except RuntimeError as exc:
+                raise RuntimeError("GaitNLP.resolve needs a solve first (its derivative functions)") from exc
+            warm_opti = opti.copy()
+            options = {"print_time": False, "expand": True, "hess_lag": shared["hess_l"]}
+            options.update(jac_g=shared["jac_g"], grad_f=shared["grad_f"])
+            warm_opti.solver("ipopt", options, {**self._ipopt(max_iter), **WARM_IPOPT})
+            self._warm_solver = (max_iter, warm_opti)
+        warm_opti = self._warm_solver[1]
+        for par in (self.gap, self.w_obj, self.w_prox, self.v_ref):
+            warm_opti.set_value(par, opti.value(par))
+        warm_opti.set_initial(warm_opti.x, warm["x"])
+        warm_opti.set_initial(warm_opti.lam_g, warm["lam_g"])
+        t = time.perf_counter()
+        try:
+            sol = warm_opti.solve()
+        except RuntimeError:
+            stats = warm_opti.stats()
+            message = f"IPOPT failed: {stats.get('return_status', 'unknown')}"
+            return self._failed(message, int(stats.get("iter_count", -1)), time.perf_counter() - t)
+        elapsed = time.perf_counter() - t
+        iterations = int(warm_opti.stats().get("iter_count", -1))
+        warm_start = {"x": sol.value(warm_opti.x), "lam_g": sol.value(warm_opti.lam_g)}
+        return self._result(sol.value, iterations, elapsed, warm_start)
+
+    def _set(
+        self,
+        v_ref: float | None,
+        warm: dict | None,
+        gap: np.ndarray | None,
+        proximal: np.ndarray | None,
+        proximal_weight: float | None,
+    ) -> None:
+        """The parameters and the start of a solve (see :meth:`solve`)."""
+        opti = self.opti
+        opti.set_value(self.gap, np.zeros(6) if gap is None else gap)
+        keep = proximal is None or proximal_weight is not None
+        opti.set_value(self.w_obj, 1.0 if keep else 0.0)
+        opti.set_value(self.w_prox, 0.0 if proximal is None else (proximal_weight or 1.0))
+        if proximal is not None:
+            opti.set_value(self.prox_ref, proximal)
+        if v_ref is not None:
+            opti.set_value(self.v_ref, check.positive("solve", "v_ref", v_ref))
+        if warm is not None:
+            opti.set_initial(opti.x, warm["x"])
+            opti.set_initial(opti.lam_g, warm["lam_g"])
+
+    def _failed(self, message: str, iterations: int, elapsed: float) -> CollocationResult:
+        nan = float("nan")
+        return CollocationResult(False, message, iterations, elapsed, None, None, nan, nan, nan, self.leg.passive)
+
+    def _result(self, value: object, iterations: int, elapsed: float, warm_start: dict) -> CollocationResult:
+        """A converged solve's result, reading every expression through ``value`` (a solution's)."""
+        passive = dataclasses.replace(self.leg.passive, **{n_: float(value(v)) for n_, v in self.free.items()})
         ts, xs, gs, acts = [], [], [], []
         t0 = 0.0
         for i, ph in enumerate(self.phases.values()):
-            Tv = float(sol.value(ph["T"]))
-            anchor = () if ph["anchor"] is None else (float(sol.value(ph["anchor"])),)
+            Tv = float(value(ph["T"]))
+            anchor = () if ph["anchor"] is None else (float(value(ph["anchor"])),)
             for k, X in enumerate(ph["X"]):
                 if i > 0 and k == 0:
                     continue
-                xv = np.asarray(sol.value(X)).ravel()
+                xv = np.asarray(value(X)).ravel()
                 tk = t0 + Tv * k / ph["n"]
-                _, g, a = ph["f"](xv, tk, sol.value(self.theta), sol.value(self.pp), *anchor)
+                _, g, a = ph["f"](xv, tk, value(self.theta), value(self.pp), *anchor)
                 ts.append(tk)
                 xs.append(xv[0:8])
                 gs.append(np.asarray(g).ravel())
                 acts.append(np.asarray(a).ravel())
             t0 += Tv
-        warm_start = {"x": sol.value(opti.x), "lam_g": sol.value(opti.lam_g)}
         return CollocationResult(
             ok=True,
-            message=message,
+            message="solved",
             iterations=iterations,
             solve_time=elapsed,
-            impact_state=np.asarray(sol.value(self.s)).ravel(),
-            theta=np.asarray(sol.value(self.theta)).ravel(),
-            stance_time=float(sol.value(self.T_s)),
-            flight_time=float(sol.value(self.T_f)),
-            objective=float(sol.value(self.effort)),
+            impact_state=np.asarray(value(self.s)).ravel(),
+            theta=np.asarray(value(self.theta)).ravel(),
+            stance_time=float(value(self.T_s)),
+            flight_time=float(value(self.T_f)),
+            objective=float(value(self.effort)),
             passive=passive,
             t=np.array(ts),
             x=np.array(xs),

@@ -64,7 +64,8 @@ MIN_WEIGHT = 1e-3
 class ScheduledResult:
     """The outcome: ``result`` (the last collocation, ``ok`` when it converged on a schedule the
     simulator confirms), ``schedule`` (its segments), ``rounds`` (schedules tried), ``message`` and
-    ``history`` (per round: the schedule's kinds, ``E_t`` and whether it was a full minimisation)."""
+    ``history`` (per round: the schedule's kinds, ``E_t`` and whether it was a full minimisation) and
+    ``nlp``."""
 
     ok: bool
     message: str
@@ -73,6 +74,8 @@ class ScheduledResult:
     rounds: int
     solve_time: float
     history: list[dict] = field(default_factory=list)
+    #: The NLP of the final schedule, which solved ``result`` (an ok result's; for warm re-solves).
+    nlp: GaitNLP | None = field(default=None, repr=False, compare=False)
 
 
 def _point(res: CollocationResult) -> np.ndarray:
@@ -139,7 +142,7 @@ def solve_scheduled(
             return ScheduledResult(False, str(exc), res, schedule, k, time.perf_counter() - t0, history)
         same = _key(read) == _key(schedule)
         if same and full:
-            return ScheduledResult(True, "solved", res, schedule, k, time.perf_counter() - t0, history)
+            return ScheduledResult(True, "solved", res, schedule, k, time.perf_counter() - t0, history, nlp)
         if not same:  # the nearest periodic gait on the simulator's schedule
             schedule, w, streak = read, weight, 0
             nlp = GaitNLP(leg, options, schedule=schedule)
