@@ -12,8 +12,10 @@ shows as a negative one), for the paper profile also at half the ground step, wh
 step's kink at the optimum is gone; the simulator method's own
 reproducibility (re-run from its gait moved 1 % in scaled units); and each contact model's
 fidelity: the shipped baseline's (s*, theta*) (the action moved 2 % inside its bounds) collocated as
-a boundary-value problem against the simulator's stride from the same point. Targets: <= 10 s
-cold, <= 1 s warm per gait.
+a boundary-value problem against the simulator's stride from the same point. The scheduled
+collocation's warm solve re-solves the cold one's NLP (:class:`~sebic.optim.collocated_branch.CollocatedBranch`),
+on the paper profile also on along its branch (:data:`BRANCH`). Targets: <= 10 s cold, <= 1 s warm
+per gait.
 """
 
 from __future__ import annotations
@@ -27,6 +29,7 @@ from sebic import profiles
 from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import Gait, optimise_gait
 from sebic.optim.baseline import default_start
+from sebic.optim.collocated_branch import CollocatedBranch
 from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, interior_action
 from sebic.optim.constrained import optimise_constrained, refine_optimum
 from sebic.optim.contact_schedule import contact_schedule
@@ -46,7 +49,7 @@ def _line(label: str, gait: Gait | str, seconds: float, jac: float, target: floa
         return
     m = gait.metrics
     print(
-        f"  {label:<22} {seconds:6.1f} s = {seconds / jac:6.0f} Jacobians (target <= {target:g} s), ok={gait.ok}, "
+        f"  {label:<22} {seconds:6.2f} s = {seconds / jac:6.0f} Jacobians (target <= {target:g} s), ok={gait.ok}, "
         f"E_t {m.get('effort', float('nan')):.3f}, stance {m.get('stance_fraction', float('nan')):.3f}, "
         f"ground friction {m.get('ground_friction', float('nan')):.3f}"
         + ("" if gait.ok else f" [{gait.message[:100]}]")
@@ -58,6 +61,9 @@ CONTACT = {"collocation": "smoothed", "scheduled": "scheduled"}
 #: 1.55 m/s (its friction demand leaves the limit; the shipped speed family's 1.6 m/s gait is on the
 #: 16 BW capped branch), so its neighbouring gait is the one at 1.4 m/s.
 WARM = {"paper": 1.6, "realisable": 1.4}
+#: The paper profile's scheduled collocation then goes on along its branch to these speeds (m/s).
+BRANCH = (1.7, 1.5, 1.4)
+BRANCH_LINES: list[str] = []  # printed after the warm solve's line
 
 
 def _method(
@@ -71,6 +77,20 @@ def _method(
         options = spec.options(method=base, **extra)
     except ValueError as exc:
         return f"refused: {exc}", "refused", float("nan"), float("nan")
+    if method == "scheduled":  # the warm solve re-solves the cold one's NLP
+        branch, t_cold = _timed(lambda: CollocatedBranch.start(leg, options, guess=guess))
+        if not branch.gait.ok:
+            return branch.gait, "no cold gait to start from", t_cold, float("nan")
+        cold = branch.gait
+        warm, t_warm = _timed(lambda: branch.at(WARM[name]))
+        if name == "paper":  # further along the branch, each from the last
+            steps = []
+            for v in BRANCH:
+                g, t = _timed(lambda v=v: branch.at(v))
+                path = "warm" if g.collocation.get("warm") else f"cold ({g.collocation.get('warm_failure')})"
+                steps.append(f"{v:g} m/s {t:.2f} s {path}, E_t {g.metrics.get('effort', float('nan')):.4f}")
+            BRANCH_LINES.append(f"    branch on from {WARM[name]:g} m/s: " + "; ".join(steps))
+        return cold, warm, t_cold, t_warm
     cold, t_cold = _timed(lambda: optimise_gait(leg, options, guess=guess))
     if not cold.ok:
         return cold, "no cold gait to start from", t_cold, float("nan")
@@ -180,6 +200,18 @@ def main() -> None:
             cold, warm, t_cold, t_warm = _method(name, leg, spec, method, guess)
             _line(f"{method} cold", cold, t_cold, jac, 10)
             _line(f"{method} warm 1.5->{WARM[name]}", warm, t_warm, jac, 1)
+            if method == "scheduled" and isinstance(warm, Gait):
+                c = warm.collocation
+                how = (
+                    f"re-solved warm in {c['iterations']} IPOPT iterations ({c['solve_time']:.2f} s), "
+                    f"polished {warm.polish.get('message', '')} ({warm.polish.get('solve_time', float('nan')):.2f} s)"
+                    if c.get("warm")
+                    else f"the cold path: {c.get('warm_failure')}"
+                )
+                print(f"    warm: {how}")
+                for line in BRANCH_LINES:
+                    print(line)
+                BRANCH_LINES.clear()
             if method == "scheduled" and isinstance(cold, Gait) and cold.ok:
                 c, pol = cold.collocation, cold.polish
                 print(

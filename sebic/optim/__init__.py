@@ -11,6 +11,7 @@ from sebic.optim.baseline import (
     optimise_gait,
     validate_gait,
 )
+from sebic.optim.collocated_branch import CollocatedBranch
 from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
 from sebic.optim.constrained import ConstrainedResult, optimise_constrained, refine_optimum
@@ -26,6 +27,7 @@ from sebic.optim.stride_feedback import StrideFeedback, simulate_strides
 __all__ = [
     "DEFAULT_GUESS",
     "BaselineOptions",
+    "CollocatedBranch",
     "CollocationOptions",
     "CollocationResult",
     "FaceRefinement",
