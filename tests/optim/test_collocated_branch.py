@@ -7,7 +7,7 @@ import numpy as np
 import pytest
 
 from sebic import profiles
-from sebic.optim import BaselineOptions, optimise_constrained, validate_gait
+from sebic.optim import BaselineOptions, optimise_constrained, optimise_gait, validate_gait
 from sebic.optim.collocated_branch import CollocatedBranch
 from sebic.optim.collocation import CollocationOptions, GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
@@ -99,3 +99,22 @@ def test_a_branch_takes_only_the_scheduled_collocation() -> None:
     failed = dataclasses.replace(gait, ok=False, message="no gait near the start")
     with pytest.raises(ValueError, match="no gait to continue from"):
         CollocatedBranch(prof.leg, BaselineOptions(method="collocation", collocation=SCHEDULED), failed).at(1.6)
+
+
+def test_where_the_warm_resolve_fails_the_branch_takes_the_cold_path_and_says_so() -> None:
+    """The realisable optimum's collocation does not re-solve warm at 1.4 m/s (its NLP is degenerate
+    there): the step is the cold path from the branch's gait, recorded with IPOPT's reason, and it
+    lands on the simulator method's own gait at 1.4 m/s (to 1e-6) under the profile's limits."""
+    prof = profiles.load("realisable")
+    options = prof.gait.options(method="collocation", collocation=SCHEDULED)
+    branch = CollocatedBranch.start(prof.leg, options, guess=prof.gait.start())
+    start = branch.gait
+    assert start.ok and branch.collocated is not None, start.message
+    slower = branch.at(1.4)
+    assert slower.ok, slower.message
+    assert slower.collocation["warm"] is False
+    assert slower.collocation["warm_failure"].startswith("the warm re-solve failed (IPOPT failed")
+    assert (branch.cold_solves, branch.warm_solves) == (1, 0) and branch.gait is slower
+    sim = optimise_gait(prof.leg, prof.gait.options(v_ref=1.4), guess=(start.impact_state, start.theta))
+    assert sim.ok and slower.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=1e-6)
+    assert not prof.gait.constraints().violations(prof.leg, slower.impact_state, slower.theta)
