@@ -63,7 +63,7 @@ OBJECTIVES = ("effort", "force_squared", "peak_force")
 #: (:mod:`sebic.optim.contact_schedule`, solved by :func:`sebic.optim.scheduled_gait.solve_scheduled`).
 CONTACTS = ("smoothed", "scheduled")
 #: IPOPT iterations of a warm-started re-solve (:meth:`GaitNLP.resolve`): one at a neighbouring
-#: speed takes 4-10.
+#: speed takes 7-13.
 WARM_ITER = 30
 #: IPOPT's options for it: the start's multipliers, a monotone barrier from a small one, and the start
 #: pushed off its bounds by almost nothing. On the paper profile's branch from the 1.5 m/s optimum
