@@ -5,6 +5,7 @@ from __future__ import annotations
 import sys
 
 from bench import (
+    collocated_branch,
     constrained,
     full_training,
     lookahead,
@@ -22,6 +23,7 @@ BENCHMARKS = {
     "strides": stride_throughput.main,
     "rollout": rollout.main,
     "optimiser": optimiser.main,
+    "collocated_branch": collocated_branch.main,
     "constrained": constrained.main,
     "speed_family": speed_family.main,
     "passive": passive.main,

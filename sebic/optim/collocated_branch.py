@@ -6,7 +6,8 @@ needs none of that when it keeps the schedule. :class:`CollocatedBranch` keeps t
 final NLP and collocated optimum, and :meth:`CollocatedBranch.at` takes a new speed in four steps:
 
 1. IPOPT on the same NLP at the new ``v_ref``, started at the collocated optimum's primal and dual
-   values (:meth:`~sebic.optim.collocation.GaitNLP.resolve`);
+   values (:meth:`~sebic.optim.collocation.GaitNLP.resolve`); where it fails, the speed step is
+   halved (at most :data:`HALVINGS` times) and walked in warm re-solves;
 2. the collocated gait simulated: its schedule must be the NLP's, or the gait needs another one;
 3. the polish onto the simulator's optimum: the constrained SQP (:mod:`sebic.optim.constrained`)
    from the predictor ``z_sim + (z_col' - z_col)``, the simulator's previous optimum moved as the
@@ -43,6 +44,10 @@ def _check(options: object) -> None:
         raise ValueError("CollocatedBranch needs method='collocation' with collocation.contact='scheduled'")
     if options.free_passive:
         raise ValueError("CollocatedBranch: co-designed passive parameters (free_passive) have no branch")
+
+
+#: Halvings of the speed step the warm re-solve may take before the cold path.
+HALVINGS = 3
 
 
 class CollocatedBranch:
@@ -87,7 +92,7 @@ class CollocatedBranch:
             raise ValueError(f"CollocatedBranch.at: the branch has no gait to continue from ({self.gait.message})")
         t_start = time.perf_counter()
         options = dataclasses.replace(self.options, v_ref=v_ref)
-        col = self._nlp.resolve(v_ref, self.collocated.warm) if self.collocated is not None else None
+        col = self._resolve(v_ref) if self.collocated is not None else None
         why = self._schedule_kept(col)
         if why is None:
             theta = self.leg.actuation.bounds.clip(col.theta)
@@ -123,6 +128,24 @@ class CollocatedBranch:
             self._take(run)
             self.cold_solves += 1
         return gait
+
+    def _resolve(self, v_ref: float) -> CollocationResult:
+        """The collocated optimum at ``v_ref`` by warm re-solves from the branch's, the speed step
+        halved where one fails (at most :data:`HALVINGS` times) and doubled back after a success."""
+        res, v, full = self.collocated, self.gait.options.v_ref, v_ref - self.gait.options.v_ref
+        step, halvings = full, 0
+        while True:
+            target = v_ref if abs(v_ref - v) <= abs(step) * (1 + 1e-9) else v + step
+            trial = self._nlp.resolve(target, res.warm)
+            if trial.ok:
+                if target == v_ref:
+                    return trial
+                res, v, step = trial, target, min(2 * abs(step), abs(full)) * np.sign(full)
+            else:
+                halvings += 1
+                if halvings > HALVINGS:
+                    return trial
+                step /= 2
 
     def _schedule_kept(self, col: CollocationResult | None) -> str | None:
         """None when the warm re-solve ``col`` converged on a gait whose simulated stride keeps the
