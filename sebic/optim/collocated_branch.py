@@ -15,7 +15,7 @@ final NLP and collocated optimum, and :meth:`CollocatedBranch.at` takes a new sp
    collocation's differ (by 1e-2 in ``s`` on the paper profile, where the stride map's kinks at
    integrator steps make several nearby local minima): the predictor keeps the simulator's own
    active set, whose KKT point the SQP's first step solves;
-4. where step 1 or 2 fails: the cold path at the new speed from the branch's gait, recorded as
+4. where a step fails: the cold path at the new speed from the branch's gait, recorded as
    such (``gait.collocation["warm"]`` is False, ``"warm_failure"`` says why).
 
 The branch then moves to the new gait. Only the scheduled collocation without co-designed passive
