@@ -20,7 +20,7 @@ import numpy as np
 
 from sebic import profiles
 from sebic.optim.collocated_branch import CollocatedBranch
-from sebic.optim.collocation import CollocationOptions
+from sebic.optim.collocation_options import CollocationOptions
 
 UP = tuple(np.round(np.arange(1.6, 2.51, 0.1), 2))
 DOWN = tuple(np.round(np.arange(1.4, 0.49, -0.1), 2))

@@ -28,9 +28,11 @@ import numpy as np
 from sebic import profiles
 from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import Gait, optimise_gait
+from sebic.optim.action_scaling import interior_action, to_unit
 from sebic.optim.baseline import default_start
 from sebic.optim.collocated_branch import CollocatedBranch
-from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, interior_action
+from sebic.optim.collocation import GaitNLP
+from sebic.optim.collocation_options import CollocationOptions
 from sebic.optim.constrained import optimise_constrained, refine_optimum
 from sebic.optim.contact_schedule import contact_schedule
 from sebic.optim.fixed_point import variable_scales
@@ -110,7 +112,7 @@ def _fidelity(profile: profiles.Profile, n_stance: int, n_flight: int, contact: 
     options = CollocationOptions(periodic=False, n_stance=n_stance, n_flight=n_flight, max_iter=300)
     nlp = GaitNLP(leg, options, schedule=schedule)
     nlp.opti.subject_to(nlp.s == s)
-    nlp.opti.subject_to(nlp.u == _to_unit(th))
+    nlp.opti.subject_to(nlp.u == to_unit(th))
     nlp.guess_from_stride(stride, th)
     res = nlp.solve()
     label = f"{contact} contact, mesh {n_stance}+{n_flight}"

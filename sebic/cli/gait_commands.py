@@ -106,7 +106,7 @@ def optimise(
 
     from sebic.model import ActionBounds
     from sebic.optim import BaselineOptions, optimise_gait
-    from sebic.optim.collocation import CollocationOptions
+    from sebic.optim.collocation_options import CollocationOptions
 
     prof = load_profile(profile)
     vref = prof.gait.v_ref if vref is None else positive_option("--vref", vref)

@@ -28,7 +28,7 @@ class Method(StrEnum):
 
 
 class Contact(StrEnum):
-    """``sebic optimise --contact``: :data:`sebic.optim.collocation.CONTACTS`."""
+    """``sebic optimise --contact``: :data:`sebic.optim.collocation_options.CONTACTS`."""
 
     smoothed = "smoothed"
     scheduled = "scheduled"

@@ -12,8 +12,9 @@ from sebic.optim.baseline import (
     validate_gait,
 )
 from sebic.optim.collocated_branch import CollocatedBranch
-from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP
+from sebic.optim.collocation import GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
+from sebic.optim.collocation_options import CollocationOptions, CollocationResult
 from sebic.optim.constrained import ConstrainedResult, optimise_constrained, refine_optimum
 from sebic.optim.continuation import continue_gaits
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point

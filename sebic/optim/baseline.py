@@ -38,10 +38,11 @@ from sebic.model import validation as check
 from sebic.model.actuation import sigma_for_width
 from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
-from sebic.optim.collocation import PASSIVE_NAMES, CollocationOptions, CollocationResult, GaitNLP
+from sebic.optim.collocation import GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
+from sebic.optim.collocation_options import CollocationOptions, CollocationResult
 from sebic.optim.constrained import ConstrainedResult, optimise_constrained, violations
-from sebic.optim.design_variables import DAMPERS
+from sebic.optim.design_variables import DAMPERS, PASSIVE_NAMES
 from sebic.optim.fixed_point import FixedPointResult, polish_fixed_point
 from sebic.optim.floquet import multipliers_of
 from sebic.optim.gait_search import GaitConstraints

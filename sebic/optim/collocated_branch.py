@@ -32,7 +32,8 @@ import numpy as np
 from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.optim.baseline import BaselineOptions, Gait, finish_gait, optimise_gait_with_run, polish_optimum
-from sebic.optim.collocation import CollocationResult, GaitNLP
+from sebic.optim.collocation import GaitNLP
+from sebic.optim.collocation_options import CollocationResult
 from sebic.optim.contact_schedule import contact_schedule
 from sebic.optim.scheduled_gait import ScheduledResult
 

@@ -40,12 +40,11 @@ from __future__ import annotations
 import dataclasses
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
 
 import casadi as ca
 import numpy as np
 
-from sebic.model import ActionBounds, Leg, PassiveParams
+from sebic.model import Leg
 from sebic.model import validation as check
 from sebic.model.actuation import contact_pulse, gaussian_force, generalised_force
 from sebic.model.dynamics import solve_inertia
@@ -54,14 +53,11 @@ from sebic.model.ground import GROUND, smooth_max0, stick_force_smooth, vertical
 from sebic.model.leg import IMPACT_INDEX
 from sebic.model.passive import PASSIVE_VECTOR_SIZE, passive_torque
 from sebic.model.results import StrideResult
+from sebic.optim.action_scaling import FORCE_SCALE, TIME_SCALE, WIDTH_SCALE, to_unit, unit_bounds
+from sebic.optim.collocation_options import CollocationOptions, CollocationResult
 from sebic.optim.contact_schedule import Segment, boundary_residual, path_residuals, segment_dynamics
-from sebic.optim.design_variables import PASSIVE_BOUNDS, PASSIVE_NAMES
+from sebic.optim.design_variables import PASSIVE_NAMES
 
-SCHEMES = ("radau", "legendre")
-OBJECTIVES = ("effort", "force_squared", "peak_force")
-#: Contact models of the stance: one smoothed phase, or the simulator's law segment by segment
-#: (:mod:`sebic.optim.contact_schedule`, solved by :func:`sebic.optim.scheduled_gait.solve_scheduled`).
-CONTACTS = ("smoothed", "scheduled")
 #: IPOPT iterations of a warm-started re-solve (:meth:`GaitNLP.resolve`): one at a neighbouring
 #: speed takes 7-13.
 WARM_ITER = 30
@@ -76,95 +72,6 @@ WARM_IPOPT = {
     **{f"warm_start_{k}": 1e-8 for k in ("bound_push", "mult_bound_push", "slack_bound_push", "slack_bound_frac")},
     "warm_start_bound_frac": 1e-8,
 }
-
-
-@dataclass(frozen=True)
-class CollocationOptions:
-    """Settings of the periodic-gait NLP. Times in s, forces in N, speeds in m/s.
-
-    ``contact`` (:data:`CONTACTS`): ``"smoothed"``, one stance phase under the smoothed law (module
-    docstring), or ``"scheduled"``, the simulator's own law segment by segment, for which
-    :func:`~sebic.optim.baseline.optimise_gait` runs :func:`~sebic.optim.scheduled_gait.solve_scheduled`
-    (a :class:`GaitNLP` takes the schedule itself). ``friction`` limits the demand of the contact
-    force (ground plus pulses) at every stance node, with a slack of 0.1 BW; on a schedule it limits the
-    ground's own demand where its vertical force is above the simulator's floor (``grf_floor``).
-    ``max_ground_bw`` caps the ground's vertical force at every stance node (body weights); between
-    nodes and at events the simulated peak can be higher (the realisable gait at a 9 BW cap: 9.017).
-    """
-
-    v_ref: float = 1.5
-    scheme: str = "radau"
-    degree: int = 3
-    n_stance: int = 30
-    n_flight: int = 20
-    objective: str = "effort"
-    stance_fraction: tuple[float, float] | None = None
-    max_force: float | None = None
-    min_width: float | None = None
-    friction: float | None = None
-    max_ground_bw: float | None = None
-    free_passive: tuple[str, ...] = ()
-    passive_bounds: tuple[tuple[str, float, float], ...] = ()
-    clearance: float = 0.005
-    periodic: bool = True
-    stance_time: tuple[float, float] = (0.002, 0.6)
-    flight_time: tuple[float, float] = (0.02, 0.8)
-    max_iter: int = 500
-    tol: float = 1e-8
-    print_level: int = 0
-    contact: str = "smoothed"
-
-    def __post_init__(self) -> None:
-        check.positive("CollocationOptions", "v_ref", self.v_ref)
-        check.choice("CollocationOptions", "contact", self.contact, CONTACTS)
-        check.choice("CollocationOptions", "scheme", self.scheme, SCHEMES)
-        check.choice("CollocationOptions", "objective", self.objective, OBJECTIVES)
-        for name in ("degree", "n_stance", "n_flight", "max_iter"):
-            value = getattr(self, name)
-            if isinstance(value, bool) or not isinstance(value, int) or value < 1:
-                raise ValueError(f"CollocationOptions.{name} must be a positive integer, got {value!r}")
-        for name in ("max_force", "min_width", "friction", "max_ground_bw"):
-            if getattr(self, name) is not None:
-                check.positive("CollocationOptions", name, getattr(self, name))
-        for name in ("stance_fraction", "stance_time", "flight_time"):
-            pair = getattr(self, name)
-            if pair is not None and (len(pair) != 2 or not 0 <= pair[0] < pair[1]):
-                raise ValueError(f"CollocationOptions.{name} must be (low, high) with 0 <= low < high, got {pair!r}")
-        for name in self.free_passive:
-            check.choice("CollocationOptions", "free_passive", name, PASSIVE_NAMES)
-        check.positive("CollocationOptions", "clearance", self.clearance)
-
-    def passive_range(self, name: str) -> tuple[float, float]:
-        for n, lo, hi in self.passive_bounds:
-            if n == name:
-                return lo, hi
-        return PASSIVE_BOUNDS[name]
-
-
-@dataclass(frozen=True)
-class CollocationResult:
-    """The NLP's outcome. ``ok`` is IPOPT's success; arrays are None when the solve failed.
-
-    ``t`` (n,) s and ``x`` (n, 8) are the collocated trajectory at the interval ends (stance then
-    flight); ``ground`` and ``actuation`` (n, 2) N; ``passive`` the (possibly optimised) passive
-    parameters.
-    """
-
-    ok: bool
-    message: str
-    iterations: int
-    solve_time: float
-    impact_state: np.ndarray | None
-    theta: np.ndarray | None
-    stance_time: float
-    flight_time: float
-    objective: float
-    passive: PassiveParams
-    t: np.ndarray | None = field(default=None, repr=False)
-    x: np.ndarray | None = field(default=None, repr=False)
-    ground: np.ndarray | None = field(default=None, repr=False)
-    actuation: np.ndarray | None = field(default=None, repr=False)
-    warm: dict | None = field(default=None, repr=False)
 
 
 def _phase_dynamics(leg: Leg, stance: bool) -> ca.Function:
@@ -267,13 +174,13 @@ class GaitNLP:
         self.s = opti.variable(6)
         # The action in O(1) units: amplitudes in kN, pulse widths (FWHM) and centres in 10 ms.
         self.u = opti.variable(6)
-        width = _WIDTH_SCALE * self.u[2:4]
-        self.theta = ca.vertcat(_FORCE_SCALE * self.u[0:2], 4 * np.log(2) / width**2, _TIME_SCALE * self.u[4:6])
+        width = WIDTH_SCALE * self.u[2:4]
+        self.theta = ca.vertcat(FORCE_SCALE * self.u[0:2], 4 * np.log(2) / width**2, TIME_SCALE * self.u[4:6])
         self.schedule = schedule = tuple(schedule) if schedule is not None else None
         self._ts = opti.variable(1 if schedule is None else len(schedule))
         self._tf = opti.variable()
-        self.T_s = _TIME_SCALE * ca.sum1(self._ts)
-        self.T_f = 10 * _TIME_SCALE * self._tf
+        self.T_s = TIME_SCALE * ca.sum1(self._ts)
+        self.T_f = 10 * TIME_SCALE * self._tf
         base = leg.passive.vector()
         self.free = {name: opti.variable() for name in opt.free_passive}
         pp = ca.vertcat(*[self.free.get(n, base[i]) for i, n in enumerate(PASSIVE_NAMES)])
@@ -289,7 +196,7 @@ class GaitNLP:
             counts = _segment_intervals(schedule, opt.n_stance)
             nexts = [*schedule[1:], None]
             plan = [
-                (f"stance{i}", n_i, _TIME_SCALE * self._ts[i], segment_dynamics(leg, seg), None, seg, nxt)
+                (f"stance{i}", n_i, TIME_SCALE * self._ts[i], segment_dynamics(leg, seg), None, seg, nxt)
                 for i, (seg, n_i, nxt) in enumerate(zip(schedule, counts, nexts, strict=True))
             ]
         plan.append(("flight", opt.n_flight, self.T_f, _phase_dynamics(leg, False), None, None, None))
@@ -332,7 +239,7 @@ class GaitNLP:
                 x_e = ph["X"][-1]
                 args = (x_e, ph["t0"] + ph["T"], self.theta, pp, ph["anchor"])
                 opti.subject_to(boundary_residual(leg, schedule[i], schedule[i + 1], x_e, ph["f"](*args)[1]) == 0)
-            opti.subject_to(opti.bounded(0, self._ts, opt.stance_time[1] / _TIME_SCALE))
+            opti.subject_to(opti.bounded(0, self._ts, opt.stance_time[1] / TIME_SCALE))
         self.stance_names = [n for n in self.phases if n != "flight"]
 
         # Node constraints.
@@ -373,7 +280,7 @@ class GaitNLP:
         opti.subject_to(eqs.foot_velocity(q0, self.s[2:6], lp)[1] <= -0.05)
 
         # Bounds.
-        lo, hi = _unit_bounds(bounds.low, bounds.high)
+        lo, hi = unit_bounds(bounds.low, bounds.high)
         opti.subject_to(opti.bounded(lo, self.u, hi))
         opti.subject_to(opti.bounded(opt.stance_time[0], self.T_s, opt.stance_time[1]))
         opti.subject_to(opti.bounded(opt.flight_time[0], self.T_f, opt.flight_time[1]))
@@ -458,14 +365,14 @@ class GaitNLP:
         xa = np.column_stack([tr.x, anchor])
         opti = self.opti
         opti.set_initial(self.s, tr.x[0][IMPACT_INDEX])
-        opti.set_initial(self.u, _to_unit(np.asarray(theta, dtype=float)))
+        opti.set_initial(self.u, to_unit(np.asarray(theta, dtype=float)))
         if self.schedule is None:
             edges = np.array([0.0, t_lo])
         else:
             durations = np.array([seg.duration for seg in self.schedule])
             edges = np.concatenate([[0.0], np.cumsum(durations) * t_lo / max(durations.sum(), 1e-12)])
-        opti.set_initial(self._ts, np.diff(edges) / _TIME_SCALE)
-        opti.set_initial(self._tf, (stride.stride_time - t_lo) / (10 * _TIME_SCALE))
+        opti.set_initial(self._ts, np.diff(edges) / TIME_SCALE)
+        opti.set_initial(self._tf, (stride.stride_time - t_lo) / (10 * TIME_SCALE))
         spans = [*zip(edges[:-1], edges[1:], strict=True), (t_lo, stride.stride_time)]
         for name, (t0, t1) in zip(self.phases, spans, strict=True):
             ph = self.phases[name]
@@ -627,36 +534,6 @@ class GaitNLP:
             actuation=np.array(acts),
             warm=warm_start,
         )
-
-
-_FORCE_SCALE = 1000.0  # N
-_TIME_SCALE = 0.01  # s
-_WIDTH_SCALE = 0.01  # s
-
-
-def _to_unit(theta: np.ndarray) -> np.ndarray:
-    """Physical action to the NLP's scaled variables ``[A / kN, FWHM / 10 ms, mu / 10 ms]``."""
-    width = 2 * np.sqrt(np.log(2) / theta[2:4])
-    return np.concatenate([theta[0:2] / _FORCE_SCALE, width / _WIDTH_SCALE, theta[4:6] / _TIME_SCALE])
-
-
-def _from_unit(u: np.ndarray) -> np.ndarray:
-    """The NLP's scaled action back to the physical one (the inverse of :func:`_to_unit`)."""
-    width = u[2:4] * _WIDTH_SCALE
-    return np.concatenate([u[0:2] * _FORCE_SCALE, 4 * np.log(2) / width**2, u[4:6] * _TIME_SCALE])
-
-
-def interior_action(bounds: ActionBounds, theta: np.ndarray, margin: float = 0.02) -> np.ndarray:
-    """``theta`` (6,) moved ``margin`` of the NLP's scaled bounds (at least ``margin`` units) inside
-    ``bounds``: a problem that fixes an action by an equality at its bound has no interior for IPOPT."""
-    lo, hi = _unit_bounds(bounds.low, bounds.high)
-    u = np.clip(_to_unit(theta), lo + margin * np.maximum(1, np.abs(lo)), hi - margin * np.maximum(1, np.abs(hi)))
-    return _from_unit(u)
-
-
-def _unit_bounds(low: np.ndarray, high: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    a, b = _to_unit(low), _to_unit(high)
-    return np.minimum(a, b), np.maximum(a, b)  # a larger sigma is a narrower pulse
 
 
 def _segment_intervals(schedule: Sequence[Segment], total: int, least: int = 8) -> list[int]:

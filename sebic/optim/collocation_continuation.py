@@ -14,7 +14,9 @@ import numpy as np
 
 from sebic.model.leg import IMPACT_INDEX
 from sebic.model.results import StrideResult
-from sebic.optim.collocation import CollocationResult, GaitNLP, _to_unit
+from sebic.optim.action_scaling import to_unit
+from sebic.optim.collocation import GaitNLP
+from sebic.optim.collocation_options import CollocationResult
 
 #: A start whose periodicity gap (impact-state units) and speed error (m/s) are both below this is
 #: already periodic at the target speed: :func:`solve_from_stride` skips its continuation.
@@ -45,7 +47,7 @@ def solve_from_stride(
     gap0 = stride.impact_state - stride.trajectory.x[0][IMPACT_INDEX]
     v0 = stride.mean_velocity
     nlp.guess_from_stride(stride, theta)
-    ref = np.concatenate([stride.trajectory.x[0][IMPACT_INDEX], _to_unit(np.asarray(theta, dtype=float))])
+    ref = np.concatenate([stride.trajectory.x[0][IMPACT_INDEX], to_unit(np.asarray(theta, dtype=float))])
     res = nlp.solve(v_ref=v0, gap=gap0, proximal=ref)
     if not res.ok:
         return dataclasses.replace(res, message=f"collocating the initial stride: {res.message}")
@@ -57,7 +59,7 @@ def solve_from_stride(
         step = 1.0  # a neighbouring gait: the whole way first, halved if it fails
     while lam < 1.0 - 1e-12:
         trial = min(1.0, lam + step)
-        ref = np.concatenate([res.impact_state, _to_unit(res.theta)])
+        ref = np.concatenate([res.impact_state, to_unit(res.theta)])
         nxt = nlp.solve(v_ref=v0 + trial * (target - v0), gap=(1 - trial) * gap0, warm=res.warm, proximal=ref)
         total_iter += max(nxt.iterations, 0)
         total_time += nxt.solve_time

@@ -35,8 +35,10 @@ import numpy as np
 
 from sebic.model import Leg
 from sebic.model.results import StrideResult
-from sebic.optim.collocation import CollocationOptions, CollocationResult, GaitNLP, _to_unit
+from sebic.optim.action_scaling import to_unit
+from sebic.optim.collocation import GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
+from sebic.optim.collocation_options import CollocationOptions, CollocationResult
 from sebic.optim.contact_schedule import Segment, contact_schedule
 
 #: IPOPT iterations of the solves that move a gait onto a schedule (the start's continuation, the
@@ -79,7 +81,7 @@ class ScheduledResult:
 
 
 def _point(res: CollocationResult) -> np.ndarray:
-    return np.concatenate([res.impact_state, _to_unit(res.theta)])
+    return np.concatenate([res.impact_state, to_unit(res.theta)])
 
 
 def _key(schedule: tuple[Segment, ...]) -> tuple:

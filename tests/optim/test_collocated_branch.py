@@ -9,8 +9,9 @@ import pytest
 from sebic import profiles
 from sebic.optim import BaselineOptions, optimise_constrained, optimise_gait, validate_gait
 from sebic.optim.collocated_branch import CollocatedBranch
-from sebic.optim.collocation import CollocationOptions, GaitNLP
+from sebic.optim.collocation import GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
+from sebic.optim.collocation_options import CollocationOptions
 from sebic.optim.contact_schedule import contact_schedule
 
 SCHEDULED = CollocationOptions(contact="scheduled")

@@ -6,8 +6,10 @@ import pytest
 
 from sebic.model import Leg
 from sebic.model.leg import IMPACT_INDEX
+from sebic.optim.action_scaling import to_unit
 from sebic.optim.baseline import KICK_GUESS
-from sebic.optim.collocation import CollocationOptions, GaitNLP, _collocation_coefficients, _to_unit
+from sebic.optim.collocation import GaitNLP, _collocation_coefficients
+from sebic.optim.collocation_options import CollocationOptions
 
 
 def test_collocation_coefficients_integrate_polynomials_exactly():
@@ -33,7 +35,7 @@ def test_collocated_stride_follows_the_simulated_one(kick):
     leg, s, th, stride = kick
     nlp = GaitNLP(leg, CollocationOptions(periodic=False, max_iter=100))
     nlp.opti.subject_to(nlp.s == s)
-    nlp.opti.subject_to(nlp.u == _to_unit(th))
+    nlp.opti.subject_to(nlp.u == to_unit(th))
     nlp.guess_from_stride(stride, th)
     res = nlp.solve()
     assert res.ok

@@ -9,7 +9,9 @@ from sebic import profiles
 from sebic.model.generated import leg_equations as eqs
 from sebic.model.leg import IMPACT_INDEX
 from sebic.optim import BaselineOptions, Gait, GaitConstraints, optimise_gait
-from sebic.optim.collocation import CollocationOptions, GaitNLP, _to_unit, interior_action
+from sebic.optim.action_scaling import interior_action, to_unit
+from sebic.optim.collocation import GaitNLP
+from sebic.optim.collocation_options import CollocationOptions
 from sebic.optim.contact_schedule import Segment, contact_schedule, segment_dynamics
 from sebic.optim.recovery import RecoveryBound
 
@@ -82,7 +84,7 @@ def _collocated_miss(gait: Gait, schedule_it: bool) -> float:
     2 % inside its bounds: a boundary-value problem fixing an action at a bound has no interior)."""
     leg = gait.leg
     theta = interior_action(leg.actuation.bounds, gait.theta)
-    u = _to_unit(theta)
+    u = to_unit(theta)
     stride = leg.stride(gait.impact_state, theta, trajectory=True)
     schedule = contact_schedule(stride) if schedule_it else None
     nlp = GaitNLP(leg, CollocationOptions(periodic=False, n_stance=30, n_flight=40, max_iter=300), schedule=schedule)
