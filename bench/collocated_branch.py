@@ -1,13 +1,12 @@
-"""The scheduled collocation's branch over the paper profile's speed family, against the shipped one.
+"""The scheduled collocation's branch over each profile's speed family, against the shipped one.
 
 From the cold collocated gait at 1.5 m/s, :class:`~sebic.optim.collocated_branch.CollocatedBranch`
-walks up to 2.5 m/s and (from a second cold solve) down to 0.5 m/s in steps of 0.1 m/s, each speed
-from the last gait found. Per speed: the time, whether the step was warm (the re-solve on the same
-NLP) or the cold path (and why), and ``E_t`` against the shipped speed family
-(``sebic/data/speed_family_paper.json``, the simulator method's continuation in speed). Every gait
-here is polished onto a fixed point of the simulator, so a lower ``E_t`` than the family's is a
-better gait of the same simulator. The realisable profile has no branch to walk: its warm re-solve
-fails from the 1.5 m/s optimum (``python -m bench optimiser``).
+walks (paper profile) up to 2.5 m/s and, from a second cold solve, down to 0.5 m/s in steps of
+0.1 m/s, each speed from the last gait found; on the realisable profile only down (:data:`WALKS`).
+Per speed: the time, whether the step was warm (the re-solve on the same NLP) or the cold path (and
+why), and ``E_t`` against the shipped speed family (``sebic/data/speed_family_PROFILE.json``, the
+simulator method's continuation in speed). Every gait here is polished onto a fixed point of the
+simulator, so a lower ``E_t`` than the family's is a better gait of the same simulator.
 """
 
 from __future__ import annotations
@@ -24,16 +23,19 @@ from sebic.optim.collocation_options import CollocationOptions
 
 UP = tuple(np.round(np.arange(1.6, 2.51, 0.1), 2))
 DOWN = tuple(np.round(np.arange(1.4, 0.49, -0.1), 2))
+#: The walks per profile. The realisable optimum's branch ends near 1.55 m/s, where its ground friction
+#: demand leaves the limit (the shipped family's faster gaits are on another branch).
+WALKS = {"paper": (UP, DOWN), "realisable": (DOWN,)}
 
 
-def main() -> None:
-    print("== scheduled collocation along the speed family (paper profile) ==")
-    prof = profiles.load("paper")
-    rows = json.loads(files("sebic.data").joinpath("speed_family_paper.json").read_text())["rows"]
+def _walk(name: str) -> None:
+    print(f"== scheduled collocation along the speed family ({name} profile) ==")
+    prof = profiles.load(name)
+    rows = json.loads(files("sebic.data").joinpath(f"speed_family_{name}.json").read_text())["rows"]
     family = {round(r["v_ref"], 2): r for r in rows if r["ok"]}
     options = prof.gait.options(method="collocation", collocation=CollocationOptions(contact="scheduled"))
     warm_times, cold_times, diffs, failed = [], [], [], []
-    for speeds in (UP, DOWN):
+    for speeds in WALKS[name]:
         t = time.perf_counter()
         branch = CollocatedBranch.start(prof.leg, options, guess=prof.gait.start())
         print(f"  cold start at 1.5 m/s: {time.perf_counter() - t:.1f} s, ok={branch.gait.ok}")
@@ -58,11 +60,17 @@ def main() -> None:
             else:
                 warm_times.append(dt)
             print(line)
-    d = np.array([x for _, x in diffs])
+    d = np.array([x for _, x in diffs]) if diffs else np.full(1, np.nan)
     lower = [v for v, x in diffs if x < -0.01]
+    span = f"median {np.median(warm_times):.2f} s, at most {max(warm_times):.2f} s" if warm_times else "none"
     print(
-        f"  {len(warm_times)} warm steps (median {np.median(warm_times):.2f} s, at most {max(warm_times):.2f} s; "
+        f"  {len(warm_times)} warm steps ({span}; "
         f"target <= 1 s), {len(cold_times)} cold ({sum(cold_times):.0f} s in all), {len(failed)} speeds without a gait "
         f"{failed}; E_t against the family from {100 * d.min():+.2f} % to {100 * d.max():+.2f} %, "
         f"more than 1 % lower at {lower}"
     )
+
+
+def main() -> None:
+    for name in WALKS:
+        _walk(name)

@@ -7,7 +7,8 @@ final NLP and collocated optimum, and :meth:`CollocatedBranch.at` takes a new sp
 
 1. IPOPT on the same NLP at the new ``v_ref``, started at the collocated optimum's primal and dual
    values (:meth:`~sebic.optim.collocation.GaitNLP.resolve`); where it fails, the speed step is
-   halved (at most :data:`HALVINGS` times) and walked in warm re-solves;
+   halved (at most :data:`HALVINGS` times) and walked in warm re-solves, and where those fail too,
+   one long re-solve (:data:`LONG_ITER` iterations) goes the rest of the way from the last optimum;
 2. the collocated gait simulated: its schedule must be the NLP's, or the gait needs another one;
 3. the polish onto the simulator's optimum: the constrained SQP (:mod:`sebic.optim.constrained`)
    from the predictor ``z_sim + (z_col' - z_col)``, the simulator's previous optimum moved as the
@@ -47,8 +48,12 @@ def _check(options: object) -> None:
         raise ValueError("CollocatedBranch: co-designed passive parameters (free_passive) have no branch")
 
 
-#: Halvings of the speed step the warm re-solve may take before the cold path.
+#: Halvings of the speed step the warm re-solve may take before the long re-solve.
 HALVINGS = 3
+#: IPOPT iterations of the long re-solve, the last warm try before the cold path. On the realisable
+#: profile, 1.5 to 1.4 m/s fails in 30 iterations at every halving and converges in 112 (3.8 s) on
+#: the gait the cold path finds in 35 s.
+LONG_ITER = 200
 
 
 class CollocatedBranch:
@@ -132,7 +137,8 @@ class CollocatedBranch:
 
     def _resolve(self, v_ref: float) -> CollocationResult:
         """The collocated optimum at ``v_ref`` by warm re-solves from the branch's, the speed step
-        halved where one fails (at most :data:`HALVINGS` times) and doubled back after a success."""
+        halved where one fails (at most :data:`HALVINGS` times) and doubled back after a success;
+        after the last halving fails, one re-solve of :data:`LONG_ITER` iterations from the last optimum reached."""
         res, v, full = self.collocated, self.gait.options.v_ref, v_ref - self.gait.options.v_ref
         step, halvings = full, 0
         while True:
@@ -145,7 +151,7 @@ class CollocatedBranch:
             else:
                 halvings += 1
                 if halvings > HALVINGS:
-                    return trial
+                    return self._nlp.resolve(v_ref, res.warm, max_iter=LONG_ITER)
                 step /= 2
 
     def _schedule_kept(self, col: CollocationResult | None) -> str | None:
@@ -167,4 +173,4 @@ class CollocatedBranch:
         return None
 
 
-__all__ = ["CollocatedBranch"]
+__all__ = ["HALVINGS", "LONG_ITER", "CollocatedBranch"]

@@ -329,7 +329,7 @@ class GaitNLP:
         limit = self._limit.limit if self._max_iter is not None else cap
         self._max_iter = cap
         self._limit = _IterationLimit(self.opti, limit)
-        self._warm_solver = None
+        self._warm_solvers: dict[int, ca.Opti] = {}  # resolve's, per iteration limit
         self.opti.solver(
             "ipopt", {"print_time": False, "expand": True, "iteration_callback": self._limit}, self._ipopt(cap)
         )
@@ -444,7 +444,7 @@ class GaitNLP:
         if self._limit.shape != (opti.nx, opti.ng, opti.np):
             raise RuntimeError("GaitNLP.resolve: constraints were added since the last solve; solve first")
         self._set(check.positive("resolve", "v_ref", v_ref), warm, None, None, None)
-        if self._warm_solver is None or self._warm_solver[0] != max_iter:
+        if max_iter not in self._warm_solvers:
             try:
                 cold = opti.advanced.casadi_solver  # built by a solve
                 shared = {k: cold.get_function(f"nlp_{k}") for k in ("hess_l", "jac_g", "grad_f")}
@@ -454,8 +454,8 @@ class GaitNLP:
             options = {"print_time": False, "expand": True, "hess_lag": shared["hess_l"]}
             options.update(jac_g=shared["jac_g"], grad_f=shared["grad_f"])
             warm_opti.solver("ipopt", options, {**self._ipopt(max_iter), **WARM_IPOPT})
-            self._warm_solver = (max_iter, warm_opti)
-        warm_opti = self._warm_solver[1]
+            self._warm_solvers[max_iter] = warm_opti
+        warm_opti = self._warm_solvers[max_iter]
         for par in (self.gap, self.w_obj, self.w_prox, self.v_ref):
             warm_opti.set_value(par, opti.value(par))
         warm_opti.set_initial(warm_opti.x, warm["x"])

@@ -1,5 +1,5 @@
 """Warm re-solves of the scheduled collocation: IPOPT from a neighbouring optimum's primal and dual
-values on the same NLP, and the branch of gaits in speed built on them (paper profile)."""
+values on the same NLP, and the branch of gaits in speed built on them (paper and realisable profiles)."""
 
 import dataclasses
 
@@ -7,9 +7,10 @@ import numpy as np
 import pytest
 
 from sebic import profiles
-from sebic.optim import BaselineOptions, optimise_constrained, optimise_gait, validate_gait
-from sebic.optim.collocated_branch import CollocatedBranch
-from sebic.optim.collocation import GaitNLP
+from sebic.optim import BaselineOptions, Gait, collocated_branch, optimise_constrained, optimise_gait, validate_gait
+from sebic.optim.baseline import optimise_gait_with_run
+from sebic.optim.collocated_branch import LONG_ITER, CollocatedBranch
+from sebic.optim.collocation import WARM_ITER, GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
 from sebic.optim.collocation_options import CollocationOptions
 from sebic.optim.contact_schedule import contact_schedule
@@ -102,20 +103,53 @@ def test_a_branch_takes_only_the_scheduled_collocation() -> None:
         CollocatedBranch(prof.leg, BaselineOptions(method="collocation", collocation=SCHEDULED), failed).at(1.6)
 
 
-def test_where_the_warm_resolve_fails_the_branch_takes_the_cold_path_and_says_so() -> None:
-    """The realisable optimum's collocation does not re-solve warm at 1.4 m/s (its NLP is degenerate
-    there): the step is the cold path from the branch's gait, recorded with IPOPT's reason, and it
-    lands on the simulator method's own gait at 1.4 m/s (to 1e-6) under the profile's limits."""
+@pytest.fixture(scope="module")
+def realisable_run():
+    """The realisable profile's scheduled collocation at 1.5 m/s from its start: gait and run."""
     prof = profiles.load("realisable")
     options = prof.gait.options(method="collocation", collocation=SCHEDULED)
-    branch = CollocatedBranch.start(prof.leg, options, guess=prof.gait.start())
-    start = branch.gait
-    assert start.ok and branch.collocated is not None, start.message
+    gait, run = optimise_gait_with_run(prof.leg, options, guess=prof.gait.start())
+    assert gait.ok and run is not None and run.ok, gait.message
+    return prof, options, gait, run
+
+
+def _simulator_gait_at_14(prof: profiles.Profile, start: Gait) -> Gait:
+    sim = optimise_gait(prof.leg, prof.gait.options(v_ref=1.4), guess=(start.impact_state, start.theta))
+    assert sim.ok, sim.message
+    return sim
+
+
+def test_where_the_short_resolves_fail_the_long_one_goes_the_whole_step(realisable_run) -> None:
+    """The realisable optimum's collocation does not re-solve to 1.4 m/s in 30 iterations, nor at any
+    halving of the step (its vertical pulse is a flat direction); the long re-solve gets there (112
+    iterations when written), and the polish lands on the simulator method's own gait at 1.4 m/s
+    (to 1e-6) under the profile's limits."""
+    prof, options, gait, run = realisable_run
+    branch = CollocatedBranch(prof.leg, options, gait, run)
+    slower = branch.at(1.4)
+    assert slower.ok, slower.message
+    assert slower.collocation["warm"] is True
+    assert WARM_ITER < slower.collocation["iterations"] <= LONG_ITER
+    assert (branch.cold_solves, branch.warm_solves) == (0, 1) and branch.gait is slower
+    sim = _simulator_gait_at_14(prof, gait)
+    assert slower.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=1e-6)
+    assert not prof.gait.constraints().violations(prof.leg, slower.impact_state, slower.theta)
+
+
+def test_where_every_warm_resolve_fails_the_branch_takes_the_cold_path_and_says_so(
+    realisable_run, monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """With the long re-solve as short as the others, 1.5 to 1.4 m/s on the realisable profile has no
+    warm path: the step is the cold path from the branch's gait, recorded with IPOPT's reason, and it
+    lands on the same gait as the simulator method (to 1e-6)."""
+    monkeypatch.setattr(collocated_branch, "LONG_ITER", WARM_ITER)
+    prof, options, gait, run = realisable_run
+    branch = CollocatedBranch(prof.leg, options, gait, run)
     slower = branch.at(1.4)
     assert slower.ok, slower.message
     assert slower.collocation["warm"] is False
     assert slower.collocation["warm_failure"].startswith("the warm re-solve failed (IPOPT failed")
     assert (branch.cold_solves, branch.warm_solves) == (1, 0) and branch.gait is slower
-    sim = optimise_gait(prof.leg, prof.gait.options(v_ref=1.4), guess=(start.impact_state, start.theta))
-    assert sim.ok and slower.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=1e-6)
+    sim = _simulator_gait_at_14(prof, gait)
+    assert slower.metrics["effort"] == pytest.approx(sim.metrics["effort"], rel=1e-6)
     assert not prof.gait.constraints().violations(prof.leg, slower.impact_state, slower.theta)
