@@ -65,43 +65,43 @@ CONTACT = {"collocation": "smoothed", "scheduled": "scheduled"}
 WARM = {"paper": 1.6, "realisable": 1.4}
 #: The paper profile's scheduled collocation then goes on along its branch to these speeds (m/s).
 BRANCH = (1.7, 1.5, 1.4)
-BRANCH_LINES: list[str] = []  # printed after the warm solve's line
 
 
 def _method(
     name: str, leg: object, spec: profiles.GaitSpec, method: str, guess: object
-) -> tuple[Gait | str, Gait | str, float, float]:
+) -> tuple[Gait | str, Gait | str, float, float, list[str]]:
     """Cold and warm (to :data:`WARM`) solves of ``method``: simulator, collocation (smoothed contact,
-    its own default guess) or scheduled (collocation on the simulator's contact law)."""
+    its own default guess) or scheduled (collocation on the simulator's contact law); and the lines
+    that report the scheduled collocation's steps on along its branch (:data:`BRANCH`)."""
     extra = {} if method == "simulator" else {"collocation": CollocationOptions(contact=CONTACT[method])}
     base = "simulator" if method == "simulator" else "collocation"
     try:
         options = spec.options(method=base, **extra)
     except ValueError as exc:
-        return f"refused: {exc}", "refused", float("nan"), float("nan")
+        return f"refused: {exc}", "refused", float("nan"), float("nan"), []
     if method == "scheduled":  # the warm solve re-solves the cold one's NLP
         branch, t_cold = _timed(lambda: CollocatedBranch.start(leg, options, guess=guess))
         if not branch.gait.ok:
-            return branch.gait, "no cold gait to start from", t_cold, float("nan")
+            return branch.gait, "no cold gait to start from", t_cold, float("nan"), []
         cold = branch.gait
         warm, t_warm = _timed(lambda: branch.at(WARM[name]))
+        steps = []
         if name == "paper":  # further along the branch, each from the last
-            steps = []
             for v in BRANCH:
                 g, t = _timed(lambda v=v: branch.at(v))
                 path = "warm" if g.collocation.get("warm") else f"cold ({g.collocation.get('warm_failure')})"
                 steps.append(f"{v:g} m/s {t:.2f} s {path}, E_t {g.metrics.get('effort', float('nan')):.4f}")
-            BRANCH_LINES.append(f"    branch on from {WARM[name]:g} m/s: " + "; ".join(steps))
-        return cold, warm, t_cold, t_warm
+        lines = [f"    branch on from {WARM[name]:g} m/s: " + "; ".join(steps)] if steps else []
+        return cold, warm, t_cold, t_warm, lines
     cold, t_cold = _timed(lambda: optimise_gait(leg, options, guess=guess))
     if not cold.ok:
-        return cold, "no cold gait to start from", t_cold, float("nan")
+        return cold, "no cold gait to start from", t_cold, float("nan"), []
     warm, t_warm = _timed(
         lambda: optimise_gait(
             leg, spec.options(method=base, v_ref=WARM[name], **extra), guess=(cold.impact_state, cold.theta)
         )
     )
-    return cold, warm, t_cold, t_warm
+    return cold, warm, t_cold, t_warm, []
 
 
 def _fidelity(profile: profiles.Profile, n_stance: int, n_flight: int, contact: str) -> str:
@@ -199,7 +199,7 @@ def main() -> None:
         gaits = {}
         for method in ("simulator", "collocation", "scheduled"):
             guess = None if method == "collocation" else spec.start()
-            cold, warm, t_cold, t_warm = _method(name, leg, spec, method, guess)
+            cold, warm, t_cold, t_warm, branch_lines = _method(name, leg, spec, method, guess)
             _line(f"{method} cold", cold, t_cold, jac, 10)
             _line(f"{method} warm 1.5->{WARM[name]}", warm, t_warm, jac, 1)
             if method == "scheduled" and isinstance(warm, Gait):
@@ -211,9 +211,8 @@ def main() -> None:
                     else f"the cold path: {c.get('warm_failure')}"
                 )
                 print(f"    warm: {how}")
-                for line in BRANCH_LINES:
+                for line in branch_lines:
                     print(line)
-                BRANCH_LINES.clear()
             if method == "scheduled" and isinstance(cold, Gait) and cold.ok:
                 c, pol = cold.collocation, cold.polish
                 print(

@@ -36,6 +36,7 @@ import numpy as np
 from sebic.model import ActionBounds, ActuationParams, GroundParams, HipSurfaceParams, Leg, LegParams, PassiveParams
 from sebic.model import validation as check
 from sebic.model.actuation import sigma_for_width
+from sebic.model.results import StrideResult
 from sebic.model.serialisation import from_dict, to_dict
 from sebic.model.settings import SimulationSettings
 from sebic.optim.collocation import GaitNLP
@@ -475,6 +476,18 @@ def optimise_gait(
     return optimise_gait_with_run(leg, options, guess=guess, progress=progress)[0]
 
 
+def collocation_record(col: CollocationResult, **extra: object) -> dict:
+    """The gait's ``collocation`` record of the NLP's outcome ``col``, with ``extra`` entries."""
+    keys = ("ok", "message", "iterations", "solve_time", "objective")
+    return {**{k: getattr(col, k) for k in keys}, **extra}
+
+
+def simulated_mismatch(col: CollocationResult, sim: StrideResult) -> float:
+    """Max abs difference of the collocated next impact state (periodic: ``col.impact_state``) and
+    the simulated one ``sim``'s, from the same start; 1e9 where the stride did not end ok."""
+    return float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9
+
+
 def optimise_gait_with_run(
     leg: Leg | None = None,
     options: BaselineOptions | None = None,
@@ -510,19 +523,11 @@ def optimise_gait_with_run(
         else:
             col = solve_from_stride(GaitNLP(leg, options.collocation_options()), first, th0, progress=progress)
             sched_rec = {}
-        col_rec = {
-            "ok": col.ok,
-            "message": col.message,
-            "iterations": col.iterations,
-            "solve_time": col.solve_time,
-            "objective": col.objective,
-            **sched_rec,
-        }
+        col_rec = collocation_record(col, **sched_rec)
         if not col.ok:
             return failed(f"collocation failed: {col.message}", collocation=col_rec)
         theta = leg.actuation.bounds.clip(col.theta)
-        sim = leg.stride(col.impact_state, theta)
-        col_rec["simulated_mismatch"] = float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9
+        col_rec["simulated_mismatch"] = simulated_mismatch(col, leg.stride(col.impact_state, theta))
         leg = leg.with_(passive=col.passive)
         if scheduled:  # the same problem as the simulator's, to the mesh: polish onto the simulator's optimum
             fp, leg, pol_rec = polish_optimum(leg, col, theta, options)

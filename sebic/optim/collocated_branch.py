@@ -32,10 +32,19 @@ import numpy as np
 
 from sebic.model import Leg
 from sebic.model import validation as check
-from sebic.optim.baseline import BaselineOptions, Gait, finish_gait, optimise_gait_with_run, polish_optimum
+from sebic.model.results import StrideResult
+from sebic.optim.baseline import (
+    BaselineOptions,
+    Gait,
+    collocation_record,
+    finish_gait,
+    optimise_gait_with_run,
+    polish_optimum,
+    simulated_mismatch,
+)
 from sebic.optim.collocation import GaitNLP
 from sebic.optim.collocation_options import CollocationResult
-from sebic.optim.contact_schedule import contact_schedule
+from sebic.optim.contact_schedule import contact_schedule, schedule_key
 from sebic.optim.scheduled_gait import ScheduledResult
 
 
@@ -99,24 +108,19 @@ class CollocatedBranch:
         t_start = time.perf_counter()
         options = dataclasses.replace(self.options, v_ref=v_ref)
         col = self._resolve(v_ref) if self.collocated is not None else None
-        why = self._schedule_kept(col)
+        why, sim = self._schedule_kept(col)
         if why is None:
             theta = self.leg.actuation.bounds.clip(col.theta)
             ds, dth = col.impact_state - self.collocated.impact_state, col.theta - self.collocated.theta
             start = (self.gait.impact_state + ds, self.leg.actuation.bounds.clip(self.gait.theta + dth))
             fp, _, pol_rec = polish_optimum(self.leg, col, theta, options, start=start)
-            sim = self.leg.stride(col.impact_state, theta)
-            col_rec = {
-                "ok": True,
-                "message": col.message,
-                "iterations": col.iterations,
-                "solve_time": col.solve_time,
-                "objective": col.objective,
-                "rounds": 0,
-                "schedule": self.gait.collocation.get("schedule", ""),
-                "warm": True,
-                "simulated_mismatch": float(np.max(np.abs(sim.impact_state - col.impact_state))) if sim.ok else 1e9,
-            }
+            col_rec = collocation_record(
+                col,
+                rounds=0,
+                schedule=self.gait.collocation.get("schedule", ""),
+                warm=True,
+                simulated_mismatch=simulated_mismatch(col, sim),
+            )
             if fp is None:
                 why = f"no gait of the simulator: {pol_rec['message']}"
                 gait = Gait(ok=False, message=why, leg=self.leg, options=options, collocation=col_rec, polish=pol_rec)
@@ -154,23 +158,25 @@ class CollocatedBranch:
                     return self._nlp.resolve(v_ref, res.warm, max_iter=LONG_ITER)
                 step /= 2
 
-    def _schedule_kept(self, col: CollocationResult | None) -> str | None:
-        """None when the warm re-solve ``col`` converged on a gait whose simulated stride keeps the
-        NLP's schedule, else why not."""
+    def _schedule_kept(self, col: CollocationResult | None) -> tuple[str | None, StrideResult | None]:
+        """(None, its stride) when the warm re-solve ``col`` converged on a gait whose simulated
+        stride (its action within the bounds) keeps the NLP's schedule, else (why not, None)."""
         if col is None:
-            return "no collocated optimum to re-solve"
+            return "no collocated optimum to re-solve", None
         if not col.ok:
-            return f"the warm re-solve failed ({col.message})"
-        sim = self.leg.stride(col.impact_state, col.theta, trajectory=True, check_bounds=False)
+            return f"the warm re-solve failed ({col.message})", None
+        sim = self.leg.stride(
+            col.impact_state, self.leg.actuation.bounds.clip(col.theta), trajectory=True, check_bounds=False
+        )
         if not sim.ok:
-            return f"the warm re-solve's stride did not end ok ({sim.status.label})"
+            return f"the warm re-solve's stride did not end ok ({sim.status.label})", None
         try:
             read = contact_schedule(sim)
         except ValueError as exc:
-            return f"the warm re-solve's stride has no schedule ({exc})"
-        if tuple(s.key for s in read) != tuple(s.key for s in self._nlp.schedule):
-            return "the warm re-solve's stride left the schedule"
-        return None
+            return f"the warm re-solve's stride has no schedule ({exc})", None
+        if schedule_key(read) != schedule_key(self._nlp.schedule):
+            return "the warm re-solve's stride left the schedule", None
+        return None, sim
 
 
 __all__ = ["HALVINGS", "LONG_ITER", "CollocatedBranch"]

@@ -410,21 +410,8 @@ class GaitNLP:
         self._set(v_ref, warm, gap, proximal, proximal_weight)
         if self._limit.shape != (opti.nx, opti.ng, opti.np):  # constraints added since the build
             self._build(self._max_iter)
-        t = time.perf_counter()
         self._limit.count = 0
-        try:
-            sol = opti.solve()
-            ok, message = True, "solved"
-        except RuntimeError as exc:
-            sol, ok = opti.debug, False
-            status = opti.stats().get("return_status", str(exc).splitlines()[-1])
-            message = f"IPOPT failed: {'Maximum_Iterations_Exceeded' if status == 'User_Requested_Stop' else status}"
-        elapsed = time.perf_counter() - t
-        iterations = int(opti.stats().get("iter_count", -1))
-        if not ok:
-            return self._failed(message, iterations, elapsed)
-        warm_start = {"x": sol.value(opti.x), "lam_g": sol.value(opti.lam_g)}
-        return self._result(sol.value, iterations, elapsed, warm_start)
+        return self._run(opti)
 
     def resolve(self, v_ref: float, warm: dict, max_iter: int = WARM_ITER) -> CollocationResult:
         """The real problem at ``v_ref`` by IPOPT started at ``warm`` (a previous result's ``warm``)
@@ -460,17 +447,7 @@ class GaitNLP:
             warm_opti.set_value(par, opti.value(par))
         warm_opti.set_initial(warm_opti.x, warm["x"])
         warm_opti.set_initial(warm_opti.lam_g, warm["lam_g"])
-        t = time.perf_counter()
-        try:
-            sol = warm_opti.solve()
-        except RuntimeError:
-            stats = warm_opti.stats()
-            message = f"IPOPT failed: {stats.get('return_status', 'unknown')}"
-            return self._failed(message, int(stats.get("iter_count", -1)), time.perf_counter() - t)
-        elapsed = time.perf_counter() - t
-        iterations = int(warm_opti.stats().get("iter_count", -1))
-        warm_start = {"x": sol.value(warm_opti.x), "lam_g": sol.value(warm_opti.lam_g)}
-        return self._result(sol.value, iterations, elapsed, warm_start)
+        return self._run(warm_opti)
 
     def _set(
         self,
@@ -493,6 +470,21 @@ class GaitNLP:
         if warm is not None:
             opti.set_initial(opti.x, warm["x"])
             opti.set_initial(opti.lam_g, warm["lam_g"])
+
+    def _run(self, opti: ca.Opti) -> CollocationResult:
+        """IPOPT on ``opti`` (this NLP or its warm copy) as it is set, timed; the result or why not
+        (an iteration callback's stop is IPOPT's iteration limit)."""
+        t = time.perf_counter()
+        try:
+            sol = opti.solve()
+        except RuntimeError as exc:
+            stats = opti.stats()
+            status = stats.get("return_status", str(exc).splitlines()[-1])
+            message = f"IPOPT failed: {'Maximum_Iterations_Exceeded' if status == 'User_Requested_Stop' else status}"
+            return self._failed(message, int(stats.get("iter_count", -1)), time.perf_counter() - t)
+        elapsed = time.perf_counter() - t
+        warm_start = {"x": sol.value(opti.x), "lam_g": sol.value(opti.lam_g)}
+        return self._result(sol.value, int(opti.stats().get("iter_count", -1)), elapsed, warm_start)
 
     def _failed(self, message: str, iterations: int, elapsed: float) -> CollocationResult:
         nan = float("nan")

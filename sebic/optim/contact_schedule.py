@@ -73,6 +73,11 @@ class Segment:
         return (self.kind, self.direction, self.armed)
 
 
+def schedule_key(schedule: tuple[Segment, ...]) -> tuple:
+    """The schedule without its durations: equal keys, the same sequence of force laws."""
+    return tuple(seg.key for seg in schedule)
+
+
 def contact_schedule(stride: StrideResult) -> tuple[Segment, ...]:
     """The stance segments of ``stride`` (simulated with ``trajectory=True``), in time order."""
     tr = stride.trajectory
@@ -190,4 +195,12 @@ def path_residuals(
     return [loaded, mu_stick * ground[1] - ground[0], mu_stick * ground[1] + ground[0]]
 
 
-__all__ = ["KINDS", "Segment", "boundary_residual", "contact_schedule", "path_residuals", "segment_dynamics"]
+__all__ = [
+    "KINDS",
+    "Segment",
+    "boundary_residual",
+    "contact_schedule",
+    "path_residuals",
+    "schedule_key",
+    "segment_dynamics",
+]

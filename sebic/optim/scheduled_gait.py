@@ -39,7 +39,7 @@ from sebic.optim.action_scaling import to_unit
 from sebic.optim.collocation import GaitNLP
 from sebic.optim.collocation_continuation import solve_from_stride
 from sebic.optim.collocation_options import CollocationOptions, CollocationResult
-from sebic.optim.contact_schedule import Segment, contact_schedule
+from sebic.optim.contact_schedule import Segment, contact_schedule, schedule_key
 
 #: IPOPT iterations of the solves that move a gait onto a schedule (the start's continuation, the
 #: nearest periodic gait on a new schedule): from a simulated stride they take 10-150.
@@ -84,10 +84,6 @@ def _point(res: CollocationResult) -> np.ndarray:
     return np.concatenate([res.impact_state, to_unit(res.theta)])
 
 
-def _key(schedule: tuple[Segment, ...]) -> tuple:
-    return tuple(seg.key for seg in schedule)
-
-
 def _kinds(schedule: tuple[Segment, ...]) -> str:
     return " > ".join(seg.kind + ("+" if seg.direction > 0 else "-" if seg.direction < 0 else "") for seg in schedule)
 
@@ -126,7 +122,7 @@ def solve_scheduled(
         if nlp.last_feasible is None:
             return ScheduledResult(False, res.message, res, schedule, 1, time.perf_counter() - t0)
         res = nlp.last_feasible
-        stiff.add(_key(schedule))
+        stiff.add(schedule_key(schedule))
     history: list[dict] = []
     w, streak = weight, 0  # the proximal weight and the converged steps on this schedule in a row
     for k in range(1, rounds + 1):
@@ -142,7 +138,7 @@ def solve_scheduled(
             read = contact_schedule(sim)
         except ValueError as exc:
             return ScheduledResult(False, str(exc), res, schedule, k, time.perf_counter() - t0, history)
-        same = _key(read) == _key(schedule)
+        same = schedule_key(read) == schedule_key(schedule)
         if same and full:
             return ScheduledResult(True, "solved", res, schedule, k, time.perf_counter() - t0, history, nlp)
         if not same:  # the nearest periodic gait on the simulator's schedule
@@ -154,10 +150,10 @@ def solve_scheduled(
                 msg = f"no periodic gait on the schedule {_kinds(schedule)}: {moved.message}"
                 return ScheduledResult(False, msg, res, schedule, k, time.perf_counter() - t0, history)
             res = moved
-        trial = None if _key(schedule) in stiff else solve(nlp, FULL_ITER, warm=res.warm)
+        trial = None if schedule_key(schedule) in stiff else solve(nlp, FULL_ITER, warm=res.warm)
         full = trial is not None and trial.ok
         if not full:
-            stiff.add(_key(schedule))
+            stiff.add(schedule_key(schedule))
             trial = solve(nlp, STEP_ITER, warm=res.warm, proximal=_point(res), proximal_weight=w)
             if not trial.ok:  # a shorter step, once
                 w, streak = w / WEIGHT_SHRINK, 0

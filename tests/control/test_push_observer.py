@@ -13,13 +13,14 @@ import numpy as np
 import pytest
 
 from sebic import profiles
-from sebic.analysis.robustness import RobustnessProtocol, RobustnessResults
+from sebic.analysis.robustness import Push, RobustnessProtocol, RobustnessResults, run_pushes
 from sebic.analysis.robustness.runs import simulate_runs
 from sebic.control.lookahead import LookaheadConfig, PushAwareLookahead, StrideLookahead
 from sebic.control.push_observer import GUARD, NO_ESTIMATE, PushObserver, estimate_push
 from sebic.control.registry import resolve
 from sebic.model import HipDisturbance, SquarePulse
 from sebic.optim import Gait
+from sebic.report.shipped import load_robustness
 
 SMALL = LookaheadConfig(samples=24, uniform=8)
 #: Profiles whose observer study is shipped (``robustness_PROFILE_observer.json``).
@@ -189,8 +190,6 @@ def test_the_shipped_study_joins_the_profiles_and_its_forward_pulse_reruns(profi
     """``robustness_PROFILE_observer.json``: the report's study of the profile is the shipped one with the
     observer's cases, sweep and limits joined; its forward 60 % BW, 0.4 s case, re-run through the
     protocol by the registry's observer, gives the stored touchdowns and outcome."""
-    from sebic.analysis.robustness import Push, run_pushes
-    from sebic.report.shipped import load_robustness
 
     alone = RobustnessResults.load(resources.files("sebic").joinpath("data", f"robustness_{profile}_observer.json"))
     joined = load_robustness(profile)
@@ -211,8 +210,6 @@ def test_the_guarded_study_joins_the_paper_profiles_and_a_fall_of_the_observer_r
     returns from every sweep pulse, among them 1 BW for 0.2 s at the touchdown, where the observer runs
     away, and 1.5 BW for 0.8 s, where the observer fails to lift off: that one, re-run through the
     protocol by the registry's guarded observer, is the stored outcome: recovered, at v_ref."""
-    from sebic.analysis.robustness import Push, run_pushes
-    from sebic.report.shipped import load_robustness
 
     alone = RobustnessResults.load(resources.files("sebic").joinpath("data", "robustness_paper_guarded.json"))
     joined = load_robustness("paper")
@@ -248,8 +245,6 @@ def test_the_realisable_guarded_study_joins_and_its_backward_pulse_reruns_faster
     observer's; after the backward 60 % BW, 0.4 s pulse the guarded observer, re-run through the
     protocol, is its stored outcome, back on its gait in fewer strides than the observer (whose
     estimate assumed the pulse went on into the stride where it ended)."""
-    from sebic.analysis.robustness import Push, run_pushes
-    from sebic.report.shipped import load_robustness
 
     alone = RobustnessResults.load(resources.files("sebic").joinpath("data", "robustness_realisable_guarded.json"))
     joined = load_robustness("realisable")
